@@ -1,0 +1,18 @@
+# SPDX-License-Identifier: MIT
+# The appliance: shared configuration/file code, the rfcam tool (and later rfcamd).
+add_library(rfcam_common
+  common/rig_file.cpp
+  common/image_io.cpp
+  common/edge_vis.cpp
+)
+target_include_directories(rfcam_common PUBLIC common)
+target_link_libraries(rfcam_common PUBLIC rfcam_pipeline OpenCV::imgcodecs tomlplusplus::tomlplusplus
+  PRIVATE rfcam_warnings)
+
+# One source file per subcommand of `rfcam` (commands.hpp lists them).
+file(GLOB RFCAM_TOOL_SOURCES CONFIGURE_DEPENDS rfcam/*.cpp)
+add_executable(rfcam ${RFCAM_TOOL_SOURCES})
+target_link_libraries(rfcam PRIVATE rfcam_common rfcam_pipeline_cv CLI11::CLI11 rfcam_warnings)
+if(TARGET rfcam_rig)
+  target_link_libraries(rfcam PRIVATE rfcam_rig)
+endif()

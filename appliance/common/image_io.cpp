@@ -1,0 +1,112 @@
+// SPDX-License-Identifier: MIT
+// PNG I/O through OpenCV: files are read whole first so errors can say what failed.
+#include "image_io.hpp"
+
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <opencv2/core.hpp>
+#include <opencv2/core/utils/logger.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <vector>
+
+namespace rfcam {
+
+namespace {
+
+constexpr unsigned char kPngSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+
+std::string read_file(const std::string& path, std::vector<unsigned char>& bytes) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) return path + ": cannot open (" + std::strerror(errno) + ")";
+    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    if (in.bad()) return path + ": read error";
+    return {};
+}
+
+/// Decodes an image file to an 8-bit Mat with 1 or 3 channels (BGR).
+std::string decode(const std::string& path, cv::Mat& out) {
+    std::vector<unsigned char> bytes;
+    if (auto err = read_file(path, bytes); !err.empty()) return err;
+    if (bytes.empty()) return path + ": empty file";
+    const bool png = bytes.size() >= 8 && std::memcmp(bytes.data(), kPngSignature, 8) == 0;
+    cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
+    cv::Mat m;
+    try {
+        m = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
+    } catch (const cv::Exception&) {
+        m.release();
+    }
+    if (m.empty()) return path + (png ? ": corrupt or truncated PNG" : ": not a PNG (or other readable image)");
+    if (m.depth() == CV_16U) m.convertTo(m, CV_8U, 1.0 / 257.0);
+    if (m.depth() != CV_8U) return path + ": unsupported pixel depth (need 8 or 16 bits)";
+    if (m.channels() == 4) cv::cvtColor(m, m, cv::COLOR_BGRA2BGR);
+    if (m.channels() == 2) return path + ": gray+alpha images are not supported";
+    if (m.cols < 3 || m.rows < 3) return path + ": image too small (" + std::to_string(m.cols) + "x" +
+                                          std::to_string(m.rows) + ", need at least 3x3)";
+    out = m;
+    return {};
+}
+
+std::string encode(const std::string& path, const cv::Mat& m) {
+    std::vector<unsigned char> bytes;
+    try {
+        if (!cv::imencode(".png", m, bytes)) return path + ": PNG encoding failed";
+    } catch (const cv::Exception& e) {
+        return path + ": PNG encoding failed: " + e.what();
+    }
+    std::ofstream out(path, std::ios::binary | std::ios::trunc);
+    if (!out) return path + ": cannot create (" + std::strerror(errno) + ")";
+    out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+    out.close();
+    if (!out) return path + ": write error";
+    return {};
+}
+
+} // namespace
+
+std::string load_color_image(const std::string& path, ColorImage& out) {
+    cv::Mat m;
+    if (auto err = decode(path, m); !err.empty()) return err;
+    cv::Mat rgb;
+    cv::cvtColor(m, rgb, m.channels() == 1 ? cv::COLOR_GRAY2RGB : cv::COLOR_BGR2RGB);
+    ColorImage img(rgb.cols, rgb.rows);
+    for (int y = 0; y < rgb.rows; ++y)
+        std::memcpy(img.at(0, y), rgb.ptr(y), static_cast<std::size_t>(rgb.cols) * 3);
+    out = std::move(img);
+    return {};
+}
+
+std::string load_gray_image(const std::string& path, Plane<std::uint8_t>& out) {
+    cv::Mat m;
+    if (auto err = decode(path, m); !err.empty()) return err;
+    cv::Mat gray = m;
+    if (m.channels() == 3) cv::cvtColor(m, gray, cv::COLOR_BGR2GRAY);
+    out.resize(gray.cols, gray.rows);
+    for (int y = 0; y < gray.rows; ++y)
+        std::memcpy(&out.at(0, y), gray.ptr(y), static_cast<std::size_t>(gray.cols));
+    return {};
+}
+
+std::string save_gray_png(const std::string& path, ConstByteView plane) {
+    const cv::Mat m(plane.height, plane.width, CV_8UC1, const_cast<std::uint8_t*>(plane.data),
+                    static_cast<std::size_t>(plane.stride));
+    return encode(path, m);
+}
+
+std::string save_gray16_png(const std::string& path, PlaneView<const std::uint16_t> plane) {
+    const cv::Mat m(plane.height, plane.width, CV_16UC1, const_cast<std::uint16_t*>(plane.data),
+                    static_cast<std::size_t>(plane.stride) * 2);
+    return encode(path, m);
+}
+
+std::string save_color_png(const std::string& path, const ColorImage& image) {
+    const cv::Mat rgb(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.pixels.data()),
+                      static_cast<std::size_t>(image.width) * 3);
+    cv::Mat bgr;
+    cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+    return encode(path, bgr);
+}
+
+} // namespace rfcam

@@ -1,0 +1,134 @@
+// SPDX-License-Identifier: MIT
+// `rfcam extract`: depth edges from image files with any method.
+#include "commands.hpp"
+#include "edge_vis.hpp"
+#include "image_io.hpp"
+#include "rfcam/pipeline/canny.hpp"
+#include "rig_file.hpp"
+
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace rfcam::cli {
+
+namespace {
+
+struct ExtractOptions {
+    std::string rig, method, m1, m2, white, ambient, out, vis, confidence;
+    std::vector<std::string> flashes;
+};
+
+int fail(const std::string& message) {
+    std::fprintf(stderr, "rfcam extract: %s\n", message.c_str());
+    return kBadInput;
+}
+
+/// Loads one input image and checks its size against the first one loaded.
+std::string load_input(const std::string& path, ColorImage& img, std::optional<std::pair<int, int>>& size,
+                       std::string& first) {
+    if (auto err = load_color_image(path, img); !err.empty()) return err;
+    if (!size) {
+        size = {img.width, img.height};
+        first = path;
+    } else if (size->first != img.width || size->second != img.height) {
+        return path + ": size " + std::to_string(img.width) + "x" + std::to_string(img.height) +
+               " differs from " + first + " (" + std::to_string(size->first) + "x" +
+               std::to_string(size->second) + ")";
+    }
+    return {};
+}
+
+int run_extract(const ExtractOptions& o) {
+    Method method;
+    if (!parse_method(o.method, method))
+        return fail("--method: unknown method '" + o.method +
+                    "' (two-shot, single-shot, conventional, feris, canny)");
+
+    // Which inputs each method takes; anything else given is a mistake worth naming.
+    const bool wants_m1 = method != Method::Conventional;
+    const bool wants_m2 = method == Method::TwoShot;
+    const bool wants_white = method == Method::Feris;
+    const bool wants_flash = method == Method::Conventional;
+    auto unused = [&](bool given, bool wanted, const char* flag) -> std::string {
+        if (given && !wanted) return std::string(flag) + " is not used by --method " + o.method;
+        return {};
+    };
+    for (auto err : {unused(!o.m1.empty(), wants_m1, "--m1"), unused(!o.m2.empty(), wants_m2, "--m2"),
+                     unused(!o.white.empty(), wants_white, "--white"),
+                     unused(!o.flashes.empty(), wants_flash, "--flash"),
+                     unused(!o.ambient.empty(), wants_flash, "--ambient")})
+        if (!err.empty()) return fail(err);
+    if (wants_m1 && o.m1.empty()) return fail("--method " + o.method + " needs --m1");
+    if (wants_m2 && o.m2.empty()) return fail("--method two-shot needs --m2");
+    if (wants_white && o.white.empty()) return fail("--method feris needs --white");
+    if (wants_flash && o.flashes.empty()) return fail("--method conventional needs --flash images");
+    if (method != Method::Canny && o.rig.empty()) return fail("--method " + o.method + " needs --rig");
+
+    RigFile rig;
+    if (!o.rig.empty())
+        if (auto err = load_rig_file(o.rig, rig); !err.empty()) return fail(err);
+    if (wants_flash && static_cast<int>(o.flashes.size()) != rig.rig.size())
+        return fail(o.rig + ": the rig has " + std::to_string(rig.rig.size()) + " LEDs but " +
+                    std::to_string(o.flashes.size()) + " --flash images were given");
+
+    std::optional<std::pair<int, int>> size;
+    std::string first;
+    ColorImage m1, m2, white, ambient;
+    std::vector<ColorImage> flashes(o.flashes.size());
+    Frames frames;
+    auto load = [&](const std::string& path, ColorImage& img, ColorView& view) -> std::string {
+        if (path.empty()) return {};
+        if (auto err = load_input(path, img, size, first); !err.empty()) return err;
+        view = img.view();
+        return {};
+    };
+    frames.flashes.resize(o.flashes.size());
+    for (std::size_t i = 0; i < o.flashes.size(); ++i)
+        if (auto err = load(o.flashes[i], flashes[i], frames.flashes[i]); !err.empty()) return fail(err);
+    for (auto err : {load(o.m1, m1, frames.m1), load(o.m2, m2, frames.m2), load(o.white, white, frames.white),
+                     load(o.ambient, ambient, frames.ambient)})
+        if (!err.empty()) return fail(err);
+
+    std::string error;
+    std::unique_ptr<Extractor> ex = make_extractor(method, rig.rig, rig.params, error);
+    if (!ex) return fail((o.rig.empty() ? std::string("rig") : o.rig) + ": " + error);
+    EdgeMap edges;
+    if (auto err = ex->extract(frames, edges); !err.empty()) return fail(err);
+
+    if (auto err = save_gray_png(o.out, edges.labels.view()); !err.empty()) return fail(err);
+    if (!o.vis.empty()) {
+        const ColorView bg = !frames.m1.empty() ? frames.m1 : frames.flashes.front();
+        if (auto err = save_color_png(o.vis, render_edges(bg, edges.labels.view(), rig.rig)); !err.empty())
+            return fail(err);
+    }
+    if (!o.confidence.empty()) {
+        const float full = method == Method::TwoShot ? 2.0f : 1.0f;
+        const auto gray = confidence_to_gray(edges.confidence.view(), full);
+        if (auto err = save_gray_png(o.confidence, gray.view()); !err.empty()) return fail(err);
+    }
+    return kOk;
+}
+
+} // namespace
+
+void register_extract(CLI::App& app, int& exit_code) {
+    auto opts = std::make_shared<ExtractOptions>();
+    CLI::App* cmd = app.add_subcommand("extract", "Extract depth edges from image files");
+    cmd->add_option("--rig", opts->rig, "Rig file (TOML: [[led]] angle_deg, hue_deg; optional [extractor])");
+    cmd->add_option("--method", opts->method, "two-shot, single-shot, conventional, feris or canny")->required();
+    cmd->add_option("--m1", opts->m1, "M1: flash with hues H (feris: the RGB flash image)");
+    cmd->add_option("--m2", opts->m2, "M2: flash with hues H-bar (two-shot)");
+    cmd->add_option("--flash", opts->flashes, "Flash image of one LED in white, in LED order (conventional)")
+        ->take_all();
+    cmd->add_option("--ambient", opts->ambient, "Ambient image, no LED on (conventional, optional)");
+    cmd->add_option("--white", opts->white, "All LEDs white (feris)");
+    cmd->add_option("--out", opts->out, "Output label map PNG: 0 none, k = LED k-1 (canny: 255)")->required();
+    cmd->add_option("--vis", opts->vis, "Also write a color picture of the edges on the dimmed M1");
+    cmd->add_option("--confidence", opts->confidence, "Also write the shadow confidence map as 8-bit PNG");
+    cmd->callback([opts, &exit_code] { exit_code = run_extract(*opts); });
+}
+
+} // namespace rfcam::cli

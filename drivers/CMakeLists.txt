@@ -1,0 +1,7 @@
+# SPDX-License-Identifier: MIT
+# Drivers: hardware behind small interfaces, each with a simulated twin.
+foreach(part rig mculink)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
+    add_subdirectory(${part})
+  endif()
+endforeach()

@@ -1,0 +1,62 @@
+// SPDX-License-Identifier: MIT
+// Parameters of the depth-edge extractors (defaults are the paper's where it gives them).
+#pragma once
+
+namespace rfcam {
+
+/// Canny-like hysteresis on edge strength (units: step height of the
+/// confidence map across the edge, e.g. 0..2 for the two-shot D_HS).
+struct Hysteresis {
+    float low = 0.1f;
+    float high = 0.25f;
+};
+
+/// Algorithm 1: confidence = saturation of M1; the k pixels before the edge
+/// along the traversal must have S > min_saturation and a hue within
+/// hue_tolerance_deg of the shadow hue.
+struct SingleShotParams {
+    int k = 5;
+    float min_saturation = 0.3f;
+    double hue_tolerance_deg = 45.0;
+    Hysteresis hysteresis{0.1f, 0.2f};
+};
+
+/// Algorithm 2: confidence = D_HS(M1, M2) (Equation 1); the k pixels before
+/// the edge must have hues within hue_tolerance_deg of the shadow hue in M1
+/// and of its complement in M2.
+struct TwoShotParams {
+    int k = 1;
+    double hue_tolerance_deg = 90.0;
+    Hysteresis hysteresis{0.12f, 0.3f};
+};
+
+/// Conventional multi-flash (Raskar et al.): ratio images of N flash images
+/// after ambient subtraction; no color check.
+struct ConventionalParams {
+    Hysteresis hysteresis{0.15f, 0.35f};
+};
+
+/// Feris et al.'s RGB method: per-channel ratio of the intensity-normalized
+/// RGB-flash image and the white-flash image; color check on M1 only.
+struct FerisParams {
+    int k = 1;
+    double hue_tolerance_deg = 90.0;
+    Hysteresis hysteresis{0.15f, 0.35f};
+};
+
+/// OpenCV Canny on the gray M1 (8-bit thresholds).
+struct CannyParams {
+    double low = 50.0;
+    double high = 150.0;
+    int aperture = 3;
+};
+
+struct ExtractorParams {
+    SingleShotParams single_shot;
+    TwoShotParams two_shot;
+    ConventionalParams conventional;
+    FerisParams feris;
+    CannyParams canny;
+};
+
+} // namespace rfcam

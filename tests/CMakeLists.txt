@@ -1,0 +1,16 @@
+# SPDX-License-Identifier: MIT
+# doctest suites, one executable per area, registered with CTest.
+function(rfcam_add_test_suite name)
+  add_executable(${name} ${CMAKE_SOURCE_DIR}/tests/doctest_main.cpp ${ARGN})
+  target_link_libraries(${name} PRIVATE doctest::doctest rfcam_warnings)
+  doctest_discover_tests(${name})
+endfunction()
+
+foreach(area pipeline appliance rig mcu)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
+    if(RFCAM_PIPELINE_ONLY AND NOT area STREQUAL "pipeline")
+      continue()
+    endif()
+    add_subdirectory(${area})
+  endif()
+endforeach()
