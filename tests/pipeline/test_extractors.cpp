@@ -72,11 +72,11 @@ EdgeMap run(Method m, const Rig& rig, const Frames& f) {
     return out;
 }
 
-SceneSpec square_scene(double first_normal_deg, int sides) {
+SceneSpec square_scene(double first_normal_deg, int sides, int scale = 1) {
     SceneSpec s;
-    s.width = 160;
-    s.height = 120;
-    s.occluder = Polygon::regular({80.3, 60.3}, 30.0, sides, first_normal_deg);
+    s.width = 160 * scale;
+    s.height = 120 * scale;
+    s.occluder = Polygon::regular({80.0 * scale + 0.3, 60.0 * scale + 0.3}, 30.0 * scale, sides, first_normal_deg);
     return s;
 }
 
@@ -134,5 +134,180 @@ TEST_CASE("two-shot: octagon, all 8 orientations labelled correctly") {
     for (auto [label, count] : per_label) {
         CAPTURE(label);
         CHECK(count >= 10);
+    }
+}
+
+namespace {
+/// Recall and precision over the whole polygon within `tol` pixels.
+struct PR {
+    double recall, precision, label_accuracy;
+};
+PR pr(const EdgeMap& e, const SceneSpec& s, const Rig& rig, int tol = 1) {
+    const Score sc = score(e, test::expected_edges(s, rig), s, tol, 1.5 * s.shadow_px);
+    return {sc.expected ? double(sc.found) / sc.expected : 0.0,
+            sc.detected ? double(sc.matched) / sc.detected : 0.0,
+            sc.matched ? double(sc.correct_label) / sc.matched : 0.0};
+}
+
+/// A colorful checkerboard on the background (12 px squares, print-like colors).
+std::vector<double> color_checker(int w, int h) {
+    std::vector<double> t(static_cast<std::size_t>(3 * w * h));
+    const double palette[4][3] = {{1.0, 0.6, 0.6}, {0.6, 1.0, 0.6}, {0.6, 0.6, 1.0}, {1.0, 1.0, 0.6}};
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const int c = ((x / 12) + 2 * (y / 12)) % 4;
+            for (int k = 0; k < 3; ++k) t[static_cast<std::size_t>(3 * (y * w + x) + k)] = palette[c][k];
+        }
+    return t;
+}
+} // namespace
+
+TEST_CASE("single-shot: neutral scene, octagon edges and labels") {
+    const Rig rig = Rig::regular(8);
+    SceneSpec s = square_scene(0.0, 8, 2);
+    // Step 6 checks k = 5 pixels along the digital line (7.1 px for a
+    // diagonal): the part of the shadow saturated enough (S > 0.3: hidden
+    // from 3 of 8 LEDs, not just 1; 0.71 of the shadow width for a diagonal
+    // edge) must be wider than that.
+    s.shadow_px = 12.0;
+    const ColorImage m1 = test::render(s, rig, 0.0);
+    Frames f;
+    f.m1 = m1.view();
+    const EdgeMap e = run(Method::SingleShot, rig, f);
+    const PR r = pr(e, s, rig);
+    CHECK(r.recall >= 0.95);
+    CHECK(r.precision >= 0.95);
+    CHECK(r.label_accuracy == doctest::Approx(1.0));
+}
+
+TEST_CASE("two-shot cancels texture and ambient light; single-shot does not") {
+    const Rig rig = Rig::regular(8);
+    SceneSpec s = square_scene(0.0, 8);
+    s.texture = color_checker(s.width, s.height);
+    s.ambient = 0.1;
+    const ColorImage m1 = test::render(s, rig, 0.0), m2 = test::render(s, rig, 180.0);
+    Frames f;
+    f.m1 = m1.view();
+    f.m2 = m2.view();
+    const EdgeMap e2 = run(Method::TwoShot, rig, f), e1 = run(Method::SingleShot, rig, f);
+    const PR two = pr(e2, s, rig);
+    CHECK(two.recall >= 0.98);
+    CHECK(two.precision >= 0.98);
+    // Texture modulates the confidence step, so at color boundaries the
+    // neighbouring direction can respond more strongly: labels may be one
+    // LED off there, never more.
+    CHECK(two.label_accuracy >= 0.85);
+    int far_off = 0;
+    const ExpectedEdges want = test::expected_edges(s, rig);
+    for (int y = 1; y < s.height - 1; ++y)
+        for (int x = 1; x < s.width - 1; ++x) {
+            const int g = e2.labels.at(x, y);
+            bool corner = false;
+            for (const Vec2& v : s.occluder.v) corner |= std::hypot(x - v.x, y - v.y) < 1.5 * s.shadow_px;
+            if (!g || corner) continue;
+            bool near = false;
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dx = -1; dx <= 1; ++dx) {
+                    const int w = want.label[static_cast<std::size_t>((y + dy) * s.width + x + dx)];
+                    const int d = (g - w + 8) % 8;
+                    if (w && (d <= 1 || d == 7)) near = true;
+                }
+            far_off += !near;
+        }
+    CHECK(far_off == 0);
+    // Away from the object and its shadows, D_HS cancels the texture's color
+    // while the single image's saturation reads it as shadow.
+    double sum2 = 0, sum1 = 0;
+    int n = 0;
+    for (int y = 0; y < 20; ++y)
+        for (int x = 0; x < s.width; ++x, ++n) {
+            sum2 += e2.confidence.at(x, y);
+            sum1 += e1.confidence.at(x, y);
+        }
+    CHECK(sum2 / n < 0.01);
+    CHECK(sum1 / n > 0.2);
+}
+
+TEST_CASE("conventional: N flash images and ambient") {
+    for (int n : {4, 8}) {
+        CAPTURE(n);
+        const Rig rig = Rig::regular(n);
+        SceneSpec s = square_scene(0.0, 4);
+        s.ambient = 0.1;
+        std::vector<ColorImage> flashes;
+        for (int i = 0; i < n; ++i) flashes.push_back(test::render(s, rig, 0.0, i));
+        const ColorImage ambient = test::render(s, rig, 0.0, -1, false, true);
+        Frames f;
+        for (const auto& im : flashes) f.flashes.push_back(im.view());
+        f.ambient = ambient.view();
+        const EdgeMap e = run(Method::Conventional, rig, f);
+        const Score sc = score(e, test::expected_edges(s, rig), s, 0, 1.5 * s.shadow_px);
+        CHECK(sc.found == sc.expected);
+        CHECK(sc.spurious == 0);
+        CHECK(sc.correct_label == sc.matched);
+    }
+}
+
+TEST_CASE("feris: RGB flash and white images from a 3-LED rig") {
+    Rig rig;
+    rig.leds = {{0, 0}, {135, 120}, {225, 240}};
+    const SceneSpec s = square_scene(0.0, 4);
+    const ColorImage m1 = test::render(s, rig, 0.0);
+    const ColorImage white = test::render(s, rig, 0.0, -1, true);
+    Frames f;
+    f.m1 = m1.view();
+    f.white = white.view();
+    const EdgeMap e = run(Method::Feris, rig, f);
+    const PR r = pr(e, s, rig);
+    CHECK(r.recall >= 0.9);
+    CHECK(r.precision >= 0.95);
+    // The left side's shadow comes from the red LED alone (normal 180, nearest LED at 135).
+    CHECK(e.labels.at(51, 60) == 2);
+}
+
+TEST_CASE("extractors report bad inputs instead of failing") {
+    const Rig rig = Rig::regular(8);
+    std::string err;
+    auto two = make_reference_extractor(Method::TwoShot, rig, {}, err);
+    REQUIRE(two);
+    const ColorImage a(20, 10), b(21, 10), tiny(2, 2);
+    EdgeMap out;
+    Frames f;
+    CHECK(two->extract(f, out).find("missing M1") != std::string::npos);
+    f.m1 = a.view();
+    CHECK(two->extract(f, out).find("missing M2") != std::string::npos);
+    f.m2 = b.view();
+    CHECK(two->extract(f, out).find("21x10") != std::string::npos);
+    f.m1 = tiny.view();
+    CHECK(two->extract(f, out).find("3x3") != std::string::npos);
+    auto conv = make_reference_extractor(Method::Conventional, rig, {}, err);
+    Frames g;
+    g.flashes = {a.view(), a.view()};
+    CHECK(conv->extract(g, out).find("needs 8 flash images") != std::string::npos);
+    CHECK_FALSE(make_reference_extractor(Method::Feris, rig, {}, err));
+    CHECK(err.find("feris needs") != std::string::npos);
+    Rig bad;
+    CHECK_FALSE(make_reference_extractor(Method::TwoShot, bad, {}, err));
+    CHECK(err.find("at least 2") != std::string::npos);
+}
+
+TEST_CASE("an extractor reused on frames of another size stays correct") {
+    const Rig rig = Rig::regular(8);
+    std::string err;
+    auto ex = make_reference_extractor(Method::TwoShot, rig, {}, err);
+    EdgeMap out;
+    for (int w : {160, 97, 160}) {
+        SceneSpec s = square_scene(0.0, 4);
+        s.width = w;
+        s.occluder = Polygon::regular({w / 2.0 + 0.3, 60.3}, 25.0, 4, 0.0);
+        const ColorImage m1 = test::render(s, rig, 0.0), m2 = test::render(s, rig, 180.0);
+        Frames f;
+        f.m1 = m1.view();
+        f.m2 = m2.view();
+        REQUIRE(ex->extract(f, out).empty());
+        CHECK(out.labels.width() == w);
+        const Score sc = score(out, test::expected_edges(s, rig), s, 0, 1.5 * s.shadow_px);
+        CHECK(sc.found == sc.expected);
+        CHECK(sc.spurious == 0);
     }
 }
