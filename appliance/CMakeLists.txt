@@ -6,8 +6,9 @@ add_library(rfcam_common
   common/edge_vis.cpp
 )
 target_include_directories(rfcam_common PUBLIC common)
+find_package(PNG REQUIRED)
 target_link_libraries(rfcam_common PUBLIC rfcam_pipeline OpenCV::imgcodecs tomlplusplus::tomlplusplus
-  PRIVATE rfcam_warnings)
+  PRIVATE PNG::PNG rfcam_warnings)
 
 # One source file per subcommand of `rfcam` (commands.hpp lists them).
 file(GLOB RFCAM_TOOL_SOURCES CONFIGURE_DEPENDS rfcam/*.cpp)

@@ -25,7 +25,7 @@ void hue_to_rgb(double hue_deg, std::uint8_t rgb[3]) {
     rgb[2] = static_cast<std::uint8_t>(std::lround(b * 255));
 }
 
-ColorImage render_edges(ColorView background, ConstByteView labels, const Rig& rig, float dim) {
+ColorImage render_edges(ColorView background, ConstByteView labels, const Rig& rig, float dim, bool dilate) {
     ColorImage out(labels.width, labels.height);
     std::vector<std::array<std::uint8_t, 3>> colors(256, {255, 255, 255});
     for (int i = 0; i < rig.size() && i < 254; ++i)
@@ -42,6 +42,21 @@ ColorImage render_edges(ColorView background, ConstByteView labels, const Rig& r
                 for (int k = 0; k < 3; ++k) p[k] = static_cast<std::uint8_t>(std::lround(c[k] * dim));
             } else {
                 p[0] = p[1] = p[2] = 0;
+            }
+        }
+    }
+    if (!dilate) return out;
+    // Widen each edge by one pixel into non-edge 4-neighbours, as the paper's figures do.
+    const ColorImage thin = out;
+    for (int y = 0; y < labels.height; ++y) {
+        for (int x = 0; x < labels.width; ++x) {
+            const std::uint8_t l = labels.at(x, y);
+            if (l == 0) continue;
+            const int nb[4][2] = {{x + 1, y}, {x - 1, y}, {x, y + 1}, {x, y - 1}};
+            for (const auto& q : nb) {
+                if (!labels.contains(q[0], q[1]) || labels.at(q[0], q[1]) != 0) continue;
+                std::copy_n(thin.pixels.data() + (static_cast<std::size_t>(y) * labels.width + x) * 3, 3,
+                            out.at(q[0], q[1]));
             }
         }
     }

@@ -9,6 +9,7 @@
 #include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <png.h>
 #include <vector>
 
 namespace rfcam {
@@ -25,12 +26,36 @@ std::string read_file(const std::string& path, std::vector<unsigned char>& bytes
     return {};
 }
 
-/// Decodes an image file to an 8-bit Mat with 1 or 3 channels (BGR).
+/// Decodes a PNG with libpng's simplified API, which reports problems in
+/// `image.message` instead of printing them. Gray stays gray, anything else
+/// becomes BGR; alpha is dropped and 16 bits are reduced to 8.
+std::string decode_png(const std::string& path, const std::vector<unsigned char>& bytes, cv::Mat& out) {
+    png_image image{};
+    image.version = PNG_IMAGE_VERSION;
+    if (!png_image_begin_read_from_memory(&image, bytes.data(), bytes.size()))
+        return path + ": corrupt or truncated PNG (" + image.message + ")";
+    const bool gray = (image.format & PNG_FORMAT_FLAG_COLOR) == 0;
+    image.format = gray ? PNG_FORMAT_GRAY : PNG_FORMAT_BGR;
+    if (image.width < 3 || image.height < 3 || image.width > 16384 || image.height > 16384) {
+        png_image_free(&image);
+        return path + ": image size " + std::to_string(image.width) + "x" + std::to_string(image.height) +
+               " is outside 3x3 .. 16384x16384";
+    }
+    cv::Mat m(static_cast<int>(image.height), static_cast<int>(image.width), gray ? CV_8UC1 : CV_8UC3);
+    const png_color black{0, 0, 0};
+    if (!png_image_finish_read(&image, &black, m.data, static_cast<png_int_32>(m.step), nullptr))
+        return path + ": corrupt or truncated PNG (" + image.message + ")";
+    out = m;
+    return {};
+}
+
+/// Decodes an image file to an 8-bit Mat with 1 or 3 channels (BGR): PNG
+/// through libpng, other formats (JPEG, ...) through OpenCV.
 std::string decode(const std::string& path, cv::Mat& out) {
     std::vector<unsigned char> bytes;
     if (auto err = read_file(path, bytes); !err.empty()) return err;
     if (bytes.empty()) return path + ": empty file";
-    const bool png = bytes.size() >= 8 && std::memcmp(bytes.data(), kPngSignature, 8) == 0;
+    if (bytes.size() >= 8 && std::memcmp(bytes.data(), kPngSignature, 8) == 0) return decode_png(path, bytes, out);
     cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
     cv::Mat m;
     try {
@@ -38,7 +63,7 @@ std::string decode(const std::string& path, cv::Mat& out) {
     } catch (const cv::Exception&) {
         m.release();
     }
-    if (m.empty()) return path + (png ? ": corrupt or truncated PNG" : ": not a PNG (or other readable image)");
+    if (m.empty()) return path + ": not a PNG (or other readable image)";
     if (m.depth() == CV_16U) m.convertTo(m, CV_8U, 1.0 / 257.0);
     if (m.depth() != CV_8U) return path + ": unsupported pixel depth (need 8 or 16 bits)";
     if (m.channels() == 4) cv::cvtColor(m, m, cv::COLOR_BGRA2BGR);
