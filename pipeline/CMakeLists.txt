@@ -7,9 +7,23 @@ add_library(rfcam_pipeline
   src/directional.cpp
   src/hysteresis.cpp
   src/extractor.cpp
+  src/directions.cpp
+  src/fast_extractor.cpp
+  src/fast_kernels_scalar.cpp
 )
+# The fast path's kernels, one translation unit per instruction set.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  target_sources(rfcam_pipeline PRIVATE src/fast_kernels_avx2.cpp)
+  set_source_files_properties(src/fast_kernels_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2")
+  target_compile_definitions(rfcam_pipeline PRIVATE RFCAM_HAVE_AVX2_KERNELS)
+elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "aarch64|arm64")
+  target_sources(rfcam_pipeline PRIVATE src/fast_kernels_neon.cpp)
+endif()
 target_include_directories(rfcam_pipeline PUBLIC include)
-target_link_libraries(rfcam_pipeline PRIVATE rfcam_warnings)
+# Bit-exact agreement between the reference and the SIMD paths: no contraction into FMA.
+target_compile_options(rfcam_pipeline PRIVATE -ffp-contract=off)
+find_package(Threads REQUIRED)
+target_link_libraries(rfcam_pipeline PUBLIC Threads::Threads PRIVATE rfcam_warnings)
 
 # The Canny baseline wraps OpenCV, so it lives apart from the core library
 # (the aarch64 cross build of the core needs no OpenCV).

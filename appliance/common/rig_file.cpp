@@ -79,6 +79,17 @@ Setter hysteresis_high(Hysteresis& h) {
 Setter hue_tolerance(double& d) {
     return [&d](const toml::node& n, const std::string& k) { d = get_range(n, k, 0.0, 180.0); };
 }
+Setter hs_plane(HsPlane& m) {
+    return [&m](const toml::node& n, const std::string& k) {
+        const auto v = n.value<std::string>();
+        if (v && *v == "hsv") return void(m = HsPlane::Hsv);
+        if (v && *v == "hexagon") return void(m = HsPlane::Hexagon);
+        throw ParseError{k + ": expected \"hsv\" or \"hexagon\" (" + where(n) + ")"};
+    };
+}
+
+const char* hs_plane_name(HsPlane m) { return m == HsPlane::Hexagon ? "hexagon" : "hsv"; }
+
 Setter k_pixels(int& d) {
     return [&d](const toml::node& n, const std::string& k) { d = get_int(n, k, 1, 64); };
 }
@@ -98,6 +109,7 @@ void parse_extractor(const toml::table& t, ExtractorParams& p) {
              auto& s = p.single_shot;
              apply_table(as_table(n, k), k + ".",
                          {{"k", k_pixels(s.k)},
+                          {"hs_plane", hs_plane(s.hs_plane)},
                           {"min_saturation", [&](const toml::node& m, const std::string& kk) {
                                s.min_saturation = static_cast<float>(get_range(m, kk, 0.0, 1.0));
                            }},
@@ -110,6 +122,7 @@ void parse_extractor(const toml::table& t, ExtractorParams& p) {
              auto& s = p.two_shot;
              apply_table(as_table(n, k), k + ".",
                          {{"k", k_pixels(s.k)},
+                          {"hs_plane", hs_plane(s.hs_plane)},
                           {"hue_tolerance_deg", hue_tolerance(s.hue_tolerance_deg)},
                           {"low", hysteresis_low(s.hysteresis)},
                           {"high", hysteresis_high(s.hysteresis)}});
@@ -234,11 +247,13 @@ std::string rig_to_toml(const RigFile& r, bool with_params) {
     if (with_params) {
         const ExtractorParams& p = r.params;
         auto hyst = [&](const Hysteresis& h) { os << "low = " << h.low << "\nhigh = " << h.high << "\n"; };
-        os << "\n[extractor.single_shot]\nk = " << p.single_shot.k
+        os << "\n[extractor.single_shot]\nhs_plane = \"" << hs_plane_name(p.single_shot.hs_plane)
+           << "\"\nk = " << p.single_shot.k
            << "\nmin_saturation = " << p.single_shot.min_saturation
            << "\nhue_tolerance_deg = " << p.single_shot.hue_tolerance_deg << "\n";
         hyst(p.single_shot.hysteresis);
-        os << "\n[extractor.two_shot]\nk = " << p.two_shot.k
+        os << "\n[extractor.two_shot]\nhs_plane = \"" << hs_plane_name(p.two_shot.hs_plane)
+           << "\"\nk = " << p.two_shot.k
            << "\nhue_tolerance_deg = " << p.two_shot.hue_tolerance_deg << "\n";
         hyst(p.two_shot.hysteresis);
         os << "\n[extractor.conventional]\n";

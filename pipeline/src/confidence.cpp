@@ -10,6 +10,7 @@ void single_shot_confidence(const HsvPlanes& m1, FloatView out) {
     for (int y = 0; y < out.height; ++y)
         for (int x = 0; x < out.width; ++x) out.at(x, y) = m1.s.at(x, y);
 }
+// With HsPlane::Hexagon, s is |(x, y)|: the same call serves both models.
 
 void two_shot_confidence(const HsvPlanes& m1, const HsvPlanes& m2, FloatView out) {
     for (int y = 0; y < out.height; ++y) {

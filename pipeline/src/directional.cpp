@@ -25,7 +25,13 @@ void sobel(ConstFloatView in, FloatView gx, FloatView gy) {
 
 Vec2 traversal_step(Vec2 n) {
     const double m = std::max(std::abs(n.x), std::abs(n.y));
-    return {n.x / m, n.y / m};
+    // Snap components that are integers up to rounding (cos 135 / sin 135 is
+    // -0.9999999999999998), so ring directions sample exact neighbours.
+    auto snap = [](double v) {
+        const double r = std::round(v);
+        return std::abs(v - r) < 1e-9 ? r : v;
+    };
+    return {snap(n.x / m), snap(n.y / m)};
 }
 
 namespace {

@@ -7,6 +7,7 @@
 #include "rfcam/pipeline/directional.hpp"
 #include "rfcam/pipeline/hsv.hpp"
 #include "rfcam/pipeline/hysteresis.hpp"
+#include "directions.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -31,6 +32,10 @@ bool parse_method(std::string_view name, Method& out) {
     return false;
 }
 
+using detail::Direction;
+using detail::flash_directions;
+using detail::led_directions;
+
 namespace {
 
 std::string size_text(const ColorView& v) {
@@ -51,37 +56,6 @@ void ensure(Plane<float>& p, int w, int h) {
 }
 void ensure(Plane<std::uint8_t>& p, int w, int h) {
     if (p.width() != w || p.height() != h) p.resize(w, h);
-}
-
-/// One traversal direction: the outward normal of the edges it finds, the
-/// label it gives them, and the shadow hue expected on their shadow side.
-struct Direction {
-    Vec2 normal;
-    std::uint8_t label = 0;
-    double shadow_hue_deg = 0.0; // in M1; M2's is +180
-};
-
-/// Directions of the rainbow methods: one per LED j, normal u_j, label j+1.
-std::vector<Direction> led_directions(const Rig& rig) {
-    std::vector<Direction> d;
-    for (int j = 0; j < rig.size(); ++j) {
-        const Vec2 n = direction_of(rig.leds[static_cast<std::size_t>(j)].angle_deg);
-        d.push_back({n, static_cast<std::uint8_t>(j + 1), rig.shadow_hue_deg(n)});
-    }
-    return d;
-}
-
-/// Directions of the per-flash baselines: flash i's shadow lies on the side
-/// of objects away from LED i, so its edges have normal -u_i; they are
-/// labelled with the LED nearest to that normal.
-std::vector<Direction> flash_directions(const Rig& rig) {
-    std::vector<Direction> d;
-    for (int i = 0; i < rig.size(); ++i) {
-        const double a = wrap_deg(rig.leds[static_cast<std::size_t>(i)].angle_deg + 180.0);
-        const Vec2 n = direction_of(a);
-        d.push_back({n, static_cast<std::uint8_t>(rig.nearest_led(a) + 1), rig.shadow_hue_deg(n)});
-    }
-    return d;
 }
 
 /// Shared steps 4-8: per direction, Sobel along the normal, NMS, the color
@@ -124,8 +98,6 @@ private:
     HysteresisScratch hyst_;
 };
 
-/// Hue check of step 6: strictly within the tolerance (a shadow of a
-/// perpendicular LED sits exactly 90 degrees off and must not pass).
 /// True when the k pixels on the shadow side of (x, y) all satisfy `ok`.
 template <class Ok> bool shadow_side(int w, int h, const Direction& d, int x, int y, int k, Ok ok) {
     const Vec2 step = traversal_step(d.normal);
@@ -136,9 +108,24 @@ template <class Ok> bool shadow_side(int w, int h, const Direction& d, int x, in
     return true;
 }
 
-bool hue_near(float hue_deg, double target_deg, double tol_deg) {
-    return angle_distance_deg(hue_deg, target_deg) < tol_deg;
-}
+/// Step 6's hue test at pixel (x, y) of `p`: the hue is strictly within
+/// `tol` of the direction's shadow hue (its complement when `m2`). A pixel
+/// without chroma has no hue and never passes.
+struct HueTest {
+    HsPlane model = HsPlane::Hsv;
+    double tol_deg = 90.0;
+    float cos_tol = 0.0f; // Hexagon: cos(angle) > cos(tol), see hexagon_hue_within
+
+    HueTest(HsPlane m, double tol) : model(m), tol_deg(tol), cos_tol(hue_cos_tolerance(tol)) {}
+
+    bool operator()(const HsvPlanes& p, int x, int y, const Direction& d, bool m2) const {
+        if (model == HsPlane::Hexagon)
+            return hexagon_hue_within(p.x.at(x, y), p.y.at(x, y), m2 ? -d.hue_x : d.hue_x,
+                                      m2 ? -d.hue_y : d.hue_y, cos_tol);
+        return p.s.at(x, y) > 0.0f &&
+               angle_distance_deg(p.h.at(x, y), d.shadow_hue_deg + (m2 ? 180.0 : 0.0)) < tol_deg;
+    }
+};
 
 class RainbowExtractor final : public Extractor {
 public:
@@ -153,10 +140,11 @@ public:
         if (two)
             if (auto e = check_input(in.m2, "M2", in.m1); !e.empty()) return e;
         const int w = in.m1.width, h = in.m1.height;
-        m1_.compute(in.m1);
+        const HsPlane model = two ? p_.two_shot.hs_plane : p_.single_shot.hs_plane;
+        m1_.compute(in.m1, model);
         ensure(out.confidence, w, h);
         if (two) {
-            m2_.compute(in.m2);
+            m2_.compute(in.m2, model);
             two_shot_confidence(m1_, m2_, out.confidence.view());
         } else {
             single_shot_confidence(m1_, out.confidence.view());
@@ -166,18 +154,18 @@ public:
         for (const Direction& d : dirs_) {
             if (two) {
                 const TwoShotParams& t = p_.two_shot;
+                const HueTest hue(t.hs_plane, t.hue_tolerance_deg);
                 core_.direction(d, t.hysteresis.low, [&](const Direction& dd, int x, int y) {
                     return shadow_side(w, h, dd, x, y, t.k, [&](int qx, int qy) {
-                        return hue_near(m1_.h.at(qx, qy), dd.shadow_hue_deg, t.hue_tolerance_deg) &&
-                               hue_near(m2_.h.at(qx, qy), dd.shadow_hue_deg + 180.0, t.hue_tolerance_deg);
+                        return hue(m1_, qx, qy, dd, false) && hue(m2_, qx, qy, dd, true);
                     });
                 }, out);
             } else {
                 const SingleShotParams& s = p_.single_shot;
+                const HueTest hue(s.hs_plane, s.hue_tolerance_deg);
                 core_.direction(d, s.hysteresis.low, [&](const Direction& dd, int x, int y) {
                     return shadow_side(w, h, dd, x, y, s.k, [&](int qx, int qy) {
-                        return m1_.s.at(qx, qy) > s.min_saturation &&
-                               hue_near(m1_.h.at(qx, qy), dd.shadow_hue_deg, s.hue_tolerance_deg);
+                        return m1_.s.at(qx, qy) > s.min_saturation && hue(m1_, qx, qy, dd, false);
                     });
                 }, out);
             }
@@ -306,10 +294,9 @@ public:
                 }
             }
             core_.gradients(conf_.view());
+            const HueTest hue(HsPlane::Hsv, p_.hue_tolerance_deg);
             core_.direction(dirs_[i], p_.hysteresis.low, [&](const Direction& dd, int x, int y) {
-                return shadow_side(w, h, dd, x, y, p_.k, [&](int qx, int qy) {
-                    return hue_near(m1_.h.at(qx, qy), dd.shadow_hue_deg, p_.hue_tolerance_deg);
-                });
+                return shadow_side(w, h, dd, x, y, p_.k, [&](int qx, int qy) { return hue(m1_, qx, qy, dd, false); });
             }, out);
         }
         core_.finish(p_.hysteresis, out);

@@ -32,10 +32,40 @@ HsPoint hs_point(const Hsv& c) {
     return {c.s * std::cos(a), c.s * std::sin(a)};
 }
 
-void HsvPlanes::compute(ColorView image) {
+HsPoint hexagon_point(float r, float g, float b) {
+    const float v = std::max({r, g, b});
+    if (v == 0.0f) return {0.0f, 0.0f};
+    const float a = r - (g + b) * 0.5f;
+    const float c = 0.8660254f * (g - b);
+    const float inv = 1.0f / v;
+    return {a * inv, c * inv};
+}
+
+bool hexagon_hue_within(float x, float y, float hue_x, float hue_y, float cos_tol) {
+    const float dot = x * hue_x + y * hue_y;
+    const float n2 = x * x + y * y;
+    const float bound = (cos_tol * cos_tol) * n2;
+    if (cos_tol >= 0.0f) return dot > 0.0f && dot * dot > bound;
+    return dot > 0.0f || dot * dot < bound;
+}
+
+void HsvPlanes::compute(ColorView image, HsPlane model) {
     const int w = image.width, hgt = image.height;
     for (Plane<float>* p : {&h, &s, &v, &x, &y})
         if (p->width() != w || p->height() != hgt) p->resize(w, hgt);
+    if (model == HsPlane::Hexagon) {
+        for (int yy = 0; yy < hgt; ++yy) {
+            for (int xx = 0; xx < w; ++xx) {
+                std::uint8_t r8, g8, b8;
+                image.rgb(xx, yy, r8, g8, b8);
+                const HsPoint q = hexagon_point(r8, g8, b8);
+                x.at(xx, yy) = q.x;
+                y.at(xx, yy) = q.y;
+                s.at(xx, yy) = std::sqrt(q.x * q.x + q.y * q.y);
+            }
+        }
+        return;
+    }
     constexpr float kScale = 1.0f / 255.0f;
     for (int yy = 0; yy < hgt; ++yy) {
         for (int xx = 0; xx < w; ++xx) {

@@ -23,6 +23,8 @@ double wrap_deg(double a_deg) {
     return a;
 }
 
+float hue_cos_tolerance(double tol_deg) { return static_cast<float>(std::cos(tol_deg * kDegToRad)); }
+
 double angle_of(Vec2 v) { return wrap_deg(std::atan2(v.y, v.x) / kDegToRad); }
 
 double angle_distance_deg(double a_deg, double b_deg) {

@@ -28,17 +28,20 @@ TEST_CASE("the shipped rig-8.toml is the paper's default") {
 
 TEST_CASE("extractor parameters are read and round-trip through rig_to_toml") {
     RigFile r;
-    REQUIRE(parse(kTwoLeds + "[extractor.two_shot]\nlow = 0.2\nhigh = 0.5\nk = 2\n"
+    REQUIRE(parse(kTwoLeds + "[extractor.two_shot]\nlow = 0.2\nhigh = 0.5\nk = 2\nhs_plane = \"hexagon\"\n"
                              "[extractor.canny]\nlow = 10\nhigh = 20\naperture = 5\n",
                   r)
                 .empty());
     CHECK(r.params.two_shot.hysteresis.low == doctest::Approx(0.2));
     CHECK(r.params.two_shot.k == 2);
+    CHECK(r.params.two_shot.hs_plane == HsPlane::Hexagon);
+    CHECK(r.params.single_shot.hs_plane == HsPlane::Hsv);
     CHECK(r.params.canny.aperture == 5);
     RigFile again;
     REQUIRE(parse(rig_to_toml(r, true), again).empty());
     CHECK(again.params.two_shot.hysteresis.high == doctest::Approx(0.5));
     CHECK(again.params.canny.low == doctest::Approx(10));
+    CHECK(again.params.two_shot.hs_plane == HsPlane::Hexagon);
     CHECK(again.rig.size() == 2);
 }
 
@@ -59,6 +62,7 @@ TEST_CASE("bad rig files give one-line errors naming file, key and problem") {
         {kTwoLeds + "[extractor.two_shot]\nlow = 0.5\nhigh = 0.1\n", "must not exceed"},
         {kTwoLeds + "[extractor.fast]\nk = 1\n", "unknown key 'extractor.fast'"},
         {kTwoLeds + "[extractor.canny]\naperture = 4\n", "3, 5 or 7"},
+        {kTwoLeds + "[extractor.two_shot]\nhs_plane = \"hsl\"\n", "expected \"hsv\" or \"hexagon\""},
         {"extractor = 3\n" + kTwoLeds, "expected a table"},
         {"[[led]\nangle_deg = 0", "rig.toml: line 1"},
         {"led = 5\n", "expected [[led]] tables"},

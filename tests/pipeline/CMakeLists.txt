@@ -5,6 +5,7 @@ rfcam_add_test_suite(rfcam_pipeline_tests
   test_directional.cpp
   test_hysteresis.cpp
   test_extractors.cpp
+  test_fast.cpp
 )
 target_link_libraries(rfcam_pipeline_tests PRIVATE rfcam_pipeline)
 if(NOT RFCAM_PIPELINE_ONLY)

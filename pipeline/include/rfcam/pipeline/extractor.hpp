@@ -50,6 +50,8 @@ class Extractor {
 public:
     virtual ~Extractor() = default;
     [[nodiscard]] virtual Method method() const = 0;
+    /// Which implementation runs ("reference", "fast-avx2", ...).
+    [[nodiscard]] virtual std::string implementation() const { return "reference"; }
     /// Extracts depth edges. Returns an empty string on success, otherwise
     /// what is wrong with the inputs (then `out` is unspecified).
     virtual std::string extract(const Frames& in, EdgeMap& out) = 0;

@@ -4,6 +4,18 @@
 
 namespace rfcam {
 
+/// How a pixel is placed on the hue-saturation plane.
+enum class HsPlane {
+    /// The paper's: OpenCV HSV hue H and saturation S, point S (cos H, sin H).
+    Hsv,
+    /// Trig-free: the RGB hexagon's chroma coordinates divided by V,
+    ///   x = (R - (G + B) / 2) / V,  y = (sqrt(3) / 2) (G - B) / V,
+    /// whose angle is the hue (equal to HSV's at multiples of 60 degrees,
+    /// within about 1 degree elsewhere) and whose length is a saturation
+    /// (HSV's S times 0.87 to 1). Hue checks become dot products.
+    Hexagon,
+};
+
 /// Canny-like hysteresis on edge strength (units: step height of the
 /// confidence map across the edge, e.g. 0..2 for the two-shot D_HS).
 struct Hysteresis {
@@ -15,6 +27,7 @@ struct Hysteresis {
 /// along the traversal must have S > min_saturation and a hue within
 /// hue_tolerance_deg of the shadow hue.
 struct SingleShotParams {
+    HsPlane hs_plane = HsPlane::Hsv;
     int k = 5;
     float min_saturation = 0.3f;
     double hue_tolerance_deg = 45.0;
@@ -25,6 +38,7 @@ struct SingleShotParams {
 /// the edge must have hues within hue_tolerance_deg of the shadow hue in M1
 /// and of its complement in M2.
 struct TwoShotParams {
+    HsPlane hs_plane = HsPlane::Hsv;
     int k = 1;
     double hue_tolerance_deg = 90.0;
     Hysteresis hysteresis{0.12f, 0.3f};

@@ -1,0 +1,336 @@
+// SPDX-License-Identifier: MIT
+// The fast extractor: row bands, each streamed top to bottom through small
+// ring buffers (hue-saturation rows, confidence, gradients) that stay in
+// cache, then one sparse hysteresis pass over the candidates of all bands.
+#include "rfcam/pipeline/fast.hpp"
+
+#include "directions.hpp"
+#include "fast_types.hpp"
+#include "rfcam/pipeline/directional.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <condition_variable>
+#include <cstring>
+#include <functional>
+#include <mutex>
+#include <thread>
+
+namespace rfcam {
+
+namespace {
+
+using fast::Candidates;
+using fast::Config;
+using fast::DirSpec;
+using fast::Kernels;
+using fast::RowSet;
+
+/// A fixed set of worker threads that run one job per band and wait for all.
+class BandPool {
+public:
+    explicit BandPool(int threads) {
+        for (int i = 1; i < threads; ++i) workers_.emplace_back([this, i] { loop(i); });
+    }
+    ~BandPool() {
+        {
+            std::lock_guard lock(mutex_);
+            stop_ = true;
+        }
+        start_.notify_all();
+        for (auto& t : workers_) t.join();
+    }
+    BandPool(const BandPool&) = delete;
+    BandPool& operator=(const BandPool&) = delete;
+
+    /// Runs job(0) on the calling thread and job(i) on worker i, returns when all are done.
+    void run(const std::function<void(int)>& job) {
+        {
+            std::lock_guard lock(mutex_);
+            job_ = &job;
+            pending_ = static_cast<int>(workers_.size());
+            ++generation_;
+        }
+        start_.notify_all();
+        job(0);
+        std::unique_lock lock(mutex_);
+        done_.wait(lock, [this] { return pending_ == 0; });
+        job_ = nullptr;
+    }
+
+private:
+    void loop(int index) {
+        std::uint64_t seen = 0;
+        for (;;) {
+            const std::function<void(int)>* job;
+            {
+                std::unique_lock lock(mutex_);
+                start_.wait(lock, [&] { return stop_ || generation_ != seen; });
+                if (stop_) return;
+                seen = generation_;
+                job = job_;
+            }
+            (*job)(index);
+            {
+                std::lock_guard lock(mutex_);
+                if (--pending_ == 0) done_.notify_one();
+            }
+        }
+    }
+
+    std::vector<std::thread> workers_;
+    std::mutex mutex_;
+    std::condition_variable start_, done_;
+    const std::function<void(int)>* job_ = nullptr;
+    int pending_ = 0;
+    std::uint64_t generation_ = 0;
+    bool stop_ = false;
+};
+
+/// Per-band working memory, sized once per frame size.
+struct BandBuffers {
+    int ring_rows = 0, width = 0;
+    std::vector<float> hs;    // 4 planes x ring_rows x width: x1 y1 x2 y2
+    std::vector<float> conf;  // ring_rows x width
+    std::vector<float> grad;  // 2 planes x 3 x width: gx gy
+    Candidates candidates;
+
+    void size(int rows, int w) {
+        if (rows == ring_rows && w == width) return;
+        ring_rows = rows, width = w;
+        hs.assign(static_cast<std::size_t>(4) * rows * w, 0.0f);
+        conf.assign(static_cast<std::size_t>(rows) * w, 0.0f);
+        grad.assign(static_cast<std::size_t>(6) * w, 0.0f);
+    }
+    float* hs_row(int plane, int slot) {
+        return hs.data() + (static_cast<std::size_t>(plane) * ring_rows + slot) * width;
+    }
+    float* conf_row(int slot) { return conf.data() + static_cast<std::size_t>(slot) * width; }
+    float* grad_row(int plane, int slot) { return grad.data() + (static_cast<std::size_t>(plane) * 3 + slot) * width; }
+};
+
+class FastExtractor final : public Extractor {
+public:
+    FastExtractor(Method m, Config cfg, float high, const Kernels& k, const FastOptions& o)
+        : method_(m), cfg_(std::move(cfg)), high_(high), kernels_(k), options_(o),
+          bands_(static_cast<std::size_t>(std::max(1, o.threads))),
+          pool_(std::max(1, o.threads)) {
+        int reach = 2; // Sobel of row y + 1 needs confidence of row y + 2
+        for (const DirSpec& d : cfg_.dirs)
+            for (int i = 0; i < cfg_.k; ++i) reach = std::max(reach, std::abs(d.q_dy[i]));
+        k_half_ = reach;
+    }
+
+    Method method() const override { return method_; }
+    std::string implementation() const override { return std::string("fast-") + kernels_.name; }
+
+    std::string extract(const Frames& in, EdgeMap& out) override {
+        const bool two = method_ == Method::TwoShot;
+        if (in.m1.empty()) return "missing M1 image";
+        if (in.m1.width < 3 || in.m1.height < 3) return "M1 image is smaller than 3x3";
+        if (two) {
+            if (in.m2.empty()) return "missing M2 image";
+            if (in.m2.width != in.m1.width || in.m2.height != in.m1.height)
+                return "M2 image is " + std::to_string(in.m2.width) + "x" + std::to_string(in.m2.height) +
+                       ", expected " + std::to_string(in.m1.width) + "x" + std::to_string(in.m1.height);
+        }
+        const int w = in.m1.width, h = in.m1.height;
+        if (out.labels.width() != w || out.labels.height() != h) out.labels.resize(w, h);
+        if (out.strength.width() != w || out.strength.height() != h) out.strength.resize(w, h);
+        if (options_.confidence && (out.confidence.width() != w || out.confidence.height() != h))
+            out.confidence.resize(w, h);
+        if (reached_.size() != static_cast<std::size_t>(w) * h) reached_.assign(static_cast<std::size_t>(w) * h, 0);
+        const int nb = static_cast<int>(bands_.size());
+        pool_.run([&](int b) {
+            const int y0 = h * b / nb, y1 = h * (b + 1) / nb;
+            run_band(in, out, bands_[static_cast<std::size_t>(b)], y0, y1);
+        });
+        hysteresis(out, w, h);
+        return {};
+    }
+
+private:
+    void run_band(const Frames& in, EdgeMap& out, BandBuffers& buf, int y0, int y1) {
+        const int w = in.m1.width, h = in.m1.height, K = k_half_, R = 2 * K + 1;
+        const bool two = method_ == Method::TwoShot;
+        buf.size(R, w);
+        buf.candidates.index.clear();
+        for (int y = y0; y < y1; ++y) {
+            std::memset(out.labels.data() + static_cast<std::size_t>(y) * w, 0, static_cast<std::size_t>(w));
+            std::memset(out.strength.data() + static_cast<std::size_t>(y) * w, 0, sizeof(float) * w);
+        }
+        auto slot = [&](int r) { return ((r % R) + R) % R; };
+        auto compute_hs = [&](int r) {
+            const int s = slot(r);
+            kernels_.hs(in.m1.row(r), in.m1.order == ChannelOrder::BGR, two ? in.m2.row(r) : nullptr,
+                        two && in.m2.order == ChannelOrder::BGR, w, two, buf.hs_row(0, s), buf.hs_row(1, s),
+                        buf.hs_row(2, s), buf.hs_row(3, s), buf.conf_row(s));
+            if (options_.confidence && r >= y0 && r < y1)
+                std::memcpy(out.confidence.data() + static_cast<std::size_t>(r) * w, buf.conf_row(s),
+                            sizeof(float) * w);
+        };
+        auto conf_row = [&](int r) { return buf.conf_row(slot(std::clamp(r, 0, h - 1))); };
+        auto compute_sobel = [&](int r) {
+            const int g = ((r % 3) + 3) % 3;
+            kernels_.sobel(conf_row(r - 1), conf_row(r), conf_row(r + 1), w, buf.grad_row(0, g), buf.grad_row(1, g));
+        };
+        // Prologue: hue-saturation rows up to y0 + K - 1, gradients of rows y0 - 1 and y0.
+        for (int r = std::max(0, y0 - K); r < std::min(h, y0 + K); ++r) compute_hs(r);
+        for (int r = std::max(0, y0 - 1); r <= std::min(h - 1, y0); ++r) compute_sobel(r);
+        RowSet rs;
+        rs.k_half = K;
+        for (int y = y0; y < y1; ++y) {
+            if (y + K < h) compute_hs(y + K);
+            if (y + 1 < h) compute_sobel(y + 1);
+            if (y < 1 || y > h - 2) continue;
+            for (int dy = -K; dy <= K; ++dy) {
+                const int r = y + dy;
+                const bool inside = r >= 0 && r < h;
+                const int s = slot(r);
+                rs.x1[K + dy] = inside ? buf.hs_row(0, s) : nullptr;
+                rs.y1[K + dy] = inside ? buf.hs_row(1, s) : nullptr;
+                rs.x2[K + dy] = inside ? buf.hs_row(2, s) : nullptr;
+                rs.y2[K + dy] = inside ? buf.hs_row(3, s) : nullptr;
+                rs.conf[K + dy] = inside ? buf.conf_row(s) : nullptr;
+            }
+            for (int dy = -1; dy <= 1; ++dy) {
+                const int g = (((y + dy) % 3) + 3) % 3;
+                rs.gx[1 + dy] = buf.grad_row(0, g);
+                rs.gy[1 + dy] = buf.grad_row(1, g);
+            }
+            kernels_.directions(cfg_, rs, y, w, out.labels.data() + static_cast<std::size_t>(y) * w,
+                                out.strength.data() + static_cast<std::size_t>(y) * w, buf.candidates);
+        }
+    }
+
+    /// Step 8 over the candidates only: flood fill from strong ones through
+    /// 8-connected candidates, then clear those not reached.
+    void hysteresis(EdgeMap& out, int w, int h) {
+        std::uint8_t* labels = out.labels.data();
+        float* strength = out.strength.data();
+        for (const BandBuffers& b : bands_) {
+            for (int i : b.candidates.index) {
+                if (reached_[i] || strength[i] < high_) continue;
+                reached_[i] = 1;
+                stack_.push_back(i);
+                while (!stack_.empty()) {
+                    const int j = stack_.back();
+                    stack_.pop_back();
+                    const int jx = j % w, jy = j / w;
+                    for (int qy = std::max(jy - 1, 0); qy <= std::min(jy + 1, h - 1); ++qy)
+                        for (int qx = std::max(jx - 1, 0); qx <= std::min(jx + 1, w - 1); ++qx) {
+                            const int k = qy * w + qx;
+                            if (reached_[k] || labels[k] == 0) continue;
+                            reached_[k] = 1;
+                            stack_.push_back(k);
+                        }
+                }
+            }
+        }
+        for (const BandBuffers& b : bands_) {
+            for (int i : b.candidates.index) {
+                if (reached_[i]) {
+                    reached_[i] = 0;
+                } else {
+                    labels[i] = 0;
+                    strength[i] = 0.0f;
+                }
+            }
+        }
+    }
+
+    Method method_;
+    Config cfg_;
+    float high_;
+    const Kernels& kernels_;
+    FastOptions options_;
+    int k_half_ = 2;
+    std::vector<BandBuffers> bands_;
+    std::vector<std::uint8_t> reached_;
+    std::vector<int> stack_;
+    BandPool pool_;
+};
+
+/// The reference's bilinear NMS sample offset for a step component.
+void split_step(double s, int& i0, float& f) {
+    const double fl = std::floor(s);
+    i0 = static_cast<int>(fl);
+    f = static_cast<float>(s - fl);
+}
+
+} // namespace
+
+std::unique_ptr<Extractor> make_fast_extractor(Method m, const Rig& rig, const ExtractorParams& params,
+                                               const FastOptions& options, std::string& error) {
+    error = rig.validate();
+    if (!error.empty()) return nullptr;
+    if (m != Method::TwoShot && m != Method::SingleShot) {
+        error = "the fast path implements two-shot and single-shot only";
+        return nullptr;
+    }
+    const bool two = m == Method::TwoShot;
+    const HsPlane model = two ? params.two_shot.hs_plane : params.single_shot.hs_plane;
+    if (model != HsPlane::Hexagon) {
+        error = "the fast path needs hs_plane = \"hexagon\" (the trig-free hue-saturation plane)";
+        return nullptr;
+    }
+    if (options.threads < 1 || options.threads > 64) {
+        error = "threads must be 1..64, got " + std::to_string(options.threads);
+        return nullptr;
+    }
+    const Kernels* k = nullptr;
+    if (options.isa == "auto") {
+        k = fast::neon_kernels();
+        if (!k) k = fast::avx2_kernels();
+        if (!k) k = &fast::scalar_kernels();
+    } else if (options.isa == "avx2") {
+        k = fast::avx2_kernels();
+    } else if (options.isa == "neon") {
+        k = fast::neon_kernels();
+    } else if (options.isa == "scalar") {
+        k = &fast::scalar_kernels();
+    }
+    if (!k) {
+        error = "instruction set '" + options.isa + "' is not available here";
+        return nullptr;
+    }
+    Config cfg;
+    cfg.two_shot = two;
+    cfg.k = two ? params.two_shot.k : params.single_shot.k;
+    if (cfg.k < 1 || cfg.k > fast::kMaxK) {
+        error = "k must be 1.." + std::to_string(fast::kMaxK);
+        return nullptr;
+    }
+    const Hysteresis hy = two ? params.two_shot.hysteresis : params.single_shot.hysteresis;
+    cfg.low = hy.low;
+    // No direction's projection n.g can exceed |g| (up to rounding): blocks
+    // whose gradient stays below low everywhere are skipped.
+    cfg.gate2 = (hy.low * 0.999f) * (hy.low * 0.999f);
+    cfg.cos_tol = hue_cos_tolerance(two ? params.two_shot.hue_tolerance_deg : params.single_shot.hue_tolerance_deg);
+    cfg.min_saturation = params.single_shot.min_saturation;
+    for (const detail::Direction& d : detail::led_directions(rig)) {
+        DirSpec s;
+        s.nx = static_cast<float>(d.normal.x);
+        s.ny = static_cast<float>(d.normal.y);
+        s.hx = d.hue_x;
+        s.hy = d.hue_y;
+        s.label = d.label;
+        const Vec2 st = traversal_step(d.normal);
+        split_step(st.x, s.s_x0, s.s_fx);
+        split_step(st.y, s.s_y0, s.s_fy);
+        split_step(-st.x, s.o_x0, s.o_fx);
+        split_step(-st.y, s.o_y0, s.o_fy);
+        for (int i = 1; i <= cfg.k; ++i) {
+            int qx, qy;
+            step_pixel(1 << 20, 1 << 20, 0, 0, st, i, qx, qy); // offsets only
+            s.q_dx[i - 1] = qx;
+            s.q_dy[i - 1] = qy;
+            cfg.min_dx = std::min(cfg.min_dx, qx);
+            cfg.max_dx = std::max(cfg.max_dx, qx);
+        }
+        cfg.dirs.push_back(s);
+    }
+    return std::make_unique<FastExtractor>(m, std::move(cfg), hy.high, *k, options);
+}
+
+} // namespace rfcam

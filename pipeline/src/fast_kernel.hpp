@@ -1,0 +1,163 @@
+// SPDX-License-Identifier: MIT
+// Row kernels of the fast extractor, written once over the vector layer in
+// simd.hpp and instantiated per instruction set (one translation unit each,
+// internal linkage). Each kernel does exactly the reference's IEEE
+// operations in the reference's order, lane by lane.
+#pragma once
+
+#include "fast_types.hpp"
+#include "simd.hpp"
+
+#include <algorithm>
+#include <cstdint>
+
+namespace rfcam::fast {
+namespace {
+
+/// Hue-saturation (hexagon) points and confidence of one row.
+template <class V>
+void hs_row(const std::uint8_t* rgb1, bool bgr1, const std::uint8_t* rgb2, bool bgr2, int w, bool two, float* x1,
+            float* y1, float* x2, float* y2, float* conf) {
+    auto point = [&]<class T>(T, const std::uint8_t* p, bool bgr, typename T::F& x, typename T::F& y) {
+        typename T::F r, g, b;
+        T::load_rgb(p, bgr, r, g, b);
+        const auto v = T::max(r, T::max(g, b));
+        const auto a = T::sub(r, T::mul(T::add(g, b), T::set(0.5f)));
+        const auto c = T::mul(T::set(0.8660254f), T::sub(g, b));
+        const auto zero = T::eq(v, T::set(0.0f));
+        const auto inv = T::div(T::set(1.0f), v);
+        x = T::select(zero, T::set(0.0f), T::mul(a, inv));
+        y = T::select(zero, T::set(0.0f), T::mul(c, inv));
+    };
+    auto block = [&]<class T>(T tag, int i) {
+        typename T::F ax, ay;
+        point(tag, rgb1 + 3 * i, bgr1, ax, ay);
+        T::store(x1 + i, ax), T::store(y1 + i, ay);
+        if (!two) {
+            T::store(conf + i, T::sqrt(T::add(T::mul(ax, ax), T::mul(ay, ay))));
+            return;
+        }
+        typename T::F bx, by;
+        point(tag, rgb2 + 3 * i, bgr2, bx, by);
+        T::store(x2 + i, bx), T::store(y2 + i, by);
+        const auto dx = T::sub(ax, bx), dy = T::sub(ay, by);
+        T::store(conf + i, T::sqrt(T::add(T::mul(dx, dx), T::mul(dy, dy))));
+    };
+    int i = 0;
+    for (; i + V::kLanes <= w; i += V::kLanes) block(V{}, i);
+    for (; i < w; ++i) block(simd::Scalar{}, i);
+}
+
+/// 3x3 Sobel of one row (divided by 4), border replicated.
+template <class V>
+void sobel_row(const float* up, const float* mid, const float* dn, int w, float* gx, float* gy) {
+    auto at = [&](const float* r, int x) { return r[x < 0 ? 0 : (x >= w ? w - 1 : x)]; };
+    auto one = [&](int x) {
+        const float a = at(up, x - 1), b = at(up, x), c = at(up, x + 1);
+        const float d = at(mid, x - 1), f = at(mid, x + 1);
+        const float g = at(dn, x - 1), hh = at(dn, x), i = at(dn, x + 1);
+        gx[x] = ((c + 2.0f * f + i) - (a + 2.0f * d + g)) * 0.25f;
+        gy[x] = ((g + 2.0f * hh + i) - (a + 2.0f * b + c)) * 0.25f;
+    };
+    one(0);
+    int x = 1;
+    const auto two = V::set(2.0f), quarter = V::set(0.25f);
+    for (; x + V::kLanes <= w - 1; x += V::kLanes) {
+        const auto a = V::load(up + x - 1), b = V::load(up + x), c = V::load(up + x + 1);
+        const auto d = V::load(mid + x - 1), f = V::load(mid + x + 1);
+        const auto g = V::load(dn + x - 1), hh = V::load(dn + x), i = V::load(dn + x + 1);
+        V::store(gx + x, V::mul(V::sub(V::add(V::add(c, V::mul(two, f)), i), V::add(V::add(a, V::mul(two, d)), g)),
+                                quarter));
+        V::store(gy + x, V::mul(V::sub(V::add(V::add(g, V::mul(two, hh)), i), V::add(V::add(a, V::mul(two, b)), c)),
+                                quarter));
+    }
+    for (; x < w; ++x) one(x);
+}
+
+/// Steps 4-6 for one output row: per direction the projected Sobel, NMS
+/// along it and the color check, keeping the strongest passing direction
+/// (the first in ties). Writes candidates into the row's label and strength
+/// and appends their indices.
+template <class V>
+void direction_row(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t* labels, float* strength,
+                   Candidates& out) {
+    const int K = rs.k_half;
+    auto block = [&]<class T>(T, int x, bool check_cols) {
+        using F = typename T::F;
+        const F gxc = T::load(rs.gx[1] + x), gyc = T::load(rs.gy[1] + x);
+        if (!T::any(T::ge(T::add(T::mul(gxc, gxc), T::mul(gyc, gyc)), T::set(cfg.gate2)))) return;
+        F best = T::set(0.0f), lab = T::set(0.0f);
+        bool found = false;
+        for (const DirSpec& d : cfg.dirs) {
+            const F nx = T::set(d.nx), ny = T::set(d.ny);
+            const F m = T::add(T::mul(nx, gxc), T::mul(ny, gyc));
+            auto cand = T::land(T::land(T::gt(m, T::set(0.0f)), T::ge(m, T::set(cfg.low))), T::gt(m, best));
+            if (!T::any(cand)) continue;
+            auto proj = [&](int dx, int dy) {
+                return T::add(T::mul(nx, T::load(rs.gx[1 + dy] + x + dx)), T::mul(ny, T::load(rs.gy[1 + dy] + x + dx)));
+            };
+            // The reference's bilinear sample; a zero weight adds exactly
+            // nothing there, so its far row or column is not read here.
+            auto sample = [&](int x0, int y0, float fx, float fy) {
+                auto lerp_row = [&](int yy) {
+                    const F a = proj(x0, yy);
+                    if (fx == 0.0f) return a;
+                    return T::add(a, T::mul(T::set(fx), T::sub(proj(x0 + 1, yy), a)));
+                };
+                const F top = lerp_row(y0);
+                if (fy == 0.0f) return top;
+                return T::add(top, T::mul(T::set(fy), T::sub(lerp_row(y0 + 1), top)));
+            };
+            cand = T::land(cand, T::ge(m, sample(d.s_x0, d.s_y0, d.s_fx, d.s_fy)));
+            cand = T::land(cand, T::gt(m, sample(d.o_x0, d.o_y0, d.o_fx, d.o_fy)));
+            if (!T::any(cand)) continue;
+            const F hx = T::set(d.hx), hy = T::set(d.hy), nhx = T::set(-d.hx), nhy = T::set(-d.hy);
+            const F zero = T::set(0.0f), c2 = T::set(cfg.cos_tol * cfg.cos_tol);
+            // hexagon_hue_within(), lane by lane.
+            auto hue_within = [&](F px, F py, F ex, F ey) {
+                const F dot = T::add(T::mul(px, ex), T::mul(py, ey));
+                const F bound = T::mul(c2, T::add(T::mul(px, px), T::mul(py, py)));
+                const F dd = T::mul(dot, dot);
+                if (cfg.cos_tol >= 0.0f) return T::land(T::gt(dot, zero), T::gt(dd, bound));
+                return T::lor(T::gt(dot, zero), T::gt(bound, dd));
+            };
+            for (int i = 0; i < cfg.k && T::any(cand); ++i) {
+                const int dy = d.q_dy[i], dx = d.q_dx[i];
+                const float* row_x1 = rs.x1[K + dy];
+                if (!row_x1 || (check_cols && (x + dx < 0 || x + dx >= w))) {
+                    cand = T::none_mask();
+                    break;
+                }
+                const int q = x + dx;
+                cand = T::land(cand, hue_within(T::load(row_x1 + q), T::load(rs.y1[K + dy] + q), hx, hy));
+                if (cfg.two_shot)
+                    cand = T::land(cand, hue_within(T::load(rs.x2[K + dy] + q), T::load(rs.y2[K + dy] + q), nhx, nhy));
+                else
+                    cand = T::land(cand, T::gt(T::load(rs.conf[K + dy] + q), T::set(cfg.min_saturation)));
+            }
+            if (!T::any(cand)) continue;
+            best = T::select(cand, m, best);
+            lab = T::select(cand, T::set(d.label), lab);
+            found = true;
+        }
+        if (!found) return;
+        float sb[8], lb[8];
+        T::store_lanes(sb, best);
+        T::store_lanes(lb, lab);
+        for (int l = 0; l < T::kLanes; ++l) {
+            if (sb[l] <= 0.0f) continue;
+            strength[x + l] = sb[l];
+            labels[x + l] = static_cast<std::uint8_t>(lb[l]);
+            out.index.push_back(y * w + x + l);
+        }
+    };
+    // Vector blocks only where every color-check column is inside the image.
+    const int xa = std::max(1, -cfg.min_dx), xb = std::min(w - 1, w - cfg.max_dx);
+    int x = 1;
+    for (; x < xa && x < w - 1; ++x) block(simd::Scalar{}, x, true);
+    for (; x + V::kLanes <= xb; x += V::kLanes) block(V{}, x, false);
+    for (; x < w - 1; ++x) block(simd::Scalar{}, x, true);
+}
+
+} // namespace
+} // namespace rfcam::fast

@@ -1,0 +1,12 @@
+// SPDX-License-Identifier: MIT
+// The fast extractor's kernels on NEON (aarch64, where NEON is always present).
+#include "fast_kernel.hpp"
+
+namespace rfcam::fast {
+
+const Kernels* neon_kernels() {
+    static const Kernels k{"neon", &hs_row<simd::Neon>, &sobel_row<simd::Neon>, &direction_row<simd::Neon>};
+    return &k;
+}
+
+} // namespace rfcam::fast

@@ -1,0 +1,225 @@
+// SPDX-License-Identifier: MIT
+// The fast path against the scalar reference (hs_plane = hexagon): equal
+// label maps, strengths and confidence, for every instruction set present,
+// any thread count, odd sizes, both channel orders and irregular rigs.
+#include "synthetic.hpp"
+
+#include "rfcam/pipeline/extractor.hpp"
+#include "rfcam/pipeline/fast.hpp"
+
+#include <doctest/doctest.h>
+#include <random>
+
+using namespace rfcam;
+
+namespace {
+
+ExtractorParams hexagon_params() {
+    ExtractorParams p;
+    p.two_shot.hs_plane = HsPlane::Hexagon;
+    p.single_shot.hs_plane = HsPlane::Hexagon;
+    return p;
+}
+
+std::vector<std::string> available_isas() {
+    std::vector<std::string> isas{"scalar"};
+    std::string err;
+    for (const char* isa : {"avx2", "neon"}) {
+        FastOptions o;
+        o.isa = isa;
+        if (make_fast_extractor(Method::TwoShot, Rig::regular(8), hexagon_params(), o, err)) isas.push_back(isa);
+    }
+    return isas;
+}
+
+/// A textured, noisy scene: a polygon over a colored checkerboard, with
+/// per-pixel noise so that ties are rare but real structure is everywhere.
+struct Pair {
+    ColorImage m1, m2;
+};
+Pair noisy_scene(const Rig& rig, int w, int h, int sides, unsigned seed) {
+    test::SceneSpec s;
+    s.width = w;
+    s.height = h;
+    s.shadow_px = 6;
+    s.ambient = 0.05;
+    s.occluder = test::Polygon::regular({w * 0.5 + 0.3, h * 0.5 + 0.3}, std::min(w, h) * 0.3, sides, 10.0 * seed);
+    s.texture.resize(static_cast<std::size_t>(3 * w * h));
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> u(0.55, 1.0);
+    double cell[8][3];
+    for (auto& c : cell)
+        for (double& v : c) v = u(rng);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+            for (int k = 0; k < 3; ++k)
+                s.texture[static_cast<std::size_t>(3 * (y * w + x) + k)] = cell[(x / 9 + 3 * (y / 7)) % 8][k];
+    Pair p{test::render(s, rig, 0.0), test::render(s, rig, 180.0)};
+    std::normal_distribution<double> noise(0.0, 2.0);
+    for (ColorImage* im : {&p.m1, &p.m2})
+        for (auto& v : im->pixels) v = static_cast<std::uint8_t>(std::clamp(v + noise(rng), 0.0, 255.0));
+    return p;
+}
+
+struct Diff {
+    int label_pixels = 0, edge_pixels = 0;
+    double max_strength = 0, max_confidence = 0;
+};
+
+Diff compare(const EdgeMap& a, const EdgeMap& b) {
+    Diff d;
+    for (int y = 0; y < a.labels.height(); ++y)
+        for (int x = 0; x < a.labels.width(); ++x) {
+            d.edge_pixels += a.labels.at(x, y) != 0;
+            d.label_pixels += a.labels.at(x, y) != b.labels.at(x, y);
+            d.max_strength = std::max(d.max_strength, double(std::abs(a.strength.at(x, y) - b.strength.at(x, y))));
+            d.max_confidence =
+                std::max(d.max_confidence, double(std::abs(a.confidence.at(x, y) - b.confidence.at(x, y))));
+        }
+    return d;
+}
+
+EdgeMap reference(Method m, const Rig& rig, const ExtractorParams& p, const Frames& f) {
+    std::string err;
+    auto ex = make_reference_extractor(m, rig, p, err);
+    REQUIRE(ex);
+    EdgeMap out;
+    REQUIRE(ex->extract(f, out).empty());
+    return out;
+}
+
+} // namespace
+
+TEST_CASE("fast two-shot and single-shot equal the reference bit for bit") {
+    const Rig rig = Rig::regular(8);
+    const ExtractorParams p = hexagon_params();
+    for (const std::string& isa : available_isas()) {
+        for (auto [w, h] : {std::pair{160, 120}, std::pair{97, 61}, std::pair{333, 250}}) {
+            const Pair s = noisy_scene(rig, w, h, 8, static_cast<unsigned>(w));
+            Frames f;
+            f.m1 = s.m1.view();
+            f.m2 = s.m2.view();
+            for (Method m : {Method::TwoShot, Method::SingleShot}) {
+                const EdgeMap want = reference(m, rig, p, f);
+                for (int threads : {1, 2, 3}) {
+                    CAPTURE(isa);
+                    CAPTURE(w);
+                    CAPTURE(method_name(m));
+                    CAPTURE(threads);
+                    FastOptions o;
+                    o.isa = isa;
+                    o.threads = threads;
+                    std::string err;
+                    auto fast = make_fast_extractor(m, rig, p, o, err);
+                    REQUIRE_MESSAGE(fast, err);
+                    EdgeMap got;
+                    REQUIRE(fast->extract(f, got).empty());
+                    REQUIRE(fast->extract(f, got).empty()); // steady state: second frame, same buffers
+                    const Diff d = compare(want, got);
+                    CHECK(d.edge_pixels > 50);
+                    CHECK(d.label_pixels == 0);
+                    CHECK(d.max_strength == 0.0);
+                    CHECK(d.max_confidence == 0.0);
+                }
+            }
+        }
+    }
+}
+
+TEST_CASE("fast path on irregular rigs (fractional traversal steps) and BGR input") {
+    const ExtractorParams p = hexagon_params();
+    for (int n : {2, 3, 5, 12}) {
+        Rig rig = Rig::regular(n);
+        for (auto& l : rig.leds) l.angle_deg += 7.0; // off the pixel grid's axes
+        const Pair s = noisy_scene(rig, 150, 110, 6, static_cast<unsigned>(n));
+        // The same pixels in BGR order.
+        ColorImage b1 = s.m1, b2 = s.m2;
+        for (ColorImage* im : {&b1, &b2})
+            for (std::size_t i = 0; i < im->pixels.size(); i += 3) std::swap(im->pixels[i], im->pixels[i + 2]);
+        Frames f, fb;
+        f.m1 = s.m1.view();
+        f.m2 = s.m2.view();
+        fb.m1 = {b1.pixels.data(), b1.width, b1.height, b1.width * 3, ChannelOrder::BGR};
+        fb.m2 = {b2.pixels.data(), b2.width, b2.height, b2.width * 3, ChannelOrder::BGR};
+        const EdgeMap want = reference(Method::TwoShot, rig, p, f);
+        for (const std::string& isa : available_isas()) {
+            CAPTURE(n);
+            CAPTURE(isa);
+            FastOptions o;
+            o.isa = isa;
+            o.threads = 2;
+            std::string err;
+            auto fast = make_fast_extractor(Method::TwoShot, rig, p, o, err);
+            REQUIRE(fast);
+            EdgeMap got;
+            REQUIRE(fast->extract(fb, got).empty());
+            const Diff d = compare(want, got);
+            CHECK(d.edge_pixels > 20);
+            // Bilinear NMS weights are computed once per direction here and per
+            // pixel in the reference; allow rounding ties at 0.1% of edge pixels.
+            CHECK(d.label_pixels <= std::max(1, d.edge_pixels / 1000));
+            CHECK(d.max_confidence == 0.0);
+        }
+    }
+}
+
+TEST_CASE("fast path: tiny and thin images, and frame size changes") {
+    const Rig rig = Rig::regular(8);
+    const ExtractorParams p = hexagon_params();
+    FastOptions o;
+    o.threads = 3;
+    std::string err;
+    auto fast = make_fast_extractor(Method::TwoShot, rig, p, o, err);
+    REQUIRE(fast);
+    for (auto [w, h] : {std::pair{3, 3}, std::pair{9, 4}, std::pair{4, 40}, std::pair{64, 48}, std::pair{17, 5}}) {
+        CAPTURE(w);
+        CAPTURE(h);
+        const Pair s = noisy_scene(rig, w, h, 4, 3);
+        Frames f;
+        f.m1 = s.m1.view();
+        f.m2 = s.m2.view();
+        EdgeMap got;
+        REQUIRE(fast->extract(f, got).empty());
+        const Diff d = compare(reference(Method::TwoShot, rig, p, f), got);
+        CHECK(d.label_pixels == 0);
+        CHECK(d.max_confidence == 0.0);
+    }
+}
+
+TEST_CASE("fast path refuses what it does not implement") {
+    std::string err;
+    CHECK_FALSE(make_fast_extractor(Method::TwoShot, Rig::regular(8), ExtractorParams{}, {}, err));
+    CHECK(err.find("hexagon") != std::string::npos);
+    CHECK_FALSE(make_fast_extractor(Method::Conventional, Rig::regular(8), hexagon_params(), {}, err));
+    FastOptions o;
+    o.isa = "sse9";
+    CHECK_FALSE(make_fast_extractor(Method::TwoShot, Rig::regular(8), hexagon_params(), o, err));
+    o.isa = "auto";
+    o.threads = 0;
+    CHECK_FALSE(make_fast_extractor(Method::TwoShot, Rig::regular(8), hexagon_params(), o, err));
+    auto ok = make_fast_extractor(Method::TwoShot, Rig::regular(8), hexagon_params(), {}, err);
+    REQUIRE(ok);
+    EdgeMap out;
+    Frames f;
+    CHECK(ok->extract(f, out).find("missing M1") != std::string::npos);
+    MESSAGE("fast path in use: ", ok->implementation());
+}
+
+TEST_CASE("reference with hs_plane = hexagon finds what hsv finds on the octagon") {
+    const Rig rig = Rig::regular(8);
+    test::SceneSpec s;
+    s.occluder = test::Polygon::regular({80.3, 60.3}, 30.0, 8, 0.0);
+    s.ambient = 0.05;
+    const ColorImage m1 = test::render(s, rig, 0.0), m2 = test::render(s, rig, 180.0);
+    Frames f;
+    f.m1 = m1.view();
+    f.m2 = m2.view();
+    const EdgeMap hex = reference(Method::TwoShot, rig, hexagon_params(), f);
+    const EdgeMap hsv = reference(Method::TwoShot, rig, ExtractorParams{}, f);
+    const Diff d = compare(hsv, hex);
+    MESSAGE("hsv edge pixels ", d.edge_pixels, ", label differences with hexagon ", d.label_pixels);
+    CHECK(d.edge_pixels > 150);
+    // Differences sit at the corners, where hexagon and HSV hues differ most
+    // relative to the tolerances; the suite-level F1 comparison is rfcam eval.
+    CHECK(d.label_pixels <= d.edge_pixels / 20);
+}
