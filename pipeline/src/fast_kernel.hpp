@@ -14,34 +14,34 @@
 namespace rfcam::fast {
 namespace {
 
-/// Hue-saturation (hexagon) points and confidence of one row.
+/// Hexagon chroma (raw, for the hue tests) and confidence of one row.
 template <class V>
 void hs_row(const std::uint8_t* rgb1, bool bgr1, const std::uint8_t* rgb2, bool bgr2, int w, bool two, float* x1,
             float* y1, float* x2, float* y2, float* conf) {
-    auto point = [&]<class T>(T, const std::uint8_t* p, bool bgr, typename T::F& x, typename T::F& y) {
+    // hexagon_chroma(), hexagon_distance() and hexagon_saturation(), lane by lane.
+    auto chroma = [&]<class T>(T, const std::uint8_t* p, bool bgr, typename T::F& ca, typename T::F& cb,
+                               typename T::F& v) {
         typename T::F r, g, b;
         T::load_rgb(p, bgr, r, g, b);
-        const auto v = T::max(r, T::max(g, b));
-        const auto a = T::sub(r, T::mul(T::add(g, b), T::set(0.5f)));
-        const auto c = T::mul(T::set(0.8660254f), T::sub(g, b));
-        const auto zero = T::eq(v, T::set(0.0f));
-        const auto inv = T::div(T::set(1.0f), v);
-        x = T::select(zero, T::set(0.0f), T::mul(a, inv));
-        y = T::select(zero, T::set(0.0f), T::mul(c, inv));
+        ca = T::sub(r, T::mul(T::add(g, b), T::set(0.5f)));
+        cb = T::mul(T::set(0.8660254f), T::sub(g, b));
+        v = T::max(T::max(r, T::max(g, b)), T::set(1.0f));
     };
     auto block = [&]<class T>(T tag, int i) {
-        typename T::F ax, ay;
-        point(tag, rgb1 + 3 * i, bgr1, ax, ay);
-        T::store(x1 + i, ax), T::store(y1 + i, ay);
+        typename T::F a1, b1, v1;
+        chroma(tag, rgb1 + 3 * i, bgr1, a1, b1, v1);
+        T::store(x1 + i, a1), T::store(y1 + i, b1);
         if (!two) {
-            T::store(conf + i, T::sqrt(T::add(T::mul(ax, ax), T::mul(ay, ay))));
+            T::store(conf + i, T::div(T::sqrt(T::add(T::mul(a1, a1), T::mul(b1, b1))), v1));
             return;
         }
-        typename T::F bx, by;
-        point(tag, rgb2 + 3 * i, bgr2, bx, by);
-        T::store(x2 + i, bx), T::store(y2 + i, by);
-        const auto dx = T::sub(ax, bx), dy = T::sub(ay, by);
-        T::store(conf + i, T::sqrt(T::add(T::mul(dx, dx), T::mul(dy, dy))));
+        typename T::F a2, b2, v2;
+        chroma(tag, rgb2 + 3 * i, bgr2, a2, b2, v2);
+        T::store(x2 + i, a2), T::store(y2 + i, b2);
+        const auto inv = T::div(T::set(1.0f), T::mul(v1, v2));
+        const auto ex = T::sub(T::mul(a1, v2), T::mul(a2, v1));
+        const auto ey = T::sub(T::mul(b1, v2), T::mul(b2, v1));
+        T::store(conf + i, T::mul(T::sqrt(T::add(T::mul(ex, ex), T::mul(ey, ey))), inv));
     };
     int i = 0;
     for (; i + V::kLanes <= w; i += V::kLanes) block(V{}, i);

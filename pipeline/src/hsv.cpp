@@ -32,36 +32,42 @@ HsPoint hs_point(const Hsv& c) {
     return {c.s * std::cos(a), c.s * std::sin(a)};
 }
 
-HsPoint hexagon_point(float r, float g, float b) {
-    const float v = std::max({r, g, b});
-    if (v == 0.0f) return {0.0f, 0.0f};
-    const float a = r - (g + b) * 0.5f;
-    const float c = 0.8660254f * (g - b);
-    const float inv = 1.0f / v;
-    return {a * inv, c * inv};
+Chroma hexagon_chroma(float r, float g, float b) {
+    return {r - (g + b) * 0.5f, 0.8660254f * (g - b), std::max(std::max({r, g, b}), 1.0f)};
 }
 
-bool hexagon_hue_within(float x, float y, float hue_x, float hue_y, float cos_tol) {
-    const float dot = x * hue_x + y * hue_y;
-    const float n2 = x * x + y * y;
+float hexagon_distance(const Chroma& c1, const Chroma& c2) {
+    const float inv = 1.0f / (c1.v * c2.v);
+    const float ex = c1.a * c2.v - c2.a * c1.v;
+    const float ey = c1.b * c2.v - c2.b * c1.v;
+    return std::sqrt(ex * ex + ey * ey) * inv;
+}
+
+float hexagon_saturation(const Chroma& c) { return std::sqrt(c.a * c.a + c.b * c.b) / c.v; }
+
+bool hexagon_hue_within(float a, float b, float hue_x, float hue_y, float cos_tol) {
+    const float dot = a * hue_x + b * hue_y;
+    const float n2 = a * a + b * b;
     const float bound = (cos_tol * cos_tol) * n2;
     if (cos_tol >= 0.0f) return dot > 0.0f && dot * dot > bound;
     return dot > 0.0f || dot * dot < bound;
 }
 
-void HsvPlanes::compute(ColorView image, HsPlane model) {
+void HsvPlanes::compute(ColorView image, HsPlane m) {
     const int w = image.width, hgt = image.height;
     for (Plane<float>* p : {&h, &s, &v, &x, &y})
         if (p->width() != w || p->height() != hgt) p->resize(w, hgt);
-    if (model == HsPlane::Hexagon) {
+    model = m;
+    if (m == HsPlane::Hexagon) {
         for (int yy = 0; yy < hgt; ++yy) {
             for (int xx = 0; xx < w; ++xx) {
                 std::uint8_t r8, g8, b8;
                 image.rgb(xx, yy, r8, g8, b8);
-                const HsPoint q = hexagon_point(r8, g8, b8);
-                x.at(xx, yy) = q.x;
-                y.at(xx, yy) = q.y;
-                s.at(xx, yy) = std::sqrt(q.x * q.x + q.y * q.y);
+                const Chroma c = hexagon_chroma(r8, g8, b8);
+                x.at(xx, yy) = c.a;
+                y.at(xx, yy) = c.b;
+                v.at(xx, yy) = c.v;
+                s.at(xx, yy) = hexagon_saturation(c);
             }
         }
         return;

@@ -28,24 +28,41 @@ struct HsPoint {
 };
 HsPoint hs_point(const Hsv& c);
 
-/// The trig-free hexagon point of 8-bit values (HsPlane::Hexagon), computed
-/// in exactly this order so every implementation gets the same bits:
-///   v = max(r, g, b); i = 1 / v; x = (r - (g + b) * 0.5) * i; y = (0.8660254 * (g - b)) * i
-/// and (0, 0) when v == 0.
-HsPoint hexagon_point(float r, float g, float b);
+/// HsPlane::Hexagon: a pixel's hexagon chroma (a, b) and value, from 8-bit
+/// channel values, computed in exactly this order so every implementation
+/// gets the same bits:
+///   a = r - (g + b) * 0.5,  b = 0.8660254 * (g - b),  v = max(max(r, g, b), 1).
+/// Its hue-saturation point is (a, b) / v (v >= 1 keeps black at the origin).
+struct Chroma {
+    float a = 0.0f, b = 0.0f, v = 1.0f;
+};
+Chroma hexagon_chroma(float r, float g, float b);
+
+/// Equation 1 on the hexagon plane: |(a1, b1) / v1 - (a2, b2) / v2|, as
+/// sqrt(ex * ex + ey * ey) * (1 / (v1 * v2)) with e = c1 * v2 - c2 * v1
+/// (one division per pixel pair).
+float hexagon_distance(const Chroma& c1, const Chroma& c2);
+
+/// The hexagon saturation |(a, b)| / v (single-shot confidence).
+float hexagon_saturation(const Chroma& c);
+
+/// The hexagon hue test: the angle of (a, b) strictly within the tolerance
+/// of the unit hue vector (hue_x, hue_y), c = cos(tolerance). Scale
+/// invariant, so it takes the raw chroma; evaluated without a root as
+///   c >= 0: dot > 0 && dot*dot > (c*c) * n2;   c < 0: dot > 0 || dot*dot < (c*c) * n2,
+/// with dot = a * hue_x + b * hue_y and n2 = a * a + b * b.
+bool hexagon_hue_within(float a, float b, float hue_x, float hue_y, float cos_tol);
 
 /// HSV planes of an image plus its hue-saturation plane coordinates.
-/// With HsPlane::Hexagon only x and y are filled, and s holds |(x, y)|.
-/// The hexagon hue test, with n2 = x*x + y*y and c = cos(tolerance):
-/// dot > c * sqrt(n2), evaluated without the root as
-///   c >= 0: dot > 0 && dot*dot > (c*c) * n2;   c < 0: dot > 0 || dot*dot < (c*c) * n2.
-bool hexagon_hue_within(float x, float y, float hue_x, float hue_y, float cos_tol);
+/// With HsPlane::Hexagon, x and y hold the raw chroma (a, b), v the value
+/// (0..255, at least 1) and s the hexagon saturation; h is not filled.
 struct HsvPlanes {
     Plane<float> h, s, v, x, y;
+    HsPlane model = HsPlane::Hsv;
 
     /// Converts an 8-bit color image (HSV: bytes scaled by 1/255). Reuses
     /// the planes' buffers when the size is unchanged.
-    void compute(ColorView image, HsPlane model = HsPlane::Hsv);
+    void compute(ColorView image, HsPlane m = HsPlane::Hsv);
     [[nodiscard]] int width() const { return h.width(); }
     [[nodiscard]] int height() const { return h.height(); }
 };
