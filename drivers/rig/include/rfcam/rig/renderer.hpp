@@ -1,0 +1,166 @@
+// SPDX-License-Identifier: MIT
+// The virtual rig's renderer: LED ring, light, sensor; one frame per LED state.
+//
+// Physics (see docs/virtual-rig.md):
+// - LED i sits in the lens plane at radius_mm in image direction angle_deg.
+//   A pixel is in its shadow when the depth map is nearer than the ray to the
+//   LED somewhere along it: that ray projects onto p + s*u_i with inverse
+//   depth 1/z(s) = 1/Z(p) + s/(f*r).
+// - Lambertian shading with each LED's own direction and 1/d^2, the LED's
+//   radiant intensity falling off as cos^m off its axis (the optical axis),
+//   optional normalized Blinn-Phong highlights, and ambient light with its
+//   own color and a soft top-down gradient.
+// - Each LED has three sub-LEDs driven by duty cycles in [0, 1]. Light
+//   integrates as on-time: duty * flash_ms. The response of LED i maps duty
+//   to camera RGB: rgb = crosstalk * (gain .* max(0, duty - offset)).
+// - Sensor: exposure, analog gain, shot and read noise (seeded, counter-based,
+//   so a frame is reproducible bit for bit), black level, saturation, 8 bits,
+//   optional gamma; a small Gaussian lens blur before the sensor.
+//
+// Speed: setup() precomputes, per LED, shadow x shading maps once; render()
+// is then a weighted sum of those maps plus ambient, blur and noise, and
+// allocates nothing once the output image has the right size.
+#pragma once
+
+#include "rfcam/pipeline/image.hpp"
+#include "rfcam/pipeline/rig.hpp"
+#include "rfcam/rig/scene.hpp"
+
+#include <array>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace rfcam::sim {
+
+/// How one RGB LED turns its three duty cycles into light as the camera sees
+/// it (camera RGB, relative to an ideal sub-LED at duty 1). Plain data, so a
+/// calibration test can compare what it measured with the truth.
+struct LedResponse {
+    std::array<float, 3> gain{1.0f, 1.0f, 1.0f};   // per sub-LED (R, G, B)
+    std::array<float, 3> offset{0.0f, 0.0f, 0.0f}; // dead zone (turn-on delay) in duty units
+    /// crosstalk[c][k]: camera channel c's response to sub-LED k.
+    std::array<std::array<float, 3>, 3> crosstalk{{{1.0f, 0.0f, 0.0f}, {0.0f, 1.0f, 0.0f}, {0.0f, 0.0f, 1.0f}}};
+
+    /// Camera RGB of duty cycles (clamped to [0, 1]).
+    [[nodiscard]] std::array<float, 3> emit(const float duty[3]) const;
+    [[nodiscard]] bool is_ideal() const;
+};
+
+struct RingModel {
+    Rig rig;                     // LED angles and hues, in ring order
+    double radius_mm = 30.0;     // LEDs in the lens plane at this distance from the optical axis
+    std::vector<LedResponse> response; // per LED; empty = ideal
+    double falloff_exponent = 1.0;     // radiant intensity ~ cos^m of the off-axis angle
+
+    /// The paper's ring: N LEDs at 360/N * i, hue 360/N * i.
+    static RingModel regular(int n, double radius_mm = 30.0);
+    /// Feris et al.'s RGB rig: LEDs at 0, 135, 225 degrees with hues 0, 120, 240.
+    static RingModel feris_rgb(double radius_mm = 30.0);
+    /// Replaces the responses with non-ideal ones drawn from `seed`: gains
+    /// 1 +- spread, cross-talk up to spread/2, dead zones up to spread/4.
+    void randomize_response(double spread, std::uint64_t seed);
+    [[nodiscard]] const LedResponse& response_of(int led) const;
+    [[nodiscard]] std::string validate() const;
+};
+
+struct LightModel {
+    /// Camera signal (fraction of full scale at analog gain 1) that one
+    /// sub-LED at duty 1 adds per ms of on-time to a white Lambertian surface
+    /// at ref_distance_mm on the axis, facing the camera.
+    double led_power_per_ms = 0.02;
+    /// 0: the scene's median depth (a flash sized for the scene's distance,
+    /// so ambient light is ~10% of the ring's light in every scene; file
+    /// scenes such as Middlebury lie 1-6 m away).
+    double ref_distance_mm = 0.0;
+    /// Ambient light: the same units per ms of exposure on a white surface
+    /// facing ambient_up (a warm room light at ~10% of the 8-LED ring).
+    std::array<double, 3> ambient_per_ms{0.0088, 0.0080, 0.0066};
+    /// Share of the ambient light that comes from all around (the rest from ambient_up).
+    double ambient_diffuse = 0.6;
+    /// The paper's idealization: shade every LED as if it sat at the lens
+    /// center (same direction and distance), so only shadows tell LEDs apart.
+    /// Off by default: a real ring is near the scene, and an off-axis point is
+    /// nearer to some LEDs (irradiance ~ Z^2/d^4 on a fronto-parallel plane:
+    /// ~12% between opposite LEDs 65 mm off axis at 400 mm), which tints
+    /// non-shadow regions slightly toward those LEDs' hues.
+    bool far_field = false;
+};
+
+struct SensorModel {
+    /// When set, setup() picks exposure_ms so that the ae_percentile of the
+    /// all-white frame's brightest channel lands at ae_target of full scale.
+    bool auto_exposure = true;
+    double ae_target = 0.75;
+    double ae_percentile = 0.99;
+    double exposure_ms = 10.0;
+    double analog_gain = 1.0;
+    double full_well_e = 10000.0; // electrons at full scale and gain 1
+    double read_noise_e = 6.0;
+    double black_level_dn = 3.0;  // pedestal added to every output value
+    double gamma = 1.0;           // 1: linear output; e.g. 2.2 for a display-referred camera
+    bool noise = true;
+    double blur_sigma_px = 0.5;   // lens and demosaic blur; 0 disables it
+};
+
+/// One frame: the duty cycles the MCU lit and the sensor's exposure.
+struct FrameRequest {
+    /// N*3 values in LED order, (R, G, B) per LED, each in [0, 1].
+    std::span<const float> duty;
+    double exposure_ms = 0.0; // <= 0: the rig's (auto) exposure
+    double flash_ms = 0.0;    // PWM window inside the exposure; <= 0: the whole exposure
+    std::uint64_t noise_seed = 0; // noise is a pure function of (seed, pixel, channel)
+};
+
+class VirtualRig {
+public:
+    /// Precomputes shadow masks and per-LED irradiance maps for the scene.
+    /// Returns an empty string on success, otherwise what is wrong.
+    std::string setup(const Scene& scene, const RingModel& ring, const LightModel& light,
+                      const SensorModel& sensor);
+
+    /// Renders one 8-bit RGB frame (out is resized only when its size differs).
+    std::string render(const FrameRequest& request, ColorImage& out);
+
+    /// The noise-free linear signal (fraction of full scale after analog
+    /// gain, before clipping), after the lens blur: what render() quantizes.
+    std::string render_linear(const FrameRequest& request, std::array<Plane<float>, 3>& out);
+
+    [[nodiscard]] bool ready() const { return leds_ > 0; }
+    [[nodiscard]] int width() const { return width_; }
+    [[nodiscard]] int height() const { return height_; }
+    [[nodiscard]] int leds() const { return leds_; }
+    /// The exposure render() uses when the request gives none (auto or fixed).
+    [[nodiscard]] double exposure_ms() const { return exposure_ms_; }
+    /// The distance at which led_power_per_ms applies (auto: median depth).
+    [[nodiscard]] double ref_distance_mm() const { return ref_distance_mm_; }
+    [[nodiscard]] const RingModel& ring() const { return ring_; }
+    [[nodiscard]] const SensorModel& sensor() const { return sensor_; }
+    /// Per LED, 1 where the pixel is in that LED's shadow.
+    [[nodiscard]] const std::vector<Plane<std::uint8_t>>& shadow_masks() const { return shadow_; }
+
+private:
+    std::string check(const FrameRequest& r) const;
+    void accumulate(const FrameRequest& r);
+    void blur();
+
+    int width_ = 0, height_ = 0, leds_ = 0;
+    RingModel ring_;
+    LightModel light_;
+    SensorModel sensor_;
+    double exposure_ms_ = 0.0;
+    double ref_distance_mm_ = 0.0;
+    std::vector<Plane<std::uint8_t>> shadow_;
+    std::vector<Plane<float>> diffuse_;  // per LED: shadow * cos * falloff / d^2 (albedo applied per frame)
+    std::vector<Plane<float>> specular_; // per LED: shadow * Blinn-Phong (empty without gloss)
+    std::array<Plane<float>, 3> albedo_;
+    std::array<Plane<float>, 3> ambient_; // albedo * ambient shading
+    std::array<Plane<float>, 3> linear_;  // per-frame scratch
+    Plane<float> blur_tmp_;
+    std::vector<float> blur_kernel_;
+    std::vector<float> mix_;       // per-frame N x 3 weights
+    std::vector<std::uint8_t> lut_; // gamma LUT
+};
+
+} // namespace rfcam::sim

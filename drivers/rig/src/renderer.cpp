@@ -1,0 +1,412 @@
+// SPDX-License-Identifier: MIT
+// The virtual rig's renderer: per-LED irradiance maps once, then cheap frames.
+#include "rfcam/rig/renderer.hpp"
+
+#include "rfcam/rig/ground_truth.hpp"
+#include "rfcam/rig/patterns.hpp"
+#include "sim_math.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace rfcam::sim {
+
+namespace {
+
+bool finite_in(double v, double lo, double hi) { return std::isfinite(v) && v >= lo && v <= hi; }
+
+/// Counter-based standard normal (approximately): the sum of four 16-bit
+/// uniforms of one 64-bit hash (Irwin-Hall), scaled to unit variance. Cheap
+/// enough for every channel of every pixel; tails end at 3.46 sigma.
+inline float gauss(std::uint64_t key, std::uint64_t counter) {
+    const std::uint64_t h = mix64(key ^ (counter * 0xD1B54A32D192ED03ull));
+    const std::uint64_t s = (h & 0xFFFFu) + ((h >> 16) & 0xFFFFu) + ((h >> 32) & 0xFFFFu) + (h >> 48);
+    constexpr float kScale = 1.7320508f / 65536.0f;
+    return (static_cast<float>(static_cast<std::int64_t>(s) - 131070)) * kScale;
+}
+
+} // namespace
+
+std::array<float, 3> LedResponse::emit(const float duty[3]) const {
+    float on[3];
+    for (int k = 0; k < 3; ++k) {
+        const float d = std::clamp(duty[k], 0.0f, 1.0f);
+        on[k] = gain[static_cast<std::size_t>(k)] * std::max(0.0f, d - offset[static_cast<std::size_t>(k)]);
+    }
+    std::array<float, 3> rgb{};
+    for (std::size_t c = 0; c < 3; ++c)
+        rgb[c] = crosstalk[c][0] * on[0] + crosstalk[c][1] * on[1] + crosstalk[c][2] * on[2];
+    return rgb;
+}
+
+bool LedResponse::is_ideal() const {
+    const LedResponse ideal;
+    return gain == ideal.gain && offset == ideal.offset && crosstalk == ideal.crosstalk;
+}
+
+RingModel RingModel::regular(int n, double radius_mm) {
+    RingModel m;
+    m.rig = Rig::regular(n);
+    m.radius_mm = radius_mm;
+    return m;
+}
+
+RingModel RingModel::feris_rgb(double radius_mm) {
+    RingModel m;
+    m.rig.leds = {{0.0, 0.0}, {135.0, 120.0}, {225.0, 240.0}};
+    m.radius_mm = radius_mm;
+    return m;
+}
+
+void RingModel::randomize_response(double spread, std::uint64_t seed) {
+    Rng rng(seed ^ 0x4C4544ull); // "LED": independent of the scene's own draws
+    response.assign(rig.leds.size(), LedResponse{});
+    const float s = static_cast<float>(std::clamp(spread, 0.0, 0.5));
+    for (LedResponse& r : response) {
+        for (std::size_t k = 0; k < 3; ++k) {
+            r.gain[k] = 1.0f + s * static_cast<float>(rng.range(-1.0, 1.0));
+            r.offset[k] = 0.25f * s * static_cast<float>(rng.uniform());
+            for (std::size_t c = 0; c < 3; ++c)
+                if (c != k) r.crosstalk[c][k] = 0.5f * s * static_cast<float>(rng.uniform());
+        }
+    }
+}
+
+const LedResponse& RingModel::response_of(int led) const {
+    static const LedResponse kIdeal;
+    return response.empty() ? kIdeal : response[static_cast<std::size_t>(led)];
+}
+
+std::string RingModel::validate() const {
+    if (auto e = rig.validate(); !e.empty()) return e;
+    if (!finite_in(radius_mm, 1e-3, 1e4)) return "ring radius_mm must be in 0.001..10000";
+    if (!finite_in(falloff_exponent, 0.0, 100.0)) return "LED falloff_exponent must be in 0..100";
+    if (!response.empty() && response.size() != rig.leds.size())
+        return "ring has " + std::to_string(rig.leds.size()) + " LEDs but " + std::to_string(response.size()) +
+               " LED responses";
+    for (const LedResponse& r : response)
+        for (std::size_t k = 0; k < 3; ++k) {
+            if (!finite_in(r.gain[k], 0.0, 10.0) || !finite_in(r.offset[k], 0.0, 1.0))
+                return "LED response gain must be in 0..10 and offset in 0..1";
+            for (std::size_t c = 0; c < 3; ++c)
+                if (!finite_in(r.crosstalk[c][k], 0.0, 10.0)) return "LED cross-talk must be in 0..10";
+        }
+    return {};
+}
+
+std::string VirtualRig::setup(const Scene& scene_in, const RingModel& ring, const LightModel& light,
+                              const SensorModel& sensor) {
+    leds_ = 0;
+    if (auto e = scene_in.validate(); !e.empty()) return e;
+    if (auto e = ring.validate(); !e.empty()) return e;
+    if (!finite_in(light.led_power_per_ms, 0.0, 1e6) || !finite_in(light.ref_distance_mm, 0.0, 1e7) ||
+        !finite_in(light.ambient_diffuse, 0.0, 1.0))
+        return "light: led_power_per_ms, ref_distance_mm or ambient_diffuse out of range";
+    for (double a : light.ambient_per_ms)
+        if (!finite_in(a, 0.0, 1e6)) return "light: ambient_per_ms must be >= 0";
+    if (!finite_in(sensor.exposure_ms, 1e-6, 1e6) || !finite_in(sensor.analog_gain, 1e-3, 1e3) ||
+        !finite_in(sensor.full_well_e, 1.0, 1e9) || !finite_in(sensor.read_noise_e, 0.0, 1e6) ||
+        !finite_in(sensor.black_level_dn, 0.0, 128.0) || !finite_in(sensor.gamma, 0.1, 10.0) ||
+        !finite_in(sensor.blur_sigma_px, 0.0, 10.0) || !finite_in(sensor.ae_target, 1e-3, 1.0) ||
+        !finite_in(sensor.ae_percentile, 0.0, 1.0))
+        return "sensor: a parameter is out of range (exposure_ms > 0, gain > 0, black_level_dn 0..128, "
+               "gamma 0.1..10, blur_sigma_px 0..10, ae_target 0..1, ae_percentile 0..1)";
+
+    // Normals are needed for shading; compute them from depth when absent.
+    Scene with_normals;
+    const Scene* sc = &scene_in;
+    if (scene_in.normal[0].width() == 0) {
+        with_normals = scene_in;
+        with_normals.ensure_normals();
+        sc = &with_normals;
+    }
+    const Scene& scene = *sc;
+    const Camera& cam = scene.camera;
+    width_ = cam.width;
+    height_ = cam.height;
+    ring_ = ring;
+    light_ = light;
+    sensor_ = sensor;
+    const int n = ring.rig.size();
+    const int w = width_, h = height_;
+
+    Plane<float> frz;
+    fr_inverse_depth(scene, ring.radius_mm, frz);
+    shadow_.resize(static_cast<std::size_t>(n));
+    diffuse_.resize(static_cast<std::size_t>(n));
+    const bool gloss = scene.has_specular();
+    specular_.resize(gloss ? static_cast<std::size_t>(n) : 0);
+    std::vector<Vec3> led_pos(static_cast<std::size_t>(n));
+    for (int i = 0; i < n; ++i) {
+        const Vec2 u = direction_of(ring.rig.leds[static_cast<std::size_t>(i)].angle_deg);
+        shadow_mask(frz, u, shadow_[static_cast<std::size_t>(i)]);
+        diffuse_[static_cast<std::size_t>(i)].resize(w, h);
+        if (gloss) specular_[static_cast<std::size_t>(i)].resize(w, h);
+        led_pos[static_cast<std::size_t>(i)] = {ring.radius_mm * u.x, ring.radius_mm * u.y, 0.0};
+    }
+    for (int c = 0; c < 3; ++c) {
+        albedo_[static_cast<std::size_t>(c)] = scene.albedo[static_cast<std::size_t>(c)];
+        ambient_[static_cast<std::size_t>(c)].resize(w, h);
+        linear_[static_cast<std::size_t>(c)].resize(w, h);
+    }
+    blur_tmp_.resize(w, h);
+
+    const double m = ring.falloff_exponent;
+    double ref = light.ref_distance_mm;
+    if (ref <= 0.0) {
+        // Auto: the median depth of the scene (every 4th pixel suffices).
+        std::vector<float> z;
+        for (int y = 0; y < h; y += 2)
+            for (int x = 0; x < w; x += 2) z.push_back(scene.depth_mm.at(x, y));
+        std::nth_element(z.begin(), z.begin() + static_cast<std::ptrdiff_t>(z.size() / 2), z.end());
+        ref = z[z.size() / 2];
+    }
+    ref_distance_mm_ = ref;
+    const double ref2 = ref * ref;
+    const Vec3 up = normalize(scene.ambient_up);
+    for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+            const double z = scene.depth_mm.at(x, y);
+            const Vec3 p{z * (x - cam.cx) / cam.focal_px, z * (y - cam.cy) / cam.focal_px, z};
+            const Vec3 nrm{scene.normal[0].at(x, y), scene.normal[1].at(x, y), scene.normal[2].at(x, y)};
+            const Vec3 view = normalize(-p);
+            const float ks = gloss ? scene.specular.at(x, y) : 0.0f;
+            const double shin = gloss ? scene.shininess.at(x, y) : 1.0;
+            for (int i = 0; i < n; ++i) {
+                const std::size_t si = static_cast<std::size_t>(i);
+                const Vec3 to_led = (light.far_field ? Vec3{} : led_pos[si]) - p;
+                const double d2 = dot(to_led, to_led);
+                const Vec3 l = to_led * (1.0 / std::sqrt(d2));
+                const double cos_n = dot(nrm, l);
+                double dval = 0.0, sval = 0.0;
+                if (cos_n > 0.0 && shadow_[si].at(x, y) == 0) {
+                    const double cos_e = std::max(0.0, -l.z); // LED faces +z
+                    const double e = (m == 1.0 ? cos_e : std::pow(cos_e, m)) * ref2 / d2 * cos_n;
+                    dval = e;
+                    if (ks > 0.0f) {
+                        const double nh = std::max(0.0, dot(nrm, normalize(l + view)));
+                        sval = e * ks * (shin + 8.0) / 8.0 * std::pow(nh, shin);
+                    }
+                }
+                diffuse_[si].at(x, y) = static_cast<float>(dval);
+                if (gloss) specular_[si].at(x, y) = static_cast<float>(sval);
+            }
+            const double shade =
+                light.ambient_diffuse + (1.0 - light.ambient_diffuse) * 0.5 * (1.0 + dot(nrm, up));
+            for (std::size_t c = 0; c < 3; ++c)
+                ambient_[c].at(x, y) = static_cast<float>(shade * scene.albedo[c].at(x, y));
+        }
+    }
+
+    // Lens blur kernel (normalized Gaussian, radius 2.5 sigma).
+    blur_kernel_.clear();
+    if (sensor.blur_sigma_px > 0.05) {
+        const int r = std::max(1, static_cast<int>(std::ceil(2.5 * sensor.blur_sigma_px)));
+        double sum = 0.0;
+        std::vector<double> k(static_cast<std::size_t>(2 * r + 1));
+        for (int i = -r; i <= r; ++i)
+            sum += k[static_cast<std::size_t>(i + r)] =
+                std::exp(-0.5 * i * i / (sensor.blur_sigma_px * sensor.blur_sigma_px));
+        for (double v : k) blur_kernel_.push_back(static_cast<float>(v / sum));
+    }
+    // Output transfer: black level + (255 - black) * v^(1/gamma), tabulated.
+    lut_.resize(16384);
+    for (std::size_t i = 0; i < lut_.size(); ++i) {
+        const double v = static_cast<double>(i) / static_cast<double>(lut_.size() - 1);
+        const double g = sensor.gamma == 1.0 ? v : std::pow(v, 1.0 / sensor.gamma);
+        lut_[i] = static_cast<std::uint8_t>(
+            std::clamp(std::floor(sensor.black_level_dn + (255.0 - sensor.black_level_dn) * g + 0.5), 0.0, 255.0));
+    }
+    mix_.assign(static_cast<std::size_t>(n) * 3, 0.0f);
+    leds_ = n;
+
+    // Auto exposure on the noise-free white frame (1 ms probe; everything is
+    // linear in exposure when the flash spans it).
+    exposure_ms_ = sensor.exposure_ms;
+    if (sensor.auto_exposure) {
+        const std::vector<float> duty = duty_white(ring.rig);
+        FrameRequest probe;
+        probe.duty = duty;
+        probe.exposure_ms = 1.0;
+        accumulate(probe);
+        std::vector<float> v;
+        v.reserve(static_cast<std::size_t>(w) * h / 4 + 16);
+        for (int y = 0; y < h; y += 2)
+            for (int x = 0; x < w; x += 2)
+                v.push_back(std::max({linear_[0].at(x, y), linear_[1].at(x, y), linear_[2].at(x, y)}));
+        const std::size_t k = std::min(v.size() - 1, static_cast<std::size_t>(sensor.ae_percentile * static_cast<double>(v.size() - 1)));
+        std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+        if (v[k] > 1e-9f) exposure_ms_ = std::clamp(sensor.ae_target / v[k], 1e-3, 1e4);
+    }
+    return {};
+}
+
+std::string VirtualRig::check(const FrameRequest& r) const {
+    if (leds_ == 0) return "virtual rig: render before a successful setup";
+    if (r.duty.size() != static_cast<std::size_t>(leds_) * 3)
+        return "virtual rig: " + std::to_string(r.duty.size()) + " duty values for " + std::to_string(leds_) +
+               " LEDs (need " + std::to_string(leds_ * 3) + ")";
+    for (float d : r.duty)
+        if (!std::isfinite(d)) return "virtual rig: duty values must be finite";
+    if (!std::isfinite(r.exposure_ms) || !std::isfinite(r.flash_ms) || r.exposure_ms > 1e6 || r.flash_ms > 1e6)
+        return "virtual rig: exposure_ms and flash_ms must be finite";
+    return {};
+}
+
+void VirtualRig::accumulate(const FrameRequest& r) {
+    const int w = width_, h = height_, n = leds_;
+    const double exposure = r.exposure_ms > 0.0 ? r.exposure_ms : exposure_ms_;
+    // Light outside the exposure window is not integrated.
+    const double window = r.flash_ms > 0.0 ? std::min(r.flash_ms, exposure) : exposure;
+    const double g = sensor_.analog_gain;
+    bool any_led = false;
+    for (int i = 0; i < n; ++i) {
+        const float* d = r.duty.data() + 3 * i;
+        const std::array<float, 3> rgb = ring_.response_of(i).emit(d);
+        for (std::size_t c = 0; c < 3; ++c) {
+            const float k = static_cast<float>(light_.led_power_per_ms * window * g * rgb[c]);
+            mix_[static_cast<std::size_t>(3 * i) + c] = k;
+            any_led = any_led || k != 0.0f;
+        }
+    }
+    float amb[3];
+    for (std::size_t c = 0; c < 3; ++c) amb[c] = static_cast<float>(light_.ambient_per_ms[c] * exposure * g);
+
+    const std::size_t ws = static_cast<std::size_t>(w);
+    for (int y = 0; y < h; ++y) {
+        const std::size_t off = static_cast<std::size_t>(y) * ws;
+        float* lr = linear_[0].data() + off;
+        float* lg = linear_[1].data() + off;
+        float* lb = linear_[2].data() + off;
+        std::fill(lr, lr + w, 0.0f);
+        std::fill(lg, lg + w, 0.0f);
+        std::fill(lb, lb + w, 0.0f);
+        // A frame is a weighted sum of the N per-LED maps: SIMD-friendly rows.
+        for (int i = 0; any_led && i < n; ++i) {
+            const float kr = mix_[static_cast<std::size_t>(3 * i)], kg = mix_[static_cast<std::size_t>(3 * i + 1)],
+                        kb = mix_[static_cast<std::size_t>(3 * i + 2)];
+            if (kr == 0.0f && kg == 0.0f && kb == 0.0f) continue;
+            const float* d = diffuse_[static_cast<std::size_t>(i)].data() + off;
+            for (int x = 0; x < w; ++x) {
+                lr[x] += kr * d[x];
+                lg[x] += kg * d[x];
+                lb[x] += kb * d[x];
+            }
+        }
+        const float* ar = albedo_[0].data() + off;
+        const float* ag = albedo_[1].data() + off;
+        const float* ab = albedo_[2].data() + off;
+        const float* mr = ambient_[0].data() + off;
+        const float* mg = ambient_[1].data() + off;
+        const float* mb = ambient_[2].data() + off;
+        for (int x = 0; x < w; ++x) {
+            lr[x] = lr[x] * ar[x] + amb[0] * mr[x];
+            lg[x] = lg[x] * ag[x] + amb[1] * mg[x];
+            lb[x] = lb[x] * ab[x] + amb[2] * mb[x];
+        }
+        // Highlights take the light's color, not the albedo's (dielectric gloss).
+        for (std::size_t i = 0; any_led && i < specular_.size(); ++i) {
+            const float kr = mix_[3 * i], kg = mix_[3 * i + 1], kb = mix_[3 * i + 2];
+            if (kr == 0.0f && kg == 0.0f && kb == 0.0f) continue;
+            const float* s = specular_[i].data() + off;
+            for (int x = 0; x < w; ++x) {
+                lr[x] += kr * s[x];
+                lg[x] += kg * s[x];
+                lb[x] += kb * s[x];
+            }
+        }
+    }
+}
+
+void VirtualRig::blur() {
+    if (blur_kernel_.empty()) return;
+    const int w = width_, h = height_;
+    const int r = static_cast<int>(blur_kernel_.size() / 2);
+    const float* k = blur_kernel_.data() + r;
+    for (auto& plane : linear_) {
+        float* src = plane.data();
+        float* tmp = blur_tmp_.data();
+        // Horizontal pass into tmp, border replicated.
+        for (int y = 0; y < h; ++y) {
+            const float* s = src + static_cast<std::size_t>(y) * w;
+            float* t = tmp + static_cast<std::size_t>(y) * w;
+            for (int x = 0; x < w; ++x) {
+                float acc = 0.0f;
+                if (x >= r && x < w - r) {
+                    for (int i = -r; i <= r; ++i) acc += k[i] * s[x + i];
+                } else {
+                    for (int i = -r; i <= r; ++i) acc += k[i] * s[std::clamp(x + i, 0, w - 1)];
+                }
+                t[x] = acc;
+            }
+        }
+        // Vertical pass back, row by row so the inner loop runs along x.
+        for (int y = 0; y < h; ++y) {
+            float* d = src + static_cast<std::size_t>(y) * w;
+            std::fill(d, d + w, 0.0f);
+            for (int i = -r; i <= r; ++i) {
+                const float* t = tmp + static_cast<std::size_t>(std::clamp(y + i, 0, h - 1)) * w;
+                const float ki = k[i];
+                for (int x = 0; x < w; ++x) d[x] += ki * t[x];
+            }
+        }
+    }
+}
+
+std::string VirtualRig::render_linear(const FrameRequest& request, std::array<Plane<float>, 3>& out) {
+    if (auto e = check(request); !e.empty()) return e;
+    accumulate(request);
+    blur();
+    for (std::size_t c = 0; c < 3; ++c) {
+        if (out[c].width() != width_ || out[c].height() != height_) out[c].resize(width_, height_);
+        std::copy_n(linear_[c].data(), static_cast<std::size_t>(width_) * height_, out[c].data());
+    }
+    return {};
+}
+
+std::string VirtualRig::render(const FrameRequest& request, ColorImage& out) {
+    if (auto e = check(request); !e.empty()) return e;
+    accumulate(request);
+    blur();
+    if (out.width != width_ || out.height != height_ ||
+        out.pixels.size() != static_cast<std::size_t>(width_) * height_ * 3)
+        out = ColorImage(width_, height_);
+
+    const float gain = static_cast<float>(sensor_.analog_gain);
+    const float fw = static_cast<float>(sensor_.full_well_e);
+    const float rn2 = static_cast<float>(sensor_.read_noise_e * sensor_.read_noise_e);
+    const float to_e = fw / gain, to_v = gain / fw;
+    const bool noise = sensor_.noise;
+    const bool linear_out = sensor_.gamma == 1.0;
+    const float black = static_cast<float>(sensor_.black_level_dn);
+    const float span = 255.0f - black;
+    const float lut_max = static_cast<float>(lut_.size() - 1);
+    const std::uint64_t key = mix64(request.noise_seed ^ 0x6E6F697365ull);
+    const std::size_t npix = static_cast<std::size_t>(width_) * height_;
+    std::uint8_t* o = out.pixels.data();
+    for (std::size_t c = 0; c < 3; ++c) {
+        const float* l = linear_[c].data();
+        for (std::size_t p = 0; p < npix; ++p) {
+            float v = l[p];
+            if (noise) {
+                // Electrons at the photosite (clipped at full well), then
+                // shot noise (Poisson ~ Gaussian, var = e) and read noise.
+                const float e = std::clamp(v * to_e, 0.0f, fw);
+                const float sigma = std::sqrt(e + rn2);
+                v = (e + sigma * gauss(key, p * 3 + c)) * to_v;
+            }
+            std::uint8_t dn;
+            if (linear_out) {
+                const float f = std::clamp(black + span * v, 0.0f, 255.0f);
+                dn = static_cast<std::uint8_t>(f + 0.5f);
+            } else {
+                const float f = std::clamp(v, 0.0f, 1.0f) * lut_max + 0.5f;
+                dn = lut_[static_cast<std::size_t>(f)];
+            }
+            o[p * 3 + c] = dn;
+        }
+    }
+    return {};
+}
+
+} // namespace rfcam::sim
