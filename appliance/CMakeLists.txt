@@ -4,6 +4,7 @@ add_library(rfcam_common
   common/rig_file.cpp
   common/image_io.cpp
   common/edge_vis.cpp
+  common/edge_score.cpp
 )
 target_include_directories(rfcam_common PUBLIC common)
 find_package(PNG REQUIRED)
