@@ -104,12 +104,21 @@ void check_hysteresis(const Hysteresis& h, const std::string& table) {
 
 void parse_extractor(const toml::table& t, ExtractorParams& p) {
     const std::string pre = "extractor.";
+    auto dark_floor = [](float& f) -> Setter {
+        return [&f](const toml::node& n, const std::string& k) { f = static_cast<float>(get_range(n, k, 1.0, 255.0)); };
+    };
     apply_table(t, pre, {
+        {"thin", [&](const toml::node& n, const std::string& k) {
+             const auto v = n.value<bool>();
+             if (!v || !n.is_boolean()) throw ParseError{k + ": expected true or false (" + where(n) + ")"};
+             p.thin = *v;
+         }},
         {"single_shot", [&](const toml::node& n, const std::string& k) {
              auto& s = p.single_shot;
              apply_table(as_table(n, k), k + ".",
                          {{"k", k_pixels(s.k)},
                           {"hs_plane", hs_plane(s.hs_plane)},
+                          {"dark_floor", dark_floor(s.dark_floor)},
                           {"min_saturation", [&](const toml::node& m, const std::string& kk) {
                                s.min_saturation = static_cast<float>(get_range(m, kk, 0.0, 1.0));
                            }},
@@ -123,6 +132,7 @@ void parse_extractor(const toml::table& t, ExtractorParams& p) {
              apply_table(as_table(n, k), k + ".",
                          {{"k", k_pixels(s.k)},
                           {"hs_plane", hs_plane(s.hs_plane)},
+                          {"dark_floor", dark_floor(s.dark_floor)},
                           {"hue_tolerance_deg", hue_tolerance(s.hue_tolerance_deg)},
                           {"low", hysteresis_low(s.hysteresis)},
                           {"high", hysteresis_high(s.hysteresis)}});
@@ -247,13 +257,14 @@ std::string rig_to_toml(const RigFile& r, bool with_params) {
     if (with_params) {
         const ExtractorParams& p = r.params;
         auto hyst = [&](const Hysteresis& h) { os << "low = " << h.low << "\nhigh = " << h.high << "\n"; };
+        os << "\n[extractor]\nthin = " << (p.thin ? "true" : "false") << "\n";
         os << "\n[extractor.single_shot]\nhs_plane = \"" << hs_plane_name(p.single_shot.hs_plane)
-           << "\"\nk = " << p.single_shot.k
+           << "\"\ndark_floor = " << p.single_shot.dark_floor << "\nk = " << p.single_shot.k
            << "\nmin_saturation = " << p.single_shot.min_saturation
            << "\nhue_tolerance_deg = " << p.single_shot.hue_tolerance_deg << "\n";
         hyst(p.single_shot.hysteresis);
         os << "\n[extractor.two_shot]\nhs_plane = \"" << hs_plane_name(p.two_shot.hs_plane)
-           << "\"\nk = " << p.two_shot.k
+           << "\"\ndark_floor = " << p.two_shot.dark_floor << "\nk = " << p.two_shot.k
            << "\nhue_tolerance_deg = " << p.two_shot.hue_tolerance_deg << "\n";
         hyst(p.two_shot.hysteresis);
         os << "\n[extractor.conventional]\n";

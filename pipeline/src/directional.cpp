@@ -71,6 +71,33 @@ void directional_nms(ConstFloatView gx, ConstFloatView gy, Vec2 n, FloatView scr
     }
 }
 
+void gradient_nms(ConstFloatView gx, ConstFloatView gy, ByteView out) {
+    const int w = gx.width, h = gx.height;
+    auto mag = [&](int x, int y) { return gx.at(x, y) * gx.at(x, y) + gy.at(x, y) * gy.at(x, y); };
+    constexpr float kTan22 = 0.41421356f;
+    for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+            std::uint8_t keep = 0;
+            if (x > 0 && y > 0 && x < w - 1 && y < h - 1) {
+                const float ex = gx.at(x, y), ey = gy.at(x, y);
+                const float ax = std::abs(ex), ay = std::abs(ey);
+                // Step toward the shadow side (the confidence rises along +g).
+                int sx, sy;
+                if (ay <= ax * kTan22) {
+                    sx = ex > 0.0f ? 1 : -1, sy = 0;
+                } else if (ax <= ay * kTan22) {
+                    sx = 0, sy = ey > 0.0f ? 1 : -1;
+                } else {
+                    sx = ex > 0.0f ? 1 : -1, sy = ey > 0.0f ? 1 : -1;
+                }
+                const float c = mag(x, y);
+                keep = c > 0.0f && c >= mag(x + sx, y + sy) && c > mag(x - sx, y - sy);
+            }
+            out.at(x, y) = keep;
+        }
+    }
+}
+
 bool step_pixel(int width, int height, int x, int y, Vec2 step, int i, int& qx, int& qy) {
     qx = x + static_cast<int>(std::lround(step.x * i));
     qy = y + static_cast<int>(std::lround(step.y * i));

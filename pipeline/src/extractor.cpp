@@ -65,15 +65,21 @@ class DirectionalCore {
 public:
     using ColorCheck = std::function<bool(const Direction&, int x, int y)>;
 
+    explicit DirectionalCore(bool thin) : thin_(thin) {}
+
     void reset(int w, int h, EdgeMap& out) {
         for (Plane<float>* p : {&gx_, &gy_, &m_, &nms_}) ensure(*p, w, h);
+        ensure(across_, w, h);
         ensure(out.labels, w, h);
         ensure(out.strength, w, h);
         out.labels.fill(0);
         out.strength.fill(0.0f);
     }
 
-    void gradients(ConstFloatView confidence) { sobel(confidence, gx_.view(), gy_.view()); }
+    void gradients(ConstFloatView confidence) {
+        sobel(confidence, gx_.view(), gy_.view());
+        if (thin_) gradient_nms(gx_.view(), gy_.view(), across_.view());
+    }
 
     void direction(const Direction& d, float low, const ColorCheck& check, EdgeMap& out) {
         directional_nms(gx_.view(), gy_.view(), d.normal, m_.view(), nms_.view());
@@ -82,6 +88,7 @@ public:
             for (int x = 0; x < w; ++x) {
                 const float s = nms_.at(x, y);
                 if (s < low || s <= out.strength.at(x, y)) continue;
+                if (thin_ && !across_.at(x, y)) continue;
                 if (check && !check(d, x, y)) continue;
                 out.strength.at(x, y) = s;
                 out.labels.at(x, y) = d.label;
@@ -94,7 +101,9 @@ public:
     }
 
 private:
+    bool thin_;
     Plane<float> gx_, gy_, m_, nms_;
+    Plane<std::uint8_t> across_; // gradient_nms() result
     HysteresisScratch hyst_;
 };
 
@@ -130,7 +139,7 @@ struct HueTest {
 class RainbowExtractor final : public Extractor {
 public:
     RainbowExtractor(Method m, const Rig& rig, const ExtractorParams& p)
-        : method_(m), dirs_(led_directions(rig)), p_(p) {}
+        : method_(m), dirs_(led_directions(rig)), p_(p), core_(p.thin) {}
 
     Method method() const override { return method_; }
 
@@ -141,10 +150,11 @@ public:
             if (auto e = check_input(in.m2, "M2", in.m1); !e.empty()) return e;
         const int w = in.m1.width, h = in.m1.height;
         const HsPlane model = two ? p_.two_shot.hs_plane : p_.single_shot.hs_plane;
-        m1_.compute(in.m1, model);
+        const float floor = two ? p_.two_shot.dark_floor : p_.single_shot.dark_floor;
+        m1_.compute(in.m1, model, floor);
         ensure(out.confidence, w, h);
         if (two) {
-            m2_.compute(in.m2, model);
+            m2_.compute(in.m2, model, floor);
             two_shot_confidence(m1_, m2_, out.confidence.view());
         } else {
             single_shot_confidence(m1_, out.confidence.view());
@@ -194,7 +204,7 @@ float intensity(const ColorView& v, int x, int y) {
 class ConventionalExtractor final : public Extractor {
 public:
     ConventionalExtractor(const Rig& rig, const ExtractorParams& p)
-        : n_(rig.size()), dirs_(flash_directions(rig)), p_(p.conventional) {}
+        : n_(rig.size()), dirs_(flash_directions(rig)), p_(p.conventional), core_(p.thin) {}
 
     Method method() const override { return Method::Conventional; }
 
@@ -261,7 +271,7 @@ private:
 class FerisExtractor final : public Extractor {
 public:
     FerisExtractor(const Rig& rig, const ExtractorParams& p, std::vector<int> channels)
-        : dirs_(flash_directions(rig)), channel_(std::move(channels)), p_(p.feris) {}
+        : dirs_(flash_directions(rig)), channel_(std::move(channels)), p_(p.feris), core_(p.thin) {}
 
     Method method() const override { return Method::Feris; }
 

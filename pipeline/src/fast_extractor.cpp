@@ -163,7 +163,8 @@ private:
         auto compute_hs = [&](int r) {
             const int s = slot(r);
             kernels_.hs(in.m1.row(r), in.m1.order == ChannelOrder::BGR, two ? in.m2.row(r) : nullptr,
-                        two && in.m2.order == ChannelOrder::BGR, w, two, buf.hs_row(0, s), buf.hs_row(1, s),
+                        two && in.m2.order == ChannelOrder::BGR, w, two, cfg_.dark_floor, buf.hs_row(0, s),
+                        buf.hs_row(1, s),
                         buf.hs_row(2, s), buf.hs_row(3, s), buf.conf_row(s));
             if (options_.confidence && r >= y0 && r < y1)
                 std::memcpy(out.confidence.data() + static_cast<std::size_t>(r) * w, buf.conf_row(s),
@@ -296,6 +297,8 @@ std::unique_ptr<Extractor> make_fast_extractor(Method m, const Rig& rig, const E
     }
     Config cfg;
     cfg.two_shot = two;
+    cfg.thin = params.thin;
+    cfg.dark_floor = std::max(1.0f, two ? params.two_shot.dark_floor : params.single_shot.dark_floor);
     cfg.k = two ? params.two_shot.k : params.single_shot.k;
     if (cfg.k < 1 || cfg.k > fast::kMaxK) {
         error = "k must be 1.." + std::to_string(fast::kMaxK);

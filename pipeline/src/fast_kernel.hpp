@@ -16,8 +16,8 @@ namespace {
 
 /// Hexagon chroma (raw, for the hue tests) and confidence of one row.
 template <class V>
-void hs_row(const std::uint8_t* rgb1, bool bgr1, const std::uint8_t* rgb2, bool bgr2, int w, bool two, float* x1,
-            float* y1, float* x2, float* y2, float* conf) {
+void hs_row(const std::uint8_t* rgb1, bool bgr1, const std::uint8_t* rgb2, bool bgr2, int w, bool two,
+            float dark_floor, float* x1, float* y1, float* x2, float* y2, float* conf) {
     // hexagon_chroma(), hexagon_distance() and hexagon_saturation(), lane by lane.
     auto chroma = [&]<class T>(T, const std::uint8_t* p, bool bgr, typename T::F& ca, typename T::F& cb,
                                typename T::F& v) {
@@ -25,7 +25,7 @@ void hs_row(const std::uint8_t* rgb1, bool bgr1, const std::uint8_t* rgb2, bool 
         T::load_rgb(p, bgr, r, g, b);
         ca = T::sub(r, T::mul(T::add(g, b), T::set(0.5f)));
         cb = T::mul(T::set(0.8660254f), T::sub(g, b));
-        v = T::max(T::max(r, T::max(g, b)), T::set(1.0f));
+        v = T::max(T::max(r, T::max(g, b)), T::set(dark_floor));
     };
     auto block = [&]<class T>(T tag, int i) {
         typename T::F a1, b1, v1;
@@ -86,12 +86,36 @@ void direction_row(const Config& cfg, const RowSet& rs, int y, int w, std::uint8
         using F = typename T::F;
         const F gxc = T::load(rs.gx[1] + x), gyc = T::load(rs.gy[1] + x);
         if (!T::any(T::ge(T::add(T::mul(gxc, gxc), T::mul(gyc, gyc)), T::set(cfg.gate2)))) return;
+        // gradient_nms(), lane by lane: the neighbour pair across the edge
+        // is chosen per lane by the octant of the gradient.
+        auto across = T::lnot(T::none_mask());
+        if (cfg.thin) {
+            auto mag = [&](int dx, int dy) {
+                const F ex = T::load(rs.gx[1 + dy] + x + dx), ey = T::load(rs.gy[1 + dy] + x + dx);
+                return T::add(T::mul(ex, ex), T::mul(ey, ey));
+            };
+            const F c = T::add(T::mul(gxc, gxc), T::mul(gyc, gyc));
+            const F ax = T::abs(gxc), ay = T::abs(gyc), tan22 = T::set(0.41421356f);
+            const auto horiz = T::ge(T::mul(ax, tan22), ay);
+            const auto vert = T::land(T::lnot(horiz), T::ge(T::mul(ay, tan22), ax));
+            const auto px = T::gt(gxc, T::set(0.0f)), py = T::gt(gyc, T::set(0.0f));
+            const F e = mag(1, 0), w_ = mag(-1, 0), s_ = mag(0, 1), n_ = mag(0, -1);
+            const F se = mag(1, 1), ne = mag(1, -1), sw = mag(-1, 1), nw = mag(-1, -1);
+            // Diagonal neighbour toward (sign gx, sign gy) and its opposite.
+            const F diag_fwd = T::select(px, T::select(py, se, ne), T::select(py, sw, nw));
+            const F diag_back = T::select(px, T::select(py, nw, sw), T::select(py, ne, se));
+            const F fwd = T::select(horiz, T::select(px, e, w_), T::select(vert, T::select(py, s_, n_), diag_fwd));
+            const F back = T::select(horiz, T::select(px, w_, e), T::select(vert, T::select(py, n_, s_), diag_back));
+            across = T::land(T::land(T::gt(c, T::set(0.0f)), T::ge(c, fwd)), T::gt(c, back));
+            if (!T::any(across)) return;
+        }
         F best = T::set(0.0f), lab = T::set(0.0f);
         bool found = false;
         for (const DirSpec& d : cfg.dirs) {
             const F nx = T::set(d.nx), ny = T::set(d.ny);
             const F m = T::add(T::mul(nx, gxc), T::mul(ny, gyc));
-            auto cand = T::land(T::land(T::gt(m, T::set(0.0f)), T::ge(m, T::set(cfg.low))), T::gt(m, best));
+            auto cand = T::land(T::land(T::land(T::gt(m, T::set(0.0f)), T::ge(m, T::set(cfg.low))), T::gt(m, best)),
+                                across);
             if (!T::any(cand)) continue;
             auto proj = [&](int dx, int dy) {
                 return T::add(T::mul(nx, T::load(rs.gx[1 + dy] + x + dx)), T::mul(ny, T::load(rs.gy[1 + dy] + x + dx)));

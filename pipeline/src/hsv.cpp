@@ -32,8 +32,8 @@ HsPoint hs_point(const Hsv& c) {
     return {c.s * std::cos(a), c.s * std::sin(a)};
 }
 
-Chroma hexagon_chroma(float r, float g, float b) {
-    return {r - (g + b) * 0.5f, 0.8660254f * (g - b), std::max(std::max({r, g, b}), 1.0f)};
+Chroma hexagon_chroma(float r, float g, float b, float floor) {
+    return {r - (g + b) * 0.5f, 0.8660254f * (g - b), std::max(std::max({r, g, b}), floor)};
 }
 
 float hexagon_distance(const Chroma& c1, const Chroma& c2) {
@@ -53,7 +53,8 @@ bool hexagon_hue_within(float a, float b, float hue_x, float hue_y, float cos_to
     return dot > 0.0f || dot * dot < bound;
 }
 
-void HsvPlanes::compute(ColorView image, HsPlane m) {
+void HsvPlanes::compute(ColorView image, HsPlane m, float dark_floor) {
+    dark_floor = std::max(dark_floor, 1.0f);
     const int w = image.width, hgt = image.height;
     for (Plane<float>* p : {&h, &s, &v, &x, &y})
         if (p->width() != w || p->height() != hgt) p->resize(w, hgt);
@@ -63,7 +64,7 @@ void HsvPlanes::compute(ColorView image, HsPlane m) {
             for (int xx = 0; xx < w; ++xx) {
                 std::uint8_t r8, g8, b8;
                 image.rgb(xx, yy, r8, g8, b8);
-                const Chroma c = hexagon_chroma(r8, g8, b8);
+                const Chroma c = hexagon_chroma(r8, g8, b8, dark_floor);
                 x.at(xx, yy) = c.a;
                 y.at(xx, yy) = c.b;
                 v.at(xx, yy) = c.v;
@@ -73,11 +74,14 @@ void HsvPlanes::compute(ColorView image, HsPlane m) {
         return;
     }
     constexpr float kScale = 1.0f / 255.0f;
+    const float floor = dark_floor * kScale;
     for (int yy = 0; yy < hgt; ++yy) {
         for (int xx = 0; xx < w; ++xx) {
             std::uint8_t r8, g8, b8;
             image.rgb(xx, yy, r8, g8, b8);
-            const Hsv c = rgb_to_hsv(r8 * kScale, g8 * kScale, b8 * kScale);
+            Hsv c = rgb_to_hsv(r8 * kScale, g8 * kScale, b8 * kScale);
+            // Saturation over max(V, floor): the hue stays OpenCV's, S shrinks in the dark.
+            if (c.v < floor) c.s = c.s * c.v / floor;
             const HsPoint q = hs_point(c);
             h.at(xx, yy) = c.h;
             s.at(xx, yy) = c.s;

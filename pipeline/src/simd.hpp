@@ -36,6 +36,7 @@ struct Scalar {
     static F div(F a, F b) { return a / b; }
     static F sqrt(F a) { return __builtin_sqrtf(a); }
     static F max(F a, F b) { return a > b ? a : b; }
+    static F abs(F a) { return __builtin_fabsf(a); }
     static M gt(F a, F b) { return a > b; }
     static M ge(F a, F b) { return a >= b; }
     static M eq(F a, F b) { return a == b; }
@@ -89,6 +90,7 @@ struct Avx2 {
     static F div(F a, F b) { return _mm256_div_ps(a, b); }
     static F sqrt(F a) { return _mm256_sqrt_ps(a); }
     static F max(F a, F b) { return _mm256_max_ps(a, b); }
+    static F abs(F a) { return _mm256_and_ps(a, _mm256_castsi256_ps(_mm256_set1_epi32(0x7fffffff))); }
     static M gt(F a, F b) { return _mm256_cmp_ps(a, b, _CMP_GT_OQ); }
     static M ge(F a, F b) { return _mm256_cmp_ps(a, b, _CMP_GE_OQ); }
     static M eq(F a, F b) { return _mm256_cmp_ps(a, b, _CMP_EQ_OQ); }
@@ -139,6 +141,7 @@ struct Neon {
     static F div(F x, F y) { return {vdivq_f32(x.a, y.a), vdivq_f32(x.b, y.b)}; }
     static F sqrt(F x) { return {vsqrtq_f32(x.a), vsqrtq_f32(x.b)}; }
     static F max(F x, F y) { return {vmaxq_f32(x.a, y.a), vmaxq_f32(x.b, y.b)}; }
+    static F abs(F x) { return {vabsq_f32(x.a), vabsq_f32(x.b)}; }
     static M gt(F x, F y) { return {vcgtq_f32(x.a, y.a), vcgtq_f32(x.b, y.b)}; }
     static M ge(F x, F y) { return {vcgeq_f32(x.a, y.a), vcgeq_f32(x.b, y.b)}; }
     static M eq(F x, F y) { return {vceqq_f32(x.a, y.a), vceqq_f32(x.b, y.b)}; }

@@ -28,7 +28,8 @@ TEST_CASE("the shipped rig-8.toml is the paper's default") {
 
 TEST_CASE("extractor parameters are read and round-trip through rig_to_toml") {
     RigFile r;
-    REQUIRE(parse(kTwoLeds + "[extractor.two_shot]\nlow = 0.2\nhigh = 0.5\nk = 2\nhs_plane = \"hexagon\"\n"
+    REQUIRE(parse(kTwoLeds + "[extractor]\nthin = false\n[extractor.two_shot]\nlow = 0.2\nhigh = 0.5\nk = 2\n"
+                             "hs_plane = \"hexagon\"\ndark_floor = 6\n"
                              "[extractor.canny]\nlow = 10\nhigh = 20\naperture = 5\n",
                   r)
                 .empty());
@@ -42,6 +43,9 @@ TEST_CASE("extractor parameters are read and round-trip through rig_to_toml") {
     CHECK(again.params.two_shot.hysteresis.high == doctest::Approx(0.5));
     CHECK(again.params.canny.low == doctest::Approx(10));
     CHECK(again.params.two_shot.hs_plane == HsPlane::Hexagon);
+    CHECK(again.params.two_shot.dark_floor == doctest::Approx(6));
+    CHECK_FALSE(again.params.thin);
+    CHECK(r.params.single_shot.dark_floor == doctest::Approx(1));
     CHECK(again.rig.size() == 2);
 }
 
@@ -63,6 +67,8 @@ TEST_CASE("bad rig files give one-line errors naming file, key and problem") {
         {kTwoLeds + "[extractor.fast]\nk = 1\n", "unknown key 'extractor.fast'"},
         {kTwoLeds + "[extractor.canny]\naperture = 4\n", "3, 5 or 7"},
         {kTwoLeds + "[extractor.two_shot]\nhs_plane = \"hsl\"\n", "expected \"hsv\" or \"hexagon\""},
+        {kTwoLeds + "[extractor]\nthin = 1\n", "extractor.thin: expected true or false"},
+        {kTwoLeds + "[extractor.two_shot]\ndark_floor = 0\n", "dark_floor: 0 is out of range"},
         {"extractor = 3\n" + kTwoLeds, "expected a table"},
         {"[[led]\nangle_deg = 0", "rig.toml: line 1"},
         {"led = 5\n", "expected [[led]] tables"},

@@ -9,13 +9,15 @@
 
 #include <doctest/doctest.h>
 #include <random>
+#include <tuple>
 
 using namespace rfcam;
 
 namespace {
 
-ExtractorParams hexagon_params() {
+ExtractorParams hexagon_params(bool thin = true) {
     ExtractorParams p;
+    p.thin = thin;
     p.two_shot.hs_plane = HsPlane::Hexagon;
     p.single_shot.hs_plane = HsPlane::Hexagon;
     return p;
@@ -92,9 +94,10 @@ EdgeMap reference(Method m, const Rig& rig, const ExtractorParams& p, const Fram
 
 TEST_CASE("fast two-shot and single-shot equal the reference bit for bit") {
     const Rig rig = Rig::regular(8);
-    const ExtractorParams p = hexagon_params();
     for (const std::string& isa : available_isas()) {
-        for (auto [w, h] : {std::pair{160, 120}, std::pair{97, 61}, std::pair{333, 250}}) {
+        for (auto [w, h, thin] : {std::tuple{160, 120, true}, std::tuple{97, 61, true}, std::tuple{333, 250, true},
+                                  std::tuple{160, 120, false}}) {
+            const ExtractorParams p = hexagon_params(thin);
             const Pair s = noisy_scene(rig, w, h, 8, static_cast<unsigned>(w));
             Frames f;
             f.m1 = s.m1.view();
@@ -106,6 +109,7 @@ TEST_CASE("fast two-shot and single-shot equal the reference bit for bit") {
                     CAPTURE(w);
                     CAPTURE(method_name(m));
                     CAPTURE(threads);
+                    CAPTURE(thin);
                     FastOptions o;
                     o.isa = isa;
                     o.threads = threads;
@@ -116,7 +120,7 @@ TEST_CASE("fast two-shot and single-shot equal the reference bit for bit") {
                     REQUIRE(fast->extract(f, got).empty());
                     REQUIRE(fast->extract(f, got).empty()); // steady state: second frame, same buffers
                     const Diff d = compare(want, got);
-                    CHECK(d.edge_pixels > 50);
+                    CHECK(d.edge_pixels > 30);
                     CHECK(d.label_pixels == 0);
                     CHECK(d.max_strength == 0.0);
                     CHECK(d.max_confidence == 0.0);

@@ -32,6 +32,17 @@ Vec2 traversal_step(Vec2 n);
 /// object side: keep p when m(p) >= m(p + step) and m(p) > m(p - step).
 void directional_nms(ConstFloatView gx, ConstFloatView gy, Vec2 n, FloatView scratch, FloatView out);
 
+/// Edge thinning: Canny's non-maximum suppression along the gradient of the
+/// confidence itself, with the gradient direction quantized to the nearest
+/// of the 8 neighbours (|gy| <= tan 22.5 |gx|: horizontal, |gx| <= tan 22.5
+/// |gy|: vertical, else the diagonal of sign(gx gy)). Each LED direction's
+/// NMS keeps one pixel along its own line, but where an edge lies between
+/// two ring directions the pixel kept along the ring direction may sit beside
+/// the one kept across the edge, doubling it; this keeps only maxima of
+/// M = gx^2 + gy^2 across the edge (ties to the object side, as above).
+/// out(p) = 1 where p passes, 0 elsewhere and on the border.
+void gradient_nms(ConstFloatView gx, ConstFloatView gy, ByteView out);
+
 /// Pixel reached from (x, y) after `i` steps along `step`, rounded to the
 /// nearest pixel. Returns false when it leaves the image.
 bool step_pixel(int width, int height, int x, int y, Vec2 step, int i, int& qx, int& qy);

@@ -31,12 +31,13 @@ HsPoint hs_point(const Hsv& c);
 /// HsPlane::Hexagon: a pixel's hexagon chroma (a, b) and value, from 8-bit
 /// channel values, computed in exactly this order so every implementation
 /// gets the same bits:
-///   a = r - (g + b) * 0.5,  b = 0.8660254 * (g - b),  v = max(max(r, g, b), 1).
-/// Its hue-saturation point is (a, b) / v (v >= 1 keeps black at the origin).
+///   a = r - (g + b) * 0.5,  b = 0.8660254 * (g - b),  v = max(max(r, g, b), floor).
+/// Its hue-saturation point is (a, b) / v (floor >= 1 keeps black at the
+/// origin; see kDefaultDarkFloor).
 struct Chroma {
     float a = 0.0f, b = 0.0f, v = 1.0f;
 };
-Chroma hexagon_chroma(float r, float g, float b);
+Chroma hexagon_chroma(float r, float g, float b, float floor);
 
 /// Equation 1 on the hexagon plane: |(a1, b1) / v1 - (a2, b2) / v2|, as
 /// sqrt(ex * ex + ey * ey) * (1 / (v1 * v2)) with e = c1 * v2 - c2 * v1
@@ -62,7 +63,8 @@ struct HsvPlanes {
 
     /// Converts an 8-bit color image (HSV: bytes scaled by 1/255). Reuses
     /// the planes' buffers when the size is unchanged.
-    void compute(ColorView image, HsPlane m = HsPlane::Hsv);
+    /// `dark_floor` (8-bit code values): saturation over max(V, floor).
+    void compute(ColorView image, HsPlane m = HsPlane::Hsv, float dark_floor = 1.0f);
     [[nodiscard]] int width() const { return h.width(); }
     [[nodiscard]] int height() const { return h.height(); }
 };

@@ -16,6 +16,13 @@ enum class HsPlane {
     Hexagon,
 };
 
+/// Sensor noise makes the hue of dark pixels random and their saturation
+/// large (chroma over a tiny value). Saturation is taken over
+/// max(V, dark_floor) instead of V (8-bit code values; 1 = the plain
+/// definition), so pixels darker than the noise read as neutral, which is
+/// what the paper's argument for the hue-saturation distance relies on.
+inline constexpr float kDefaultDarkFloor = 1.0f;
+
 /// Canny-like hysteresis on edge strength (units: step height of the
 /// confidence map across the edge, e.g. 0..2 for the two-shot D_HS).
 struct Hysteresis {
@@ -28,6 +35,7 @@ struct Hysteresis {
 /// hue_tolerance_deg of the shadow hue.
 struct SingleShotParams {
     HsPlane hs_plane = HsPlane::Hsv;
+    float dark_floor = kDefaultDarkFloor;
     int k = 5;
     float min_saturation = 0.3f;
     double hue_tolerance_deg = 45.0;
@@ -39,6 +47,7 @@ struct SingleShotParams {
 /// and of its complement in M2.
 struct TwoShotParams {
     HsPlane hs_plane = HsPlane::Hsv;
+    float dark_floor = kDefaultDarkFloor;
     int k = 1;
     double hue_tolerance_deg = 90.0;
     Hysteresis hysteresis{0.12f, 0.3f};
@@ -66,6 +75,9 @@ struct CannyParams {
 };
 
 struct ExtractorParams {
+    /// Edge thinning (directional.hpp, gradient_nms) on top of each
+    /// direction's NMS, for every method but Canny.
+    bool thin = true;
     SingleShotParams single_shot;
     TwoShotParams two_shot;
     ConventionalParams conventional;

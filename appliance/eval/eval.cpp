@@ -1,0 +1,250 @@
+// SPDX-License-Identifier: MIT
+// The evaluation harness: suite rendering, per-method scoring, report and montage writing.
+#include "eval.hpp"
+
+#include "edge_vis.hpp"
+#include "image_io.hpp"
+#include "rfcam/pipeline/canny.hpp"
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
+
+namespace rfcam::eval {
+
+namespace {
+
+std::string scene_id(const sim::SimConfig& c) {
+    std::string id = c.scene.name;
+    if (c.scene.seed != 1) id += "-s" + std::to_string(c.scene.seed);
+    if (c.ring.rig.size() != 8) id += "-" + (c.rig_name.empty() ? std::to_string(c.ring.rig.size()) : c.rig_name);
+    return id;
+}
+
+/// Feris' inputs exist only for an RGB rig (3 LEDs with hues 0, 120, 240).
+bool applies(const MethodSpec& m, const Rig& rig) {
+    if (m.method != Method::Feris) return true;
+    std::string err;
+    return make_reference_extractor(Method::Feris, rig, ExtractorParams{}, err) != nullptr;
+}
+
+/// Pastes `img` into the montage at tile (col, row) with a caption.
+void paste(cv::Mat& canvas, const ColorImage& img, int col, int row, const std::string& caption) {
+    const cv::Mat rgb(img.height, img.width, CV_8UC3, const_cast<std::uint8_t*>(img.pixels.data()));
+    cv::Mat roi = canvas(cv::Rect(col * img.width, row * (img.height + 24), img.width, img.height + 24));
+    roi.setTo(cv::Scalar(255, 255, 255));
+    rgb.copyTo(roi(cv::Rect(0, 24, img.width, img.height)));
+    cv::putText(roi, caption, {6, 17}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+}
+
+ColorImage gray_to_color(ConstFloatView plane, float full_scale) {
+    const auto g = confidence_to_gray(plane, full_scale);
+    ColorImage c(g.width(), g.height());
+    for (int y = 0; y < g.height(); ++y)
+        for (int x = 0; x < g.width(); ++x) {
+            std::uint8_t* p = c.at(x, y);
+            p[0] = p[1] = p[2] = g.at(x, y);
+        }
+    return c;
+}
+
+std::string fmt(double v, int digits = 3) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.*f", digits, v);
+    return b;
+}
+
+} // namespace
+
+std::vector<MethodSpec> all_methods() {
+    return {{"two-shot", Method::TwoShot, HsPlane::Hsv},
+            {"two-shot-hexagon", Method::TwoShot, HsPlane::Hexagon},
+            {"single-shot", Method::SingleShot, HsPlane::Hsv},
+            {"conventional", Method::Conventional, HsPlane::Hsv},
+            {"feris", Method::Feris, HsPlane::Hsv},
+            {"canny", Method::Canny, HsPlane::Hsv}};
+}
+
+std::string parse_methods(const std::string& list, std::vector<MethodSpec>& out) {
+    out.clear();
+    const auto all = all_methods();
+    if (list == "all") return out = all, std::string{};
+    std::stringstream ss(list);
+    std::string name;
+    while (std::getline(ss, name, ',')) {
+        auto it = std::find_if(all.begin(), all.end(), [&](const MethodSpec& m) { return m.name == name; });
+        if (it == all.end()) {
+            std::string names;
+            for (const auto& m : all) names += (names.empty() ? "" : ", ") + m.name;
+            return "unknown method '" + name + "' (all, " + names + ")";
+        }
+        out.push_back(*it);
+    }
+    if (out.empty()) return "no methods given";
+    return {};
+}
+
+std::string make_suite(const std::string& name, std::vector<sim::SimConfig>& out) {
+    out.clear();
+    if (name == "default") {
+        out = sim::default_suite();
+        return {};
+    }
+    if (name == "quick") {
+        for (const char* s : {"shapes", "bin", "print"}) {
+            sim::SimConfig c = sim::default_config(s, 1);
+            c.scene.width = 320;
+            c.scene.height = 240;
+            c.scene.size_given = true;
+            out.push_back(c);
+        }
+        sim::SimConfig f = sim::default_config("shapes", 1);
+        f.scene.width = 320;
+        f.scene.height = 240;
+        f.scene.size_given = true;
+        f.ring = sim::RingModel::feris_rgb();
+        f.rig_name = "rgb-3";
+        out.push_back(f);
+        return {};
+    }
+    return "unknown suite '" + name + "' (default, quick)";
+}
+
+std::string run(const std::vector<sim::SimConfig>& suite, const std::vector<MethodSpec>& methods,
+                const std::string& out_dir, Report& report, const Progress& progress) {
+    const auto t0 = std::chrono::steady_clock::now();
+    std::error_code ec;
+    std::filesystem::create_directories(out_dir, ec);
+    if (ec) return out_dir + ": cannot create (" + ec.message() + ")";
+    report = {};
+    for (const auto& m : methods) report.methods.push_back(m.name);
+    sim::VirtualRig rig;
+    int index = 0;
+    for (const sim::SimConfig& cfg : suite) {
+        ++index;
+        const std::string id = scene_id(cfg);
+        sim::CaptureSet cap;
+        if (auto err = sim::render_capture_set(cfg, rig, cap); !err.empty()) return id + ": " + err;
+        const Frames frames = cap.frames();
+        const Rig& ring = cap.ring.rig;
+        SceneOutcome so;
+        so.scene = id;
+        so.width = cap.m1.width;
+        so.height = cap.m1.height;
+        so.leds = ring.size();
+        std::vector<std::pair<std::string, ColorImage>> tiles;
+        tiles.emplace_back("M1", cap.m1);
+        tiles.emplace_back("M2", cap.m2);
+        tiles.emplace_back("ground truth", render_edges(cap.m1.view(), cap.truth.labels.view(), ring));
+        std::string line = "[" + std::to_string(index) + "/" + std::to_string(suite.size()) + "] " + id + ":";
+        for (const MethodSpec& m : methods) {
+            Result r;
+            r.scene = id;
+            r.method = m.name;
+            if (applies(m, ring)) {
+                ExtractorParams p;
+                p.two_shot.hs_plane = m.hs_plane;
+                p.single_shot.hs_plane = m.hs_plane;
+                std::string err;
+                auto ex = make_extractor(m.method, ring, p, err);
+                if (!ex) return id + ": " + m.name + ": " + err;
+                EdgeMap e;
+                const auto a = std::chrono::steady_clock::now();
+                if (auto xerr = ex->extract(frames, e); !xerr.empty()) return id + ": " + m.name + ": " + xerr;
+                r.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count();
+                r.ran = true;
+                r.score = score_edges(e.labels.view(), cap.truth.edges.view(), cap.truth.labels.view(), ring.size());
+                if (m.name == "two-shot") tiles.emplace_back("two-shot confidence", gray_to_color(e.confidence.view(), 1.0f));
+                tiles.emplace_back(m.name + "  F1 " + fmt(r.score.f1, 2), render_edges(cap.m1.view(), e.labels.view(), ring));
+                line += " " + m.name + " " + fmt(r.score.f1, 2);
+            }
+            so.results.push_back(r);
+        }
+        // Montage: four tiles a row.
+        const int cols = 4, rows = static_cast<int>((tiles.size() + cols - 1) / cols);
+        cv::Mat canvas(rows * (so.height + 24), cols * so.width, CV_8UC3, cv::Scalar(255, 255, 255));
+        for (std::size_t i = 0; i < tiles.size(); ++i)
+            paste(canvas, tiles[i].second, static_cast<int>(i % cols), static_cast<int>(i / cols), tiles[i].first);
+        ColorImage montage(canvas.cols, canvas.rows);
+        for (int y = 0; y < canvas.rows; ++y) std::memcpy(montage.at(0, y), canvas.ptr(y), static_cast<std::size_t>(canvas.cols) * 3);
+        if (auto err = save_color_png(out_dir + "/" + id + ".png", montage); !err.empty()) return err;
+        report.scenes.push_back(std::move(so));
+        if (progress) progress(line);
+    }
+    report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return {};
+}
+
+std::string to_markdown(const Report& r) {
+    std::ostringstream os;
+    os << "# rfcam eval\n\nEdge pixels within 2 px of the ground truth, matched one to one. "
+          "F1 per method and scene; the mean is over the scenes where the method ran.\n\n";
+    os << "| scene |";
+    for (const auto& m : r.methods) os << " " << m << " |";
+    os << "\n|---|";
+    for (std::size_t i = 0; i < r.methods.size(); ++i) os << "---|";
+    os << "\n";
+    std::map<std::string, std::pair<double, int>> mean;
+    for (const auto& s : r.scenes) {
+        os << "| " << s.scene << " |";
+        for (const auto& res : s.results) {
+            if (!res.ran) {
+                os << " - |";
+                continue;
+            }
+            os << " " << fmt(res.score.f1) << " |";
+            auto& m = mean[res.method];
+            m.first += res.score.f1, ++m.second;
+        }
+        os << "\n";
+    }
+    os << "| **mean** |";
+    for (const auto& m : r.methods) {
+        const auto it = mean.find(m);
+        os << " **" << (it == mean.end() || !it->second.second ? std::string("-") : fmt(it->second.first / it->second.second)) << "** |";
+    }
+    os << "\n\n## Precision / recall / orientation accuracy (exact label; within one LED)\n\n";
+    os << "| scene | method | precision | recall | F1 | orientation | within one | ms |\n|---|---|---|---|---|---|---|---|\n";
+    for (const auto& s : r.scenes)
+        for (const auto& res : s.results) {
+            if (!res.ran) continue;
+            os << "| " << s.scene << " | " << res.method << " | " << fmt(res.score.precision) << " | "
+               << fmt(res.score.recall) << " | " << fmt(res.score.f1) << " | "
+               << (res.score.labelled ? fmt(res.score.orientation_accuracy) : "-") << " | "
+               << (res.score.labelled ? fmt(res.score.orientation_within_one) : "-") << " | " << fmt(res.ms, 1) << " |\n";
+        }
+    os << "\nSuite evaluated in " << fmt(r.seconds, 1) << " s.\n";
+    return os.str();
+}
+
+std::string to_json(const Report& r) {
+    std::ostringstream os;
+    os << "{\n  \"seconds\": " << fmt(r.seconds, 2) << ",\n  \"methods\": [";
+    for (std::size_t i = 0; i < r.methods.size(); ++i) os << (i ? ", " : "") << "\"" << r.methods[i] << "\"";
+    os << "],\n  \"scenes\": [\n";
+    for (std::size_t i = 0; i < r.scenes.size(); ++i) {
+        const auto& s = r.scenes[i];
+        os << "    {\"scene\": \"" << s.scene << "\", \"width\": " << s.width << ", \"height\": " << s.height
+           << ", \"leds\": " << s.leds << ", \"results\": [\n";
+        bool first = true;
+        for (const auto& res : s.results) {
+            if (!res.ran) continue;
+            const auto& e = res.score;
+            os << (first ? "" : ",\n") << "      {\"method\": \"" << res.method << "\", \"precision\": " << fmt(e.precision, 4)
+               << ", \"recall\": " << fmt(e.recall, 4) << ", \"f1\": " << fmt(e.f1, 4) << ", \"detected\": " << e.detected
+               << ", \"truth\": " << e.truth << ", \"matched\": " << e.matched << ", \"orientation_accuracy\": "
+               << (e.labelled ? fmt(e.orientation_accuracy, 4) : "null") << ", \"orientation_within_one\": "
+               << (e.labelled ? fmt(e.orientation_within_one, 4) : "null") << ", \"ms\": " << fmt(res.ms, 2) << "}";
+            first = false;
+        }
+        os << "\n    ]}" << (i + 1 < r.scenes.size() ? "," : "") << "\n";
+    }
+    os << "  ]\n}\n";
+    return os.str();
+}
+
+} // namespace rfcam::eval

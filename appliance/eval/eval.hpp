@@ -1,0 +1,64 @@
+// SPDX-License-Identifier: MIT
+// Evaluation harness: renders a suite of virtual-rig scenes, runs every
+// extraction method on each and scores it against the rig's ground truth.
+#pragma once
+
+#include "edge_score.hpp"
+#include "rfcam/pipeline/extractor.hpp"
+#include "rfcam/rig/capture.hpp"
+
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace rfcam::eval {
+
+/// A method as evaluated: an extractor kind plus its parameter variant.
+struct MethodSpec {
+    std::string name; // "two-shot", "two-shot-hexagon", "single-shot", "conventional", "feris", "canny"
+    Method method = Method::TwoShot;
+    HsPlane hs_plane = HsPlane::Hsv;
+};
+
+/// Every method `rfcam eval` knows, in report order.
+std::vector<MethodSpec> all_methods();
+/// Parses "all" or a comma-separated list of names. Returns empty on success.
+std::string parse_methods(const std::string& list, std::vector<MethodSpec>& out);
+
+/// "default": the rig's default_suite(); "quick": four small scenes for tests.
+std::string make_suite(const std::string& name, std::vector<sim::SimConfig>& out);
+
+struct Result {
+    std::string scene;  // e.g. "bin-s2"
+    std::string method;
+    bool ran = false;   // false when the method does not apply to the scene's rig
+    EdgeScore score;
+    double ms = 0.0;    // extraction time
+};
+
+struct SceneOutcome {
+    std::string scene;
+    int width = 0, height = 0, leds = 0;
+    std::vector<Result> results;
+};
+
+struct Report {
+    std::vector<SceneOutcome> scenes;
+    std::vector<std::string> methods;
+    double seconds = 0.0;
+};
+
+using Progress = std::function<void(const std::string& line)>;
+
+/// Runs the suite, writing per scene `<scene>.png` (a montage: M1, M2, the
+/// two-shot confidence, ground truth and each method's edges) into `out_dir`.
+/// Returns empty on success.
+std::string run(const std::vector<sim::SimConfig>& suite, const std::vector<MethodSpec>& methods,
+                const std::string& out_dir, Report& report, const Progress& progress);
+
+/// report.md (a table method x scene of F1, with P/R and orientation below).
+std::string to_markdown(const Report& r);
+/// report.json.
+std::string to_json(const Report& r);
+
+} // namespace rfcam::eval

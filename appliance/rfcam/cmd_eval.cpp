@@ -1,0 +1,63 @@
+// SPDX-License-Identifier: MIT
+// `rfcam eval`: every method on a suite of virtual-rig scenes, scored against ground truth.
+#include "commands.hpp"
+#include "eval.hpp"
+
+#include <cstdio>
+#include <fstream>
+#include <memory>
+
+namespace rfcam::cli {
+
+namespace {
+
+struct EvalOptions {
+    std::string suite = "default", methods = "all", out;
+};
+
+int run_eval(const EvalOptions& o) {
+    std::vector<sim::SimConfig> suite;
+    if (auto err = eval::make_suite(o.suite, suite); !err.empty()) {
+        std::fprintf(stderr, "rfcam eval: --suite: %s\n", err.c_str());
+        return kBadInput;
+    }
+    std::vector<eval::MethodSpec> methods;
+    if (auto err = eval::parse_methods(o.methods, methods); !err.empty()) {
+        std::fprintf(stderr, "rfcam eval: --methods: %s\n", err.c_str());
+        return kBadInput;
+    }
+    eval::Report report;
+    const std::string err = eval::run(suite, methods, o.out, report, [](const std::string& line) {
+        std::fprintf(stderr, "%s\n", line.c_str());
+    });
+    if (!err.empty()) {
+        std::fprintf(stderr, "rfcam eval: %s\n", err.c_str());
+        return err.find("cannot create") != std::string::npos ? kBadInput : kFailure;
+    }
+    for (auto [name, text] : {std::pair{"/report.md", eval::to_markdown(report)}, std::pair{"/report.json", eval::to_json(report)}}) {
+        std::ofstream f(o.out + name);
+        f << text;
+        if (!f) {
+            std::fprintf(stderr, "rfcam eval: %s%s: write error\n", o.out.c_str(), name);
+            return kFailure;
+        }
+    }
+    std::fprintf(stderr, "rfcam eval: %zu scenes in %.1f s -> %s/report.md\n", report.scenes.size(), report.seconds,
+                 o.out.c_str());
+    return kOk;
+}
+
+} // namespace
+
+void register_eval(CLI::App& app, int& exit_code) {
+    auto opts = std::make_shared<EvalOptions>();
+    CLI::App* cmd = app.add_subcommand("eval", "Score every method on a suite of virtual-rig scenes");
+    cmd->add_option("--suite", opts->suite, "default or quick")->capture_default_str();
+    cmd->add_option("--methods", opts->methods,
+                    "all, or a comma-separated list of two-shot, two-shot-hexagon, single-shot, conventional, feris, canny")
+        ->capture_default_str();
+    cmd->add_option("--out", opts->out, "Output folder (report.md, report.json, one montage per scene)")->required();
+    cmd->callback([opts, &exit_code] { exit_code = run_eval(*opts); });
+}
+
+} // namespace rfcam::cli

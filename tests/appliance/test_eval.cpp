@@ -1,0 +1,61 @@
+// SPDX-License-Identifier: MIT
+// The evaluation harness on the quick suite: every method scored, reports and montages written.
+#include "eval.hpp"
+#include "run_tool.hpp"
+
+#include <doctest/doctest.h>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+using namespace rfcam;
+
+TEST_CASE("eval scores every method on the quick suite") {
+    test::TempDir d;
+    std::vector<sim::SimConfig> suite;
+    REQUIRE(eval::make_suite("quick", suite).empty());
+    std::vector<eval::MethodSpec> methods;
+    REQUIRE(eval::parse_methods("all", methods).empty());
+    eval::Report report;
+    int progress_lines = 0;
+    REQUIRE(eval::run(suite, methods, d.path.string(), report, [&](const std::string&) { ++progress_lines; }).empty());
+    CHECK(progress_lines == static_cast<int>(suite.size()));
+    REQUIRE(report.scenes.size() == suite.size());
+    for (const auto& s : report.scenes) {
+        CAPTURE(s.scene);
+        CHECK(std::filesystem::file_size(d.path / (s.scene + ".png")) > 1000);
+        for (const auto& r : s.results) {
+            CAPTURE(r.method);
+            // Feris needs the RGB rig; everything else runs everywhere.
+            CHECK(r.ran == (r.method != "feris" || s.leds == 3));
+            if (!r.ran) continue;
+            CHECK(r.score.f1 >= 0.0);
+            CHECK(r.score.f1 <= 1.0);
+            // Printed color textures hide shadow hues from two-shot (the
+            // paper's stated limitation); plain scenes must score well.
+            if (r.method == "two-shot" && (s.scene == "shapes" || s.scene == "bin")) CHECK(r.score.f1 > 0.75);
+            if (r.method == "conventional") CHECK(r.score.recall > 0.8);
+        }
+    }
+    const std::string md = eval::to_markdown(report), json = eval::to_json(report);
+    CHECK(md.find("| **mean** |") != std::string::npos);
+    CHECK(json.find("\"f1\":") != std::string::npos);
+    CHECK(json.find("\"two-shot-hexagon\"") != std::string::npos);
+}
+
+TEST_CASE("rfcam eval: reports on disk, bad arguments exit 2") {
+    test::TempDir d;
+    auto r = test::run_tool("eval --suite quick --methods two-shot,canny --out " + (d / "out"));
+    REQUIRE_MESSAGE(r.exit_code == 0, r.output);
+    CHECK(r.output.find("[4/4]") != std::string::npos);
+    CHECK(std::filesystem::exists(d / "out/report.md"));
+    CHECK(std::filesystem::exists(d / "out/report.json"));
+    r = test::run_tool("eval --suite huge --out " + (d / "x"));
+    CHECK(r.exit_code == 2);
+    CHECK(r.output.find("unknown suite 'huge'") != std::string::npos);
+    r = test::run_tool("eval --methods two-shot,magic --out " + (d / "x"));
+    CHECK(r.exit_code == 2);
+    CHECK(r.output.find("unknown method 'magic'") != std::string::npos);
+    r = test::run_tool("eval --suite quick --out /proc/rfcam-not-here");
+    CHECK(r.exit_code == 2);
+}
