@@ -92,7 +92,7 @@ struct BandBuffers {
     int ring_rows = 0, width = 0;
     std::vector<float> hs;    // 4 planes x ring_rows x width: x1 y1 x2 y2
     std::vector<float> conf;  // ring_rows x width
-    std::vector<float> grad;  // 2 planes x 3 x width: gx gy
+    std::vector<float> grad;  // 3 planes x 3 x width: gx gy gx^2+gy^2
     Candidates candidates;
 
     void size(int rows, int w) {
@@ -100,7 +100,7 @@ struct BandBuffers {
         ring_rows = rows, width = w;
         hs.assign(static_cast<std::size_t>(4) * rows * w, 0.0f);
         conf.assign(static_cast<std::size_t>(rows) * w, 0.0f);
-        grad.assign(static_cast<std::size_t>(6) * w, 0.0f);
+        grad.assign(static_cast<std::size_t>(9) * w, 0.0f);
     }
     float* hs_row(int plane, int slot) {
         return hs.data() + (static_cast<std::size_t>(plane) * ring_rows + slot) * width;
@@ -173,7 +173,8 @@ private:
         auto conf_row = [&](int r) { return buf.conf_row(slot(std::clamp(r, 0, h - 1))); };
         auto compute_sobel = [&](int r) {
             const int g = ((r % 3) + 3) % 3;
-            kernels_.sobel(conf_row(r - 1), conf_row(r), conf_row(r + 1), w, buf.grad_row(0, g), buf.grad_row(1, g));
+            kernels_.sobel(conf_row(r - 1), conf_row(r), conf_row(r + 1), w, buf.grad_row(0, g), buf.grad_row(1, g),
+                           buf.grad_row(2, g));
         };
         // Prologue: hue-saturation rows up to y0 + K - 1, gradients of rows y0 - 1 and y0.
         for (int r = std::max(0, y0 - K); r < std::min(h, y0 + K); ++r) compute_hs(r);
@@ -198,6 +199,7 @@ private:
                 const int g = (((y + dy) % 3) + 3) % 3;
                 rs.gx[1 + dy] = buf.grad_row(0, g);
                 rs.gy[1 + dy] = buf.grad_row(1, g);
+                rs.mag[1 + dy] = buf.grad_row(2, g);
             }
             kernels_.directions(cfg_, rs, y, w, out.labels.data() + static_cast<std::size_t>(y) * w,
                                 out.strength.data() + static_cast<std::size_t>(y) * w, buf.candidates);

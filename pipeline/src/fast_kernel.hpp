@@ -48,9 +48,9 @@ void hs_row(const std::uint8_t* rgb1, bool bgr1, const std::uint8_t* rgb2, bool 
     for (; i < w; ++i) block(simd::Scalar{}, i);
 }
 
-/// 3x3 Sobel of one row (divided by 4), border replicated.
+/// 3x3 Sobel of one row (divided by 4), border replicated, and M = gx^2 + gy^2.
 template <class V>
-void sobel_row(const float* up, const float* mid, const float* dn, int w, float* gx, float* gy) {
+void sobel_row(const float* up, const float* mid, const float* dn, int w, float* gx, float* gy, float* mag) {
     auto at = [&](const float* r, int x) { return r[x < 0 ? 0 : (x >= w ? w - 1 : x)]; };
     auto one = [&](int x) {
         const float a = at(up, x - 1), b = at(up, x), c = at(up, x + 1);
@@ -58,6 +58,7 @@ void sobel_row(const float* up, const float* mid, const float* dn, int w, float*
         const float g = at(dn, x - 1), hh = at(dn, x), i = at(dn, x + 1);
         gx[x] = ((c + 2.0f * f + i) - (a + 2.0f * d + g)) * 0.25f;
         gy[x] = ((g + 2.0f * hh + i) - (a + 2.0f * b + c)) * 0.25f;
+        mag[x] = gx[x] * gx[x] + gy[x] * gy[x];
     };
     one(0);
     int x = 1;
@@ -66,10 +67,11 @@ void sobel_row(const float* up, const float* mid, const float* dn, int w, float*
         const auto a = V::load(up + x - 1), b = V::load(up + x), c = V::load(up + x + 1);
         const auto d = V::load(mid + x - 1), f = V::load(mid + x + 1);
         const auto g = V::load(dn + x - 1), hh = V::load(dn + x), i = V::load(dn + x + 1);
-        V::store(gx + x, V::mul(V::sub(V::add(V::add(c, V::mul(two, f)), i), V::add(V::add(a, V::mul(two, d)), g)),
-                                quarter));
-        V::store(gy + x, V::mul(V::sub(V::add(V::add(g, V::mul(two, hh)), i), V::add(V::add(a, V::mul(two, b)), c)),
-                                quarter));
+        const auto ex = V::mul(V::sub(V::add(V::add(c, V::mul(two, f)), i), V::add(V::add(a, V::mul(two, d)), g)), quarter);
+        const auto ey = V::mul(V::sub(V::add(V::add(g, V::mul(two, hh)), i), V::add(V::add(a, V::mul(two, b)), c)), quarter);
+        V::store(gx + x, ex);
+        V::store(gy + x, ey);
+        V::store(mag + x, V::add(V::mul(ex, ex), V::mul(ey, ey)));
     }
     for (; x < w; ++x) one(x);
 }
@@ -85,16 +87,15 @@ void direction_row(const Config& cfg, const RowSet& rs, int y, int w, std::uint8
     auto block = [&]<class T>(T, int x, bool check_cols) {
         using F = typename T::F;
         const F gxc = T::load(rs.gx[1] + x), gyc = T::load(rs.gy[1] + x);
-        if (!T::any(T::ge(T::add(T::mul(gxc, gxc), T::mul(gyc, gyc)), T::set(cfg.gate2)))) return;
+        const auto gate = T::ge(T::load(rs.mag[1] + x), T::set(cfg.gate2));
+        if (!T::any(gate)) return;
         // gradient_nms(), lane by lane: the neighbour pair across the edge
-        // is chosen per lane by the octant of the gradient.
-        auto across = T::lnot(T::none_mask());
+        // is chosen per lane by the octant of the gradient. Magnitudes come
+        // from the row kernel's M = gx^2 + gy^2 plane.
+        auto across = gate;
         if (cfg.thin) {
-            auto mag = [&](int dx, int dy) {
-                const F ex = T::load(rs.gx[1 + dy] + x + dx), ey = T::load(rs.gy[1 + dy] + x + dx);
-                return T::add(T::mul(ex, ex), T::mul(ey, ey));
-            };
-            const F c = T::add(T::mul(gxc, gxc), T::mul(gyc, gyc));
+            auto mag = [&](int dx, int dy) { return T::load(rs.mag[1 + dy] + x + dx); };
+            const F c = mag(0, 0);
             const F ax = T::abs(gxc), ay = T::abs(gyc), tan22 = T::set(0.41421356f);
             const auto horiz = T::ge(T::mul(ax, tan22), ay);
             const auto vert = T::land(T::lnot(horiz), T::ge(T::mul(ay, tan22), ax));
@@ -106,17 +107,17 @@ void direction_row(const Config& cfg, const RowSet& rs, int y, int w, std::uint8
             const F diag_back = T::select(px, T::select(py, nw, sw), T::select(py, ne, se));
             const F fwd = T::select(horiz, T::select(px, e, w_), T::select(vert, T::select(py, s_, n_), diag_fwd));
             const F back = T::select(horiz, T::select(px, w_, e), T::select(vert, T::select(py, n_, s_), diag_back));
-            across = T::land(T::land(T::gt(c, T::set(0.0f)), T::ge(c, fwd)), T::gt(c, back));
+            across = T::land(across, T::land(T::land(T::gt(c, T::set(0.0f)), T::ge(c, fwd)), T::gt(c, back)));
             if (!T::any(across)) return;
         }
         F best = T::set(0.0f), lab = T::set(0.0f);
-        bool found = false;
         for (const DirSpec& d : cfg.dirs) {
             const F nx = T::set(d.nx), ny = T::set(d.ny);
             const F m = T::add(T::mul(nx, gxc), T::mul(ny, gyc));
+            // Branch-free from here: which directions a block needs is data
+            // dependent, and mispredicted branches cost more than the loads.
             auto cand = T::land(T::land(T::land(T::gt(m, T::set(0.0f)), T::ge(m, T::set(cfg.low))), T::gt(m, best)),
                                 across);
-            if (!T::any(cand)) continue;
             auto proj = [&](int dx, int dy) {
                 return T::add(T::mul(nx, T::load(rs.gx[1 + dy] + x + dx)), T::mul(ny, T::load(rs.gy[1 + dy] + x + dx)));
             };
@@ -134,7 +135,6 @@ void direction_row(const Config& cfg, const RowSet& rs, int y, int w, std::uint8
             };
             cand = T::land(cand, T::ge(m, sample(d.s_x0, d.s_y0, d.s_fx, d.s_fy)));
             cand = T::land(cand, T::gt(m, sample(d.o_x0, d.o_y0, d.o_fx, d.o_fy)));
-            if (!T::any(cand)) continue;
             const F hx = T::set(d.hx), hy = T::set(d.hy), nhx = T::set(-d.hx), nhy = T::set(-d.hy);
             const F zero = T::set(0.0f), c2 = T::set(cfg.cos_tol * cfg.cos_tol);
             // hexagon_hue_within(), lane by lane.
@@ -145,7 +145,7 @@ void direction_row(const Config& cfg, const RowSet& rs, int y, int w, std::uint8
                 if (cfg.cos_tol >= 0.0f) return T::land(T::gt(dot, zero), T::gt(dd, bound));
                 return T::lor(T::gt(dot, zero), T::gt(bound, dd));
             };
-            for (int i = 0; i < cfg.k && T::any(cand); ++i) {
+            for (int i = 0; i < cfg.k; ++i) {
                 const int dy = d.q_dy[i], dx = d.q_dx[i];
                 const float* row_x1 = rs.x1[K + dy];
                 if (!row_x1 || (check_cols && (x + dx < 0 || x + dx >= w))) {
@@ -159,12 +159,10 @@ void direction_row(const Config& cfg, const RowSet& rs, int y, int w, std::uint8
                 else
                     cand = T::land(cand, T::gt(T::load(rs.conf[K + dy] + q), T::set(cfg.min_saturation)));
             }
-            if (!T::any(cand)) continue;
             best = T::select(cand, m, best);
             lab = T::select(cand, T::set(d.label), lab);
-            found = true;
         }
-        if (!found) return;
+        if (!T::any(T::gt(best, T::set(0.0f)))) return;
         float sb[8], lb[8];
         T::store_lanes(sb, best);
         T::store_lanes(lb, lab);

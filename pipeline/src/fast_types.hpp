@@ -44,6 +44,7 @@ struct RowSet {
     const float* conf[kSpan] = {}; // single-shot: the saturation |(x1, y1)|
     const float* gx[3] = {};
     const float* gy[3] = {};
+    const float* mag[3] = {}; // gx^2 + gy^2
     int k_half = 0; // K: index of dy = 0 is K
 };
 
@@ -57,7 +58,7 @@ struct Kernels {
     const char* name;
     void (*hs)(const std::uint8_t*, bool, const std::uint8_t*, bool, int, bool, float, float*, float*, float*,
                float*, float*);
-    void (*sobel)(const float*, const float*, const float*, int, float*, float*);
+    void (*sobel)(const float*, const float*, const float*, int, float*, float*, float*);
     void (*directions)(const Config&, const RowSet&, int, int, std::uint8_t*, float*, Candidates&);
 };
 

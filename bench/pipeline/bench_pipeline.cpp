@@ -1,0 +1,210 @@
+// SPDX-License-Identifier: MIT
+// rfcam-bench: times the extractors on the same 1024x768 frames in one run
+// and prints one JSON object with medians (ms) and ratios against baselines
+// measured in the same run (fast two-shot vs OpenCV Canny and vs the
+// reference), plus the bytes the fast path allocates per frame in steady state.
+//
+// Frames: the virtual rig's `bin` scene (host build); in the pipeline-only
+// cross build, a hand-built noisy scene (tests/pipeline/synthetic.hpp).
+#include "rfcam/pipeline/extractor.hpp"
+#include "rfcam/pipeline/fast.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <functional>
+#include <new>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#if defined(RFCAM_BENCH_HAVE_RIG)
+#include "rfcam/rig/capture.hpp"
+#else
+#include "pipeline/synthetic.hpp"
+#endif
+#if defined(RFCAM_BENCH_HAVE_OPENCV)
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgproc.hpp>
+#endif
+
+// Every allocation of the process is counted, so steady-state frames can be
+// shown to allocate nothing.
+namespace {
+std::atomic<std::size_t> g_allocated_bytes{0};
+std::atomic<std::size_t> g_allocations{0};
+} // namespace
+
+void* operator new(std::size_t n) {
+    g_allocated_bytes += n;
+    ++g_allocations;
+    if (void* p = std::malloc(n ? n : 1)) return p;
+    throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) { return operator new(n); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+using namespace rfcam;
+
+namespace {
+
+double median_ms(int runs, const std::function<void()>& f) {
+    std::vector<double> t;
+    for (int i = 0; i < runs; ++i) {
+        const auto a = std::chrono::steady_clock::now();
+        f();
+        t.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count());
+    }
+    std::sort(t.begin(), t.end());
+    return t[t.size() / 2];
+}
+
+struct Input {
+    ColorImage m1, m2;
+    std::string source;
+};
+
+std::string make_frames(int w, int h, Input& in) {
+#if defined(RFCAM_BENCH_HAVE_RIG)
+    sim::SimConfig cfg = sim::default_config("bin", 1, 8);
+    cfg.scene.width = w;
+    cfg.scene.height = h;
+    cfg.scene.size_given = true;
+    sim::CaptureSet cap;
+    sim::CaptureOptions opt;
+    opt.flashes = opt.white = opt.ambient = false;
+    if (auto err = sim::render_capture_set(cfg, cap, opt); !err.empty()) return err;
+    in.m1 = std::move(cap.m1);
+    in.m2 = std::move(cap.m2);
+    in.source = "virtual rig, bin scene";
+#else
+    const Rig rig = Rig::regular(8);
+    test::SceneSpec s;
+    s.width = w;
+    s.height = h;
+    s.shadow_px = 8;
+    s.ambient = 0.1;
+    s.occluder = test::Polygon::regular({w / 2.0 + 0.3, h / 2.0 + 0.3}, h / 3.0, 8, 10.0);
+    in.m1 = test::render(s, rig, 0.0);
+    in.m2 = test::render(s, rig, 180.0);
+    std::mt19937 rng(1);
+    std::normal_distribution<double> noise(0.0, 2.0);
+    for (ColorImage* im : {&in.m1, &in.m2})
+        for (auto& v : im->pixels) v = static_cast<std::uint8_t>(std::clamp(v + noise(rng), 0.0, 255.0));
+    in.source = "hand-built octagon scene with noise";
+#endif
+    return {};
+}
+
+} // namespace
+
+int main(int argc, char** argv) {
+    bool quick = false;
+    int w = 1024, h = 768;
+    for (int i = 1; i < argc; ++i) {
+        if (!std::strcmp(argv[i], "--quick")) {
+            quick = true;
+        } else if (!std::strcmp(argv[i], "--size") && i + 1 < argc && std::sscanf(argv[i + 1], "%dx%d", &w, &h) == 2) {
+            ++i;
+        } else {
+            std::fprintf(stderr, "usage: rfcam-bench [--quick] [--size WxH]\n");
+            return 2;
+        }
+    }
+    if (w < 16 || h < 16 || w > 4096 || h > 4096) {
+        std::fprintf(stderr, "rfcam-bench: --size must be within 16x16 .. 4096x4096\n");
+        return 2;
+    }
+    Input in;
+    if (auto err = make_frames(w, h, in); !err.empty()) {
+        std::fprintf(stderr, "rfcam-bench: %s\n", err.c_str());
+        return 1;
+    }
+    const Rig rig = Rig::regular(8);
+    Frames f;
+    f.m1 = in.m1.view();
+    f.m2 = in.m2.view();
+    const int ref_runs = quick ? 3 : 9, fast_runs = quick ? 21 : 101;
+    const int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+
+    ExtractorParams hsv, hex;
+    hex.two_shot.hs_plane = HsPlane::Hexagon;
+    hex.single_shot.hs_plane = HsPlane::Hexagon;
+    std::string err;
+    auto ref_hsv = make_reference_extractor(Method::TwoShot, rig, hsv, err);
+    auto ref_hex = make_reference_extractor(Method::TwoShot, rig, hex, err);
+    FastOptions one;
+    one.confidence = true;
+    FastOptions all = one;
+    all.threads = threads;
+    auto fast1 = make_fast_extractor(Method::TwoShot, rig, hex, one, err);
+    auto fastn = make_fast_extractor(Method::TwoShot, rig, hex, all, err);
+    auto fast_ss = make_fast_extractor(Method::SingleShot, rig, hex, one, err);
+    if (!ref_hsv || !ref_hex || !fast1 || !fastn || !fast_ss) {
+        std::fprintf(stderr, "rfcam-bench: %s\n", err.c_str());
+        return 1;
+    }
+    EdgeMap out;
+    auto run = [&](Extractor& e) {
+        return [&] {
+            if (auto x = e.extract(f, out); !x.empty()) std::fprintf(stderr, "rfcam-bench: %s\n", x.c_str());
+        };
+    };
+    // Warm-up sizes every buffer, then steady-state allocation is measured.
+    run(*fast1)();
+    run(*fastn)();
+    const std::size_t bytes_before = g_allocated_bytes, count_before = g_allocations;
+    for (int i = 0; i < 10; ++i) run(*fast1)(), run(*fastn)();
+    const double alloc_bytes_per_frame = double(g_allocated_bytes - bytes_before) / 20.0;
+    const double allocs_per_frame = double(g_allocations - count_before) / 20.0;
+
+    const double t_ref_hsv = median_ms(ref_runs, run(*ref_hsv));
+    const double t_ref_hex = median_ms(ref_runs, run(*ref_hex));
+    const double t_fast1 = median_ms(fast_runs, run(*fast1));
+    const double t_fastn = median_ms(fast_runs, run(*fastn));
+    const double t_fast_ss = median_ms(fast_runs, run(*fast_ss));
+    double t_canny = -1.0;
+#if defined(RFCAM_BENCH_HAVE_OPENCV)
+    cv::setNumThreads(1);
+    const cv::Mat rgb(h, w, CV_8UC3, in.m1.pixels.data());
+    cv::Mat gray, edges;
+    cv::cvtColor(rgb, gray, cv::COLOR_RGB2GRAY);
+    cv::Canny(gray, edges, 50, 150, 3);
+    t_canny = median_ms(fast_runs, [&] { cv::Canny(gray, edges, 50, 150, 3); });
+#endif
+    int edge_pixels = 0;
+    run(*fast1)();
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) edge_pixels += out.labels.at(x, y) != 0;
+
+    std::printf("{\n");
+    std::printf("  \"frames\": \"%s\", \"width\": %d, \"height\": %d, \"edge_pixels\": %d,\n", in.source.c_str(), w, h,
+                edge_pixels);
+    std::printf("  \"fast_implementation\": \"%s\", \"threads\": %d, \"quick\": %s,\n", fast1->implementation().c_str(),
+                threads, quick ? "true" : "false");
+    std::printf("  \"reference_two_shot_ms\": %.3f,\n", t_ref_hsv);
+    std::printf("  \"reference_two_shot_hexagon_ms\": %.3f,\n", t_ref_hex);
+    std::printf("  \"fast_two_shot_1thread_ms\": %.3f,\n", t_fast1);
+    std::printf("  \"fast_two_shot_all_threads_ms\": %.3f,\n", t_fastn);
+    std::printf("  \"fast_single_shot_1thread_ms\": %.3f,\n", t_fast_ss);
+    if (t_canny > 0) {
+        std::printf("  \"canny_1thread_ms\": %.3f,\n", t_canny);
+        std::printf("  \"fast_vs_canny\": %.3f,\n", t_fast1 / t_canny);
+    } else {
+        std::printf("  \"canny_1thread_ms\": null,\n  \"fast_vs_canny\": null,\n");
+    }
+    std::printf("  \"fast_vs_reference\": %.4f,\n", t_fast1 / t_ref_hex);
+    std::printf("  \"fast_vs_reference_hsv\": %.4f,\n", t_fast1 / t_ref_hsv);
+    std::printf("  \"thread_scaling\": %.3f,\n", t_fast1 / t_fastn);
+    std::printf("  \"steady_state_bytes_allocated_per_frame\": %.1f,\n", alloc_bytes_per_frame);
+    std::printf("  \"steady_state_allocations_per_frame\": %.1f\n", allocs_per_frame);
+    std::printf("}\n");
+    return 0;
+}
