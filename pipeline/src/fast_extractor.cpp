@@ -12,7 +12,6 @@
 #include <cmath>
 #include <condition_variable>
 #include <cstring>
-#include <functional>
 #include <mutex>
 #include <thread>
 
@@ -43,11 +42,14 @@ public:
     BandPool(const BandPool&) = delete;
     BandPool& operator=(const BandPool&) = delete;
 
-    /// Runs job(0) on the calling thread and job(i) on worker i, returns when all are done.
-    void run(const std::function<void(int)>& job) {
+    /// Runs job(0) on the calling thread and job(i) on worker i, returns
+    /// when all are done. The job is passed by reference (no std::function,
+    /// so nothing is allocated per frame).
+    template <class Job> void run(Job& job) {
         {
             std::lock_guard lock(mutex_);
-            job_ = &job;
+            job_ctx_ = &job;
+            job_call_ = [](void* ctx, int i) { (*static_cast<Job*>(ctx))(i); };
             pending_ = static_cast<int>(workers_.size());
             ++generation_;
         }
@@ -55,22 +57,24 @@ public:
         job(0);
         std::unique_lock lock(mutex_);
         done_.wait(lock, [this] { return pending_ == 0; });
-        job_ = nullptr;
+        job_ctx_ = nullptr;
     }
 
 private:
     void loop(int index) {
         std::uint64_t seen = 0;
         for (;;) {
-            const std::function<void(int)>* job;
+            void* ctx;
+            void (*call)(void*, int);
             {
                 std::unique_lock lock(mutex_);
                 start_.wait(lock, [&] { return stop_ || generation_ != seen; });
                 if (stop_) return;
                 seen = generation_;
-                job = job_;
+                ctx = job_ctx_;
+                call = job_call_;
             }
-            (*job)(index);
+            call(ctx, index);
             {
                 std::lock_guard lock(mutex_);
                 if (--pending_ == 0) done_.notify_one();
@@ -81,7 +85,8 @@ private:
     std::vector<std::thread> workers_;
     std::mutex mutex_;
     std::condition_variable start_, done_;
-    const std::function<void(int)>* job_ = nullptr;
+    void* job_ctx_ = nullptr;
+    void (*job_call_)(void*, int) = nullptr;
     int pending_ = 0;
     std::uint64_t generation_ = 0;
     bool stop_ = false;
@@ -141,10 +146,11 @@ public:
             out.confidence.resize(w, h);
         if (reached_.size() != static_cast<std::size_t>(w) * h) reached_.assign(static_cast<std::size_t>(w) * h, 0);
         const int nb = static_cast<int>(bands_.size());
-        pool_.run([&](int b) {
+        auto job = [&](int b) {
             const int y0 = h * b / nb, y1 = h * (b + 1) / nb;
             run_band(in, out, bands_[static_cast<std::size_t>(b)], y0, y1);
-        });
+        };
+        pool_.run(job);
         hysteresis(out, w, h);
         return {};
     }

@@ -111,11 +111,25 @@ void direction_row(const Config& cfg, const RowSet& rs, int y, int w, std::uint8
             if (!T::any(across)) return;
         }
         F best = T::set(0.0f), lab = T::set(0.0f);
-        for (const DirSpec& d : cfg.dirs) {
+        // Directions some lane could take (projection >= low), as bits; the
+        // loop below visits only those, in order, without further branches.
+        const int nd = static_cast<int>(cfg.dirs.size());
+        std::uint64_t viable = nd > 64 ? ~0ull : 0;
+        if (nd <= 64)
+            for (int i = 0; i < nd; ++i) {
+                const DirSpec& d = cfg.dirs[static_cast<std::size_t>(i)];
+                const F m = T::add(T::mul(T::set(d.nx), gxc), T::mul(T::set(d.ny), gyc));
+                viable |= static_cast<std::uint64_t>(T::any(T::land(T::ge(m, T::set(cfg.low)), across))) << i;
+            }
+        for (int di = 0; di < nd; ++di) {
+            if (nd <= 64) {
+                if (!viable) break;
+                di = __builtin_ctzll(viable);
+                viable &= viable - 1;
+            }
+            const DirSpec& d = cfg.dirs[static_cast<std::size_t>(di)];
             const F nx = T::set(d.nx), ny = T::set(d.ny);
             const F m = T::add(T::mul(nx, gxc), T::mul(ny, gyc));
-            // Branch-free from here: which directions a block needs is data
-            // dependent, and mispredicted branches cost more than the loads.
             auto cand = T::land(T::land(T::land(T::gt(m, T::set(0.0f)), T::ge(m, T::set(cfg.low))), T::gt(m, best)),
                                 across);
             auto proj = [&](int dx, int dy) {
