@@ -5,6 +5,7 @@ add_library(rfcam_common
   common/image_io.cpp
   common/edge_vis.cpp
   common/edge_score.cpp
+  common/toml_text.cpp
 )
 target_include_directories(rfcam_common PUBLIC common)
 find_package(PNG REQUIRED)

@@ -2,6 +2,8 @@
 // Rig file parsing and writing with toml++, with errors that name file and key.
 #include "rig_file.hpp"
 
+#include "toml_text.hpp"
+
 #include <cmath>
 #include <fstream>
 #include <functional>
@@ -178,13 +180,7 @@ void parse_extractor(const toml::table& t, ExtractorParams& p) {
 std::string parse_rig_toml(std::string_view text, const std::string& source_name, RigFile& out) {
     RigFile r;
     toml::table root;
-    try {
-        root = toml::parse(text, source_name);
-    } catch (const toml::parse_error& e) {
-        std::ostringstream os;
-        os << source_name << ": line " << e.source().begin.line << ": " << e.description();
-        return os.str();
-    }
+    if (auto err = parse_toml_text(text, source_name, root); !err.empty()) return err;
     try {
         bool have_leds = false;
         apply_table(root, "", {

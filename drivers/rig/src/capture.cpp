@@ -6,6 +6,7 @@
 #include "rfcam/rig/patterns.hpp"
 #include "rig_file.hpp"
 #include "sim_math.hpp"
+#include "toml_text.hpp"
 
 #include <algorithm>
 #include <charconv>
@@ -252,13 +253,7 @@ private:
 
 std::string parse_config_toml(std::string_view text, const std::string& source_name, SimConfig& out) {
     toml::table root;
-    try {
-        root = toml::parse(text, source_name);
-    } catch (const toml::parse_error& e) {
-        std::ostringstream os;
-        os << source_name << ": line " << e.source().begin.line << ": " << e.description();
-        return os.str();
-    }
+    if (auto err = parse_toml_text(text, source_name, root); !err.empty()) return err;
     SimConfig c;
     c.ring.rig.leds.clear();
     Reader rd(source_name);
