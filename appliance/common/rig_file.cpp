@@ -133,6 +133,10 @@ void parse_extractor(const toml::table& t, ExtractorParams& p) {
              auto& s = p.two_shot;
              apply_table(as_table(n, k), k + ".",
                          {{"k", k_pixels(s.k)},
+                          {"normalize", [&](const toml::node& m, const std::string& kk) {
+                               if (!m.is_boolean()) throw ParseError{kk + ": expected true or false (" + where(m) + ")"};
+                               s.normalize = *m.value<bool>();
+                           }},
                           {"hs_plane", hs_plane(s.hs_plane)},
                           {"dark_floor", dark_floor(s.dark_floor)},
                           {"hue_tolerance_deg", hue_tolerance(s.hue_tolerance_deg)},
@@ -260,7 +264,8 @@ std::string rig_to_toml(const RigFile& r, bool with_params) {
            << "\nhue_tolerance_deg = " << p.single_shot.hue_tolerance_deg << "\n";
         hyst(p.single_shot.hysteresis);
         os << "\n[extractor.two_shot]\nhs_plane = \"" << hs_plane_name(p.two_shot.hs_plane)
-           << "\"\ndark_floor = " << p.two_shot.dark_floor << "\nk = " << p.two_shot.k
+           << "\"\nnormalize = " << (p.two_shot.normalize ? "true" : "false")
+           << "\ndark_floor = " << p.two_shot.dark_floor << "\nk = " << p.two_shot.k
            << "\nhue_tolerance_deg = " << p.two_shot.hue_tolerance_deg << "\n";
         hyst(p.two_shot.hysteresis);
         os << "\n[extractor.conventional]\n";

@@ -63,6 +63,7 @@ std::string fmt(double v, int digits = 3) {
 std::vector<MethodSpec> all_methods() {
     return {{"two-shot", Method::TwoShot, HsPlane::Hsv},
             {"two-shot-hexagon", Method::TwoShot, HsPlane::Hexagon},
+            {"two-shot-normalized", Method::TwoShot, HsPlane::Hsv, true},
             {"single-shot", Method::SingleShot, HsPlane::Hsv},
             {"conventional", Method::Conventional, HsPlane::Hsv},
             {"feris", Method::Feris, HsPlane::Hsv},
@@ -149,6 +150,7 @@ std::string run(const std::vector<sim::SimConfig>& suite, const std::vector<Meth
                 ExtractorParams p;
                 p.two_shot.hs_plane = m.hs_plane;
                 p.single_shot.hs_plane = m.hs_plane;
+                p.two_shot.normalize = m.normalize;
                 std::string err;
                 auto ex = make_extractor(m.method, ring, p, err);
                 if (!ex) return id + ": " + m.name + ": " + err;

@@ -15,9 +15,10 @@ namespace rfcam::eval {
 
 /// A method as evaluated: an extractor kind plus its parameter variant.
 struct MethodSpec {
-    std::string name; // "two-shot", "two-shot-hexagon", "single-shot", "conventional", "feris", "canny"
+    std::string name; // "two-shot", "two-shot-hexagon", "two-shot-normalized", "single-shot", ...
     Method method = Method::TwoShot;
     HsPlane hs_plane = HsPlane::Hsv;
+    bool normalize = false; // TwoShotParams::normalize
 };
 
 /// Every method `rfcam eval` knows, in report order.

@@ -151,10 +151,15 @@ public:
         const int w = in.m1.width, h = in.m1.height;
         const HsPlane model = two ? p_.two_shot.hs_plane : p_.single_shot.hs_plane;
         const float floor = two ? p_.two_shot.dark_floor : p_.single_shot.dark_floor;
-        m1_.compute(in.m1, model, floor);
+        if (two && p_.two_shot.normalize) {
+            m1_.compute_normalized(in.m1, in.m2, model, floor);
+            m2_.compute_normalized(in.m2, in.m1, model, floor);
+        } else {
+            m1_.compute(in.m1, model, floor);
+            if (two) m2_.compute(in.m2, model, floor);
+        }
         ensure(out.confidence, w, h);
         if (two) {
-            m2_.compute(in.m2, model, floor);
             two_shot_confidence(m1_, m2_, out.confidence.view());
         } else {
             single_shot_confidence(m1_, out.confidence.view());

@@ -283,6 +283,10 @@ std::unique_ptr<Extractor> make_fast_extractor(Method m, const Rig& rig, const E
         error = "the fast path needs hs_plane = \"hexagon\" (the trig-free hue-saturation plane)";
         return nullptr;
     }
+    if (two && params.two_shot.normalize) {
+        error = "the fast path does not implement normalize = true yet";
+        return nullptr;
+    }
     if (options.threads < 1 || options.threads > 64) {
         error = "threads must be 1..64, got " + std::to_string(options.threads);
         return nullptr;

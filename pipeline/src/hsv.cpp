@@ -53,41 +53,64 @@ bool hexagon_hue_within(float a, float b, float hue_x, float hue_y, float cos_to
     return dot > 0.0f || dot * dot < bound;
 }
 
+namespace {
+
+/// Fills pixel (x, y) of the planes from 8-bit-scaled channel values.
+void set_pixel(HsvPlanes& p, int x, int y, float r, float g, float b, HsPlane m, float dark_floor) {
+    if (m == HsPlane::Hexagon) {
+        const Chroma c = hexagon_chroma(r, g, b, dark_floor);
+        p.x.at(x, y) = c.a;
+        p.y.at(x, y) = c.b;
+        p.v.at(x, y) = c.v;
+        p.s.at(x, y) = hexagon_saturation(c);
+        return;
+    }
+    constexpr float kScale = 1.0f / 255.0f;
+    const float floor = dark_floor * kScale;
+    Hsv c = rgb_to_hsv(r * kScale, g * kScale, b * kScale);
+    // Saturation over max(V, floor): the hue stays OpenCV's, S shrinks in the dark.
+    if (c.v < floor) c.s = c.s * c.v / floor;
+    const HsPoint q = hs_point(c);
+    p.h.at(x, y) = c.h;
+    p.s.at(x, y) = c.s;
+    p.v.at(x, y) = c.v;
+    p.x.at(x, y) = q.x;
+    p.y.at(x, y) = q.y;
+}
+
+} // namespace
+
+void HsvPlanes::compute_normalized(ColorView image, ColorView other, HsPlane m, float dark_floor) {
+    const int w = image.width, hgt = image.height;
+    for (Plane<float>* p : {&h, &s, &v, &x, &y})
+        if (p->width() != w || p->height() != hgt) p->resize(w, hgt);
+    model = m;
+    dark_floor = std::max(dark_floor, 1.0f);
+    for (int yy = 0; yy < hgt; ++yy) {
+        for (int xx = 0; xx < w; ++xx) {
+            std::uint8_t a[3], b[3];
+            image.rgb(xx, yy, a[0], a[1], a[2]);
+            other.rgb(xx, yy, b[0], b[1], b[2]);
+            float n[3];
+            for (int c = 0; c < 3; ++c)
+                n[c] = 255.0f * static_cast<float>(a[c]) /
+                       std::max(static_cast<float>(a[c]) + static_cast<float>(b[c]), kNormalizeFloor);
+            set_pixel(*this, xx, yy, n[0], n[1], n[2], m, dark_floor);
+        }
+    }
+}
+
 void HsvPlanes::compute(ColorView image, HsPlane m, float dark_floor) {
     dark_floor = std::max(dark_floor, 1.0f);
     const int w = image.width, hgt = image.height;
     for (Plane<float>* p : {&h, &s, &v, &x, &y})
         if (p->width() != w || p->height() != hgt) p->resize(w, hgt);
     model = m;
-    if (m == HsPlane::Hexagon) {
-        for (int yy = 0; yy < hgt; ++yy) {
-            for (int xx = 0; xx < w; ++xx) {
-                std::uint8_t r8, g8, b8;
-                image.rgb(xx, yy, r8, g8, b8);
-                const Chroma c = hexagon_chroma(r8, g8, b8, dark_floor);
-                x.at(xx, yy) = c.a;
-                y.at(xx, yy) = c.b;
-                v.at(xx, yy) = c.v;
-                s.at(xx, yy) = hexagon_saturation(c);
-            }
-        }
-        return;
-    }
-    constexpr float kScale = 1.0f / 255.0f;
-    const float floor = dark_floor * kScale;
     for (int yy = 0; yy < hgt; ++yy) {
         for (int xx = 0; xx < w; ++xx) {
             std::uint8_t r8, g8, b8;
             image.rgb(xx, yy, r8, g8, b8);
-            Hsv c = rgb_to_hsv(r8 * kScale, g8 * kScale, b8 * kScale);
-            // Saturation over max(V, floor): the hue stays OpenCV's, S shrinks in the dark.
-            if (c.v < floor) c.s = c.s * c.v / floor;
-            const HsPoint q = hs_point(c);
-            h.at(xx, yy) = c.h;
-            s.at(xx, yy) = c.s;
-            v.at(xx, yy) = c.v;
-            x.at(xx, yy) = q.x;
-            y.at(xx, yy) = q.y;
+            set_pixel(*this, xx, yy, r8, g8, b8, m, dark_floor);
         }
     }
 }

@@ -29,7 +29,7 @@ TEST_CASE("the shipped rig-8.toml is the paper's default") {
 TEST_CASE("extractor parameters are read and round-trip through rig_to_toml") {
     RigFile r;
     REQUIRE(parse(kTwoLeds + "[extractor]\nthin = false\n[extractor.two_shot]\nlow = 0.2\nhigh = 0.5\nk = 2\n"
-                             "hs_plane = \"hexagon\"\ndark_floor = 6\n"
+                             "hs_plane = \"hexagon\"\ndark_floor = 6\nnormalize = true\n"
                              "[extractor.canny]\nlow = 10\nhigh = 20\naperture = 5\n",
                   r)
                 .empty());
@@ -45,6 +45,7 @@ TEST_CASE("extractor parameters are read and round-trip through rig_to_toml") {
     CHECK(again.params.two_shot.hs_plane == HsPlane::Hexagon);
     CHECK(again.params.two_shot.dark_floor == doctest::Approx(6));
     CHECK_FALSE(again.params.thin);
+    CHECK(again.params.two_shot.normalize);
     CHECK(r.params.single_shot.dark_floor == doctest::Approx(1));
     CHECK(again.rig.size() == 2);
 }

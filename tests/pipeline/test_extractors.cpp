@@ -311,3 +311,31 @@ TEST_CASE("an extractor reused on frames of another size stays correct") {
         CHECK(sc.spurious == 0);
     }
 }
+
+TEST_CASE("two-shot normalize: shadows on saturated surfaces keep their hue") {
+    // A saturated green background: a shadow lit by the red half of the
+    // ring reflects almost nothing of its hue, so the color check of plain
+    // two-shot rejects it; dividing by M1 + M2 removes the surface color.
+    const Rig rig = Rig::regular(8);
+    SceneSpec s = square_scene(0.0, 8);
+    s.texture.assign(static_cast<std::size_t>(3 * s.width * s.height), 0.0);
+    for (std::size_t i = 0; i < s.texture.size(); i += 3) s.texture[i] = 0.15, s.texture[i + 1] = 1.0, s.texture[i + 2] = 0.2;
+    const ColorImage m1 = test::render(s, rig, 0.0), m2 = test::render(s, rig, 180.0);
+    Frames f;
+    f.m1 = m1.view();
+    f.m2 = m2.view();
+    ExtractorParams plain, norm;
+    norm.two_shot.normalize = true;
+    std::string err;
+    auto a = make_reference_extractor(Method::TwoShot, rig, plain, err);
+    auto b = make_reference_extractor(Method::TwoShot, rig, norm, err);
+    EdgeMap ea, eb;
+    REQUIRE(a->extract(f, ea).empty());
+    REQUIRE(b->extract(f, eb).empty());
+    const PR pa = pr(ea, s, rig), pb = pr(eb, s, rig);
+    MESSAGE("recall plain ", pa.recall, ", normalized ", pb.recall);
+    CHECK(pb.recall >= 0.95);
+    CHECK(pb.precision >= 0.95);
+    CHECK(pb.label_accuracy >= 0.95);
+    CHECK(pb.recall > pa.recall + 0.1);
+}

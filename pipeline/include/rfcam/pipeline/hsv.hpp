@@ -65,6 +65,11 @@ struct HsvPlanes {
     /// the planes' buffers when the size is unchanged.
     /// `dark_floor` (8-bit code values): saturation over max(V, floor).
     void compute(ColorView image, HsPlane m = HsPlane::Hsv, float dark_floor = 1.0f);
+    /// The planes of `image` divided channel by channel by image + other
+    /// (TwoShotParams::normalize), the sum floored at kNormalizeFloor code
+    /// values; the result is scaled back to 0..255 before the conversion.
+    void compute_normalized(ColorView image, ColorView other, HsPlane m, float dark_floor);
+    static constexpr float kNormalizeFloor = 8.0f;
     [[nodiscard]] int width() const { return h.width(); }
     [[nodiscard]] int height() const { return h.height(); }
 };

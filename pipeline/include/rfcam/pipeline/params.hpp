@@ -47,6 +47,13 @@ struct SingleShotParams {
 /// and of its complement in M2.
 struct TwoShotParams {
     HsPlane hs_plane = HsPlane::Hsv;
+    /// Divide both frames, channel by channel, by their sum before Equation 1:
+    /// M1 + M2 lights every point with the whole hue circle twice (a hue plus
+    /// its complement is white), so the sum is the surface color under white
+    /// light and M / (M1 + M2) is the color of the light alone. Shadows on
+    /// saturated surfaces then keep the hue the color check expects. Not the
+    /// paper's; reference only (the fast path refuses it).
+    bool normalize = false;
     float dark_floor = kDefaultDarkFloor;
     int k = 1;
     double hue_tolerance_deg = 90.0;
