@@ -24,3 +24,9 @@ target_link_libraries(rfcam PRIVATE rfcam_common rfcam_eval rfcam_pipeline_cv CL
 if(TARGET rfcam_rig)
   target_link_libraries(rfcam PRIVATE rfcam_rig)
 endif()
+# The daemon and its serial console / calibration (each folder adds its targets).
+foreach(part rfcamd calibration console)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
+    add_subdirectory(${part})
+  endif()
+endforeach()

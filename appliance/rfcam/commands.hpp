@@ -15,5 +15,6 @@ void register_extract(CLI::App& app, int& exit_code);
 // Weak so the tool links while a subcommand's file is absent.
 [[gnu::weak]] void register_sim(CLI::App& app, int& exit_code);
 [[gnu::weak]] void register_eval(CLI::App& app, int& exit_code);
+[[gnu::weak]] void register_client(CLI::App& app, int& exit_code); // get, stream, status
 
 } // namespace rfcam::cli

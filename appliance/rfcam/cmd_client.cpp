@@ -1,0 +1,235 @@
+// SPDX-License-Identifier: MIT
+// `rfcam get`, `rfcam stream`, `rfcam status`: clients of rfcamd's stream protocol (docs/protocol.md).
+#include "commands.hpp"
+#include "edge_vis.hpp"
+#include "image_io.hpp"
+#include "stream_client.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <thread>
+#include <cstdio>
+#include <ctime>
+#include <string>
+#include <vector>
+
+namespace rfcam::cli {
+
+namespace {
+
+struct Connection {
+    std::string host = "127.0.0.1";
+    int port = proto::kDefaultPort; // what config/sim.toml serves on
+    std::string token;
+    double timeout_s = 10.0;
+};
+
+void add_connection(CLI::App* cmd, Connection& c) {
+    cmd->add_option("--host", c.host, "rfcamd address")->capture_default_str();
+    cmd->add_option("--port", c.port, "rfcamd port")->capture_default_str()->check(CLI::Range(1, 65535));
+    cmd->add_option("--token", c.token, "shared token, when the server requires one");
+    cmd->add_option("--timeout", c.timeout_s, "seconds to wait for the server")->capture_default_str();
+}
+
+int fail(const char* cmd, const std::string& msg, int code = kFailure) {
+    std::fprintf(stderr, "rfcam %s: %s\n", cmd, msg.c_str());
+    return code;
+}
+
+std::uint64_t boottime_ns() {
+    timespec ts{};
+    clock_gettime(CLOCK_BOOTTIME, &ts);
+    return static_cast<std::uint64_t>(ts.tv_sec) * 1'000'000'000u + static_cast<std::uint64_t>(ts.tv_nsec);
+}
+
+std::string open(proto::StreamClient& client, const Connection& c) {
+    // The daemon may still be starting: retry the connection until the timeout.
+    const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(static_cast<int>(c.timeout_s * 1000));
+    std::string err;
+    for (int attempt = 0; attempt < 1000; ++attempt) {
+        err = client.connect(c.host, c.port, 1000);
+        if (err.empty()) break;
+        if (std::chrono::steady_clock::now() >= end) return err;
+        std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }
+    if (!err.empty()) return err;
+    if (!c.token.empty()) return client.hello(c.token);
+    return {};
+}
+
+bool parse_encoding(const std::string& s, std::uint8_t& out) {
+    if (s == "raw") out = proto::ENC_RAW;
+    else if (s == "rle") out = proto::ENC_RLE;
+    else if (s == "png") out = proto::ENC_PNG;
+    else return false;
+    return true;
+}
+
+} // namespace
+
+void register_client(CLI::App& app, int& exit_code) {
+    static Connection gc, sc, tc;
+    static std::string out, vis, encoding = "rle";
+    CLI::App* get = app.add_subcommand("get", "Save the newest edge frame from rfcamd as a PNG label map");
+    add_connection(get, gc);
+    get->add_option("--out", out, "label map PNG (0 none, k = LED k-1)")->required();
+    get->add_option("--vis", vis, "also a picture: edges in their LED's hue on the dimmed M1");
+    get->add_option("--encoding", encoding, "label encoding on the wire: raw, rle, png")->capture_default_str();
+    get->callback([&exit_code] {
+        proto::FrameOptions o;
+        if (!parse_encoding(encoding, o.label_encoding)) {
+            exit_code = fail("get", "--encoding must be raw, rle or png (got " + encoding + ")", kBadInput);
+            return;
+        }
+        if (!vis.empty()) o.flags |= proto::OPT_M1, o.m1_encoding = proto::ENC_PNG;
+        proto::StreamClient client;
+        if (auto e = open(client, gc); !e.empty()) {
+            exit_code = fail("get", e);
+            return;
+        }
+        std::string info;
+        if (!vis.empty())
+            if (auto e = client.request_json(proto::GET_INFO, info); !e.empty()) {
+                exit_code = fail("get", e);
+                return;
+            }
+        std::vector<std::uint8_t> p;
+        proto::put_frame_options(p, o);
+        const std::uint32_t id = client.send(proto::GET_FRAME, p);
+        proto::Message m;
+        for (int i = 0; i < 16; ++i) {
+            if (auto e = client.read(m, static_cast<int>(gc.timeout_s * 1000)); !e.empty()) {
+                exit_code = fail("get", e);
+                return;
+            }
+            if (m.header.request_id == id) break;
+        }
+        if (m.header.type == proto::ERROR) {
+            exit_code = fail("get", proto::StreamClient::describe_error(m));
+            return;
+        }
+        proto::FrameMeta meta;
+        std::vector<proto::Section> sections;
+        if (auto e = proto::parse_edge_frame(m.payload, meta, sections); !e.empty()) {
+            exit_code = fail("get", e);
+            return;
+        }
+        Plane<std::uint8_t> labels;
+        ColorImage m1;
+        for (const auto& s : sections) {
+            if (s.kind == proto::SEC_LABELS) {
+                if (auto e = proto::decode_labels(meta, s, labels); !e.empty()) {
+                    exit_code = fail("get", e);
+                    return;
+                }
+            } else if (s.kind == proto::SEC_M1 && s.encoding == proto::ENC_PNG) {
+                proto::png_decode_rgb(s.data, m1);
+            }
+        }
+        if (labels.width() == 0) {
+            exit_code = fail("get", "the frame had no label section");
+            return;
+        }
+        if (auto e = save_gray_png(out, labels.view()); !e.empty()) {
+            exit_code = fail("get", e, kBadInput);
+            return;
+        }
+        if (!vis.empty()) {
+            Rig rig;
+            const auto angles = proto::json_numbers(info, "angle_deg");
+            const auto hues = proto::json_numbers(info, "hue_deg");
+            for (std::size_t i = 0; i < angles.size() && i < hues.size(); ++i) rig.leds.push_back({angles[i], hues[i]});
+            if (m1.width == 0) m1 = ColorImage(labels.width(), labels.height());
+            if (auto e = save_color_png(vis, render_edges(m1.view(), labels.view(), rig)); !e.empty()) {
+                exit_code = fail("get", e, kBadInput);
+                return;
+            }
+        }
+        std::printf("frame %llu (M1 #%llu, M2 #%llu), %dx%d, extraction %.2f ms, dropped so far %llu: wrote %s%s%s\n",
+                    static_cast<unsigned long long>(meta.frame_id), static_cast<unsigned long long>(meta.m1_sequence),
+                    static_cast<unsigned long long>(meta.m2_sequence), meta.width, meta.height,
+                    meta.extraction_us / 1000.0, static_cast<unsigned long long>(meta.dropped_frames), out.c_str(),
+                    vis.empty() ? "" : " and ", vis.c_str());
+        exit_code = kOk;
+    });
+
+    static int count = 60;
+    static std::string s_encoding = "rle";
+    CLI::App* stream = app.add_subcommand("stream", "Subscribe to rfcamd and report frame rate and latency (JSON)");
+    add_connection(stream, sc);
+    stream->add_option("-n,--frames", count, "frames to receive")->capture_default_str()->check(CLI::Range(1, 1000000));
+    stream->add_option("--encoding", s_encoding, "label encoding: raw, rle, png")->capture_default_str();
+    stream->callback([&exit_code] {
+        proto::FrameOptions o;
+        if (!parse_encoding(s_encoding, o.label_encoding)) {
+            exit_code = fail("stream", "--encoding must be raw, rle or png", kBadInput);
+            return;
+        }
+        proto::StreamClient client;
+        if (auto e = open(client, sc); !e.empty()) {
+            exit_code = fail("stream", e);
+            return;
+        }
+        std::vector<std::uint8_t> p;
+        proto::put_frame_options(p, o);
+        client.send(proto::SUBSCRIBE, p);
+        std::vector<double> latency_ms;
+        std::uint64_t first_ns = 0, last_ns = 0, skipped = 0, dropped = 0, first_id = 0, last_id = 0;
+        int got = 0;
+        while (got < count) {
+            proto::Message m;
+            if (auto e = client.read(m, static_cast<int>(sc.timeout_s * 1000)); !e.empty()) {
+                exit_code = fail("stream", e);
+                return;
+            }
+            if (m.header.type == proto::ERROR) {
+                exit_code = fail("stream", proto::StreamClient::describe_error(m));
+                return;
+            }
+            if (m.header.type != proto::EDGE_FRAME) continue;
+            const std::uint64_t now = boottime_ns();
+            proto::FrameMeta meta;
+            std::vector<proto::Section> sections;
+            if (auto e = proto::parse_edge_frame(m.payload, meta, sections); !e.empty()) {
+                exit_code = fail("stream", e);
+                return;
+            }
+            // Same host only: published_ns is the server's CLOCK_BOOTTIME.
+            latency_ms.push_back(static_cast<double>(now - std::min(now, meta.published_ns)) / 1e6);
+            if (!got) first_ns = now, first_id = meta.frame_id;
+            last_ns = now;
+            last_id = meta.frame_id;
+            skipped += meta.skipped;
+            dropped = meta.dropped_frames;
+            ++got;
+        }
+        std::sort(latency_ms.begin(), latency_ms.end());
+        const double secs = static_cast<double>(last_ns - first_ns) / 1e9;
+        std::printf("{\"frames\": %d, \"fps\": %.2f, \"latency_ms\": {\"median\": %.3f, \"p99\": %.3f}, "
+                    "\"skipped\": %llu, \"frame_ids\": [%llu, %llu], \"dropped_by_daemon\": %llu}\n",
+                    got, got > 1 && secs > 0 ? (got - 1) / secs : 0.0, latency_ms[latency_ms.size() / 2],
+                    latency_ms[std::min(latency_ms.size() - 1, latency_ms.size() * 99 / 100)],
+                    static_cast<unsigned long long>(skipped), static_cast<unsigned long long>(first_id),
+                    static_cast<unsigned long long>(last_id), static_cast<unsigned long long>(dropped));
+        exit_code = kOk;
+    });
+
+    CLI::App* status = app.add_subcommand("status", "Print rfcamd's health counters (JSON)");
+    add_connection(status, tc);
+    status->callback([&exit_code] {
+        proto::StreamClient client;
+        std::string json;
+        if (auto e = open(client, tc); !e.empty()) {
+            exit_code = fail("status", e);
+            return;
+        }
+        if (auto e = client.request_json(proto::GET_STATUS, json); !e.empty()) {
+            exit_code = fail("status", e);
+            return;
+        }
+        std::printf("%s\n", json.c_str());
+        exit_code = kOk;
+    });
+}
+
+} // namespace rfcam::cli

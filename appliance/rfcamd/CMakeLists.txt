@@ -1,0 +1,45 @@
+# SPDX-License-Identifier: MIT
+# rfcamd: the appliance daemon (library for tests + executable), and the protocol codec the clients share.
+add_library(rfcam_protocol STATIC protocol.cpp stream_client.cpp)
+target_include_directories(rfcam_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(rfcam_protocol PUBLIC rfcam_pipeline PRIVATE OpenCV::imgcodecs OpenCV::imgproc rfcam_warnings)
+
+add_library(rfcamd_core STATIC
+  log.cpp config.cpp pairing.cpp led_controller.cpp stream_server.cpp daemon.cpp)
+target_include_directories(rfcamd_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(rfcamd_core PRIVATE RFCAM_VERSION="${PROJECT_VERSION}")
+target_link_libraries(rfcamd_core PUBLIC rfcam_protocol rfcam_camera rfcam_gpio rfcam_mculink rfcam_common rfcam_pipeline
+  tomlplusplus::tomlplusplus PRIVATE rfcam_warnings)
+
+add_executable(rfcamd main.cpp)
+target_compile_definitions(rfcamd PRIVATE RFCAM_VERSION="${PROJECT_VERSION}")
+target_link_libraries(rfcamd PRIVATE rfcamd_core rfcam_warnings)
+find_package(PkgConfig)
+if(PkgConfig_FOUND)
+  pkg_check_modules(LIBSYSTEMD IMPORTED_TARGET libsystemd)
+endif()
+if(LIBSYSTEMD_FOUND)
+  target_link_libraries(rfcamd PRIVATE PkgConfig::LIBSYSTEMD)
+  target_compile_definitions(rfcamd PRIVATE RFCAM_HAVE_SYSTEMD=1)
+endif()
+
+# The rfcam tool's client commands (get, stream, status) speak the same protocol.
+target_link_libraries(rfcam PRIVATE rfcam_protocol)
+
+# Boot-and-run: binary, unit, sysusers/tmpfiles, udev rules, default configuration.
+include(GNUInstallDirs)
+install(TARGETS rfcamd rfcam RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+set(RFCAM_SYSTEMD_UNIT_DIR "lib/systemd/system" CACHE STRING "Where the systemd unit goes (relative to the prefix)")
+# The unit in systemd/ names /usr/bin and /etc (a distribution's layout); the installed
+# copy names this install's directories.
+file(READ ${PROJECT_SOURCE_DIR}/systemd/rfcamd.service _unit)
+string(REPLACE "/usr/bin/" "${CMAKE_INSTALL_FULL_BINDIR}/" _unit "${_unit}")
+string(REPLACE "/etc/rfcam/" "${CMAKE_INSTALL_FULL_SYSCONFDIR}/rfcam/" _unit "${_unit}")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/rfcamd.service "${_unit}")
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/systemd/rfcamd.service)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/rfcamd.service DESTINATION ${RFCAM_SYSTEMD_UNIT_DIR})
+install(FILES ${PROJECT_SOURCE_DIR}/systemd/rfcamd.sysusers DESTINATION lib/sysusers.d RENAME rfcamd.conf)
+install(FILES ${PROJECT_SOURCE_DIR}/systemd/rfcamd.tmpfiles DESTINATION lib/tmpfiles.d RENAME rfcamd.conf)
+install(FILES ${PROJECT_SOURCE_DIR}/systemd/99-rfcamd.rules DESTINATION lib/udev/rules.d)
+install(FILES ${PROJECT_SOURCE_DIR}/config/rfcamd.toml ${PROJECT_SOURCE_DIR}/config/rig-8.toml
+  DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/rfcam)

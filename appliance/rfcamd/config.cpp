@@ -1,0 +1,287 @@
+// SPDX-License-Identifier: MIT
+// rfcamd's configuration: TOML parsing with a check of every key and value.
+#include "config.hpp"
+
+#include "log.hpp"
+
+#include <toml++/toml.h>
+
+#include <arpa/inet.h>
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+namespace rfcam::daemon {
+
+namespace {
+
+// Reads one table, remembering which keys were used so unknown ones are errors.
+class Section {
+public:
+    Section(const toml::table* t, std::string name, std::string& error) : t_(t), name_(std::move(name)), error_(error) {}
+
+    bool ok() const { return error_.empty(); }
+    std::string key(std::string_view k) const { return name_.empty() ? std::string(k) : name_ + "." + std::string(k); }
+    void fail(std::string_view k, const std::string& problem) {
+        if (error_.empty()) error_ = key(k) + ": " + problem;
+    }
+    const toml::node* get(std::string_view k) {
+        used_.insert(std::string(k));
+        return t_ ? t_->get(k) : nullptr;
+    }
+
+    void str(std::string_view k, std::string& out, std::initializer_list<std::string_view> allowed = {}) {
+        const toml::node* n = get(k);
+        if (!n) return;
+        auto v = n->value<std::string>();
+        if (!n->is_string() || !v) return fail(k, "must be a string");
+        if (allowed.size()) {
+            bool found = false;
+            std::string list;
+            for (auto a : allowed) {
+                found |= a == *v;
+                list += (list.empty() ? "" : ", ") + std::string("\"") + std::string(a) + "\"";
+            }
+            if (!found) return fail(k, "must be one of " + list + " (got \"" + *v + "\")");
+        }
+        out = *v;
+    }
+    template <class I> void integer(std::string_view k, I& out, std::int64_t lo, std::int64_t hi) {
+        const toml::node* n = get(k);
+        if (!n) return;
+        if (!n->is_integer()) return fail(k, "must be an integer");
+        const std::int64_t v = n->as_integer()->get();
+        if (v < lo || v > hi)
+            return fail(k, "must be in " + std::to_string(lo) + ".." + std::to_string(hi) + " (got " + std::to_string(v) + ")");
+        out = static_cast<I>(v);
+    }
+    void number(std::string_view k, double& out, double lo, double hi, bool lo_open = false) {
+        const toml::node* n = get(k);
+        if (!n) return;
+        if (!n->is_number()) return fail(k, "must be a number");
+        const double v = n->is_integer() ? static_cast<double>(n->as_integer()->get()) : n->as_floating_point()->get();
+        std::ostringstream s;
+        s << v;
+        if (!std::isfinite(v) || v > hi || (lo_open ? v <= lo : v < lo)) {
+            std::ostringstream r;
+            r << "must be in " << (lo_open ? "(" : "[") << lo << ", " << hi << "] (got " << s.str() << ")";
+            return fail(k, r.str());
+        }
+        out = v;
+    }
+    void boolean(std::string_view k, bool& out) {
+        const toml::node* n = get(k);
+        if (!n) return;
+        if (!n->is_boolean()) return fail(k, "must be true or false");
+        out = n->as_boolean()->get();
+    }
+    const toml::table* table(std::string_view k) {
+        const toml::node* n = get(k);
+        if (!n) return nullptr;
+        if (!n->is_table()) {
+            fail(k, "must be a table");
+            return nullptr;
+        }
+        return n->as_table();
+    }
+    void finish() {
+        if (!t_ || !error_.empty()) return;
+        for (auto&& [k, v] : *t_)
+            if (!used_.count(std::string(k.str()))) {
+                error_ = key(k.str()) + ": unknown key";
+                return;
+            }
+    }
+
+private:
+    const toml::table* t_;
+    std::string name_;
+    std::string& error_;
+    std::set<std::string> used_;
+};
+
+std::string resolve(const std::string& base, const std::string& p) {
+    if (p.empty() || p[0] == '/' || base.empty()) return p;
+    return base + "/" + p;
+}
+
+} // namespace
+
+std::string parse_daemon_config(std::string_view text, const std::string& source, const std::string& base_dir,
+                                DaemonConfig& out) {
+    toml::table root;
+    try {
+        root = toml::parse(text, source);
+    } catch (const toml::parse_error& e) {
+        std::ostringstream s;
+        s << source << ": line " << e.source().begin.line << ": " << e.description();
+        return s.str();
+    }
+    DaemonConfig c;
+    c.source = source;
+    c.base_dir = base_dir;
+    std::string err;
+    Section top(&root, "", err);
+    {
+        Section s(top.table("camera"), "camera", err);
+        s.str("backend", c.camera.backend, {"libcamera", "virtual-rig", "replay"});
+        s.str("id", c.camera.id);
+        s.integer("width", c.camera.width, 16, 4096);
+        s.integer("height", c.camera.height, 16, 4096);
+        s.number("fps", c.camera.fps, 0.0, 120.0, true);
+        s.integer("exposure_us", c.camera.exposure_us, 0, 1'000'000);
+        s.number("analogue_gain", c.camera.analogue_gain, 1.0, 64.0);
+        s.str("pixel_format", c.camera.pixel_format, {"RGB888", "XRGB8888"});
+        s.integer("buffers", c.camera.buffers, 2, 32);
+        s.str("replay_dir", c.camera.replay_dir);
+        s.finish();
+        if (err.empty() && c.camera.backend == "replay" && c.camera.replay_dir.empty())
+            s.fail("replay_dir", "must be set when backend = \"replay\"");
+        if (err.empty() && c.camera.backend == "libcamera" && c.camera.exposure_us == 0)
+            s.fail("exposure_us", "must be set (> 0) for the libcamera backend");
+        if (err.empty() && c.camera.exposure_us > 0 && static_cast<double>(c.camera.exposure_us) * c.camera.fps >= 1e6)
+            s.fail("exposure_us", "is longer than a frame at camera.fps (got " + std::to_string(c.camera.exposure_us) + ")");
+        c.camera.replay_dir = resolve(base_dir, c.camera.replay_dir);
+    }
+    {
+        Section s(top.table("rig"), "rig", err);
+        s.str("file", c.rig_file);
+        s.finish();
+    }
+    {
+        Section s(top.table("virtual_rig"), "virtual_rig", err);
+        s.str("scene", c.virtual_rig.scene);
+        s.integer("seed", c.virtual_rig.seed, 0, INT64_MAX);
+        s.boolean("noise", c.virtual_rig.noise);
+        s.str("truth_log", c.virtual_rig.truth_log);
+        {
+            Section f(s.table("faults"), "virtual_rig.faults", err);
+            f.integer("drop_every", c.virtual_rig.faults.drop_every, 0, 1'000'000);
+            f.integer("wrong_pattern_every", c.virtual_rig.faults.wrong_pattern_every, 0, 1'000'000);
+            f.integer("jitter_every", c.virtual_rig.faults.jitter_every, 0, 1'000'000);
+            f.integer("jitter_us", c.virtual_rig.faults.jitter_us, -1'000'000, 1'000'000);
+            if (const toml::node* n = f.get("mcu_reset_at")) {
+                const toml::array* a = n->as_array();
+                if (!a) f.fail("mcu_reset_at", "must be an array of sensor frame numbers");
+                else
+                    for (std::size_t i = 0; i < a->size(); ++i) {
+                        auto v = a->get(i)->value<std::int64_t>();
+                        if (!a->get(i)->is_integer() || !v || *v < 0) {
+                            f.fail("mcu_reset_at", "element " + std::to_string(i) + " must be an integer >= 0");
+                            break;
+                        }
+                        c.virtual_rig.faults.mcu_reset_at.push_back(static_cast<std::uint64_t>(*v));
+                    }
+            }
+            f.finish();
+        }
+        s.finish();
+        c.virtual_rig.truth_log = resolve(base_dir, c.virtual_rig.truth_log);
+    }
+    {
+        Section s(top.table("led"), "led", err);
+        s.str("link", c.led.link, {"serial", "virtual", "replay", "none"});
+        s.str("device", c.led.device);
+        s.integer("baud", c.led.baud, 1200, 4'000'000);
+        s.integer("flash_delay_us", c.led.flash_delay_us, 0, 100'000);
+        s.integer("flash_window_us", c.led.flash_window_us, 0, 1'000'000);
+        s.integer("host_timeout_ms", c.led.host_timeout_ms, 100, 60'000);
+        s.str("select", c.led.select, {"alternate", "gpio"});
+        s.finish();
+    }
+    {
+        Section s(top.table("gpio"), "gpio", err);
+        s.str("backend", c.gpio.backend, {"gpiod", "sim", "none"});
+        s.str("chip", c.gpio.chip);
+        s.integer("pattern_select_line", c.gpio.pattern_select_line, -1, 1023);
+        s.integer("strobe_line", c.gpio.strobe_line, -1, 1023);
+        s.finish();
+        if (err.empty() && c.led.select == "gpio" && (c.gpio.backend == "none" || c.gpio.pattern_select_line < 0))
+            s.fail("pattern_select_line", "must be set (with gpio.backend) when led.select = \"gpio\"");
+    }
+    {
+        Section s(top.table("pairing"), "pairing", err);
+        s.integer("tolerance_us", c.pairing.tolerance_us, 1, 1'000'000);
+        s.integer("timestamp_offset_us", c.pairing.timestamp_offset_us, -1'000'000, 1'000'000);
+        s.integer("report_wait_ms", c.pairing.report_wait_ms, 1, 5000);
+        s.number("max_gap_frames", c.pairing.max_gap_frames, 1.0, 16.0);
+        s.finish();
+    }
+    {
+        Section s(top.table("pipeline"), "pipeline", err);
+        s.integer("threads", c.pipeline.threads, 1, 64);
+        s.boolean("confidence", c.pipeline.confidence);
+        s.str("isa", c.pipeline.isa, {"auto", "avx2", "neon", "scalar"});
+        s.finish();
+    }
+    {
+        Section s(top.table("server"), "server", err);
+        s.str("bind", c.server.bind);
+        s.integer("port", c.server.port, 0, 65535);
+        s.integer("max_clients", c.server.max_clients, 1, 4096);
+        s.integer("max_request_bytes", c.server.max_request_bytes, 64, 1 << 20);
+        s.integer("idle_timeout_ms", c.server.idle_timeout_ms, 100, 86'400'000);
+        s.integer("send_timeout_ms", c.server.send_timeout_ms, 100, 600'000);
+        s.str("token", c.server.token);
+        s.finish();
+        in_addr a{};
+        if (err.empty() && inet_pton(AF_INET, c.server.bind.c_str(), &a) != 1)
+            s.fail("bind", "must be an IPv4 address such as \"127.0.0.1\" or \"0.0.0.0\" (got \"" + c.server.bind + "\")");
+    }
+    {
+        Section s(top.table("health"), "health", err);
+        s.integer("log_interval_s", c.health.log_interval_s, 0, 86400);
+        s.finish();
+    }
+    {
+        Section s(top.table("log"), "log", err);
+        s.str("level", c.log_level, {"debug", "info", "warn", "error", "off"});
+        if (const toml::table* cats = s.table("categories")) {
+            for (auto&& [k, v] : *cats) {
+                LogCategory cat;
+                LogLevel lvl;
+                const std::string name(k.str());
+                auto val = v.value<std::string>();
+                if (!parse_log_category(name, cat)) {
+                    s.fail("categories." + name, "unknown log category");
+                    break;
+                }
+                if (!v.is_string() || !val || !parse_log_level(*val, lvl)) {
+                    s.fail("categories." + name, "must be \"debug\", \"info\", \"warn\", \"error\" or \"off\"");
+                    break;
+                }
+                c.log_categories.emplace_back(name, *val);
+            }
+        }
+        s.finish();
+    }
+    top.finish();
+    if (!err.empty()) return source + ": " + err;
+    // Cross-checks between sections.
+    if (c.camera.backend == "virtual-rig" && c.led.link != "virtual" && c.led.link != "none")
+        return source + ": led.link: the virtual rig's frames are lit by its own MCU; use \"virtual\" (got \"" +
+               c.led.link + "\")";
+    if (c.led.link == "virtual" && c.camera.backend != "virtual-rig")
+        return source + ": led.link: \"virtual\" needs camera.backend = \"virtual-rig\"";
+    if (c.led.link == "replay" && c.camera.backend != "replay")
+        return source + ": led.link: \"replay\" needs camera.backend = \"replay\"";
+    out = std::move(c);
+    return {};
+}
+
+std::string load_daemon_config(const std::string& path, DaemonConfig& out) {
+    std::ifstream in(path);
+    if (!in) return path + ": cannot read the configuration file";
+    std::stringstream ss;
+    ss << in.rdbuf();
+    const auto slash = path.rfind('/');
+    const std::string base = slash == std::string::npos ? "." : path.substr(0, slash);
+    if (auto e = parse_daemon_config(ss.str(), path, base, out); !e.empty()) return e;
+    const std::string rig_path = resolve(base, out.rig_file);
+    if (auto e = load_rig_file(rig_path, out.rig); !e.empty()) return path + ": rig.file: " + e;
+    out.rig_file = rig_path;
+    return {};
+}
+
+} // namespace rfcam::daemon

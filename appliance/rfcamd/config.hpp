@@ -1,0 +1,108 @@
+// SPDX-License-Identifier: MIT
+// rfcamd's configuration (TOML), validated at start: every key is known, every value in range.
+//
+// Errors are one line, "FILE: section.key: problem (got VALUE)", so a wrong
+// setting is found without reading code. docs/daemon.md lists every key.
+#pragma once
+
+#include "rfcam/camera/virtual_rig_camera.hpp"
+#include "rig_file.hpp"
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace rfcam::daemon {
+
+struct CameraSettings {
+    std::string backend = "virtual-rig"; // "libcamera", "virtual-rig", "replay"
+    std::string id;                      // libcamera camera id; empty: the first
+    int width = 640;
+    int height = 480;
+    double fps = 15.0;
+    std::int64_t exposure_us = 0; // 0: the virtual rig's auto exposure (libcamera needs a value)
+    double analogue_gain = 1.0;
+    std::string pixel_format = "RGB888";
+    int buffers = 4;
+    std::string replay_dir; // replay: folder with manifest.toml
+};
+
+struct VirtualRigSettings {
+    std::string scene = "bin";
+    std::uint64_t seed = 1;
+    bool noise = true;
+    camera::RigFaults faults;
+    std::string truth_log;
+};
+
+struct LedSettings {
+    std::string link = "virtual"; // "serial", "virtual" (the virtual rig's MCU), "replay" (the manifest), "none"
+    std::string device = "/dev/ttyACM0";
+    std::uint32_t baud = 115200;
+    std::uint32_t flash_delay_us = 300;
+    std::uint32_t flash_window_us = 0; // 0: exposure - 2 * flash_delay
+    std::uint32_t host_timeout_ms = 2000;
+    std::string select = "alternate"; // "alternate" (MCU toggles) or "gpio" (daemon drives the select line)
+};
+
+struct GpioSettings {
+    std::string backend = "none"; // "gpiod", "sim", "none"
+    std::string chip = "gpiochip0";
+    int pattern_select_line = -1; // output to the MCU's pattern-select input; -1 none
+    int strobe_line = -1;         // input from the sensor's strobe/VSYNC; -1 none
+};
+
+struct PairingSettings {
+    std::int64_t tolerance_us = 2000;        // |report exposure start + offset - SensorTimestamp|
+    std::int64_t timestamp_offset_us = 0;    // SensorTimestamp minus the MCU's exposure start
+    int report_wait_ms = 200;                // how long a frame may wait for its report
+    double max_gap_frames = 1.5;             // partner at most this many frame periods older
+};
+
+struct PipelineSettings {
+    int threads = 2;
+    bool confidence = true;
+    std::string isa = "auto";
+};
+
+struct ServerSettings {
+    std::string bind = "127.0.0.1";
+    int port = 7878;
+    int max_clients = 64;
+    std::uint32_t max_request_bytes = 4096;
+    int idle_timeout_ms = 30000;
+    int send_timeout_ms = 10000;
+    std::string token; // non-empty: HELLO with this token first
+};
+
+struct HealthSettings {
+    int log_interval_s = 30; // 0: never log the counters
+};
+
+struct DaemonConfig {
+    std::string source;   // the file it came from
+    std::string base_dir; // relative paths resolve against it
+    CameraSettings camera;
+    std::string rig_file = "rig-8.toml";
+    RigFile rig;          // loaded from rig_file
+    VirtualRigSettings virtual_rig;
+    LedSettings led;
+    GpioSettings gpio;
+    PairingSettings pairing;
+    PipelineSettings pipeline;
+    ServerSettings server;
+    HealthSettings health;
+    std::string log_level = "info";
+    std::vector<std::pair<std::string, std::string>> log_categories; // category -> level
+};
+
+/// Parses and validates configuration text. `base_dir` resolves relative
+/// paths (rig file, replay folder). Empty on success, else one line naming
+/// the key.
+std::string parse_daemon_config(std::string_view text, const std::string& source, const std::string& base_dir,
+                                DaemonConfig& out);
+/// Reads, parses and validates a configuration file (and the rig file it names).
+std::string load_daemon_config(const std::string& path, DaemonConfig& out);
+
+} // namespace rfcam::daemon

@@ -1,0 +1,562 @@
+// SPDX-License-Identifier: MIT
+// rfcamd as a library: drivers from the configuration; capture, extraction and network threads.
+#include "daemon.hpp"
+
+#include "edge_frame.hpp"
+#include "led_controller.hpp"
+#include "log.hpp"
+#include "pairing.hpp"
+#include "rfcam/camera/clock.hpp"
+#include "rfcam/camera/replay_camera.hpp"
+#include "rfcam/camera/virtual_rig_camera.hpp"
+#include "rfcam/pipeline/fast.hpp"
+#include "stream_server.hpp"
+
+#ifdef RFCAM_HAVE_LIBCAMERA
+#include "rfcam/camera/libcamera_camera.hpp"
+#endif
+#include <rfcam/gpio/sim_gpio_chip.hpp>
+#ifdef RFCAM_HAVE_GPIOD
+#include <rfcam/gpio/gpiod_chip.hpp>
+#endif
+#include <serial_port.hpp>
+
+#include <atomic>
+#include <cerrno>
+#include <condition_variable>
+#include <cstring>
+#include <deque>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+namespace rfcam::daemon {
+
+namespace {
+
+constexpr int kPoolFrames = 8;       // 2 held by the pairer, 2 pairs queued, 1 filling, slack
+constexpr std::size_t kQueuedPairs = 2;
+constexpr int kPublishedFrames = 6;  // newest + frames clients are still sending
+
+void copy_rgb(const ColorView& v, ColorImage& out) {
+    if (out.width != v.width || out.height != v.height) out = ColorImage(v.width, v.height);
+    for (int y = 0; y < v.height; ++y) {
+        const std::uint8_t* s = v.row(y);
+        std::uint8_t* d = out.at(0, y);
+        if (v.order == ChannelOrder::RGB) {
+            std::memcpy(d, s, static_cast<std::size_t>(v.width) * 3);
+        } else {
+            for (int x = 0; x < v.width; ++x) d[3 * x] = s[3 * x + 2], d[3 * x + 1] = s[3 * x + 1], d[3 * x + 2] = s[3 * x];
+        }
+    }
+}
+
+std::string json_escape(const std::string& s) {
+    std::string o;
+    for (char ch : s) {
+        if (ch == '"' || ch == '\\') o += '\\', o += ch;
+        else if (static_cast<unsigned char>(ch) < 0x20) o += ' ';
+        else o += ch;
+    }
+    return o;
+}
+
+} // namespace
+
+struct Daemon::Impl {
+    DaemonConfig config;
+    Health health;
+    std::string error;
+
+    std::unique_ptr<camera::Camera> camera;
+    camera::VirtualRigCamera* rig_camera = nullptr;
+    camera::ReplayCamera* replay_camera = nullptr;
+    std::unique_ptr<gpio::GpioChip> gpio;
+    ReportBook book;
+    std::unique_ptr<LedController> leds;
+    std::unique_ptr<StreamServer> server;
+    std::unique_ptr<Extractor> extractor;
+    std::string extractor_impl;
+    std::int64_t exposure_us = 0;
+
+    // Frame pool: pixels copied out of the camera's buffer so it recycles at once.
+    std::vector<ColorImage> pool;
+    std::vector<int> pool_refs;
+    std::vector<std::uint64_t> pool_sequence;
+    std::mutex pool_mutex;
+
+    struct Job {
+        Pair pair;
+        std::uint64_t queued_ns = 0;
+    };
+    std::mutex job_mutex;
+    std::condition_variable job_cv;
+    std::deque<Job> jobs;
+
+    std::vector<std::shared_ptr<EdgeFrame>> published;
+    std::uint64_t next_frame_id = 1;
+
+    std::thread capture_thread, extract_thread, tag_thread, gpio_thread;
+    std::atomic<bool> stop{false};
+    std::atomic<bool> capture_ok{true};
+    bool started = false;
+
+    int acquire_slot() {
+        std::lock_guard lock(pool_mutex);
+        for (int i = 0; i < kPoolFrames; ++i)
+            if (pool_refs[static_cast<std::size_t>(i)] == 0) {
+                pool_refs[static_cast<std::size_t>(i)] = 1;
+                return i;
+            }
+        return -1;
+    }
+    void ref(int i) {
+        std::lock_guard lock(pool_mutex);
+        ++pool_refs[static_cast<std::size_t>(i)];
+    }
+    void unref(int i) {
+        if (i < 0) return;
+        std::lock_guard lock(pool_mutex);
+        --pool_refs[static_cast<std::size_t>(i)];
+    }
+
+    int open_camera();
+    int open_gpio();
+    void capture_loop();
+    void extract_loop();
+    void replay_tag_loop();
+    std::string info_json() const;
+    std::string status_json() const;
+};
+
+Daemon::Daemon(DaemonConfig config) : impl_(std::make_unique<Impl>()) { impl_->config = std::move(config); }
+
+Daemon::~Daemon() { stop(); }
+
+int Daemon::Impl::open_camera() {
+    const CameraSettings& cs = config.camera;
+    if (cs.backend == "virtual-rig") {
+        camera::VirtualRigConfig vc;
+        vc.sim = sim::default_config(config.virtual_rig.scene, config.virtual_rig.seed, config.rig.rig.size());
+        vc.sim.ring.rig = config.rig.rig;
+        if (config.rig.radius_mm) vc.sim.ring.radius_mm = *config.rig.radius_mm;
+        vc.sim.scene.width = cs.width;
+        vc.sim.scene.height = cs.height;
+        vc.sim.scene.size_given = true;
+        vc.sim.sensor.noise = config.virtual_rig.noise;
+        vc.faults = config.virtual_rig.faults;
+        vc.truth_log = config.virtual_rig.truth_log;
+        vc.buffers = cs.buffers;
+        std::string err;
+        auto cam = camera::VirtualRigCamera::create(std::move(vc), err);
+        if (!cam) {
+            error = err;
+            return -EINVAL;
+        }
+        exposure_us = cs.exposure_us > 0 ? cs.exposure_us : cam->auto_exposure_us();
+        if (static_cast<double>(exposure_us) * config.camera.fps >= 0.9e6) {
+            error = config.source + ": camera.fps: " + std::to_string(config.camera.fps) + " fps leaves no room for the " +
+                    std::to_string(exposure_us) + " us exposure";
+            return -EINVAL;
+        }
+        rig_camera = cam.get();
+        camera = std::move(cam);
+        return 0;
+    }
+    if (cs.backend == "replay") {
+        std::string err;
+        auto cam = camera::ReplayCamera::open(cs.replay_dir, err);
+        if (!cam) {
+            error = err;
+            return -EINVAL;
+        }
+        replay_camera = cam.get();
+        camera = std::move(cam);
+        return 0;
+    }
+#ifdef RFCAM_HAVE_LIBCAMERA
+    camera::StreamConfig sc;
+    sc.camera_id = cs.id;
+    sc.width = cs.width;
+    sc.height = cs.height;
+    sc.fps = cs.fps;
+    sc.exposure_us = cs.exposure_us;
+    sc.analogue_gain = static_cast<float>(cs.analogue_gain);
+    sc.pixel_format = cs.pixel_format;
+    sc.buffers = cs.buffers;
+    exposure_us = cs.exposure_us;
+    camera = std::make_unique<camera::LibcameraCamera>(sc);
+    return 0;
+#else
+    error = "camera.backend: \"libcamera\" is not built in (libcamera-dev was missing at build time)";
+    return -ENOTSUP;
+#endif
+}
+
+int Daemon::Impl::open_gpio() {
+    const GpioSettings& g = config.gpio;
+    if (g.backend == "none") return 0;
+    if (g.backend == "sim") {
+        gpio = std::make_unique<gpio::SimGpioChip>();
+    } else {
+#ifdef RFCAM_HAVE_GPIOD
+        auto chip = std::make_unique<gpio::GpiodChip>();
+        if (int r = chip->open(g.chip); r < 0) {
+            error = chip->error();
+            return r;
+        }
+        gpio = std::move(chip);
+#else
+        error = "gpio.backend: \"gpiod\" is not built in (libgpiod-dev was missing at build time)";
+        return -ENOTSUP;
+#endif
+    }
+    if (g.pattern_select_line >= 0)
+        if (int r = gpio->request_output(static_cast<unsigned>(g.pattern_select_line), false); r < 0) {
+            error = gpio->error();
+            return r;
+        }
+    if (g.strobe_line >= 0)
+        if (int r = gpio->request_events(static_cast<unsigned>(g.strobe_line)); r < 0) {
+            error = gpio->error();
+            return r;
+        }
+    RFCAM_LOG(Gpio, Info) << gpio->describe() << ": pattern select line " << g.pattern_select_line << ", strobe line "
+                          << g.strobe_line;
+    return 0;
+}
+
+int Daemon::start() {
+    Impl& s = *impl_;
+    if (s.started) return 0;
+    s.health.started_ns = camera::boottime_ns();
+    set_log_level(LogLevel::Info);
+    LogLevel lvl;
+    if (parse_log_level(s.config.log_level, lvl)) set_log_level(lvl);
+    for (auto& [cat, level] : s.config.log_categories) {
+        LogCategory c;
+        if (parse_log_category(cat, c) && parse_log_level(level, lvl)) set_log_level(c, lvl);
+    }
+
+    // The extractor first: a configuration it refuses should fail before any device opens.
+    ExtractorParams params = s.config.rig.params;
+    params.two_shot.hs_plane = HsPlane::Hexagon; // the fast path's plane
+    FastOptions fo;
+    fo.threads = s.config.pipeline.threads;
+    fo.confidence = s.config.pipeline.confidence;
+    fo.isa = s.config.pipeline.isa;
+    std::string err;
+    s.extractor = make_fast_extractor(Method::TwoShot, s.config.rig.rig, params, fo, err);
+    if (!s.extractor) {
+        s.error = s.config.source + ": pipeline: " + err;
+        return -EINVAL;
+    }
+    s.extractor_impl = s.extractor->implementation();
+
+    if (int r = s.open_camera(); r < 0) return r;
+    if (int r = s.open_gpio(); r < 0) return r;
+    s.pool.resize(kPoolFrames);
+    s.pool_refs.assign(kPoolFrames, 0);
+    s.pool_sequence.assign(kPoolFrames, 0);
+    s.published.clear();
+    for (int i = 0; i < kPublishedFrames; ++i) s.published.push_back(std::make_shared<EdgeFrame>());
+
+    s.server = std::make_unique<StreamServer>(
+        s.config.server, s.health, [&s] { return s.info_json(); }, [&s] { return s.status_json(); });
+    if (int r = s.server->start(); r < 0) {
+        s.error = s.server->error();
+        return r;
+    }
+    if (int r = s.camera->start(); r < 0) {
+        s.error = s.camera->error();
+        s.server->stop();
+        return r;
+    }
+    RFCAM_LOG(Camera, Info) << s.camera->describe();
+
+    // The LED controller after the camera: its first trigger pulse finds the sensor running.
+    std::unique_ptr<mculink::Transport> transport;
+    if (s.config.led.link == "virtual") {
+        transport = s.rig_camera->open_mcu_port();
+    } else if (s.config.led.link == "serial") {
+        auto port = std::make_unique<mculink::SerialPort>();
+        if (int r = port->open(s.config.led.device, s.config.led.baud); r < 0) {
+            s.error = "led.device: " + port->error();
+            s.camera->stop();
+            s.server->stop();
+            return r;
+        }
+        transport = std::move(port);
+    }
+    if (transport) {
+        s.leds = std::make_unique<LedController>(std::move(transport), s.config.led, s.config.rig.rig, s.book, s.health);
+        const auto exposure = static_cast<std::uint32_t>(s.exposure_us);
+        if (int r = s.leds->start(s.config.camera.fps, exposure, s.gpio.get(), s.config.gpio.pattern_select_line); r < 0) {
+            s.error = s.leds->error();
+            s.leds.reset();
+            s.camera->stop();
+            s.server->stop();
+            return r;
+        }
+    }
+    s.stop = false;
+    s.capture_ok = true;
+    s.capture_thread = std::thread([&s] { s.capture_loop(); });
+    s.extract_thread = std::thread([&s] { s.extract_loop(); });
+    if (s.replay_camera) s.tag_thread = std::thread([&s] { s.replay_tag_loop(); });
+    if (s.gpio && s.config.gpio.strobe_line >= 0)
+        s.gpio_thread = std::thread([&s] {
+            gpio::GpioEvent ev;
+            while (!s.stop)
+                if (s.gpio->wait_event(ev, 100) > 0) ++s.health.strobe_events;
+        });
+    s.started = true;
+    RFCAM_LOG(Daemon, Info) << "running: " << s.config.camera.width << "x" << s.config.camera.height << " at "
+                            << s.config.camera.fps << " fps, extractor " << s.extractor_impl << ", port "
+                            << s.server->port();
+    return 0;
+}
+
+void Daemon::stop() {
+    Impl& s = *impl_;
+    if (!s.started) return;
+    s.stop = true;
+    s.job_cv.notify_all();
+    if (s.leds) s.leds->stop(); // LEDs off first: nothing lit while the rest winds down
+    s.capture_thread.join();
+    s.extract_thread.join();
+    if (s.tag_thread.joinable()) s.tag_thread.join();
+    if (s.gpio_thread.joinable()) s.gpio_thread.join();
+    s.camera->stop();
+    s.server->stop();
+    s.started = false;
+    RFCAM_LOG(Daemon, Info) << "stopped";
+}
+
+void Daemon::Impl::replay_tag_loop() {
+    // The replay's manifest stands in for the MCU's reports.
+    camera::ReplayTag t;
+    while (!stop)
+        if (replay_camera->next_tag(t, 100)) {
+            FlashReport r;
+            r.frame_counter = t.frame_counter;
+            r.slot = t.slot;
+            r.exposure_start_ns = t.exposure_start_ns;
+            book.add(r);
+            ++health.mcu_reports;
+        }
+}
+
+void Daemon::Impl::capture_loop() {
+    const std::int64_t period_ns = static_cast<std::int64_t>(1e9 / config.camera.fps);
+    FrameTagger tagger(config.pairing.tolerance_us * 1000, config.pairing.timestamp_offset_us * 1000);
+    SlidingPairer pairer(static_cast<std::uint64_t>(config.pairing.max_gap_frames * static_cast<double>(period_ns)));
+    bool have_sequence = false;
+    std::uint64_t last_sequence = 0;
+    int consecutive_errors = 0;
+    while (!stop) {
+        camera::CameraFrame f;
+        const int r = camera->next_frame(f, 100);
+        if (r == 0) continue;
+        if (r < 0) {
+            if (++consecutive_errors > 50) {
+                RFCAM_LOG(Camera, Error) << "camera keeps failing (" << r << "): " << camera->error();
+                capture_ok = false;
+                break;
+            }
+            continue;
+        }
+        consecutive_errors = 0;
+        ++health.frames_captured;
+        if (have_sequence && f.sequence > last_sequence + 1)
+            health.dropped[static_cast<std::size_t>(DropReason::SensorGap)] += f.sequence - last_sequence - 1;
+        have_sequence = true;
+        last_sequence = f.sequence;
+
+        // Its report may still be on the wire: wait (bounded) for one at least as new.
+        book.wait_after(f.sensor_timestamp_ns - static_cast<std::uint64_t>(config.pairing.timestamp_offset_us * 1000) -
+                            static_cast<std::uint64_t>(config.pairing.tolerance_us * 1000),
+                        config.pairing.report_wait_ms);
+        const TagResult tag = tagger.tag(f.sequence, f.sensor_timestamp_ns, book);
+        if (!tag.ok) {
+            health.count_drop(tag.reason);
+            RFCAM_LOG(Pairing, Debug) << "frame " << f.sequence << " dropped: " << drop_reason_name(tag.reason);
+            camera->release(f);
+            continue;
+        }
+        const int slot = acquire_slot();
+        if (slot < 0) {
+            health.count_drop(DropReason::Overrun);
+            camera->release(f);
+            continue;
+        }
+        copy_rgb(f.image, pool[static_cast<std::size_t>(slot)]);
+        pool_sequence[static_cast<std::size_t>(slot)] = f.sequence;
+        camera->release(f);
+        ++health.frames_tagged;
+
+        TaggedFrame tf;
+        tf.buffer = slot;
+        tf.sequence = f.sequence;
+        tf.timestamp_ns = f.sensor_timestamp_ns;
+        tf.report = tag.report;
+        int evicted = -1;
+        const std::uint64_t stale_before = pairer.stale, repeats_before = pairer.repeats;
+        auto pair = pairer.add(tf, evicted); // the pairer now holds `slot`'s first reference
+        unref(evicted);
+        health.pairs_stale += pairer.stale - stale_before;
+        health.pattern_repeats += pairer.repeats - repeats_before;
+        if (!pair) continue;
+        ++health.pairs;
+        ref(pair->m1.buffer);
+        ref(pair->m2.buffer);
+        Job dropped_job;
+        bool dropped = false;
+        {
+            std::lock_guard lock(job_mutex);
+            if (jobs.size() >= kQueuedPairs) {
+                dropped_job = jobs.front();
+                jobs.pop_front();
+                dropped = true;
+            }
+            jobs.push_back({*pair, camera::boottime_ns()});
+        }
+        job_cv.notify_one();
+        if (dropped) {
+            ++health.pairs_skipped_busy;
+            unref(dropped_job.pair.m1.buffer);
+            unref(dropped_job.pair.m2.buffer);
+        }
+    }
+    for (int b : pairer.held()) unref(b);
+}
+
+void Daemon::Impl::extract_loop() {
+    EdgeMap edges;
+    while (!stop) {
+        Job job;
+        {
+            std::unique_lock lock(job_mutex);
+            if (!job_cv.wait_for(lock, std::chrono::milliseconds(100), [&] { return !jobs.empty() || stop; })) continue;
+            if (stop) break;
+            job = jobs.front();
+            jobs.pop_front();
+        }
+        const ColorImage& m1 = pool[static_cast<std::size_t>(job.pair.m1.buffer)];
+        const ColorImage& m2 = pool[static_cast<std::size_t>(job.pair.m2.buffer)];
+        Frames frames;
+        frames.m1 = m1.view();
+        frames.m2 = m2.view();
+        const std::uint64_t t0 = camera::boottime_ns();
+        const std::string err = extractor->extract(frames, edges);
+        const std::uint64_t t1 = camera::boottime_ns();
+        if (!err.empty()) {
+            RFCAM_LOG(Pipeline, Error) << "extraction failed: " << err;
+            unref(job.pair.m1.buffer);
+            unref(job.pair.m2.buffer);
+            continue;
+        }
+        const std::uint64_t us = (t1 - t0) / 1000;
+        health.extraction_us_last = us;
+        health.extraction_us_total += us;
+        if (us > health.extraction_us_max) health.extraction_us_max = us;
+
+        // A frame no client still holds (use_count 1: only this pool).
+        std::shared_ptr<EdgeFrame> out;
+        for (auto& p : published)
+            if (p.use_count() == 1) {
+                out = p;
+                break;
+            }
+        if (!out) {
+            out = std::make_shared<EdgeFrame>(); // every slot in use by slow senders: grow once
+            published.push_back(out);
+        }
+        out->reset_encodings();
+        out->labels = edges.labels;
+        if (config.pipeline.confidence) out->confidence = edges.confidence;
+        out->m1.width = m1.width;
+        out->m1.height = m1.height;
+        out->m1.pixels = m1.pixels;
+        proto::FrameMeta& m = out->meta;
+        m.frame_id = next_frame_id++;
+        m.m1_sequence = job.pair.m1.sequence;
+        m.m2_sequence = job.pair.m2.sequence;
+        m.m1_mcu_counter = job.pair.m1.report.frame_counter;
+        m.m2_mcu_counter = job.pair.m2.report.frame_counter;
+        m.m1_timestamp_ns = job.pair.m1.timestamp_ns;
+        m.m2_timestamp_ns = job.pair.m2.timestamp_ns;
+        m.newest = job.pair.newest_is_m2 ? 1 : 0;
+        m.n_leds = static_cast<std::uint8_t>(config.rig.rig.size());
+        m.width = static_cast<std::uint16_t>(edges.labels.width());
+        m.height = static_cast<std::uint16_t>(edges.labels.height());
+        m.extraction_us = static_cast<std::uint32_t>(us);
+        m.dropped_frames = health.dropped_total();
+        m.published_ns = camera::boottime_ns();
+        unref(job.pair.m1.buffer);
+        unref(job.pair.m2.buffer);
+        server->publish(out);
+        ++health.frames_published;
+    }
+    std::lock_guard lock(job_mutex);
+    for (auto& j : jobs) unref(j.pair.m1.buffer), unref(j.pair.m2.buffer);
+    jobs.clear();
+}
+
+std::string Daemon::Impl::info_json() const {
+    std::ostringstream o;
+    o << "{\"protocol\": 1, \"daemon_version\": \"" << RFCAM_VERSION << "\", \"width\": " << config.camera.width
+      << ", \"height\": " << config.camera.height << ", \"fps\": " << config.camera.fps << ", \"camera\": \""
+      << json_escape(camera ? camera->describe() : "") << "\", \"extractor\": \"" << extractor_impl
+      << "\", \"mcu\": \"" << json_escape(leds ? leds->identity() : "") << "\", \"rig\": {\"name\": \""
+      << json_escape(config.rig.name) << "\", \"radius_mm\": " << config.rig.radius_mm.value_or(0.0) << ", \"leds\": [";
+    for (int i = 0; i < config.rig.rig.size(); ++i) {
+        const Led& l = config.rig.rig.leds[static_cast<std::size_t>(i)];
+        o << (i ? ", " : "") << "{\"angle_deg\": " << l.angle_deg << ", \"hue_deg\": " << l.hue_deg << "}";
+    }
+    o << "]}, \"labels\": \"0 none, k = LED k-1, the LED on the shadow side of the edge\"}";
+    return o.str();
+}
+
+std::string Daemon::Impl::status_json() const {
+    const Health& h = health;
+    std::ostringstream o;
+    const double uptime = static_cast<double>(camera::boottime_ns() - h.started_ns) / 1e9;
+    const std::uint64_t pub = h.frames_published;
+    o << "{\"uptime_s\": " << uptime << ", \"frames_captured\": " << h.frames_captured
+      << ", \"frames_tagged\": " << h.frames_tagged << ", \"dropped_total\": " << h.dropped_total() << ", \"dropped\": {";
+    for (int i = 0; i < static_cast<int>(DropReason::Count); ++i)
+        o << (i ? ", " : "") << "\"" << drop_reason_name(static_cast<DropReason>(i)) << "\": " << h.dropped[static_cast<std::size_t>(i)];
+    const camera::CameraStats cs = camera ? camera->stats() : camera::CameraStats{};
+    o << "}, \"pairs\": " << h.pairs << ", \"pairs_stale\": " << h.pairs_stale << ", \"pattern_repeats\": "
+      << h.pattern_repeats << ", \"pairs_skipped_busy\": " << h.pairs_skipped_busy << ", \"frames_published\": " << pub
+      << ", \"extraction_ms\": {\"last\": " << static_cast<double>(h.extraction_us_last) / 1000.0
+      << ", \"mean\": " << (pub ? static_cast<double>(h.extraction_us_total) / 1000.0 / static_cast<double>(pub) : 0.0)
+      << ", \"max\": " << static_cast<double>(h.extraction_us_max) / 1000.0 << "}, \"camera\": {\"frames\": "
+      << cs.frames_completed << ", \"failed\": " << cs.frames_failed << ", \"overruns\": " << cs.overruns
+      << "}, \"clients\": {\"connected\": " << h.clients_connected << ", \"total\": " << h.clients_total
+      << ", \"rejected\": " << h.clients_rejected << ", \"closed_slow\": " << h.clients_closed_slow
+      << ", \"closed_idle\": " << h.clients_closed_idle << ", \"request_errors\": " << h.request_errors
+      << ", \"frames_sent\": " << h.frames_sent << ", \"frames_skipped\": " << h.frames_skipped_clients
+      << "}, \"mcu\": {\"link\": \"" << (leds ? (h.mcu_state == 1 ? "up" : h.mcu_state == 2 ? "reconnecting" : "down") : "none")
+      << "\", \"reports\": " << h.mcu_reports << ", \"resets\": " << h.mcu_resets << ", \"events_lost\": "
+      << h.mcu_events_lost << "}, \"gpio\": {\"strobe_events\": " << h.strobe_events << "}}";
+    return o.str();
+}
+
+bool Daemon::healthy() const { return impl_->capture_ok; }
+const std::string& Daemon::error() const { return impl_->error; }
+int Daemon::port() const { return impl_->server ? impl_->server->port() : 0; }
+const Health& Daemon::health() const { return impl_->health; }
+std::string Daemon::status_json() const { return impl_->status_json(); }
+camera::VirtualRigCamera* Daemon::virtual_rig() const { return impl_->rig_camera; }
+
+void Daemon::log_health() const {
+    const Health& h = impl_->health;
+    RFCAM_LOG(Health, Info) << "captured " << h.frames_captured << ", dropped " << h.dropped_total() << ", pairs "
+                            << h.pairs << ", published " << h.frames_published << ", extraction last "
+                            << h.extraction_us_last << " us, clients " << h.clients_connected << ", mcu "
+                            << (h.mcu_state == 1 ? "up" : "down");
+}
+
+} // namespace rfcam::daemon

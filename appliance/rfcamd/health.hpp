@@ -1,0 +1,48 @@
+// SPDX-License-Identifier: MIT
+// Health counters: what the daemon did, readable from any thread (status requests, periodic log).
+#pragma once
+
+#include "pairing.hpp"
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+
+namespace rfcam::daemon {
+
+struct Health {
+    std::atomic<std::uint64_t> frames_captured{0};
+    std::array<std::atomic<std::uint64_t>, static_cast<int>(DropReason::Count)> dropped{};
+    std::atomic<std::uint64_t> frames_tagged{0};
+    std::atomic<std::uint64_t> pairs{0};
+    std::atomic<std::uint64_t> pairs_stale{0};
+    std::atomic<std::uint64_t> pattern_repeats{0};
+    std::atomic<std::uint64_t> pairs_skipped_busy{0}; // extraction behind: older pair replaced by a newer one
+    std::atomic<std::uint64_t> frames_published{0};
+    std::atomic<std::uint64_t> extraction_us_last{0};
+    std::atomic<std::uint64_t> extraction_us_max{0};
+    std::atomic<std::uint64_t> extraction_us_total{0};
+    std::atomic<std::uint64_t> clients_connected{0};
+    std::atomic<std::uint64_t> clients_total{0};
+    std::atomic<std::uint64_t> clients_rejected{0};
+    std::atomic<std::uint64_t> clients_closed_slow{0};
+    std::atomic<std::uint64_t> clients_closed_idle{0};
+    std::atomic<std::uint64_t> request_errors{0};
+    std::atomic<std::uint64_t> frames_sent{0};
+    std::atomic<std::uint64_t> frames_skipped_clients{0};
+    std::atomic<int> mcu_state{0}; // 0 down, 1 up, 2 reconnecting
+    std::atomic<std::uint64_t> mcu_resets{0};
+    std::atomic<std::uint64_t> mcu_reports{0};
+    std::atomic<std::uint64_t> mcu_events_lost{0};
+    std::atomic<std::uint64_t> strobe_events{0};
+    std::atomic<std::uint64_t> started_ns{0};
+
+    [[nodiscard]] std::uint64_t dropped_total() const {
+        std::uint64_t n = 0;
+        for (const auto& d : dropped) n += d.load();
+        return n;
+    }
+    void count_drop(DropReason r) { ++dropped[static_cast<std::size_t>(r)]; }
+};
+
+} // namespace rfcam::daemon

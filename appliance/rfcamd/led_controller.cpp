@@ -1,0 +1,152 @@
+// SPDX-License-Identifier: MIT
+// The LED controller: MCU configuration from the rig file, flash events as host-time reports.
+#include "led_controller.hpp"
+
+#include "log.hpp"
+#include "rfcam/camera/clock.hpp"
+#include "rfcam/rig/patterns.hpp"
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+
+namespace rfcam::daemon {
+
+LedController::LedController(std::unique_ptr<mculink::Transport> transport, const LedSettings& settings,
+                             const Rig& rig, ReportBook& book, Health& health)
+    : link_(std::make_unique<mculink::McuLink>(std::move(transport))), settings_(settings), rig_(rig), book_(book),
+      health_(health) {}
+
+LedController::~LedController() { stop(); }
+
+int LedController::fail(int err, const std::string& what) {
+    error_ = "mcu: " + what + (link_->error().empty() ? "" : " (" + link_->error() + ")");
+    return err;
+}
+
+mculink::Duties LedController::duties(const std::vector<float>& duty) {
+    mculink::Duties d{};
+    for (std::size_t c = 0; c < duty.size() && c < d.size(); ++c)
+        d[c] = static_cast<std::uint16_t>(std::lround(std::clamp(duty[c], 0.0f, 1.0f) * RFC_DUTY_MAX));
+    return d;
+}
+
+int LedController::sync_clock() {
+    // The sample with the shortest round trip bounds the error by half of it.
+    std::uint64_t best_rtt = UINT64_MAX;
+    for (int i = 0; i < 8; ++i) {
+        mculink::Status st;
+        const std::uint64_t t0 = camera::boottime_ns();
+        if (int r = link_->get_status(&st); r < 0) return r;
+        const std::uint64_t t1 = camera::boottime_ns();
+        if (t1 - t0 < best_rtt) {
+            best_rtt = t1 - t0;
+            const double tick_ns = static_cast<double>(st.now_ticks) * 1e9 / tick_hz_;
+            offset_ns_ = static_cast<std::int64_t>((t0 + t1) / 2) - static_cast<std::int64_t>(tick_ns);
+        }
+    }
+    RFCAM_LOG(Mcu, Debug) << "clock map: offset " << offset_ns_ << " ns, best round trip " << best_rtt << " ns";
+    return 0;
+}
+
+int LedController::start(double fps, std::uint32_t exposure_us, gpio::GpioChip* select_chip, int select_line) {
+    select_chip_ = select_chip;
+    select_line_ = select_line;
+    mculink::Identity id;
+    if (int r = link_->identify(&id); r < 0) return fail(r, "identify failed");
+    tick_hz_ = id.tick_hz ? id.tick_hz : 1;
+    identity_ = id.board + " fw " + std::to_string(id.fw_major) + "." + std::to_string(id.fw_minor) + "." +
+                std::to_string(id.fw_patch) + " proto " + std::to_string(id.proto_version);
+    if (rig_.size() * 3 > id.channels)
+        return fail(-EINVAL, "the rig has " + std::to_string(rig_.size()) + " LEDs, the MCU drives " +
+                                 std::to_string(id.channels / 3));
+    mculink::Timing t;
+    t.frame_period_us = static_cast<std::uint32_t>(std::lround(1e6 / fps));
+    t.exposure_us = exposure_us;
+    t.flash_delay_us = settings_.flash_delay_us;
+    t.flash_window_us = settings_.flash_window_us ? settings_.flash_window_us
+                                                  : (exposure_us > 2 * settings_.flash_delay_us ? exposure_us - 2 * settings_.flash_delay_us : 1);
+    t.pwm_period_us = std::min<std::uint32_t>(1000, t.flash_window_us);
+    if (int r = link_->set_safety(settings_.host_timeout_ms); r < 0) return fail(r, "set_safety refused");
+    if (int r = link_->set_timing(t); r < 0)
+        return fail(r, "timing refused (period " + std::to_string(t.frame_period_us) + " us, exposure " +
+                           std::to_string(t.exposure_us) + " us, window " + std::to_string(t.flash_window_us) + " us)");
+    if (int r = link_->set_pattern(0, duties(sim::duty_m1(rig_))); r < 0) return fail(r, "pattern H refused");
+    if (int r = link_->set_pattern(1, duties(sim::duty_m2(rig_))); r < 0) return fail(r, "pattern H-bar refused");
+    if (int r = sync_clock(); r < 0) return fail(r, "clock sync failed");
+    const auto select = settings_.select == "gpio" ? mculink::SelectMode::Gpio : mculink::SelectMode::Alternate;
+    if (select_chip_ && select_line_ >= 0) select_chip_->set_value(static_cast<unsigned>(select_line_), false);
+    if (int r = link_->set_mode(mculink::TriggerMode::Master, select, 0); r < 0) return fail(r, "set_mode refused");
+    health_.mcu_state = 1;
+    RFCAM_LOG(Mcu, Info) << "LED controller " << identity_ << ": master mode, " << t.frame_period_us << " us period, "
+                         << t.exposure_us << " us exposure, " << t.flash_window_us << " us flash window";
+    stop_ = false;
+    running_ = true;
+    thread_ = std::thread([this] { loop(); });
+    return 0;
+}
+
+void LedController::stop() {
+    if (!running_) return;
+    stop_ = true;
+    thread_.join();
+    running_ = false;
+    link_->stop(); // LEDs off, trigger idle
+    health_.mcu_state = 0;
+}
+
+void LedController::loop() {
+    std::uint64_t last_ping = camera::boottime_ns();
+    std::uint64_t last_sync = last_ping;
+    const std::uint64_t ping_ns = static_cast<std::uint64_t>(settings_.host_timeout_ms) * 1'000'000u / 4;
+    while (!stop_) {
+        auto ev = link_->next_event(20);
+        const std::uint64_t now = camera::boottime_ns();
+        if (ev) {
+            if (ev->type == mculink::Event::Type::Flash) {
+                FlashReport r;
+                r.frame_counter = ev->frame_counter;
+                r.slot = ev->slot;
+                r.full = (ev->flags & (RFC_FLASH_SKIPPED | RFC_FLASH_LATE | RFC_FLASH_CLIPPED)) == 0;
+                r.exposure_start_ns = static_cast<std::uint64_t>(
+                    offset_ns_ + static_cast<std::int64_t>(static_cast<double>(ev->exposure_start_ticks) * 1e9 / tick_hz_));
+                r.mcu_epoch = epoch_;
+                book_.add(r);
+                ++health_.mcu_reports;
+                if (select_chip_ && select_line_ >= 0)
+                    select_chip_->set_value(static_cast<unsigned>(select_line_), r.slot == 0);
+            } else if (ev->type == mculink::Event::Type::Boot && health_.mcu_reports > 0) {
+                // The link restores configuration and mode by itself; counters restart.
+                ++epoch_;
+                ++health_.mcu_resets;
+                RFCAM_LOG(Mcu, Warn) << "MCU reset (cause " << int(ev->reset_cause) << "): configuration restored";
+                sync_clock();
+                last_sync = camera::boottime_ns();
+            } else if (ev->type == mculink::Event::Type::Fault) {
+                RFCAM_LOG(Mcu, Error) << "MCU fault " << int(ev->fault) << " detail " << ev->detail
+                                      << (ev->leds_off ? ", LEDs off" : "");
+            }
+            if (ev->events_lost_before) health_.mcu_events_lost += ev->events_lost_before;
+        }
+        if (now - last_ping > ping_ns) {
+            last_ping = now;
+            if (link_->ping() < 0) {
+                health_.mcu_state = 2;
+                RFCAM_LOG(Mcu, Warn) << "link silent: reconnecting (" << link_->error() << ")";
+                if (link_->reconnect() == 0) {
+                    health_.mcu_state = 1;
+                    ++epoch_;
+                    sync_clock();
+                }
+            } else {
+                health_.mcu_state = 1;
+            }
+        }
+        if (now - last_sync > 5'000'000'000ull) {
+            last_sync = now;
+            sync_clock();
+        }
+    }
+}
+
+} // namespace rfcam::daemon

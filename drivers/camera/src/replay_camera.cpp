@@ -1,0 +1,184 @@
+// SPDX-License-Identifier: MIT
+// Camera backend replaying a directory of frames described by a manifest.
+#include "rfcam/camera/replay_camera.hpp"
+
+#include "image_io.hpp"
+#include "rfcam/camera/clock.hpp"
+
+#include <toml++/toml.h>
+
+#include <cerrno>
+#include <chrono>
+
+namespace rfcam::camera {
+
+std::unique_ptr<ReplayCamera> ReplayCamera::open(const std::string& dir, std::string& error) {
+    const std::string path = dir + "/manifest.toml";
+    toml::table t;
+    try {
+        t = toml::parse_file(path);
+    } catch (const toml::parse_error& e) {
+        error = path + ": " + std::string(e.description());
+        return nullptr;
+    }
+    std::unique_ptr<ReplayCamera> cam(new ReplayCamera());
+    cam->dir_ = dir;
+    for (auto&& [k, v] : t) {
+        const std::string key(k.str());
+        if (key != "fps" && key != "loop" && key != "frame") {
+            error = path + ": " + key + ": unknown key";
+            return nullptr;
+        }
+    }
+    if (auto v = t["fps"]; v) {
+        auto d = v.value<double>();
+        if (!d || *d <= 0.0 || *d > 1000.0) {
+            error = path + ": fps: must be a number in (0, 1000]";
+            return nullptr;
+        }
+        cam->fps_ = *d;
+    }
+    if (auto v = t["loop"]; v) {
+        if (!v.is_boolean()) {
+            error = path + ": loop: must be true or false";
+            return nullptr;
+        }
+        cam->loop_ = v.as_boolean()->get();
+    }
+    const toml::array* frames = t["frame"].as_array();
+    if (!frames || frames->empty()) {
+        error = path + ": frame: at least one [[frame]] is needed";
+        return nullptr;
+    }
+    for (std::size_t i = 0; i < frames->size(); ++i) {
+        const std::string where = path + ": frame[" + std::to_string(i) + "]";
+        const toml::table* f = frames->get(i)->as_table();
+        if (!f) {
+            error = where + ": must be a table";
+            return nullptr;
+        }
+        Entry e;
+        auto file = (*f)["file"].value<std::string>();
+        auto slot = (*f)["slot"].value<std::int64_t>();
+        if (!file) {
+            error = where + ".file: missing";
+            return nullptr;
+        }
+        if (!slot || (*slot != 0 && *slot != 1)) {
+            error = where + ".slot: must be 0 (H) or 1 (H-bar)";
+            return nullptr;
+        }
+        e.slot = static_cast<std::uint8_t>(*slot);
+        e.counter = static_cast<std::uint32_t>((*f)["counter"].value<std::int64_t>().value_or(static_cast<std::int64_t>(i)));
+        if (auto err = load_color_image(dir + "/" + *file, e.image); !err.empty()) {
+            error = where + ".file: " + err;
+            return nullptr;
+        }
+        if (i == 0) {
+            cam->width_ = e.image.width;
+            cam->height_ = e.image.height;
+        } else if (e.image.width != cam->width_ || e.image.height != cam->height_) {
+            error = where + ".file: " + *file + " is " + std::to_string(e.image.width) + "x" +
+                    std::to_string(e.image.height) + ", the first frame is " + std::to_string(cam->width_) + "x" +
+                    std::to_string(cam->height_);
+            return nullptr;
+        }
+        cam->entries_.push_back(std::move(e));
+    }
+    cam->busy_.assign(cam->entries_.size(), 0);
+    return cam;
+}
+
+ReplayCamera::~ReplayCamera() { stop(); }
+
+int ReplayCamera::start() {
+    if (running_) return 0;
+    stop_ = false;
+    running_ = true;
+    thread_ = std::thread([this] { loop(); });
+    return 0;
+}
+
+void ReplayCamera::stop() {
+    if (!running_) return;
+    {
+        std::lock_guard lock(mutex_);
+        stop_ = true;
+    }
+    cv_.notify_all();
+    thread_.join();
+    running_ = false;
+}
+
+void ReplayCamera::loop() {
+    const auto period = std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 / fps_));
+    auto next = std::chrono::steady_clock::now();
+    std::uint64_t sequence = 0;
+    std::uint32_t lap_offset = 0;
+    for (std::size_t i = 0;; ++i) {
+        if (i == entries_.size()) {
+            if (!loop_) break;
+            i = 0;
+            lap_offset += static_cast<std::uint32_t>(entries_.size());
+        }
+        std::unique_lock lock(mutex_);
+        if (cv_.wait_until(lock, next, [&] { return stop_; })) return;
+        next += period;
+        const Entry& e = entries_[i];
+        const std::uint64_t now = boottime_ns();
+        tags_.push_back({e.counter + lap_offset, e.slot, now});
+        if (tags_.size() > 64) tags_.pop_front();
+        if (busy_[i] > 0 || ready_.size() >= 4) {
+            ++stats_.overruns; // the consumer still holds this frame: skip it, as a sensor would
+            ++sequence;
+            cv_.notify_all();
+            continue;
+        }
+        CameraFrame f;
+        f.image = e.image.view();
+        f.sequence = sequence++;
+        f.sensor_timestamp_ns = now;
+        f.completed_ns = now;
+        f.buffer = static_cast<int>(i);
+        ++busy_[i];
+        ready_.push_back(f);
+        ++stats_.frames_completed;
+        cv_.notify_all();
+    }
+}
+
+int ReplayCamera::next_frame(CameraFrame& out, int timeout_ms) {
+    std::unique_lock lock(mutex_);
+    if (!cv_.wait_for(lock, std::chrono::milliseconds(timeout_ms), [&] { return !ready_.empty() || stop_; })) return 0;
+    if (ready_.empty()) return -ENODEV;
+    out = ready_.front();
+    ready_.pop_front();
+    return 1;
+}
+
+void ReplayCamera::release(const CameraFrame& frame) {
+    std::lock_guard lock(mutex_);
+    if (frame.buffer >= 0 && static_cast<std::size_t>(frame.buffer) < busy_.size() && busy_[static_cast<std::size_t>(frame.buffer)] > 0)
+        --busy_[static_cast<std::size_t>(frame.buffer)];
+}
+
+bool ReplayCamera::next_tag(ReplayTag& out, int timeout_ms) {
+    std::unique_lock lock(mutex_);
+    if (!cv_.wait_for(lock, std::chrono::milliseconds(timeout_ms), [&] { return !tags_.empty() || stop_; })) return false;
+    if (tags_.empty()) return false;
+    out = tags_.front();
+    tags_.pop_front();
+    return true;
+}
+
+std::string ReplayCamera::describe() const {
+    return "replay " + dir_ + " (" + std::to_string(entries_.size()) + " frames, " + std::to_string(width_) + "x" +
+           std::to_string(height_) + ")";
+}
+
+CameraStats ReplayCamera::stats() const {
+    std::lock_guard lock(mutex_);
+    return stats_;
+}
+
+} // namespace rfcam::camera

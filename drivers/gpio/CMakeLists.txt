@@ -1,0 +1,16 @@
+# SPDX-License-Identifier: MIT
+# GPIO lines: libgpiod 1.6 on real chips, a simulated chip for tests.
+add_library(rfcam_gpio STATIC src/sim_gpio_chip.cpp)
+target_include_directories(rfcam_gpio PUBLIC include)
+target_link_libraries(rfcam_gpio PRIVATE rfcam_warnings)
+find_package(PkgConfig)
+if(PkgConfig_FOUND)
+  pkg_check_modules(LIBGPIOD IMPORTED_TARGET libgpiod)
+endif()
+if(LIBGPIOD_FOUND)
+  target_sources(rfcam_gpio PRIVATE src/gpiod_chip.cpp)
+  target_link_libraries(rfcam_gpio PRIVATE PkgConfig::LIBGPIOD)
+  target_compile_definitions(rfcam_gpio PUBLIC RFCAM_HAVE_GPIOD=1)
+else()
+  message(STATUS "rfcam gpio: libgpiod not found, only the simulated chip (scripts/install-deps installs libgpiod-dev)")
+endif()

@@ -1,0 +1,65 @@
+// SPDX-License-Identifier: MIT
+// Helpers for the daemon tests: a config for the virtual rig, raw sockets on loopback, frame decoding.
+#pragma once
+
+#include "protocol.hpp"
+#include "stream_client.hpp"
+
+#include <doctest/doctest.h>
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <string>
+#include <sys/socket.h>
+#include <unistd.h>
+
+namespace rfcam::dtest {
+
+inline std::string sim_config(int width, int height, double fps, int port, const std::string& extra = "") {
+    return "[camera]\nbackend = \"virtual-rig\"\nwidth = " + std::to_string(width) + "\nheight = " + std::to_string(height) +
+           "\nfps = " + std::to_string(fps) + "\n[rig]\nfile = \"" RFCAM_SOURCE_DIR "/config/rig-8.toml\"\n[health]\nlog_interval_s = 0\n" +
+           "[server]\nbind = \"127.0.0.1\"\nport = " + std::to_string(port) + "\n" + extra; // `extra` continues [server]
+}
+
+/// A raw loopback TCP connection (for malformed requests).
+inline int raw_connect(int port) {
+    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<std::uint16_t>(port));
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) < 0) {
+        ::close(fd);
+        return -1;
+    }
+    timeval tv{3, 0};
+    setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+    return fd;
+}
+
+/// Reads until the peer closes or 3 s pass; returns the bytes.
+inline std::vector<std::uint8_t> read_until_close(int fd, std::size_t limit = 1 << 16) {
+    std::vector<std::uint8_t> out;
+    std::uint8_t buf[4096];
+    for (int i = 0; i < 1000 && out.size() < limit; ++i) {
+        const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+        if (n <= 0) break;
+        out.insert(out.end(), buf, buf + n);
+    }
+    return out;
+}
+
+inline std::vector<std::uint8_t> header_bytes(std::uint32_t magic, std::uint16_t version, std::uint16_t type,
+                                              std::uint32_t id, std::uint32_t len) {
+    std::vector<std::uint8_t> v;
+    proto::Header h;
+    h.magic = magic;
+    h.version = version;
+    h.type = type;
+    h.request_id = id;
+    h.payload_bytes = len;
+    proto::put_header(v, h);
+    return v;
+}
+
+} // namespace rfcam::dtest

@@ -1,0 +1,160 @@
+// SPDX-License-Identifier: MIT
+// End to end: rfcamd on the virtual rig with faults, a subscriber gets >= 60 consecutive edge frames
+// that match the scene's ground truth, none from a bad pair, and the dropped count says so.
+#include "daemon_test_util.hpp"
+#include "edge_score.hpp"
+#include "rfcam/rig/ground_truth.hpp"
+#include "rfcam/rig/scene.hpp"
+
+#include <chrono>
+#include <csignal>
+#include <fcntl.h>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <sys/wait.h>
+#include <thread>
+
+using namespace rfcam;
+
+namespace {
+
+#ifdef NDEBUG
+constexpr double kFps = 15.0;
+constexpr int kReadMs = 5000;
+#else
+// Unoptimized with sanitizers the renderer is ~20x slower: a slower rig, same checks.
+constexpr double kFps = 4.0;
+constexpr int kReadMs = 20000;
+#endif
+
+pid_t spawn(const std::string& config, const std::string& log) {
+    const pid_t pid = fork();
+    if (pid == 0) {
+        const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        dup2(fd, 2);
+        dup2(fd, 1);
+        execl(RFCAMD_PATH, "rfcamd", "--config", config.c_str(), static_cast<char*>(nullptr));
+        _exit(127);
+    }
+    return pid;
+}
+
+std::string slurp(const std::string& path) {
+    std::ifstream in(path);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+}
+
+} // namespace
+
+TEST_CASE("e2e: rfcamd on the virtual rig under faults serves only verified pairs that match the truth") {
+    const std::string dir = "/tmp/rfcamd-e2e-" + std::to_string(::getpid());
+    std::system(("mkdir -p " + dir).c_str());
+    const int port = 20000 + ::getpid() % 20000;
+    const std::string cfg = dir + "/sim.toml";
+    // config/sim.toml's settings, with more faults and a truth log.
+    std::ofstream(cfg) << dtest::sim_config(640, 480, kFps, port,
+                                            "[virtual_rig]\nscene = \"bin\"\nseed = 1\ntruth_log = \"" + dir +
+                                                "/truth.txt\"\n[virtual_rig.faults]\ndrop_every = 11\n"
+                                                "wrong_pattern_every = 23\njitter_every = 29\njitter_us = 15000\n"
+                                                "[pipeline]\nthreads = 2\n");
+    const pid_t pid = spawn(cfg, dir + "/log.txt");
+    REQUIRE(pid > 0);
+
+    proto::StreamClient client;
+    std::string err = "not tried";
+    for (int i = 0; i < 300 && !err.empty(); ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        err = client.connect("127.0.0.1", port, 500);
+    }
+    REQUIRE_MESSAGE(err == "", slurp(dir + "/log.txt"));
+    std::vector<std::uint8_t> opts;
+    proto::put_frame_options(opts, {proto::ENC_RLE, 0, proto::ENC_RAW});
+    client.send(proto::SUBSCRIBE, opts);
+
+    // Ground truth of the scene the rig renders.
+    sim::SceneRequest req;
+    req.name = "bin";
+    req.seed = 1;
+    req.width = 640;
+    req.height = 480;
+    req.size_given = true;
+    sim::Scene scene;
+    REQUIRE(sim::make_scene(req, scene) == "");
+    sim::GroundTruth gt;
+    REQUIRE(sim::compute_ground_truth(scene, sim::RingModel::regular(8, 30.0), gt) == "");
+
+    constexpr int kFrames = 64;
+    std::vector<proto::FrameMeta> metas;
+    std::vector<double> f1;
+    std::uint64_t previous_id = 0;
+    int consecutive = 0, best_run = 0;
+    for (int n = 0; n < 400 && best_run < kFrames; ++n) {
+        proto::Message m;
+        REQUIRE_MESSAGE(client.read(m, kReadMs) == "", slurp(dir + "/log.txt"));
+        if (m.header.type != proto::EDGE_FRAME) continue;
+        proto::FrameMeta meta;
+        std::vector<proto::Section> sections;
+        REQUIRE(proto::parse_edge_frame(m.payload, meta, sections) == "");
+        Plane<std::uint8_t> labels;
+        REQUIRE(proto::decode_labels(meta, sections.at(0), labels) == "");
+        consecutive = previous_id && meta.frame_id == previous_id + 1 ? consecutive + 1 : 1;
+        best_run = std::max(best_run, consecutive);
+        previous_id = meta.frame_id;
+        metas.push_back(meta);
+        const EdgeScore s = score_edges(labels.view(), gt.edges.view(), gt.labels.view(), 8, 2.0);
+        f1.push_back(s.f1);
+    }
+    CHECK(best_run >= kFrames);
+
+    // Stop: SIGTERM ends it within 3 s.
+    const auto t0 = std::chrono::steady_clock::now();
+    ::kill(pid, SIGTERM);
+    int status = 0;
+    bool exited = false;
+    for (int i = 0; i < 60 && !exited; ++i) {
+        exited = ::waitpid(pid, &status, WNOHANG) == pid;
+        if (!exited) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    if (!exited) {
+        ::kill(pid, SIGKILL);
+        ::waitpid(pid, &status, 0);
+    }
+    CHECK(exited);
+    CHECK(std::chrono::steady_clock::now() - t0 < std::chrono::seconds(3));
+    CHECK((WIFEXITED(status) && WEXITSTATUS(status) == 0));
+
+    // The rig's truth: which pattern's light each sensor frame held, and which it delivered.
+    std::map<std::uint64_t, std::string> truth;
+    int lost = 0, repeats = 0;
+    std::string prev;
+    std::istringstream tl(slurp(dir + "/truth.txt"));
+    for (std::string line; std::getline(tl, line);) {
+        std::istringstream ls(line);
+        std::uint64_t seq;
+        std::string pattern;
+        int delivered;
+        ls >> seq >> pattern >> delivered;
+        truth[seq] = pattern;
+        lost += delivered ? 0 : 1;
+        repeats += pattern == prev ? 1 : 0;
+        prev = pattern;
+    }
+    CHECK(lost > 0);    // drops were injected
+    CHECK(repeats > 0); // and wrong-pattern frames
+    int bad_pairs = 0;
+    for (const auto& m : metas)
+        if (truth[m.m1_sequence] != "M1" || truth[m.m2_sequence] != "M2") ++bad_pairs;
+    CHECK(bad_pairs == 0);
+    REQUIRE(!metas.empty());
+    CHECK(metas.back().dropped_frames >= static_cast<std::uint64_t>(lost) * metas.size() / (truth.size() + 1));
+    CHECK(metas.back().dropped_frames > 0);
+    double worst = 1.0, mean = 0.0;
+    for (double v : f1) worst = std::min(worst, v), mean += v / static_cast<double>(f1.size());
+    MESSAGE("F1 over " << f1.size() << " frames: mean " << mean << ", worst " << worst << "; dropped "
+                       << metas.back().dropped_frames << ", rig lost " << lost << ", pattern repeats " << repeats);
+    CHECK(worst >= 0.85);
+    std::system(("rm -rf " + dir).c_str());
+}
