@@ -169,7 +169,8 @@ private:
         auto compute_hs = [&](int r) {
             const int s = slot(r);
             kernels_.hs(in.m1.row(r), in.m1.order == ChannelOrder::BGR, two ? in.m2.row(r) : nullptr,
-                        two && in.m2.order == ChannelOrder::BGR, w, two, cfg_.dark_floor, buf.hs_row(0, s),
+                        two && in.m2.order == ChannelOrder::BGR, w, two, cfg_.normalize, cfg_.dark_floor,
+                        buf.hs_row(0, s),
                         buf.hs_row(1, s),
                         buf.hs_row(2, s), buf.hs_row(3, s), buf.conf_row(s));
             if (options_.confidence && r >= y0 && r < y1)
@@ -283,10 +284,6 @@ std::unique_ptr<Extractor> make_fast_extractor(Method m, const Rig& rig, const E
         error = "the fast path needs hs_plane = \"hexagon\" (the trig-free hue-saturation plane)";
         return nullptr;
     }
-    if (two && params.two_shot.normalize) {
-        error = "the fast path does not implement normalize = true yet";
-        return nullptr;
-    }
     if (options.threads < 1 || options.threads > 64) {
         error = "threads must be 1..64, got " + std::to_string(options.threads);
         return nullptr;
@@ -310,6 +307,7 @@ std::unique_ptr<Extractor> make_fast_extractor(Method m, const Rig& rig, const E
     Config cfg;
     cfg.two_shot = two;
     cfg.thin = params.thin;
+    cfg.normalize = two && params.two_shot.normalize;
     cfg.dark_floor = std::max(1.0f, two ? params.two_shot.dark_floor : params.single_shot.dark_floor);
     cfg.k = two ? params.two_shot.k : params.single_shot.k;
     if (cfg.k < 1 || cfg.k > fast::kMaxK) {

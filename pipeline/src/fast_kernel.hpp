@@ -6,6 +6,7 @@
 #pragma once
 
 #include "fast_types.hpp"
+#include "rfcam/pipeline/hsv.hpp"
 #include "simd.hpp"
 
 #include <algorithm>
@@ -17,30 +18,43 @@ namespace {
 /// Hexagon chroma (raw, for the hue tests) and confidence of one row.
 template <class V>
 void hs_row(const std::uint8_t* rgb1, bool bgr1, const std::uint8_t* rgb2, bool bgr2, int w, bool two,
-            float dark_floor, float* x1, float* y1, float* x2, float* y2, float* conf) {
+            bool normalize, float dark_floor, float* x1, float* y1, float* x2, float* y2, float* conf) {
     // hexagon_chroma(), hexagon_distance() and hexagon_saturation(), lane by lane.
-    auto chroma = [&]<class T>(T, const std::uint8_t* p, bool bgr, typename T::F& ca, typename T::F& cb,
-                               typename T::F& v) {
-        typename T::F r, g, b;
-        T::load_rgb(p, bgr, r, g, b);
+    auto chroma_of = [&]<class T>(T, typename T::F r, typename T::F g, typename T::F b, typename T::F& ca,
+                                  typename T::F& cb, typename T::F& v) {
         ca = T::sub(r, T::mul(T::add(g, b), T::set(0.5f)));
         cb = T::mul(T::set(0.8660254f), T::sub(g, b));
         v = T::max(T::max(r, T::max(g, b)), T::set(dark_floor));
     };
     auto block = [&]<class T>(T tag, int i) {
-        typename T::F a1, b1, v1;
-        chroma(tag, rgb1 + 3 * i, bgr1, a1, b1, v1);
-        T::store(x1 + i, a1), T::store(y1 + i, b1);
+        typename T::F r1, g1, b1;
+        T::load_rgb(rgb1 + 3 * i, bgr1, r1, g1, b1);
+        typename T::F a1, c1, v1;
         if (!two) {
-            T::store(conf + i, T::div(T::sqrt(T::add(T::mul(a1, a1), T::mul(b1, b1))), v1));
+            chroma_of(tag, r1, g1, b1, a1, c1, v1);
+            T::store(x1 + i, a1), T::store(y1 + i, c1);
+            T::store(conf + i, T::div(T::sqrt(T::add(T::mul(a1, a1), T::mul(c1, c1))), v1));
             return;
         }
-        typename T::F a2, b2, v2;
-        chroma(tag, rgb2 + 3 * i, bgr2, a2, b2, v2);
-        T::store(x2 + i, a2), T::store(y2 + i, b2);
+        typename T::F r2, g2, b2;
+        T::load_rgb(rgb2 + 3 * i, bgr2, r2, g2, b2);
+        if (normalize) {
+            // HsvPlanes::compute_normalized(): n = a * (255 / max(a + b, floor)).
+            auto norm = [&](typename T::F& p, typename T::F& q) {
+                const auto inv = T::div(T::set(255.0f), T::max(T::add(p, q), T::set(HsvPlanes::kNormalizeFloor)));
+                p = T::mul(p, inv);
+                q = T::mul(q, inv);
+            };
+            norm(r1, r2), norm(g1, g2), norm(b1, b2);
+        }
+        chroma_of(tag, r1, g1, b1, a1, c1, v1);
+        T::store(x1 + i, a1), T::store(y1 + i, c1);
+        typename T::F a2, c2, v2;
+        chroma_of(tag, r2, g2, b2, a2, c2, v2);
+        T::store(x2 + i, a2), T::store(y2 + i, c2);
         const auto inv = T::div(T::set(1.0f), T::mul(v1, v2));
         const auto ex = T::sub(T::mul(a1, v2), T::mul(a2, v1));
-        const auto ey = T::sub(T::mul(b1, v2), T::mul(b2, v1));
+        const auto ey = T::sub(T::mul(c1, v2), T::mul(c2, v1));
         T::store(conf + i, T::mul(T::sqrt(T::add(T::mul(ex, ex), T::mul(ey, ey))), inv));
     };
     int i = 0;

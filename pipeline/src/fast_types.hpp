@@ -25,6 +25,7 @@ struct Config {
     bool two_shot = true;
     bool thin = true; // gradient_nms() on top of each direction's NMS
     float dark_floor = 1.0f; // hexagon_chroma()'s floor
+    bool normalize = false;  // TwoShotParams::normalize
     int k = 1;
     float low = 0, gate2 = 0; // gate2: below it no direction can reach low
     float cos_tol = 0;
@@ -56,7 +57,7 @@ struct Candidates {
 /// The kernels of one instruction set.
 struct Kernels {
     const char* name;
-    void (*hs)(const std::uint8_t*, bool, const std::uint8_t*, bool, int, bool, float, float*, float*, float*,
+    void (*hs)(const std::uint8_t*, bool, const std::uint8_t*, bool, int, bool, bool, float, float*, float*, float*,
                float*, float*);
     void (*sobel)(const float*, const float*, const float*, int, float*, float*, float*);
     void (*directions)(const Config&, const RowSet&, int, int, std::uint8_t*, float*, Candidates&);

@@ -92,9 +92,11 @@ void HsvPlanes::compute_normalized(ColorView image, ColorView other, HsPlane m, 
             image.rgb(xx, yy, a[0], a[1], a[2]);
             other.rgb(xx, yy, b[0], b[1], b[2]);
             float n[3];
+            // inv is symmetric in the two images, so M1's and M2's planes
+            // share it (the fast path computes it once per pixel).
             for (int c = 0; c < 3; ++c)
-                n[c] = 255.0f * static_cast<float>(a[c]) /
-                       std::max(static_cast<float>(a[c]) + static_cast<float>(b[c]), kNormalizeFloor);
+                n[c] = static_cast<float>(a[c]) *
+                       (255.0f / std::max(static_cast<float>(a[c]) + static_cast<float>(b[c]), kNormalizeFloor));
             set_pixel(*this, xx, yy, n[0], n[1], n[2], m, dark_floor);
         }
     }

@@ -15,9 +15,10 @@ using namespace rfcam;
 
 namespace {
 
-ExtractorParams hexagon_params(bool thin = true) {
+ExtractorParams hexagon_params(bool thin = true, bool normalize = false) {
     ExtractorParams p;
     p.thin = thin;
+    p.two_shot.normalize = normalize;
     p.two_shot.hs_plane = HsPlane::Hexagon;
     p.single_shot.hs_plane = HsPlane::Hexagon;
     return p;
@@ -95,9 +96,10 @@ EdgeMap reference(Method m, const Rig& rig, const ExtractorParams& p, const Fram
 TEST_CASE("fast two-shot and single-shot equal the reference bit for bit") {
     const Rig rig = Rig::regular(8);
     for (const std::string& isa : available_isas()) {
-        for (auto [w, h, thin] : {std::tuple{160, 120, true}, std::tuple{97, 61, true}, std::tuple{333, 250, true},
-                                  std::tuple{160, 120, false}}) {
-            const ExtractorParams p = hexagon_params(thin);
+        for (auto [w, h, thin, normalize] :
+             {std::tuple{160, 120, true, false}, std::tuple{97, 61, true, false}, std::tuple{333, 250, true, false},
+              std::tuple{160, 120, false, false}, std::tuple{161, 117, true, true}}) {
+            const ExtractorParams p = hexagon_params(thin, normalize);
             const Pair s = noisy_scene(rig, w, h, 8, static_cast<unsigned>(w));
             Frames f;
             f.m1 = s.m1.view();
@@ -110,6 +112,7 @@ TEST_CASE("fast two-shot and single-shot equal the reference bit for bit") {
                     CAPTURE(method_name(m));
                     CAPTURE(threads);
                     CAPTURE(thin);
+                    CAPTURE(normalize);
                     FastOptions o;
                     o.isa = isa;
                     o.threads = threads;

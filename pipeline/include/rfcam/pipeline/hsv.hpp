@@ -67,7 +67,7 @@ struct HsvPlanes {
     void compute(ColorView image, HsPlane m = HsPlane::Hsv, float dark_floor = 1.0f);
     /// The planes of `image` divided channel by channel by image + other
     /// (TwoShotParams::normalize), the sum floored at kNormalizeFloor code
-    /// values; the result is scaled back to 0..255 before the conversion.
+    /// values and scaled back to 0..255: n = a * (255 / max(a + b, floor)).
     void compute_normalized(ColorView image, ColorView other, HsPlane m, float dark_floor);
     static constexpr float kNormalizeFloor = 8.0f;
     [[nodiscard]] int width() const { return h.width(); }

@@ -52,7 +52,7 @@ struct TwoShotParams {
     /// its complement is white), so the sum is the surface color under white
     /// light and M / (M1 + M2) is the color of the light alone. Shadows on
     /// saturated surfaces then keep the hue the color check expects. Not the
-    /// paper's; reference only (the fast path refuses it).
+    /// paper's Equation 1 alone, so off by default.
     bool normalize = false;
     float dark_floor = kDefaultDarkFloor;
     int k = 1;
