@@ -1,0 +1,463 @@
+// SPDX-License-Identifier: MIT
+// The calibration routine: sweep every sub-LED, fit each LED's response, solve the duties, verify.
+#include "calibration.hpp"
+
+#include "rfcam/rig/patterns.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+
+namespace rfcam::calib {
+
+namespace {
+
+constexpr const char* kChannel[3] = {"R", "G", "B"};
+
+std::string fmt(double v, int digits = 3) {
+    char b[64];
+    std::snprintf(b, sizeof b, "%.*f", digits, v);
+    return b;
+}
+
+std::string pct(double v) { return fmt(100.0 * v, 2) + "%"; }
+
+std::string signed_deg(double v) {
+    char b[64];
+    std::snprintf(b, sizeof b, "%+.1f", v);
+    return b;
+}
+
+/// Signed hue difference measured - target in (-180, 180].
+double hue_diff(double measured_deg, double target_deg) {
+    double d = std::fmod(measured_deg - target_deg, 360.0);
+    if (d > 180.0) d -= 360.0;
+    if (d <= -180.0) d += 360.0;
+    return d;
+}
+
+std::string utc_now() {
+    const std::time_t t = std::time(nullptr);
+    std::tm tm{};
+    gmtime_r(&t, &tm);
+    char b[32];
+    std::strftime(b, sizeof b, "%Y-%m-%dT%H:%M:%SZ", &tm);
+    return b;
+}
+
+struct Runner {
+    Runner(CalibrationRig& r, const CalibrationOptions& o, const ProgressFn& p, const std::atomic<bool>* c,
+           CalibrationResult& out)
+        : rig(r), opt(o), progress(p), cancel(c), res(out) {}
+
+    CalibrationRig& rig;
+    const CalibrationOptions& opt;
+    const ProgressFn& progress;
+    const std::atomic<bool>* cancel;
+    CalibrationResult& res;
+    int n = 0;
+    std::array<int, 4> roi{};
+    bool roi_set = false;
+    ColorImage frame;
+    std::vector<double> duty;
+
+    void say(const std::string& line) const {
+        if (progress) progress(line);
+    }
+
+    /// One frame, its region mean (fraction of full scale) and the saturation check.
+    std::string shoot(double exposure_ms, const std::string& what, Vec3d& mean) {
+        if (cancel && cancel->load()) return "cancelled";
+        if (auto e = rig.capture(duty, exposure_ms, frame); !e.empty()) return "capture failed (" + what + "): " + e;
+        ++res.frames;
+        if (!roi_set) {
+            if (frame.width <= 0 || frame.height <= 0) return "capture returned an empty frame";
+            roi = resolve_roi(opt.roi, frame.width, frame.height);
+            if (roi[2] <= 0 || roi[3] <= 0)
+                return "region " + std::to_string(opt.roi[0]) + "," + std::to_string(opt.roi[1]) + "," +
+                       std::to_string(opt.roi[2]) + "," + std::to_string(opt.roi[3]) + " lies outside the " +
+                       std::to_string(frame.width) + "x" + std::to_string(frame.height) + " frame";
+            roi_set = true;
+        }
+        const RegionStats s = region_stats(frame, roi);
+        if (s.clipped > opt.max_clipped)
+            return "target saturated: " + what + " clips " + pct(s.clipped) + " of the region at exposure " +
+                   fmt(exposure_ms, 3) + " ms (mean " + fmt(255.0 * s.mean[0], 0) + "," + fmt(255.0 * s.mean[1], 0) +
+                   "," + fmt(255.0 * s.mean[2], 0) + " DN); lower exposure-ms or max-duty";
+        mean = s.mean;
+        return {};
+    }
+
+    void set_off() { std::fill(duty.begin(), duty.end(), 0.0); }
+
+    std::string run() {
+        const Rig ring = rig.rig();
+        n = ring.size();
+        if (n <= 0) return "the rig has no LEDs";
+        if (opt.levels < 2 || opt.levels > 64) return "levels must be 2..64";
+        if (!(opt.max_duty > 0.0 && opt.max_duty <= 1.0)) return "max-duty must be in (0, 1]";
+        if (!(opt.min_duty > 0.0 && opt.min_duty < opt.max_duty)) return "min-duty must be in (0, max-duty)";
+        const double nominal = rig.nominal_exposure_ms();
+        const double exp_ms = opt.exposure_ms > 0.0 ? opt.exposure_ms : 2.0 * nominal;
+        if (!(exp_ms > 0.0) || !std::isfinite(exp_ms)) return "no exposure: the rig reports none and none was given";
+        const double ring_ms = exp_ms / n;
+        duty.assign(static_cast<std::size_t>(3 * n), 0.0);
+        std::vector<double> level(static_cast<std::size_t>(opt.levels));
+        for (int j = 0; j < opt.levels; ++j)
+            level[static_cast<std::size_t>(j)] = opt.min_duty + (opt.max_duty - opt.min_duty) * j / (opt.levels - 1);
+
+        say("calibrate: " + std::to_string(n) + " LEDs, " + std::to_string(opt.levels) + " duty steps " +
+            fmt(opt.min_duty, 2) + ".." + fmt(opt.max_duty, 2) + ", exposure " + fmt(exp_ms, 3) +
+            " ms (all-LED sweeps " + fmt(ring_ms, 3) + " ms), " + (opt.per_led ? "per-LED" : "shared") + " response");
+
+        // Ambient (and black level) at both exposures: subtracted from every sample.
+        Vec3d amb{}, amb_ring{};
+        set_off();
+        if (auto e = shoot(exp_ms, "the ambient frame", amb); !e.empty()) return e;
+        if (auto e = shoot(ring_ms, "the ambient frame", amb_ring); !e.empty()) return e;
+        say("ambient: region " + std::to_string(roi[2]) + "x" + std::to_string(roi[3]) + " at " +
+            std::to_string(roi[0]) + "," + std::to_string(roi[1]) + ", mean " + fmt(255.0 * amb[0], 1) + " " +
+            fmt(255.0 * amb[1], 1) + " " + fmt(255.0 * amb[2], 1) + " DN");
+
+        auto minus = [](const Vec3d& a, const Vec3d& b) { return Vec3d{a[0] - b[0], a[1] - b[1], a[2] - b[2]}; };
+
+        // 1. The paper's sweep: one sub-LED channel of all LEDs together.
+        std::vector<Sample> ring_samples;
+        for (int k = 0; k < 3; ++k) {
+            Vec3d top{};
+            for (double d : level) {
+                set_off();
+                for (int i = 0; i < n; ++i) duty[static_cast<std::size_t>(3 * i + k)] = d;
+                Vec3d m{};
+                if (auto e = shoot(ring_ms, std::string("all LEDs' ") + kChannel[k] + " at duty " + fmt(d, 2), m);
+                    !e.empty())
+                    return e;
+                top = minus(m, amb_ring);
+                ring_samples.push_back({k, d, top});
+            }
+            say(std::string("sweep ") + kChannel[k] + ", all LEDs: at duty " + fmt(opt.max_duty, 2) + " adds " +
+                fmt(255.0 * top[0], 1) + " " + fmt(255.0 * top[1], 1) + " " + fmt(255.0 * top[2], 1) + " DN");
+            const double sig = top[static_cast<std::size_t>(k)];
+            if (sig < opt.min_signal)
+                return std::string("target too dark: all LEDs' ") + kChannel[k] + " at duty " + fmt(opt.max_duty, 2) +
+                       " add only " + fmt(255.0 * sig, 1) + " DN over ambient (need " + fmt(255.0 * opt.min_signal, 1) +
+                       "); raise exposure-ms, or bring a white target closer";
+        }
+        if (auto e = fit_led(ring_samples, res.ring_model); !e.empty()) return "fit poor: all LEDs: " + e;
+        say("fit all LEDs: residual " + pct(res.ring_model.residual) + ", diagonal " + fmt(res.ring_model.a[0][0]) +
+            " " + fmt(res.ring_model.a[1][1]) + " " + fmt(res.ring_model.a[2][2]) + " per duty");
+        if (res.ring_model.residual > opt.max_residual)
+            return "fit poor: all LEDs: residual " + pct(res.ring_model.residual) + " > " + pct(opt.max_residual) +
+                   " (response not linear, flicker, or a moving target?)";
+
+        // 2. The extension: every LED on its own.
+        std::vector<LedModel> models(static_cast<std::size_t>(n), res.ring_model);
+        if (opt.per_led) {
+            for (int i = 0; i < n; ++i) {
+                std::vector<Sample> samples;
+                for (int k = 0; k < 3; ++k)
+                    for (double d : level) {
+                        set_off();
+                        duty[static_cast<std::size_t>(3 * i + k)] = d;
+                        Vec3d m{};
+                        if (auto e = shoot(exp_ms, "LED " + std::to_string(i) + " " + kChannel[k] + " at duty " + fmt(d, 2), m);
+                            !e.empty())
+                            return e;
+                        samples.push_back({k, d, minus(m, amb)});
+                    }
+                LedModel& lm = models[static_cast<std::size_t>(i)];
+                for (int k = 0; k < 3; ++k) {
+                    double top = 0.0;
+                    for (const Sample& s : samples)
+                        if (s.channel == k) top = std::max(top, s.rgb[static_cast<std::size_t>(k)]);
+                    if (top < opt.min_signal)
+                        return "target too dark: LED " + std::to_string(i) + " " + kChannel[k] + " at duty " +
+                               fmt(opt.max_duty, 2) + " adds only " + fmt(255.0 * top, 1) + " DN over ambient (need " +
+                               fmt(255.0 * opt.min_signal, 1) + "); raise exposure-ms, or check that LED";
+                }
+                if (auto e = fit_led(samples, lm); !e.empty()) return "fit poor: LED " + std::to_string(i) + ": " + e;
+                say("LED " + std::to_string(i) + ": fit residual " + pct(lm.residual) + ", gain " + fmt(lm.a[0][0]) + " " +
+                    fmt(lm.a[1][1]) + " " + fmt(lm.a[2][2]) + ", dead zone " + fmt(lm.dead_zone[0]) + " " +
+                    fmt(lm.dead_zone[1]) + " " + fmt(lm.dead_zone[2]));
+                if (lm.residual > opt.max_residual)
+                    return "fit poor: LED " + std::to_string(i) + " residual " + pct(lm.residual) + " > " +
+                           pct(opt.max_residual) + " (response not linear, flicker, or a moving target?)";
+            }
+            double num = 0.0, den = 0.0;
+            for (std::size_t c = 0; c < 3; ++c)
+                for (std::size_t k = 0; k < 3; ++k) {
+                    double mean = 0.0;
+                    for (const LedModel& m : models) mean += m.a[c][k] / n;
+                    num += (mean - res.ring_model.a[c][k]) * (mean - res.ring_model.a[c][k]);
+                    den += res.ring_model.a[c][k] * res.ring_model.a[c][k];
+                }
+            res.ring_consistency = den > 0.0 ? std::sqrt(num / den) : 0.0;
+            say("per-LED fits vs all-LED sweep: " + pct(res.ring_consistency) + " apart");
+        }
+
+        // 3. The common value: the largest at which every LED reaches its
+        // hue at that value in both patterns within the duty ceiling.
+        auto target_of = [&](int i, int slot) {
+            return wrap_deg(ring.leds[static_cast<std::size_t>(i)].hue_deg + (slot ? 180.0 : 0.0));
+        };
+        int limiting = -1, limiting_slot = 0;
+        // sat < 0: as saturated as each LED can; else every LED at `sat`.
+        auto feasible = [&](double v, double sat, bool note) {
+            for (int i = 0; i < n; ++i)
+                for (int slot = 0; slot < 2; ++slot) {
+                    const LedModel& m = models[static_cast<std::size_t>(i)];
+                    const Vec3d d = solve_duty(m, target_of(i, slot), v, opt.max_duty, sat);
+                    const HueSat hs = hue_sat(m.predict(d));
+                    if (std::abs(hs.value - v) > 2e-3 * v || angle_distance_deg(hs.hue_deg, target_of(i, slot)) > 0.1 ||
+                        (sat >= 0.0 && std::abs(hs.saturation - sat) > 2e-3)) {
+                        if (note) limiting = i, limiting_slot = slot;
+                        return false;
+                    }
+                }
+            return true;
+        };
+        double vmax = 0.0;
+        for (const LedModel& m : models)
+            for (std::size_t c = 0; c < 3; ++c) vmax = std::max(vmax, (m.a[c][0] + m.a[c][1] + m.a[c][2]) * opt.max_duty);
+        auto largest_value = [&](double sat, double& value_out) {
+            double lo = 1e-3 * vmax, hi = vmax;
+            if (!feasible(lo, sat, false)) return false;
+            for (int it = 0; it < 40; ++it) {
+                const double mid = 0.5 * (lo + hi);
+                (feasible(mid, sat, false) ? lo : hi) = mid;
+            }
+            feasible(hi, sat, true);
+            value_out = lo;
+            return true;
+        };
+        double value = 0.0;
+        if (!largest_value(-1.0, value))
+            return "no duties light every LED at its hue (a sub-LED without light?); check the LEDs";
+        // Equal saturation as well as equal value: the ring's colors then sum
+        // to gray in M1 and in M2 (non-shadow regions stay neutral), which
+        // unequal cross-talk would otherwise break.
+        double saturation = 1.0;
+        for (int i = 0; i < n; ++i)
+            for (int slot = 0; slot < 2; ++slot) {
+                const LedModel& m = models[static_cast<std::size_t>(i)];
+                saturation = std::min(saturation,
+                                      hue_sat(m.predict(solve_duty(m, target_of(i, slot), value, opt.max_duty))).saturation);
+            }
+        saturation = std::max(0.0, saturation - 1e-3);
+        if (!largest_value(saturation, value))
+            return "no duties light every LED at saturation " + fmt(saturation, 3) + "; check the LEDs";
+        say("solve: common value " + fmt(value) + " of full scale at " + fmt(exp_ms, 3) + " ms, saturation " +
+            fmt(saturation) + (limiting >= 0 ? " (limited by LED " + std::to_string(limiting) + (limiting_slot ? " H-bar)" : " H)") : ""));
+
+        CalibrationData& data = res.data;
+        data = CalibrationData{};
+        data.created_utc = utc_now();
+        data.source = rig.describe();
+        data.method = opt.per_led ? "per-led" : "shared";
+        data.exposure_ms = exp_ms;
+        data.max_duty = opt.max_duty;
+        data.value = value;
+        data.saturation = saturation;
+        data.roi = roi;
+        data.leds.resize(static_cast<std::size_t>(n));
+        res.leds.assign(static_cast<std::size_t>(n), LedReport{});
+        for (int i = 0; i < n; ++i) {
+            LedCalibration& lc = data.leds[static_cast<std::size_t>(i)];
+            LedReport& rep = res.leds[static_cast<std::size_t>(i)];
+            lc.angle_deg = ring.leds[static_cast<std::size_t>(i)].angle_deg;
+            lc.hue_deg = ring.leds[static_cast<std::size_t>(i)].hue_deg;
+            lc.model = models[static_cast<std::size_t>(i)];
+            lc.h_duty = solve_duty(lc.model, target_of(i, 0), value, opt.max_duty, saturation);
+            lc.hbar_duty = solve_duty(lc.model, target_of(i, 1), value, opt.max_duty, saturation);
+            rep.target_hue_deg = lc.hue_deg;
+            rep.model_saturation = 1.0;
+            for (int slot = 0; slot < 2; ++slot) {
+                const HueSat hs = hue_sat(lc.model.predict(slot ? lc.hbar_duty : lc.h_duty));
+                rep.model_hue_error_deg = std::max(rep.model_hue_error_deg, angle_distance_deg(hs.hue_deg, target_of(i, slot)));
+                rep.model_saturation = std::min(rep.model_saturation, hs.saturation);
+            }
+        }
+
+        // 4. Before: the ideal HSV duties, as an uncalibrated ring lights them.
+        auto measure_led = [&](int i, const Vec3d& d, const std::string& what, HueSat& out) -> std::string {
+            set_off();
+            for (std::size_t k = 0; k < 3; ++k) duty[static_cast<std::size_t>(3 * i) + k] = d[k];
+            Vec3d m{};
+            if (auto e = shoot(exp_ms, what, m); !e.empty()) return e;
+            out = hue_sat(minus(m, amb));
+            return {};
+        };
+        if (opt.measure_naive) {
+            for (int i = 0; i < n; ++i) {
+                LedReport& rep = res.leds[static_cast<std::size_t>(i)];
+                rep.naive_saturation = 1.0;
+                for (int slot = 0; slot < 2; ++slot) {
+                    const auto ideal = sim::hue_rgb(target_of(i, slot));
+                    const Vec3d d{ideal[0] * opt.max_duty, ideal[1] * opt.max_duty, ideal[2] * opt.max_duty};
+                    HueSat hs;
+                    if (auto e = measure_led(i, d, "LED " + std::to_string(i) + " uncalibrated", hs); !e.empty()) return e;
+                    const double err = std::abs(hue_diff(hs.hue_deg, target_of(i, slot)));
+                    (slot ? rep.naive_hbar_hue_error_deg : rep.naive_hue_error_deg) = err;
+                    rep.naive_saturation = std::min(rep.naive_saturation, hs.saturation);
+                    res.worst_naive_hue_error_deg = std::max(res.worst_naive_hue_error_deg, err);
+                }
+            }
+            say("before: worst hue error " + fmt(res.worst_naive_hue_error_deg, 1) + " deg with the ideal HSV duties");
+        }
+
+        // 5. Verify: each LED alone with its solved duties.
+        for (int i = 0; i < n; ++i) {
+            LedCalibration& lc = data.leds[static_cast<std::size_t>(i)];
+            LedReport& rep = res.leds[static_cast<std::size_t>(i)];
+            rep.saturation = 1.0;
+            std::string line = "LED " + std::to_string(i) + ":";
+            for (int slot = 0; slot < 2; ++slot) {
+                HueSat hs;
+                if (auto e = measure_led(i, slot ? lc.hbar_duty : lc.h_duty, "LED " + std::to_string(i) + " verify", hs);
+                    !e.empty())
+                    return e;
+                const double err = hue_diff(hs.hue_deg, target_of(i, slot));
+                (slot ? lc.hbar_hue_deg : lc.h_hue_deg) = hs.hue_deg;
+                (slot ? lc.hbar_saturation : lc.h_saturation) = hs.saturation;
+                rep.hue_error_deg = std::max(rep.hue_error_deg, std::abs(err));
+                rep.saturation = std::min(rep.saturation, hs.saturation);
+                const double verr = value > 0.0 ? hs.value / value - 1.0 : 0.0;
+                if (std::abs(verr) > std::abs(rep.value_error)) rep.value_error = verr;
+                line += std::string(slot ? "; H-bar" : " H") + " hue " + fmt(hs.hue_deg, 1) + " (target " +
+                        fmt(target_of(i, slot), 1) + ", " + signed_deg(err) + ") sat " + fmt(hs.saturation, 2);
+            }
+            if (rep.naive_hue_error_deg >= 0.0)
+                line += "; before " + fmt(std::max(rep.naive_hue_error_deg, rep.naive_hbar_hue_error_deg), 1) + " deg";
+            say(line);
+            res.worst_hue_error_deg = std::max(res.worst_hue_error_deg, rep.hue_error_deg);
+        }
+        if (res.worst_hue_error_deg > opt.max_hue_error_deg) {
+            int worst = 0;
+            for (int i = 0; i < n; ++i)
+                if (res.leds[static_cast<std::size_t>(i)].hue_error_deg > res.leds[static_cast<std::size_t>(worst)].hue_error_deg)
+                    worst = i;
+            return "verification failed: LED " + std::to_string(worst) + " measures " + fmt(res.worst_hue_error_deg, 1) +
+                   " deg off its hue (limit " + fmt(opt.max_hue_error_deg, 1) + "); did the target or light change?";
+        }
+        say("verified: worst hue error " + fmt(res.worst_hue_error_deg, 2) + " deg after, " +
+            (opt.measure_naive ? fmt(res.worst_naive_hue_error_deg, 1) + " deg before, " : std::string()) +
+            std::to_string(res.frames) + " frames");
+        return {};
+    }
+};
+
+bool parse_double(const std::string& s, double& out) {
+    const char* b = s.data();
+    const char* e = b + s.size();
+    auto r = std::from_chars(b, e, out);
+    return r.ec == std::errc() && r.ptr == e && std::isfinite(out);
+}
+
+bool parse_int(const std::string& s, int& out) {
+    const char* b = s.data();
+    const char* e = b + s.size();
+    auto r = std::from_chars(b, e, out);
+    return r.ec == std::errc() && r.ptr == e;
+}
+
+} // namespace
+
+std::array<int, 4> resolve_roi(const std::array<int, 4>& roi, int width, int height) {
+    if (roi[2] <= 0 || roi[3] <= 0) return {width / 4, height / 4, std::max(1, width / 2), std::max(1, height / 2)};
+    const int x0 = std::clamp(roi[0], 0, width), y0 = std::clamp(roi[1], 0, height);
+    const int x1 = std::clamp(roi[0] + roi[2], 0, width), y1 = std::clamp(roi[1] + roi[3], 0, height);
+    return {x0, y0, x1 - x0, y1 - y0};
+}
+
+RegionStats region_stats(const ColorImage& image, const std::array<int, 4>& roi) {
+    RegionStats s;
+    double sum[3] = {0.0, 0.0, 0.0};
+    long clipped = 0, count = 0;
+    for (int y = roi[1]; y < roi[1] + roi[3]; ++y) {
+        const std::uint8_t* p = image.pixels.data() + (static_cast<std::size_t>(y) * image.width + roi[0]) * 3;
+        for (int x = 0; x < roi[2]; ++x, p += 3) {
+            sum[0] += p[0], sum[1] += p[1], sum[2] += p[2];
+            clipped += (p[0] >= 254 || p[1] >= 254 || p[2] >= 254) ? 1 : 0;
+            ++count;
+        }
+    }
+    if (count == 0) return s;
+    for (std::size_t c = 0; c < 3; ++c) s.mean[c] = sum[c] / (255.0 * static_cast<double>(count));
+    s.clipped = static_cast<double>(clipped) / static_cast<double>(count);
+    return s;
+}
+
+std::string run_calibration(CalibrationRig& rig, const CalibrationOptions& options, const ProgressFn& progress,
+                            CalibrationResult& result, const std::atomic<bool>* cancel) {
+    result = CalibrationResult{};
+    Runner r(rig, options, progress, cancel, result);
+    return r.run();
+}
+
+std::string parse_calibration_options(const std::vector<std::string>& words, CalibrationOptions& out) {
+    CalibrationOptions o = out;
+    for (const std::string& w : words) {
+        const auto eq = w.find('=');
+        if (eq == std::string::npos || eq == 0)
+            return "calibrate: expected key=value, got '" + w + "' (see 'help calibrate')";
+        const std::string key = w.substr(0, eq), val = w.substr(eq + 1);
+        auto number = [&](double& dst, double lo, double hi) -> std::string {
+            double v = 0.0;
+            if (!parse_double(val, v) || v < lo || v > hi)
+                return "calibrate: " + key + " must be a number in " + fmt(lo, 3) + ".." + fmt(hi, 3) + ", got '" + val + "'";
+            dst = v;
+            return {};
+        };
+        std::string err;
+        if (key == "roi") {
+            std::array<int, 4> r{};
+            std::size_t start = 0;
+            int count = 0;
+            bool ok = true;
+            while (ok && count < 4) {
+                const auto comma = val.find(',', start);
+                const std::string part = val.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+                ok = parse_int(part, r[static_cast<std::size_t>(count)]) && r[static_cast<std::size_t>(count)] >= 0;
+                ++count;
+                if (comma == std::string::npos) break;
+                start = comma + 1;
+            }
+            if (!ok || count != 4 || val.find(',', start) != std::string::npos || r[2] <= 0 || r[3] <= 0)
+                return "calibrate: roi must be X,Y,W,H (pixels, W and H > 0), got '" + val + "'";
+            o.roi = r;
+        } else if (key == "levels") {
+            int v = 0;
+            if (!parse_int(val, v) || v < 2 || v > 64) return "calibrate: levels must be an integer in 2..64, got '" + val + "'";
+            o.levels = v;
+        } else if (key == "min-duty") {
+            err = number(o.min_duty, 0.01, 0.99);
+        } else if (key == "max-duty") {
+            err = number(o.max_duty, 0.05, 1.0);
+        } else if (key == "exposure-ms") {
+            err = number(o.exposure_ms, 0.0, 10000.0);
+        } else if (key == "max-residual") {
+            err = number(o.max_residual, 0.0, 1.0);
+        } else if (key == "max-hue-error") {
+            err = number(o.max_hue_error_deg, 0.0, 180.0);
+        } else if (key == "mode") {
+            if (val == "per-led") o.per_led = true;
+            else if (val == "shared") o.per_led = false;
+            else return "calibrate: mode must be per-led or shared, got '" + val + "'";
+        } else if (key == "naive") {
+            if (val == "on") o.measure_naive = true;
+            else if (val == "off") o.measure_naive = false;
+            else return "calibrate: naive must be on or off, got '" + val + "'";
+        } else {
+            return "calibrate: unknown option '" + key +
+                   "' (roi, levels, min-duty, max-duty, exposure-ms, mode, max-residual, max-hue-error, naive)";
+        }
+        if (!err.empty()) return err;
+    }
+    if (o.min_duty >= o.max_duty) return "calibrate: min-duty must be below max-duty";
+    out = o;
+    return {};
+}
+
+} // namespace rfcam::calib

@@ -1,0 +1,146 @@
+// SPDX-License-Identifier: MIT
+// Calibration file: TOML round trip, key errors, atomic write with .prev, the MCU table and its upload.
+#include "atomic_file.hpp"
+#include "calibration.hpp"
+#include "calibration_file.hpp"
+#include "virtual_calibration_rig.hpp"
+
+#include <mcu_link.hpp>
+#include <sim_transport.hpp>
+
+#include <doctest/doctest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <unistd.h>
+
+using namespace rfcam;
+using namespace rfcam::calib;
+
+namespace {
+
+const CalibrationData& ideal_calibration() {
+    static CalibrationData data = [] {
+        VirtualCalibrationRig rig;
+        REQUIRE(rig.setup(sim::RingModel::regular(8)).empty());
+        CalibrationResult res;
+        REQUIRE(run_calibration(rig, {}, nullptr, res).empty());
+        return res.data;
+    }();
+    return data;
+}
+
+std::string temp_dir() {
+    auto d = std::filesystem::temp_directory_path() / ("rfcam-calib-test-" + std::to_string(::getpid()));
+    std::filesystem::create_directories(d);
+    return d.string();
+}
+
+std::string replace_once(std::string s, const std::string& from, const std::string& to) {
+    const auto p = s.find(from);
+    REQUIRE(p != std::string::npos);
+    return s.replace(p, from.size(), to);
+}
+
+} // namespace
+
+TEST_CASE("calibration TOML round-trips exactly") {
+    const CalibrationData& d = ideal_calibration();
+    CalibrationData back;
+    REQUIRE(parse_calibration_toml(to_toml(d), "mem", back) == "");
+    REQUIRE(back.leds.size() == d.leds.size());
+    CHECK(back.value == d.value);
+    CHECK(back.saturation == d.saturation);
+    CHECK(back.exposure_ms == d.exposure_ms);
+    CHECK(back.roi == d.roi);
+    CHECK(back.source == d.source);
+    for (std::size_t i = 0; i < d.leds.size(); ++i) {
+        CHECK(back.leds[i].h_duty == d.leds[i].h_duty);
+        CHECK(back.leds[i].hbar_duty == d.leds[i].hbar_duty);
+        CHECK(back.leds[i].model.a == d.leds[i].model.a);
+        CHECK(back.leds[i].model.dead_zone == d.leds[i].model.dead_zone);
+        CHECK(back.leds[i].h_hue_deg == d.leds[i].h_hue_deg);
+    }
+    CHECK(to_toml(back) == to_toml(d));
+}
+
+TEST_CASE("calibration TOML errors name the key") {
+    const std::string good = to_toml(ideal_calibration());
+    CalibrationData out;
+    std::string e = parse_calibration_toml(replace_once(good, "hbar_duty =", "hbar_dutty ="), "cal.toml", out);
+    CHECK(e.find("cal.toml: unknown key 'led[0].hbar_dutty' (did you mean 'led[0].hbar_duty'?)") == 0);
+    e = parse_calibration_toml(replace_once(good, "\nvalue =", "\nvalu ="), "cal.toml", out);
+    CHECK(e.find("unknown key 'calibration.valu' (did you mean 'calibration.value'?)") != std::string::npos);
+    e = parse_calibration_toml(replace_once(good, "format = 1", "format = 2"), "cal.toml", out);
+    CHECK(e.find("calibration.format: format 2 is not supported") != std::string::npos);
+    e = parse_calibration_toml(replace_once(good, "h_duty = [", "h_duty = [0.5, "), "cal.toml", out);
+    CHECK(e.find("led[0].h_duty: expected 3 numbers") != std::string::npos);
+    e = parse_calibration_toml(replace_once(good, "index = 1", "index = 5"), "cal.toml", out);
+    CHECK(e.find("led[1].index: expected 1") != std::string::npos);
+    e = parse_calibration_toml("[calibration]\nformat = 1\n", "cal.toml", out);
+    CHECK(e.find("missing key 'calibration.exposure_ms'") != std::string::npos);
+    e = parse_calibration_toml("this is = = not toml", "cal.toml", out);
+    CHECK(e.find("cal.toml") == 0);
+}
+
+TEST_CASE("the calibration file is replaced atomically and the previous one kept") {
+    const std::string dir = temp_dir(), path = dir + "/calibration.toml";
+    CalibrationData a = ideal_calibration(), b = a;
+    b.source = "second";
+    REQUIRE(save_calibration_file(path, a) == "");
+    CHECK_FALSE(std::filesystem::exists(path + ".prev"));
+    REQUIRE(save_calibration_file(path, b) == "");
+    CalibrationData now, prev;
+    REQUIRE(load_calibration_file(path, now) == "");
+    REQUIRE(load_calibration_file(path + ".prev", prev) == "");
+    CHECK(now.source == "second");
+    CHECK(prev.source == a.source);
+    for (const auto& entry : std::filesystem::directory_iterator(dir))
+        CHECK(entry.path().string().find(".tmp.") == std::string::npos); // no temp left behind
+    CHECK(write_file_atomic(dir + "/no/such/dir/x.toml", "x").find("cannot create") != std::string::npos);
+    std::filesystem::remove_all(dir);
+}
+
+TEST_CASE("the MCU duty table: 12-bit, channel 3*LED + sub-LED, H in slot 0, limits checked") {
+    const CalibrationData& d = ideal_calibration();
+    McuDutyTable t{};
+    REQUIRE(mcu_duty_table(d, t) == "");
+    for (std::size_t i = 0; i < 8; ++i)
+        for (std::size_t k = 0; k < 3; ++k) {
+            CHECK(t[0][3 * i + k] == to_mcu_duty(d.leds[i].h_duty[k]));
+            CHECK(t[1][3 * i + k] == to_mcu_duty(d.leds[i].hbar_duty[k]));
+        }
+    CHECK(to_mcu_duty(1.0) == 4095);
+    CHECK(to_mcu_duty(0.5) == 2048);
+    CHECK(to_mcu_duty(-1.0) == 0);
+    CHECK(mcu_duty_table(d, t, 100).find("exceeds the MCU channel limit 100") != std::string::npos);
+    CHECK(mcu_duty_table(d, t, 4095, 1000).find("exceeds the MCU total limit") != std::string::npos);
+    CalibrationData three = d;
+    three.leds.resize(3);
+    CHECK(mcu_duty_table(three, t).find("8 LEDs") != std::string::npos);
+
+    // Uploaded through the host link to the simulated MCU: both slots accepted.
+    mcu::SimMcu sim;
+    mculink::McuLink link(std::make_unique<mculink::SimTransport>(sim));
+    REQUIRE(link.identify() == 0);
+    REQUIRE(mcu_duty_table(d, t) == "");
+    CHECK(link.set_pattern(0, t[0]) == 0);
+    CHECK(link.set_pattern(1, t[1]) == 0);
+    mculink::Status st;
+    REQUIRE(link.get_status(&st) == 0);
+    CHECK(st.patterns_valid == 0x3);
+}
+
+TEST_CASE("config/calibration-sample.toml parses and matches the ideal virtual rig") {
+    // RFCAM_REGENERATE_SAMPLES=1 rewrites the sample from the ideal virtual rig.
+    if (std::getenv("RFCAM_REGENERATE_SAMPLES"))
+        REQUIRE(write_file_atomic(RFCAM_SOURCE_DIR "/config/calibration-sample.toml", to_toml(ideal_calibration()), false) == "");
+    CalibrationData sample;
+    REQUIRE(load_calibration_file(RFCAM_SOURCE_DIR "/config/calibration-sample.toml", sample) == "");
+    const CalibrationData& d = ideal_calibration();
+    REQUIRE(sample.leds.size() == d.leds.size());
+    for (std::size_t i = 0; i < d.leds.size(); ++i)
+        for (std::size_t k = 0; k < 3; ++k) CHECK(sample.leds[i].h_duty[k] == doctest::Approx(d.leds[i].h_duty[k]).epsilon(0.02).scale(1.0));
+    McuDutyTable t{};
+    CHECK(mcu_duty_table(sample, t) == "");
+}
