@@ -13,8 +13,3 @@ if(NOT RFCAM_PIPELINE_ONLY)
   rfcam_add_test_suite(rfcam_pipeline_cv_tests test_hsv_opencv.cpp test_canny.cpp)
   target_link_libraries(rfcam_pipeline_cv_tests PRIVATE rfcam_pipeline_cv)
 endif()
-if(NOT RFCAM_PIPELINE_ONLY)
-  # A small scene writer for the README's demo and for by-hand checks.
-  add_executable(rfcam-test-scene make_test_scene.cpp)
-  target_link_libraries(rfcam-test-scene PRIVATE rfcam_common rfcam_warnings)
-endif()
