@@ -25,33 +25,11 @@ static_assert(RFC_PATTERN_SLOTS == 2, "MCU table: H and H-bar are slots 0 and 1"
 
 namespace {
 
-/// Shortest decimal text that reads back to exactly `v`, always a TOML float.
-std::string num(double v) {
-    char buf[64];
-    for (int prec = 6; prec <= 17; ++prec) {
-        std::snprintf(buf, sizeof buf, "%.*g", prec, v);
-        if (std::strtod(buf, nullptr) == v) break;
-    }
-    std::string s = buf;
-    if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
-    return s;
-}
-
-std::string quoted(const std::string& s) {
-    std::string o = "\"";
-    for (char c : s) {
-        if (c == '"' || c == '\\') o += '\\';
-        if (static_cast<unsigned char>(c) < 0x20) continue; // no control characters in metadata
-        o += c;
-    }
-    return o + "\"";
-}
-
 std::string vec(const Vec3d& v) {
     std::string s = "[";
     for (std::size_t i = 0; i < 3; ++i) {
         if (i) s += ", ";
-        s += num(v[i]);
+        s += toml_float(v[i]);
     }
     s += ']';
     return s;
@@ -68,7 +46,7 @@ double number(const toml::node& n, const std::string& key, double lo, double hi)
     auto v = n.value<double>();
     if (!v) throw ParseError{key + ": expected a number (" + where(n) + ")"};
     if (!std::isfinite(*v) || *v < lo || *v > hi)
-        throw ParseError{key + ": " + num(*v) + " is out of range [" + num(lo) + ", " + num(hi) + "] (" + where(n) + ")"};
+        throw ParseError{key + ": " + toml_float(*v) + " is out of range [" + toml_float(lo) + ", " + toml_float(hi) + "] (" + where(n) + ")"};
     return *v;
 }
 
@@ -138,20 +116,20 @@ std::string to_toml(const CalibrationData& d) {
          "# scale at exposure_ms, ambient subtracted; a's rows are camera R, G, B, its\n"
          "# columns the sub-LEDs R, G, B (off-diagonal = cross-talk). h_duty and\n"
          "# hbar_duty light the LED at hue_deg and hue_deg + 180 with HSV value `value`.\n\n"
-      << "[calibration]\nformat = " << d.format << "\ncreated_utc = " << quoted(d.created_utc)
-      << "\nsource = " << quoted(d.source) << "\nmethod = " << quoted(d.method) << "\nexposure_ms = " << num(d.exposure_ms)
-      << "\nmax_duty = " << num(d.max_duty) << "\nvalue = " << num(d.value) << "\nsaturation = " << num(d.saturation) << "\nroi = [" << d.roi[0] << ", " << d.roi[1]
+      << "[calibration]\nformat = " << d.format << "\ncreated_utc = " << toml_string(d.created_utc)
+      << "\nsource = " << toml_string(d.source) << "\nmethod = " << toml_string(d.method) << "\nexposure_ms = " << toml_float(d.exposure_ms)
+      << "\nmax_duty = " << toml_float(d.max_duty) << "\nvalue = " << toml_float(d.value) << "\nsaturation = " << toml_float(d.saturation) << "\nroi = [" << d.roi[0] << ", " << d.roi[1]
       << ", " << d.roi[2] << ", " << d.roi[3] << "] # x, y, width, height (pixels)\n";
     for (std::size_t i = 0; i < d.leds.size(); ++i) {
         const LedCalibration& l = d.leds[i];
-        o << "\n[[led]]\nindex = " << i << "\nangle_deg = " << num(l.angle_deg) << "\nhue_deg = " << num(l.hue_deg)
+        o << "\n[[led]]\nindex = " << i << "\nangle_deg = " << toml_float(l.angle_deg) << "\nhue_deg = " << toml_float(l.hue_deg)
           << "\na = [" << vec(l.model.a[0]) << ", " << vec(l.model.a[1]) << ", " << vec(l.model.a[2]) << "]"
           << "\ndead_zone = " << vec(l.model.dead_zone) << "\nb = " << vec(l.model.offset())
-          << " # = -a * dead_zone\nresidual = " << num(l.model.residual) << " # relative RMS of the fit\nh_duty = "
+          << " # = -a * dead_zone\nresidual = " << toml_float(l.model.residual) << " # relative RMS of the fit\nh_duty = "
           << vec(l.h_duty) << "\nhbar_duty = " << vec(l.hbar_duty) << "\n";
         if (l.h_saturation >= 0.0)
-            o << "h_hue_deg = " << num(l.h_hue_deg) << " # measured\nh_saturation = " << num(l.h_saturation)
-              << "\nhbar_hue_deg = " << num(l.hbar_hue_deg) << "\nhbar_saturation = " << num(l.hbar_saturation) << "\n";
+            o << "h_hue_deg = " << toml_float(l.h_hue_deg) << " # measured\nh_saturation = " << toml_float(l.h_saturation)
+              << "\nhbar_hue_deg = " << toml_float(l.hbar_hue_deg) << "\nhbar_saturation = " << toml_float(l.hbar_saturation) << "\n";
     }
     return o.str();
 }
@@ -249,7 +227,7 @@ std::string parse_calibration_toml(std::string_view text_in, const std::string& 
         for (const LedCalibration& l : d.leds)
             for (std::size_t k = 0; k < 3; ++k)
                 if (l.h_duty[k] > d.max_duty + 1e-9 || l.hbar_duty[k] > d.max_duty + 1e-9)
-                    throw ParseError{"a duty exceeds calibration.max_duty (" + num(d.max_duty) + ")"};
+                    throw ParseError{"a duty exceeds calibration.max_duty (" + toml_float(d.max_duty) + ")"};
     } catch (const ParseError& e) {
         return source_name + ": " + e.message;
     }

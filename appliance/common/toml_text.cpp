@@ -2,6 +2,8 @@
 // TOML text parsing shared by every configuration file of rfcam.
 #include "toml_text.hpp"
 
+#include <cstdio>
+#include <cstdlib>
 #include <sstream>
 
 namespace rfcam {
@@ -15,6 +17,27 @@ std::string parse_toml_text(std::string_view text, const std::string& source_nam
         return os.str();
     }
     return {};
+}
+
+std::string toml_float(double v) {
+    char buf[64];
+    for (int prec = 6; prec <= 17; ++prec) {
+        std::snprintf(buf, sizeof buf, "%.*g", prec, v);
+        if (std::strtod(buf, nullptr) == v) break;
+    }
+    std::string s = buf;
+    if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
+    return s;
+}
+
+std::string toml_string(const std::string& s) {
+    std::string o = "\"";
+    for (char c : s) {
+        if (static_cast<unsigned char>(c) < 0x20) continue;
+        if (c == '"' || c == '\\') o += '\\';
+        o += c;
+    }
+    return o + "\"";
 }
 
 } // namespace rfcam

@@ -11,4 +11,11 @@ namespace rfcam {
 /// Parses `text`; returns empty on success, else "SOURCE: line N: problem".
 std::string parse_toml_text(std::string_view text, const std::string& source_name, toml::table& out);
 
+/// The shortest decimal text that reads back to exactly `v`, always with a
+/// '.' or an exponent so that TOML keeps it a float.
+std::string toml_float(double v);
+
+/// A TOML basic string: quotes and backslashes escaped, control characters dropped.
+std::string toml_string(const std::string& s);
+
 } // namespace rfcam

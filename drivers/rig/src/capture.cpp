@@ -98,31 +98,9 @@ std::string render_capture_set(const SimConfig& config, VirtualRig& rig, Capture
 
 namespace {
 
-/// Shortest decimal text that reads back to exactly `v`, always with a '.'
-/// or exponent so TOML keeps it a float.
-std::string num(double v) {
-    char buf[64];
-    for (int prec = 6; prec <= 17; ++prec) {
-        std::snprintf(buf, sizeof buf, "%.*g", prec, v);
-        if (std::strtod(buf, nullptr) == v) break;
-    }
-    std::string s = buf;
-    if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
-    return s;
-}
-
-std::string quoted(const std::string& s) {
-    std::string o = "\"";
-    for (char c : s) {
-        if (c == '"' || c == '\\') o += '\\';
-        o += c;
-    }
-    return o + "\"";
-}
-
 template <std::size_t N> std::string arr(const std::array<float, N>& a) {
     std::string s = "[";
-    for (std::size_t i = 0; i < N; ++i) s += (i ? ", " : "") + num(a[i]);
+    for (std::size_t i = 0; i < N; ++i) s += (i ? ", " : "") + toml_float(a[i]);
     return s + "]";
 }
 
@@ -132,15 +110,15 @@ std::string config_to_toml(const SimConfig& c, const CaptureSet* r) {
     std::ostringstream o;
     o << "# rfcam virtual rig: every parameter of this render.\n"
       << "# Re-render with: rfcam sim render --from scene.toml --out DIR\n\n"
-      << "[scene]\nname = " << quoted(c.scene.name) << "\nseed = " << c.scene.seed << "\nwidth = " << c.scene.width
+      << "[scene]\nname = " << toml_string(c.scene.name) << "\nseed = " << c.scene.seed << "\nwidth = " << c.scene.width
       << "\nheight = " << c.scene.height << "\nsize_given = " << (c.scene.size_given ? "true" : "false")
-      << "\nbaseline_mm = " << num(c.scene.baseline_mm) << "\n";
-    if (!c.scene.data_dir.empty()) o << "data_dir = " << quoted(c.scene.data_dir) << "\n";
-    o << "\n[ring]\nname = " << quoted(c.rig_name) << "\nradius_mm = " << num(c.ring.radius_mm)
-      << "\nfalloff_exponent = " << num(c.ring.falloff_exponent) << "\nled_spread = " << num(c.led_spread) << "\n";
+      << "\nbaseline_mm = " << toml_float(c.scene.baseline_mm) << "\n";
+    if (!c.scene.data_dir.empty()) o << "data_dir = " << toml_string(c.scene.data_dir) << "\n";
+    o << "\n[ring]\nname = " << toml_string(c.rig_name) << "\nradius_mm = " << toml_float(c.ring.radius_mm)
+      << "\nfalloff_exponent = " << toml_float(c.ring.falloff_exponent) << "\nled_spread = " << toml_float(c.led_spread) << "\n";
     for (std::size_t i = 0; i < c.ring.rig.leds.size(); ++i) {
-        o << "\n[[ring.led]]\nangle_deg = " << num(c.ring.rig.leds[i].angle_deg)
-          << "\nhue_deg = " << num(c.ring.rig.leds[i].hue_deg) << "\n";
+        o << "\n[[ring.led]]\nangle_deg = " << toml_float(c.ring.rig.leds[i].angle_deg)
+          << "\nhue_deg = " << toml_float(c.ring.rig.leds[i].hue_deg) << "\n";
         if (c.led_spread <= 0.0 && !c.ring.response.empty() && !c.ring.response[i].is_ideal()) {
             const LedResponse& lr = c.ring.response[i];
             o << "gain = " << arr(lr.gain) << "\noffset = " << arr(lr.offset) << "\ncrosstalk = [" << arr(lr.crosstalk[0])
@@ -148,16 +126,16 @@ std::string config_to_toml(const SimConfig& c, const CaptureSet* r) {
         }
     }
     const LightModel& l = c.light;
-    o << "\n[light]\nled_power_per_ms = " << num(l.led_power_per_ms) << "\nref_distance_mm = " << num(l.ref_distance_mm)
-      << "\nambient_per_ms = [" << num(l.ambient_per_ms[0]) << ", " << num(l.ambient_per_ms[1]) << ", "
-      << num(l.ambient_per_ms[2]) << "]\nambient_diffuse = " << num(l.ambient_diffuse) << "\nfar_field = " << (l.far_field ? "true" : "false") << "\n";
+    o << "\n[light]\nled_power_per_ms = " << toml_float(l.led_power_per_ms) << "\nref_distance_mm = " << toml_float(l.ref_distance_mm)
+      << "\nambient_per_ms = [" << toml_float(l.ambient_per_ms[0]) << ", " << toml_float(l.ambient_per_ms[1]) << ", "
+      << toml_float(l.ambient_per_ms[2]) << "]\nambient_diffuse = " << toml_float(l.ambient_diffuse) << "\nfar_field = " << (l.far_field ? "true" : "false") << "\n";
     const SensorModel& s = c.sensor;
-    o << "\n[sensor]\nauto_exposure = " << (s.auto_exposure ? "true" : "false") << "\nae_target = " << num(s.ae_target)
-      << "\nae_percentile = " << num(s.ae_percentile) << "\nexposure_ms = " << num(s.exposure_ms)
-      << "\nanalog_gain = " << num(s.analog_gain) << "\nfull_well_e = " << num(s.full_well_e)
-      << "\nread_noise_e = " << num(s.read_noise_e) << "\nblack_level_dn = " << num(s.black_level_dn)
-      << "\ngamma = " << num(s.gamma) << "\nnoise = " << (s.noise ? "true" : "false")
-      << "\nblur_sigma_px = " << num(s.blur_sigma_px) << "\nflash_exposure_scale = " << num(c.flash_exposure_scale)
+    o << "\n[sensor]\nauto_exposure = " << (s.auto_exposure ? "true" : "false") << "\nae_target = " << toml_float(s.ae_target)
+      << "\nae_percentile = " << toml_float(s.ae_percentile) << "\nexposure_ms = " << toml_float(s.exposure_ms)
+      << "\nanalog_gain = " << toml_float(s.analog_gain) << "\nfull_well_e = " << toml_float(s.full_well_e)
+      << "\nread_noise_e = " << toml_float(s.read_noise_e) << "\nblack_level_dn = " << toml_float(s.black_level_dn)
+      << "\ngamma = " << toml_float(s.gamma) << "\nnoise = " << (s.noise ? "true" : "false")
+      << "\nblur_sigma_px = " << toml_float(s.blur_sigma_px) << "\nflash_exposure_scale = " << toml_float(c.flash_exposure_scale)
       << "\n";
     if (r) {
         int edges = 0;
@@ -165,8 +143,8 @@ std::string config_to_toml(const SimConfig& c, const CaptureSet* r) {
             for (int x = 0; x < r->truth.edges.width(); ++x) edges += r->truth.edges.at(x, y) != 0;
         o << "\n# What setup derived (informational; ignored when read back).\n[derived]\n"
           << "width = " << r->scene.width() << "\nheight = " << r->scene.height()
-          << "\nfocal_px = " << num(r->scene.camera.focal_px) << "\nexposure_ms = " << num(r->exposure_ms) << "\nref_distance_mm = " << num(r->ref_distance_mm)
-          << "\nflash_exposure_ms = " << num(r->flash_exposure_ms)
+          << "\nfocal_px = " << toml_float(r->scene.camera.focal_px) << "\nexposure_ms = " << toml_float(r->exposure_ms) << "\nref_distance_mm = " << toml_float(r->ref_distance_mm)
+          << "\nflash_exposure_ms = " << toml_float(r->flash_exposure_ms)
           << "\ngt_edge_pixels = " << edges << "\n";
     }
     return o.str();
@@ -196,7 +174,7 @@ public:
         return [this, &out, lo, hi](const toml::node& n, const std::string& k) {
             std::optional<double> v = n.value<double>();
             if (!v || !std::isfinite(*v) || *v < lo || *v > hi)
-                return fail(k, "must be a number in " + num(lo) + " .. " + num(hi));
+                return fail(k, "must be a number in " + toml_float(lo) + " .. " + toml_float(hi));
             out = *v;
         };
     }
