@@ -5,11 +5,11 @@ target_include_directories(rfcam_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(rfcam_protocol PUBLIC rfcam_pipeline PRIVATE OpenCV::imgcodecs OpenCV::imgproc rfcam_warnings)
 
 add_library(rfcamd_core STATIC
-  log.cpp config.cpp pairing.cpp led_controller.cpp stream_server.cpp daemon.cpp)
+  log.cpp config.cpp pairing.cpp led_controller.cpp stream_server.cpp daemon_console.cpp daemon.cpp)
 target_include_directories(rfcamd_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(rfcamd_core PRIVATE RFCAM_VERSION="${PROJECT_VERSION}")
 target_link_libraries(rfcamd_core PUBLIC rfcam_protocol rfcam_camera rfcam_gpio rfcam_mculink rfcam_common rfcam_pipeline
-  tomlplusplus::tomlplusplus PRIVATE rfcam_warnings)
+  rfcam_console rfcam_calibration tomlplusplus::tomlplusplus PRIVATE rfcam_warnings)
 
 add_executable(rfcamd main.cpp)
 target_compile_definitions(rfcamd PRIVATE RFCAM_VERSION="${PROJECT_VERSION}")

@@ -235,6 +235,21 @@ std::string parse_daemon_config(std::string_view text, const std::string& source
         s.finish();
     }
     {
+        Section s(top.table("console"), "console", err);
+        s.str("device", c.console.device);
+        s.integer("baud", c.console.baud, 1200, 4'000'000);
+        s.boolean("echo", c.console.echo);
+        s.finish();
+        if (err.empty() && !c.console.device.empty() && c.console.device[0] != '/')
+            s.fail("device", "must be an absolute tty path such as \"/dev/ttyGS0\" (got \"" + c.console.device + "\")");
+    }
+    {
+        Section s(top.table("calibration"), "calibration", err);
+        s.str("file", c.calibration.file);
+        s.finish();
+        c.calibration.file = resolve(base_dir, c.calibration.file);
+    }
+    {
         Section s(top.table("log"), "log", err);
         s.str("level", c.log_level, {"debug", "info", "warn", "error", "off"});
         if (const toml::table* cats = s.table("categories")) {

@@ -80,6 +80,16 @@ struct HealthSettings {
     int log_interval_s = 30; // 0: never log the counters
 };
 
+struct ConsoleSettings {
+    std::string device;         // tty of the serial console (e.g. /dev/ttyGS0); empty: no console
+    std::uint32_t baud = 115200; // ignored by ptys and USB gadget serial
+    bool echo = false;          // echo typed bytes (terminals without local echo)
+};
+
+struct CalibrationSettings {
+    std::string file; // calibration TOML: loaded at start when present, written by `calibrate`; empty: none
+};
+
 struct DaemonConfig {
     std::string source;   // the file it came from
     std::string base_dir; // relative paths resolve against it
@@ -93,6 +103,8 @@ struct DaemonConfig {
     PipelineSettings pipeline;
     ServerSettings server;
     HealthSettings health;
+    ConsoleSettings console;
+    CalibrationSettings calibration;
     std::string log_level = "info";
     std::vector<std::pair<std::string, std::string>> log_categories; // category -> level
 };

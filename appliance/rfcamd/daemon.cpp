@@ -2,6 +2,7 @@
 // rfcamd as a library: drivers from the configuration; capture, extraction and network threads.
 #include "daemon.hpp"
 
+#include "daemon_console.hpp"
 #include "edge_frame.hpp"
 #include "led_controller.hpp"
 #include "log.hpp"
@@ -10,6 +11,7 @@
 #include "rfcam/camera/replay_camera.hpp"
 #include "rfcam/camera/virtual_rig_camera.hpp"
 #include "rfcam/pipeline/fast.hpp"
+#include "serial_console.hpp"
 #include "stream_server.hpp"
 
 #ifdef RFCAM_HAVE_LIBCAMERA
@@ -26,6 +28,8 @@
 #include <condition_variable>
 #include <cstring>
 #include <deque>
+#include <fstream>
+#include <sys/stat.h>
 #include <mutex>
 #include <sstream>
 #include <thread>
@@ -101,6 +105,15 @@ struct Daemon::Impl {
     std::atomic<bool> capture_ok{true};
     bool started = false;
 
+    // The serial console (docs/daemon.md, "Serial console").
+    sim::RingModel virtual_ring;   // the virtual rig's ring: what its calibration renders
+    std::atomic<std::uint64_t> hold_until_ns{0}; // frames with an earlier SensorTimestamp are not published
+    std::mutex newest_mutex;
+    std::shared_ptr<EdgeFrame> newest; // the newest published frame (its M1 for `capture`)
+    std::string calibration_in_use = "none (the rig's ideal HSV duties)";
+    std::unique_ptr<DaemonConsoleBackend> console_backend;
+    std::unique_ptr<console::SerialConsole> console;
+
     int acquire_slot() {
         std::lock_guard lock(pool_mutex);
         for (int i = 0; i < kPoolFrames; ++i)
@@ -122,6 +135,8 @@ struct Daemon::Impl {
 
     int open_camera();
     int open_gpio();
+    int load_calibration();
+    int start_console();
     void capture_loop();
     void extract_loop();
     void replay_tag_loop();
@@ -147,6 +162,7 @@ int Daemon::Impl::open_camera() {
         vc.faults = config.virtual_rig.faults;
         vc.truth_log = config.virtual_rig.truth_log;
         vc.buffers = cs.buffers;
+        virtual_ring = vc.sim.ring; // before create() takes the config
         std::string err;
         auto cam = camera::VirtualRigCamera::create(std::move(vc), err);
         if (!cam) {
@@ -226,6 +242,82 @@ int Daemon::Impl::open_gpio() {
     return 0;
 }
 
+int Daemon::Impl::load_calibration() {
+    const std::string& path = config.calibration.file;
+    struct stat st{};
+    if (path.empty() || !leds) return 0;
+    if (::stat(path.c_str(), &st) != 0) {
+        RFCAM_LOG(Console, Info) << "calibration.file " << path << " not there yet: ideal HSV duties until `calibrate`";
+        return 0;
+    }
+    calib::CalibrationData data;
+    calib::McuDutyTable table{};
+    std::string err = calib::load_calibration_file(path, data);
+    if (err.empty() && data.leds.size() != static_cast<std::size_t>(config.rig.rig.size()))
+        err = path + ": " + std::to_string(data.leds.size()) + " LEDs, the rig has " + std::to_string(config.rig.rig.size());
+    if (err.empty()) err = calib::mcu_duty_table(data, table);
+    if (!err.empty()) {
+        error = "calibration.file: " + err;
+        return -EINVAL;
+    }
+    leds->set_initial_patterns(table[0], table[1]);
+    calibration_in_use = data.created_utc + " (" + data.method + ", " + path + ")";
+    RFCAM_LOG(Console, Info) << "calibration " << calibration_in_use << " loaded";
+    return 0;
+}
+
+int Daemon::Impl::start_console() {
+    if (config.console.device.empty()) return 0;
+    std::string text;
+    {
+        std::ifstream in(config.source);
+        std::stringstream ss;
+        ss << in.rdbuf();
+        text = ss.str();
+    }
+    ConsoleHooks hooks;
+    hooks.config = &config;
+    hooks.health = &health;
+    hooks.leds = leds.get();
+    hooks.virtual_ring = rig_camera ? &virtual_ring : nullptr;
+    hooks.camera_describe = [this] { return camera->describe(); };
+    hooks.newest_m1 = [this](ColorImage& m1, std::uint64_t& id, std::uint64_t& seq) {
+        std::shared_ptr<EdgeFrame> f;
+        {
+            std::lock_guard lock(newest_mutex);
+            f = newest;
+        }
+        if (!f) return false;
+        m1 = f->m1; // published frames are immutable, and not reused while referenced
+        id = f->meta.frame_id;
+        seq = f->meta.m1_sequence;
+        return true;
+    };
+    hooks.hold_stream = [this] { hold_until_ns = UINT64_MAX; };
+    hooks.resume_stream = [this] {
+        // Frames exposed from now on are lit by the restored patterns; a frame
+        // period and the timestamp offset of margin cover one already in flight.
+        const auto margin_ns = static_cast<std::uint64_t>(1e9 / config.camera.fps) +
+                               static_cast<std::uint64_t>(std::abs(config.pairing.timestamp_offset_us) * 1000);
+        hold_until_ns = camera::boottime_ns() + margin_ns;
+    };
+    hooks.calibration_in_use = calibration_in_use;
+    console_backend = std::make_unique<DaemonConsoleBackend>(std::move(hooks), text);
+    console::SerialConsole::Options o;
+    o.path = config.console.device;
+    o.baud = static_cast<int>(config.console.baud);
+    o.session.echo = config.console.echo;
+    console = std::make_unique<console::SerialConsole>(*console_backend, o);
+    if (auto e = console->start(); !e.empty()) {
+        error = "console.device: " + e;
+        console.reset();
+        console_backend.reset();
+        return -ENODEV;
+    }
+    RFCAM_LOG(Console, Info) << "serial console on " << config.console.device;
+    return 0;
+}
+
 int Daemon::start() {
     Impl& s = *impl_;
     if (s.started) return 0;
@@ -290,6 +382,12 @@ int Daemon::start() {
     }
     if (transport) {
         s.leds = std::make_unique<LedController>(std::move(transport), s.config.led, s.config.rig.rig, s.book, s.health);
+        if (int r = s.load_calibration(); r < 0) {
+            s.leds.reset();
+            s.camera->stop();
+            s.server->stop();
+            return r;
+        }
         const auto exposure = static_cast<std::uint32_t>(s.exposure_us);
         if (int r = s.leds->start(s.config.camera.fps, exposure, s.gpio.get(), s.config.gpio.pattern_select_line); r < 0) {
             s.error = s.leds->error();
@@ -311,6 +409,14 @@ int Daemon::start() {
                 if (s.gpio->wait_event(ev, 100) > 0) ++s.health.strobe_events;
         });
     s.started = true;
+    // Last: the console reads every part above. A configured console that
+    // does not open is a startup error, like any other device.
+    if (int r = s.start_console(); r < 0) {
+        const std::string e = s.error;
+        stop();
+        s.error = e;
+        return r;
+    }
     RFCAM_LOG(Daemon, Info) << "running: " << s.config.camera.width << "x" << s.config.camera.height << " at "
                             << s.config.camera.fps << " fps, extractor " << s.extractor_impl << ", port "
                             << s.server->port();
@@ -320,6 +426,9 @@ int Daemon::start() {
 void Daemon::stop() {
     Impl& s = *impl_;
     if (!s.started) return;
+    if (s.console) s.console->stop(); // cancels a calibration before the LEDs go
+    s.console.reset();
+    s.console_backend.reset();
     s.stop = true;
     s.job_cv.notify_all();
     if (s.leds) s.leds->stop(); // LEDs off first: nothing lit while the rest winds down
@@ -329,6 +438,10 @@ void Daemon::stop() {
     if (s.gpio_thread.joinable()) s.gpio_thread.join();
     s.camera->stop();
     s.server->stop();
+    {
+        std::lock_guard lock(s.newest_mutex);
+        s.newest.reset();
+    }
     s.started = false;
     RFCAM_LOG(Daemon, Info) << "stopped";
 }
@@ -372,6 +485,13 @@ void Daemon::Impl::capture_loop() {
             health.dropped[static_cast<std::size_t>(DropReason::SensorGap)] += f.sequence - last_sequence - 1;
         have_sequence = true;
         last_sequence = f.sequence;
+        // An LED test or a pattern upload: this frame's light may not be the
+        // pattern its report names, so it must not be paired.
+        if (f.sensor_timestamp_ns < hold_until_ns.load()) {
+            health.count_drop(DropReason::Held);
+            camera->release(f);
+            continue;
+        }
 
         // Its report may still be on the wire: wait (bounded) for one at least as new.
         book.wait_after(f.sensor_timestamp_ns - static_cast<std::uint64_t>(config.pairing.timestamp_offset_us * 1000) -
@@ -495,6 +615,10 @@ void Daemon::Impl::extract_loop() {
         m.published_ns = camera::boottime_ns();
         unref(job.pair.m1.buffer);
         unref(job.pair.m2.buffer);
+        {
+            std::lock_guard lock(newest_mutex);
+            newest = out;
+        }
         server->publish(out);
         ++health.frames_published;
     }

@@ -7,6 +7,7 @@
 #include "rfcam/rig/patterns.hpp"
 
 #include <cerrno>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 
@@ -71,8 +72,9 @@ int LedController::start(double fps, std::uint32_t exposure_us, gpio::GpioChip* 
     if (int r = link_->set_timing(t); r < 0)
         return fail(r, "timing refused (period " + std::to_string(t.frame_period_us) + " us, exposure " +
                            std::to_string(t.exposure_us) + " us, window " + std::to_string(t.flash_window_us) + " us)");
-    if (int r = link_->set_pattern(0, duties(sim::duty_m1(rig_))); r < 0) return fail(r, "pattern H refused");
-    if (int r = link_->set_pattern(1, duties(sim::duty_m2(rig_))); r < 0) return fail(r, "pattern H-bar refused");
+    if (!patterns_) patterns_ = std::array<mculink::Duties, 2>{duties(sim::duty_m1(rig_)), duties(sim::duty_m2(rig_))};
+    if (int r = link_->set_pattern(0, (*patterns_)[0]); r < 0) return fail(r, "pattern H refused");
+    if (int r = link_->set_pattern(1, (*patterns_)[1]); r < 0) return fail(r, "pattern H-bar refused");
     if (int r = sync_clock(); r < 0) return fail(r, "clock sync failed");
     const auto select = settings_.select == "gpio" ? mculink::SelectMode::Gpio : mculink::SelectMode::Alternate;
     if (select_chip_ && select_line_ >= 0) select_chip_->set_value(static_cast<unsigned>(select_line_), false);
@@ -86,11 +88,68 @@ int LedController::start(double fps, std::uint32_t exposure_us, gpio::GpioChip* 
     return 0;
 }
 
+void LedController::set_initial_patterns(const mculink::Duties& h, const mculink::Duties& hbar) {
+    patterns_ = std::array<mculink::Duties, 2>{h, hbar};
+}
+
+namespace {
+// Takes the link from the controller's loop (which yields between turns).
+class LinkTurn {
+public:
+    LinkTurn(std::mutex& m, std::atomic<int>& waiters) : waiters_(waiters) {
+        ++waiters_;
+        lock_ = std::unique_lock(m);
+        --waiters_;
+    }
+
+private:
+    std::atomic<int>& waiters_;
+    std::unique_lock<std::mutex> lock_;
+};
+} // namespace
+
+int LedController::upload_patterns(const mculink::Duties& h, const mculink::Duties& hbar) {
+    LinkTurn turn(link_mutex_, link_waiters_);
+    if (int r = link_->set_pattern(0, h); r < 0) return r;
+    if (int r = link_->set_pattern(1, hbar); r < 0) return r;
+    patterns_ = std::array<mculink::Duties, 2>{h, hbar};
+    return 0;
+}
+
+int LedController::light_test(const mculink::Duties& duty) {
+    LinkTurn turn(link_mutex_, link_waiters_);
+    if (int r = link_->set_pattern(0, duty); r < 0) return r;
+    return link_->set_pattern(1, duty);
+}
+
+int LedController::restore_patterns() {
+    LinkTurn turn(link_mutex_, link_waiters_);
+    if (!patterns_) return -EINVAL;
+    if (int r = link_->set_pattern(0, (*patterns_)[0]); r < 0) return r;
+    return link_->set_pattern(1, (*patterns_)[1]);
+}
+
+std::array<mculink::Duties, 2> LedController::patterns() {
+    LinkTurn turn(link_mutex_, link_waiters_);
+    return patterns_.value_or(std::array<mculink::Duties, 2>{});
+}
+
+int LedController::status(mculink::Status& out) {
+    LinkTurn turn(link_mutex_, link_waiters_);
+    return link_->get_status(&out);
+}
+
+mculink::LinkStats LedController::link_stats() {
+    LinkTurn turn(link_mutex_, link_waiters_);
+    return link_->stats();
+}
+
 void LedController::stop() {
     if (!running_) return;
     stop_ = true;
     thread_.join();
     running_ = false;
+    std::lock_guard lock(link_mutex_);
     link_->stop(); // LEDs off, trigger idle
     health_.mcu_state = 0;
 }
@@ -100,6 +159,8 @@ void LedController::loop() {
     std::uint64_t last_sync = last_ping;
     const std::uint64_t ping_ns = static_cast<std::uint64_t>(settings_.host_timeout_ms) * 1'000'000u / 4;
     while (!stop_) {
+        if (link_waiters_ > 0) std::this_thread::sleep_for(std::chrono::milliseconds(1)); // let a waiter take the link
+        std::lock_guard turn(link_mutex_);
         auto ev = link_->next_event(20);
         const std::uint64_t now = camera::boottime_ns();
         if (ev) {

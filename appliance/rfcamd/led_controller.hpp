@@ -17,8 +17,11 @@
 #include <mcu_link.hpp>
 #include <rfcam/gpio/gpio_chip.hpp>
 
+#include <array>
 #include <atomic>
+#include <optional>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <thread>
 
@@ -36,6 +39,25 @@ public:
     [[nodiscard]] const std::string& error() const { return error_; }
     [[nodiscard]] std::string identity() const { return identity_; }
 
+    /// The patterns H and H-bar to upload at start (a calibration); without
+    /// this call start() uploads the rig's ideal HSV duties. Before start().
+    void set_initial_patterns(const mculink::Duties& h, const mculink::Duties& hbar);
+    /// Uploads H and H-bar (slots 0 and 1) and keeps them as the patterns in
+    /// use (restore_patterns() goes back to them). Any thread; waits at most
+    /// for one turn of the controller's loop. 0 or a negative errno.
+    int upload_patterns(const mculink::Duties& h, const mculink::Duties& hbar);
+    /// Lights `duty` in both slots (an LED test: every frame gets it) without
+    /// changing the patterns in use. 0 or a negative errno.
+    int light_test(const mculink::Duties& duty);
+    /// Uploads the patterns in use again (the end of an LED test).
+    int restore_patterns();
+    /// The patterns in use (H, H-bar). After start().
+    std::array<mculink::Duties, 2> patterns();
+    /// GET_STATUS, for the console. 0 or a negative errno.
+    int status(mculink::Status& out);
+    /// The link's counters (frames, CRC errors, timeouts).
+    mculink::LinkStats link_stats();
+
     /// The MCU's duty table of a pattern (exposed for tests).
     static mculink::Duties duties(const std::vector<float>& duty);
 
@@ -44,7 +66,12 @@ private:
     int sync_clock();
     int fail(int err, const std::string& what);
 
+    // The link is not thread-safe: the loop holds link_mutex_ for each turn and
+    // yields it when another thread (console, calibration) waits for it.
     std::unique_ptr<mculink::McuLink> link_;
+    std::mutex link_mutex_;
+    std::atomic<int> link_waiters_{0};
+    std::optional<std::array<mculink::Duties, 2>> patterns_; // in use; empty: the rig's ideal duties
     LedSettings settings_;
     Rig rig_;
     ReportBook& book_;

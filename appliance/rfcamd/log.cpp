@@ -11,7 +11,7 @@ namespace rfcam::daemon {
 
 namespace {
 constexpr std::array<std::string_view, static_cast<int>(LogCategory::Count)> kNames{
-    "daemon", "config", "camera", "mcu", "gpio", "pairing", "pipeline", "server", "health"};
+    "daemon", "config", "camera", "mcu", "gpio", "pairing", "pipeline", "server", "health", "console"};
 std::array<std::atomic<int>, static_cast<int>(LogCategory::Count)> g_threshold{};
 std::mutex g_write_mutex;
 bool g_init = [] {

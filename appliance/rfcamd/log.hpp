@@ -14,7 +14,7 @@ namespace rfcam::daemon {
 
 enum class LogLevel : int { Debug = 0, Info = 1, Warn = 2, Error = 3, Off = 4 };
 
-enum class LogCategory : int { Daemon, Config, Camera, Mcu, Gpio, Pairing, Pipeline, Server, Health, Count };
+enum class LogCategory : int { Daemon, Config, Camera, Mcu, Gpio, Pairing, Pipeline, Server, Health, Console, Count };
 
 std::string_view category_name(LogCategory c);
 bool parse_log_level(std::string_view name, LogLevel& out);

@@ -20,6 +20,7 @@ std::string_view drop_reason_name(DropReason r) {
     case DropReason::BadFlash: return "bad_flash";
     case DropReason::CounterMismatch: return "counter_mismatch";
     case DropReason::Overrun: return "overrun";
+    case DropReason::Held: return "held"; // console LED test or pattern upload: the light was not the slot's
     default: return "?";
     }
 }

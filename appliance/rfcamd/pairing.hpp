@@ -51,7 +51,7 @@ private:
     std::uint64_t newest_ns_ = 0;
 };
 
-enum class DropReason : int { SensorGap, Untagged, Ambiguous, BadFlash, CounterMismatch, Overrun, Count };
+enum class DropReason : int { SensorGap, Untagged, Ambiguous, BadFlash, CounterMismatch, Overrun, Held, Count };
 std::string_view drop_reason_name(DropReason r);
 
 struct TagResult {

@@ -43,6 +43,29 @@ TEST_CASE("config: errors name the file and the key") {
     CHECK(parse(std::string("\x00\xff\xfe garbage", 12)).find("t.toml:") == 0);
 }
 
+TEST_CASE("config: [console] and [calibration]") {
+    DaemonConfig c;
+    CHECK(parse_daemon_config("", "t.toml", "/etc/rfcam", c) == "");
+    CHECK(c.console.device.empty()); // no console by default
+    CHECK(c.console.baud == 115200);
+    CHECK(c.calibration.file.empty());
+    CHECK(parse_daemon_config("[console]\ndevice = \"/dev/ttyGS0\"\nbaud = 921600\necho = true\n[calibration]\n"
+                              "file = \"calibration.toml\"\n",
+                              "t.toml", "/etc/rfcam", c) == "");
+    CHECK(c.console.device == "/dev/ttyGS0");
+    CHECK(c.console.baud == 921600);
+    CHECK(c.console.echo);
+    CHECK(c.calibration.file == "/etc/rfcam/calibration.toml"); // relative to the config file
+    CHECK(parse("[console]\nbaud = 10\n").find("t.toml: console.baud: must be in 1200..4000000") == 0);
+    CHECK(parse("[console]\ndevice = \"ttyGS0\"\n").find("t.toml: console.device: must be an absolute tty path") == 0);
+    CHECK(parse("[console]\necho = 1\n") == "t.toml: console.echo: must be true or false");
+    CHECK(parse("[console]\nspeed = 1\n") == "t.toml: console.speed: unknown key");
+    CHECK(parse("[calibration]\nfile = 3\n") == "t.toml: calibration.file: must be a string");
+    DaemonConfig sim;
+    CHECK(load_daemon_config(RFCAM_SOURCE_DIR "/config/sim.toml", sim) == "");
+    CHECK(sim.console.device.empty()); // the shipped sim config runs without a console
+}
+
 TEST_CASE("config: a missing file or rig file is a clear error") {
     DaemonConfig c;
     CHECK(load_daemon_config("/nonexistent/rfcamd.toml", c).find("/nonexistent/rfcamd.toml: cannot read") == 0);

@@ -1,0 +1,226 @@
+// SPDX-License-Identifier: MIT
+// rfcamd's serial console over a pty: help, status, set/save, garbage, capture, LED test, calibrate, while a client streams.
+#include "calibration_file.hpp"
+#include "config.hpp"
+#include "daemon_test_util.hpp"
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <fcntl.h>
+#include <fstream>
+#include <poll.h>
+#include <sstream>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <thread>
+
+using namespace rfcam;
+
+namespace {
+
+#ifdef NDEBUG
+constexpr int kWaitMs = 30000;
+#else
+constexpr int kWaitMs = 240000; // sanitizers: the renderer is ~20x slower
+#endif
+
+std::string slurp(const std::string& path) {
+    std::ifstream in(path);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+}
+
+/// The technician's end of a pty; rfcamd gets the slave path as console.device.
+struct Terminal {
+    int fd = -1;
+    std::string slave, seen;
+    Terminal() {
+        fd = ::posix_openpt(O_RDWR | O_NOCTTY | O_NONBLOCK);
+        REQUIRE(fd >= 0);
+        REQUIRE(::grantpt(fd) == 0);
+        REQUIRE(::unlockpt(fd) == 0);
+        slave = ::ptsname(fd);
+    }
+    ~Terminal() { ::close(fd); }
+    void send(std::string_view bytes) {
+        std::size_t done = 0;
+        while (done < bytes.size()) {
+            const ssize_t n = ::write(fd, bytes.data() + done, std::min<std::size_t>(bytes.size() - done, 256));
+            if (n > 0) done += static_cast<std::size_t>(n);
+            else {
+                pollfd p{fd, POLLOUT, 0};
+                ::poll(&p, 1, 50);
+            }
+        }
+    }
+    std::string until(const std::string& what, std::size_t from, int timeout_ms = kWaitMs) {
+        const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+        while (seen.find(what, from) == std::string::npos && std::chrono::steady_clock::now() < end) {
+            pollfd p{fd, POLLIN, 0};
+            ::poll(&p, 1, 50);
+            char buf[4096];
+            const ssize_t n = ::read(fd, buf, sizeof buf);
+            if (n > 0) seen.append(buf, static_cast<std::size_t>(n));
+        }
+        const auto at = seen.find(what, from);
+        REQUIRE_MESSAGE(at != std::string::npos, "waiting for '" << what << "', got: " << seen.substr(from));
+        return seen.substr(from, at + what.size() - from);
+    }
+    std::string command(std::string_view line) {
+        const std::size_t from = seen.size();
+        send(std::string(line) + "\r\n");
+        return until("rfcam> ", from);
+    }
+};
+
+} // namespace
+
+TEST_CASE("console: rfcamd's serial console on a pty, while a client keeps receiving frames") {
+    const std::string dir = "/tmp/rfcamd-console-" + std::to_string(::getpid());
+    std::system(("rm -rf " + dir + " && mkdir -p " + dir).c_str());
+    const int port = 20000 + (::getpid() + 7919) % 20000;
+    Terminal term;
+    const std::string cfg = dir + "/rfcamd.toml";
+    std::ofstream(cfg) << dtest::sim_config(320, 240, 10.0, port,
+                                            "[console]\ndevice = \"" + term.slave + "\"\n[calibration]\nfile = \"" + dir +
+                                                "/calibration.toml\"\n[pipeline]\nthreads = 1\n");
+    const std::string log = dir + "/log.txt";
+    const pid_t pid = fork();
+    if (pid == 0) {
+        const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        dup2(fd, 2);
+        dup2(fd, 1);
+        execl(RFCAMD_PATH, "rfcamd", "--config", cfg.c_str(), static_cast<char*>(nullptr));
+        _exit(127);
+    }
+    REQUIRE(pid > 0);
+    term.until("rfcam> ", 0); // the greeting: the daemon is up
+
+    // A subscriber counts frames on its own thread for the whole session.
+    proto::StreamClient client;
+    std::string err = "not tried";
+    for (int i = 0; i < 100 && !err.empty(); ++i) {
+        err = client.connect("127.0.0.1", port, 500);
+        if (!err.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    REQUIRE_MESSAGE(err == "", slurp(log));
+    std::vector<std::uint8_t> opts;
+    proto::put_frame_options(opts, {proto::ENC_RLE, 0, proto::ENC_RAW});
+    client.send(proto::SUBSCRIBE, opts);
+    std::atomic<int> frames{0};
+    std::atomic<bool> done{false};
+    struct Joiner {
+        std::atomic<bool>& done;
+        std::thread t;
+        ~Joiner() {
+            done = true;
+            if (t.joinable()) t.join();
+        }
+    } reader{done, std::thread([&] {
+        while (!done) {
+            proto::Message m;
+            if (client.read(m, 500).empty() && m.header.type == proto::EDGE_FRAME) ++frames;
+        }
+    })};
+    const auto frames_by = [&](int n, int ms) {
+        for (int i = 0; i < ms / 20 && frames < n; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        return frames.load() >= n;
+    };
+    CHECK(frames_by(2, kWaitMs));
+
+    std::string r = term.command("help");
+    CHECK(r.find("calibrate [dry-run]") != std::string::npos);
+    r = term.command("status");
+    CHECK_MESSAGE(r.find("state: streaming, 320x240 at 10.0 fps, 8 LEDs") != std::string::npos, r);
+    CHECK(r.find("mcu: link up") != std::string::npos);
+    CHECK(r.find("calibration: none") != std::string::npos);
+
+    // Garbage: binary noise, a very long line; the console still answers.
+    r = term.command(std::string("\x01\x02\xfe\xff noise \x7f", 11));
+    CHECK(r.find("non-printable byte(s), ignored") != std::string::npos);
+    r = term.command(std::string(5000, 'x'));
+    CHECK(r.find("error: line too long") != std::string::npos);
+
+    // Configuration: a harmless key, validated, saved atomically with the previous file kept.
+    r = term.command("get health.log_interval_s");
+    CHECK(r.find("health.log_interval_s = 0") != std::string::npos);
+    r = term.command("set health.log_interval_s -3");
+    CHECK_MESSAGE(r.find("error: set: health.log_interval_s: must be in 0..86400 (got -3)") != std::string::npos, r);
+    r = term.command("set camera.colour 3");
+    CHECK(r.find("error: set: camera.colour: unknown key") != std::string::npos);
+    r = term.command("set health.log_interval_s 45");
+    CHECK(r.find("ok: health.log_interval_s = 45") != std::string::npos);
+    r = term.command("save");
+    CHECK(r.find("ok: saved " + cfg) != std::string::npos);
+    daemon::DaemonConfig saved;
+    CHECK(daemon::load_daemon_config(cfg, saved) == "");
+    CHECK(saved.health.log_interval_s == 45);
+    CHECK(saved.console.device == term.slave);
+    struct stat st{};
+    CHECK(::stat((cfg + ".prev").c_str(), &st) == 0);
+
+    // Capture: the newest published M1.
+    r = term.command("capture " + dir + "/m1.png");
+    CHECK_MESSAGE(r.find("ok: wrote " + dir + "/m1.png (320x240, pattern H") != std::string::npos, r);
+    CHECK(::stat((dir + "/m1.png").c_str(), &st) == 0);
+
+    // An LED test holds the stream; `led off` resumes it.
+    r = term.command("led 3 g 0.25");
+    CHECK_MESSAGE(r.find("ok: ") != std::string::npos, r);
+    r = term.command("status");
+    CHECK(r.find("led test: LED 3 G at 0.25 (stream held)") != std::string::npos);
+    r = term.command("led off");
+    CHECK(r.find("ok") != std::string::npos);
+    const int before_calibration = frames;
+
+    // Calibrate on the virtual rig: progress, success, the file, the upload.
+    r = term.command("calibrate");
+    REQUIRE_MESSAGE(r.find("ok: calibration started") != std::string::npos, r);
+    r = term.command("status");
+    CHECK(r.find("state: calibrating") != std::string::npos);
+    const std::size_t from = term.seen.size();
+    const std::string progress = term.until("[calibrate] done", from);
+    term.until("rfcam> ", from);
+    CHECK(progress.find("[calibrate] sweep R, all LEDs") != std::string::npos);
+    CHECK(progress.find("[calibrate] uploaded: patterns H and H-bar") != std::string::npos);
+    calib::CalibrationData cal;
+    REQUIRE(calib::load_calibration_file(dir + "/calibration.toml", cal) == "");
+    CHECK(cal.leds.size() == 8);
+    r = term.command("status");
+    CHECK(r.find("calibration: " + cal.created_utc) != std::string::npos);
+    r = term.command("health");
+    CHECK(r.find("console.uploads 1") != std::string::npos);
+
+    // Streaming went on through all of it (and after the upload).
+    CHECK_MESSAGE(frames_by(before_calibration + 3, kWaitMs), slurp(log));
+    CHECK(::kill(pid, 0) == 0);
+
+    done = true;
+    reader.t.join();
+    client.close();
+    ::kill(pid, SIGTERM);
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    CHECK(WIFEXITED(status));
+    CHECK(WEXITSTATUS(status) == 0);
+    // The log names the console it served.
+    const std::string text = slurp(log);
+    CHECK(text.find("serial console on " + term.slave) != std::string::npos);
+    std::system(("rm -rf " + dir).c_str());
+}
+
+TEST_CASE("console: a configured console that does not open is a startup error naming the path") {
+    const std::string dir = "/tmp/rfcamd-console-missing-" + std::to_string(::getpid());
+    std::system(("mkdir -p " + dir).c_str());
+    const std::string cfg = dir + "/rfcamd.toml";
+    std::ofstream(cfg) << dtest::sim_config(160, 120, 10.0, 0, "[console]\ndevice = \"/dev/nonexistent-ttyGS9\"\n");
+    const std::string log = dir + "/log.txt";
+    const std::string cmd = std::string(RFCAMD_PATH) + " --config " + cfg + " > " + log + " 2>&1";
+    const int rc = std::system(cmd.c_str());
+    CHECK(WEXITSTATUS(rc) == 1);
+    CHECK_MESSAGE(slurp(log).find("console.device: ") != std::string::npos, slurp(log));
+    CHECK(slurp(log).find("/dev/nonexistent-ttyGS9") != std::string::npos);
+    std::system(("rm -rf " + dir).c_str());
+}
