@@ -106,12 +106,30 @@ struct Daemon::Impl {
     bool started = false;
 
     // The serial console (docs/daemon.md, "Serial console").
-    sim::RingModel virtual_ring;   // the virtual rig's ring: what its calibration renders
     std::atomic<std::uint64_t> hold_until_ns{0}; // frames with an earlier SensorTimestamp are not published
     std::mutex newest_mutex;
     std::shared_ptr<EdgeFrame> newest; // the newest published frame (its M1 for `capture`)
     std::string calibration_in_use = "none (the rig's ideal HSV duties)";
     std::unique_ptr<DaemonConsoleBackend> console_backend;
+
+    // A calibration capture (docs/daemon.md, "calibrate"): while the stream is
+    // held, the capture loop hands the first frame verified as lit after
+    // `lit_after_ns` to the waiting calibration thread instead of dropping it.
+    struct Grab {
+        std::mutex mutex;
+        std::condition_variable cv;
+        std::uint64_t generation = 0; // one per request
+        bool armed = false;
+        bool done = false;
+        std::uint64_t after_ns = 0;     // sensor timestamp at least (the LED tests' resume margin)
+        std::uint64_t lit_after_ns = 0; // the MCU's flash report: exposure started at least
+        ColorImage image;
+        std::uint64_t sequence = 0;     // the taken frame's sensor sequence
+        std::uint64_t rejected = 0;     // frames after `after_ns` that failed verification
+    } grab;
+    std::string grab_lit_after(std::uint64_t lit_after_ns, int timeout_ms, ColorImage& out, std::uint64_t& sequence);
+    /// In the capture loop, for a held frame: true when the pending grab took it.
+    bool offer_to_grab(const camera::CameraFrame& f, FrameTagger& tagger);
     std::unique_ptr<console::SerialConsole> console;
 
     int acquire_slot() {
@@ -162,7 +180,6 @@ int Daemon::Impl::open_camera() {
         vc.faults = config.virtual_rig.faults;
         vc.truth_log = config.virtual_rig.truth_log;
         vc.buffers = cs.buffers;
-        virtual_ring = vc.sim.ring; // before create() takes the config
         std::string err;
         auto cam = camera::VirtualRigCamera::create(std::move(vc), err);
         if (!cam) {
@@ -279,7 +296,6 @@ int Daemon::Impl::start_console() {
     hooks.config = &config;
     hooks.health = &health;
     hooks.leds = leds.get();
-    hooks.virtual_ring = rig_camera ? &virtual_ring : nullptr;
     hooks.camera_describe = [this] { return camera->describe(); };
     hooks.newest_m1 = [this](ColorImage& m1, std::uint64_t& id, std::uint64_t& seq) {
         std::shared_ptr<EdgeFrame> f;
@@ -300,6 +316,10 @@ int Daemon::Impl::start_console() {
         const auto margin_ns = static_cast<std::uint64_t>(1e9 / config.camera.fps) +
                                static_cast<std::uint64_t>(std::abs(config.pairing.timestamp_offset_us) * 1000);
         hold_until_ns = camera::boottime_ns() + margin_ns;
+    };
+    hooks.nominal_exposure_ms = static_cast<double>(exposure_us) / 1000.0;
+    hooks.grab_lit_after = [this](std::uint64_t lit_after_ns, int timeout_ms, ColorImage& out, std::uint64_t& sequence) {
+        return grab_lit_after(lit_after_ns, timeout_ms, out, sequence);
     };
     hooks.calibration_in_use = calibration_in_use;
     console_backend = std::make_unique<DaemonConsoleBackend>(std::move(hooks), text);
@@ -488,7 +508,7 @@ void Daemon::Impl::capture_loop() {
         // An LED test or a pattern upload: this frame's light may not be the
         // pattern its report names, so it must not be paired.
         if (f.sensor_timestamp_ns < hold_until_ns.load()) {
-            health.count_drop(DropReason::Held);
+            if (!offer_to_grab(f, tagger)) health.count_drop(DropReason::Held);
             camera->release(f);
             continue;
         }
@@ -549,6 +569,66 @@ void Daemon::Impl::capture_loop() {
         }
     }
     for (int b : pairer.held()) unref(b);
+}
+
+std::string Daemon::Impl::grab_lit_after(std::uint64_t lit_after_ns, int timeout_ms, ColorImage& out,
+                                         std::uint64_t& sequence) {
+    // The same margin as the end of an LED test (resume_stream): a frame
+    // period and the timestamp offset after the upload, so a frame already in
+    // flight, lit (partly) by the previous duties, is never taken.
+    const auto margin_ns = static_cast<std::uint64_t>(1e9 / config.camera.fps) +
+                           static_cast<std::uint64_t>(std::abs(config.pairing.timestamp_offset_us) * 1000);
+    std::unique_lock lock(grab.mutex);
+    ++grab.generation;
+    grab.armed = true;
+    grab.done = false;
+    grab.after_ns = lit_after_ns + margin_ns;
+    grab.lit_after_ns = lit_after_ns;
+    grab.rejected = 0;
+    const bool got = grab.cv.wait_for(lock, std::chrono::milliseconds(timeout_ms), [&] { return grab.done || stop.load(); });
+    grab.armed = false;
+    if (!got || !grab.done) {
+        if (stop) return "the daemon is stopping";
+        return "no frame verified as lit by the calibration duties within " + std::to_string(timeout_ms) +
+               " ms of the upload (" + std::to_string(grab.rejected) +
+               " failed the flash-report check; 'health' shows the drop reasons): camera stalled or MCU reports missing";
+    }
+    std::swap(out, grab.image);
+    sequence = grab.sequence;
+    return {};
+}
+
+bool Daemon::Impl::offer_to_grab(const camera::CameraFrame& f, FrameTagger& tagger) {
+    std::uint64_t generation = 0, lit_after_ns = 0;
+    {
+        std::lock_guard lock(grab.mutex);
+        if (!grab.armed || grab.done || f.sensor_timestamp_ns < grab.after_ns) return false;
+        generation = grab.generation;
+        lit_after_ns = grab.lit_after_ns;
+    }
+    // The stream's own verification: exactly one flash report at this frame's
+    // SensorTimestamp, lit in full, the MCU counter in step with the sensor
+    // sequence; and that flash started after the upload.
+    book.wait_after(f.sensor_timestamp_ns - static_cast<std::uint64_t>(config.pairing.timestamp_offset_us * 1000) -
+                        static_cast<std::uint64_t>(config.pairing.tolerance_us * 1000),
+                    config.pairing.report_wait_ms);
+    const TagResult tag = tagger.tag(f.sequence, f.sensor_timestamp_ns, book);
+    std::lock_guard lock(grab.mutex);
+    if (!grab.armed || grab.done || grab.generation != generation) return false;
+    if (!tag.ok || tag.report.exposure_start_ns < lit_after_ns) {
+        ++grab.rejected;
+        if (!tag.ok) health.count_drop(tag.reason);
+        else health.count_drop(DropReason::Held);
+        RFCAM_LOG(Pairing, Debug) << "calibration: frame " << f.sequence << " not taken ("
+                                  << (tag.ok ? "flash started before the upload" : drop_reason_name(tag.reason)) << ")";
+        return true; // counted
+    }
+    copy_rgb(f.image, grab.image);
+    grab.sequence = f.sequence;
+    grab.done = true;
+    health.count_drop(DropReason::Held); // not published: the stream is held
+    grab.cv.notify_all();
+    return true;
 }
 
 void Daemon::Impl::extract_loop() {

@@ -5,7 +5,7 @@
 #include "atomic_file.hpp"
 #include "image_io.hpp"
 #include "log.hpp"
-#include "virtual_calibration_rig.hpp"
+#include "rfcam/camera/clock.hpp"
 
 #include <cmath>
 #include <sstream>
@@ -62,6 +62,53 @@ std::string fixed(double v, int digits) {
 }
 
 } // namespace
+
+StreamCalibrationRig::StreamCalibrationRig(const ConsoleHooks& hooks, std::string description)
+    : hooks_(hooks), description_(std::move(description)) {}
+
+std::string StreamCalibrationRig::capture(const std::vector<double>& duty, double exposure_ms, ColorImage& out) {
+    const int n = hooks_.config->rig.rig.size();
+    if (duty.size() != static_cast<std::size_t>(3 * n))
+        return "expected " + std::to_string(3 * n) + " duties, got " + std::to_string(duty.size());
+    if (!(exposure_ms > 0.0) || !std::isfinite(exposure_ms)) return "exposure must be > 0 ms";
+    LedController& leds = *hooks_.leds;
+    // The exposure is the MCU's trigger pulse (the sensor in external-trigger
+    // mode, the virtual rig likewise): SET_TIMING sets camera and flash together.
+    const auto us = static_cast<std::uint32_t>(std::lround(exposure_ms * 1000.0));
+    if (us != leds.exposure_us()) {
+        std::string why;
+        if (int r = leds.set_exposure(us, why); r < 0)
+            return "exposure " + fixed(exposure_ms, 3) + " ms not applied (" + std::to_string(r) + "): " + why +
+                   "; lower exposure-ms, or lower camera.fps";
+    }
+    // Both slots: whichever the MCU lights next is these duties.
+    mculink::Duties d{};
+    for (std::size_t c = 0; c < duty.size() && c < d.size(); ++c) d[c] = calib::to_mcu_duty(duty[c]);
+    if (int r = leds.light_test(d); r < 0) return "the MCU refused the duties (" + std::to_string(r) + ")";
+    const std::uint64_t uploaded_ns = camera::boottime_ns(); // both SET_PATTERNs acknowledged
+    const double period_ms = 1000.0 / hooks_.config->camera.fps;
+    const int timeout_ms = static_cast<int>(2000.0 + 4.0 * period_ms + 2.0 * exposure_ms) + hooks_.config->pairing.report_wait_ms;
+    std::uint64_t sequence = 0;
+    if (auto e = hooks_.grab_lit_after(uploaded_ns, timeout_ms, out, sequence); !e.empty()) return e;
+    if (frames_ == 0) first_sequence_ = sequence;
+    last_sequence_ = sequence;
+    ++frames_;
+    return {};
+}
+
+std::string StreamCalibrationRig::summary() const {
+    const std::uint64_t n = frames_.load();
+    return std::to_string(n) + " frames" +
+           (n ? ", sensor sequences " + std::to_string(first_sequence_) + ".." + std::to_string(last_sequence_) : "");
+}
+
+std::string StreamCalibrationRig::restore_exposure() {
+    const auto nominal = static_cast<std::uint32_t>(std::lround(hooks_.nominal_exposure_ms * 1000.0));
+    std::string why;
+    if (int r = hooks_.leds->set_exposure(nominal, why); r < 0)
+        return "exposure " + std::to_string(nominal) + " us not restored (" + std::to_string(r) + "): " + why;
+    return {};
+}
 
 DaemonConsoleBackend::DaemonConsoleBackend(ConsoleHooks hooks, std::string config_text)
     : hooks_(std::move(hooks)), calibration_in_use_(hooks_.calibration_in_use) {
@@ -128,7 +175,7 @@ std::vector<std::pair<std::string, std::uint64_t>> DaemonConsoleBackend::health(
                        {"console.config_saves", saves_},
                        {"console.led_tests", led_tests_},
                        {"console.uploads", uploads_},
-                       {"calibration.frames", calib_rig_ ? static_cast<std::uint64_t>(calib_rig_->frames()) : 0}});
+                       {"calibration.frames", calibration_frames_ + (calib_rig_ ? calib_rig_->frames() : 0)}});
     return v;
 }
 
@@ -202,6 +249,12 @@ std::string DaemonConsoleBackend::led_test(const console::LedTest& t) {
             led_state_ = "off";
             return {};
         }
+        // (After a calibration whose restore failed: its exposure too.)
+        const auto nominal = static_cast<std::uint32_t>(std::lround(hooks_.nominal_exposure_ms * 1000.0));
+        std::string why;
+        if (nominal > 0 && hooks_.leds->exposure_us() != nominal)
+            if (int r = hooks_.leds->set_exposure(nominal, why); r < 0)
+                return "restoring the exposure failed (" + std::to_string(r) + "): " + why + ": stream still held";
         if (int r = hooks_.leds->restore_patterns(); r < 0)
             return "restoring the patterns failed (" + std::to_string(r) + "): stream still held";
         hooks_.resume_stream();
@@ -266,26 +319,45 @@ std::string DaemonConsoleBackend::acquire_calibration_rig(calib::CalibrationRig*
     if (rig_busy_) return "the rig is in use";
     if (led_test_on_) return "an LED test is on ('led off' first)";
     if (!hooks_.leds) return "no LED controller (led.link = \"" + hooks_.config->led.link + "\")";
-    if (!hooks_.virtual_ring)
-        return "calibration on this camera is not implemented: it needs frames at chosen duties and exposures, which "
-               "rfcamd provides on the virtual rig only (camera.backend = \"virtual-rig\")";
+    if (!hooks_.grab_lit_after || !(hooks_.nominal_exposure_ms > 0.0))
+        return "this camera has no exposure to calibrate at (camera.exposure_us)";
     if (hooks_.config->calibration.file.empty()) return "calibration.file is not set in " + hooks_.config->source;
-    if (!calib_rig_) {
-        // The virtual rig's own ring (true responses, cross-talk) in front of a
-        // white card: a separate render, so the stream keeps running unchanged.
-        auto r = std::make_unique<calib::VirtualCalibrationRig>();
-        if (auto e = r->setup(*hooks_.virtual_ring); !e.empty()) return "virtual rig: " + e;
-        calib_rig_ = std::move(r);
-    }
+    // The daemon's own camera and MCU: the stream is held (nothing published)
+    // while each frame is lit by the duties the routine asks for, exactly as
+    // during an LED test. The technician puts a white target in view.
+    const std::string camera = hooks_.camera_describe ? hooks_.camera_describe() : std::string("camera");
+    calib_rig_ = std::make_unique<StreamCalibrationRig>(hooks_, "rfcamd: " + camera + ", MCU " + hooks_.leds->identity());
+    hooks_.hold_stream();
     rig_busy_ = true;
+    led_state_ = "calibrating (stream held)";
     rig = calib_rig_.get();
-    RFCAM_LOG(Console, Info) << "calibration started on " << calib_rig_->describe();
+    RFCAM_LOG(Console, Info) << "calibration started on " << calib_rig_->describe() << " (stream held)";
     return {};
 }
 
 void DaemonConsoleBackend::release_calibration_rig() {
     std::lock_guard lock(mutex_);
+    // The patterns in use and the stream's exposure back, then publishing, as
+    // at the end of an LED test. (A successful calibration's patterns follow
+    // in upload_calibration(), with the stream held across that upload.)
+    std::string err = calib_rig_ ? calib_rig_->restore_exposure() : std::string();
+    if (int r = hooks_.leds->restore_patterns(); r < 0 && err.empty())
+        err = "restoring the patterns failed (" + std::to_string(r) + ")";
+    const std::string frames = calib_rig_ ? calib_rig_->summary() : std::string("0 frames");
+    if (calib_rig_) calibration_frames_ += calib_rig_->frames();
+    calib_rig_.reset();
     rig_busy_ = false;
+    if (err.empty()) {
+        hooks_.resume_stream();
+        led_state_ = "off";
+        RFCAM_LOG(Console, Info) << "calibration finished (" << frames
+                                 << "): patterns in use and exposure restored, streaming";
+    } else {
+        // Keep the hold: frames lit by unknown duties must not be paired. `led off` retries.
+        led_test_on_ = true;
+        led_state_ = "calibration not undone (" + err + "; stream held, 'led off' retries)";
+        RFCAM_LOG(Console, Error) << "after calibration (" << frames << "): " << err << "; stream held until 'led off'";
+    }
 }
 
 std::string DaemonConsoleBackend::calibration_path() { return hooks_.config->calibration.file; }

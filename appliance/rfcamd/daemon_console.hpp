@@ -17,13 +17,10 @@
 
 #include <toml++/toml.h>
 
+#include <atomic>
 #include <functional>
 #include <memory>
 #include <mutex>
-
-namespace rfcam::calib {
-class VirtualCalibrationRig;
-}
 
 namespace rfcam::daemon {
 
@@ -32,7 +29,6 @@ struct ConsoleHooks {
     const DaemonConfig* config = nullptr;
     Health* health = nullptr;
     LedController* leds = nullptr;           // null: led.link = "none" / "replay"
-    const sim::RingModel* virtual_ring = nullptr; // the virtual rig's ring (its true responses); null on hardware
     std::function<std::string()> camera_describe;
     /// Copies the M1 image of the newest published frame; false when none yet.
     std::function<bool(ColorImage& m1, std::uint64_t& frame_id, std::uint64_t& sequence)> newest_m1;
@@ -40,7 +36,39 @@ struct ConsoleHooks {
     std::function<void()> hold_stream;
     /// Publishes again, from frames exposed after now (plus a frame period of margin).
     std::function<void()> resume_stream;
+    /// The stream's exposure (ms): what the calibration's exposures are relative to.
+    double nominal_exposure_ms = 0.0;
+    /// Waits (at most timeout_ms) for the first camera frame verified as lit
+    /// after `lit_after_ns` (CLOCK_BOOTTIME) and copies it out; only while the
+    /// stream is held. Returns empty (and the frame's sensor sequence), else why no frame came.
+    std::function<std::string(std::uint64_t lit_after_ns, int timeout_ms, ColorImage& out, std::uint64_t& sequence)>
+        grab_lit_after;
     std::string calibration_in_use = "none"; // what start() uploaded
+};
+
+/// The calibration rig over the daemon's own camera and MCU path (any camera
+/// backend): each capture uploads the duties into both pattern slots, sets the
+/// exposure through the MCU's timing when it changes, and returns the first
+/// frame verified as lit after the upload. The stream is held meanwhile.
+class StreamCalibrationRig final : public calib::CalibrationRig {
+public:
+    StreamCalibrationRig(const ConsoleHooks& hooks, std::string description);
+    [[nodiscard]] Rig rig() const override { return hooks_.config->rig.rig; }
+    [[nodiscard]] double nominal_exposure_ms() const override { return hooks_.nominal_exposure_ms; }
+    std::string capture(const std::vector<double>& duty, double exposure_ms, ColorImage& out) override;
+    [[nodiscard]] std::string describe() const override { return description_; }
+    /// Frames captured so far (any thread).
+    [[nodiscard]] std::uint64_t frames() const { return frames_.load(); }
+    /// Puts the stream's exposure back. Empty on success.
+    std::string restore_exposure();
+    /// "N frames, sensor sequences A..B" (for the log).
+    [[nodiscard]] std::string summary() const;
+
+private:
+    const ConsoleHooks& hooks_;
+    std::string description_;
+    std::atomic<std::uint64_t> frames_{0};
+    std::uint64_t first_sequence_ = 0, last_sequence_ = 0; // the calibration thread's
 };
 
 class DaemonConsoleBackend final : public console::ConsoleBackend {
@@ -67,7 +95,8 @@ private:
     std::mutex mutex_;       // everything below
     toml::table pending_;    // the configuration as the console edits it (the file's keys)
     bool pending_ok_ = true; // false: the file did not parse as a table (set/save refused)
-    std::unique_ptr<calib::VirtualCalibrationRig> calib_rig_;
+    std::unique_ptr<StreamCalibrationRig> calib_rig_;
+    std::uint64_t calibration_frames_ = 0; // of finished calibrations
     bool rig_busy_ = false;
     bool led_test_on_ = false;
     std::string led_state_ = "off";

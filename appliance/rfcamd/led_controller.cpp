@@ -6,12 +6,17 @@
 #include "rfcam/camera/clock.hpp"
 #include "rfcam/rig/patterns.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstring>
 
 namespace rfcam::daemon {
+
+namespace {
+constexpr std::uint32_t kFlashWindowMaxUs = 20000; // SET_TIMING's range (docs/mcu-protocol.md)
+}
 
 LedController::LedController(std::unique_ptr<mculink::Transport> transport, const LedSettings& settings,
                              const Rig& rig, ReportBook& book, Health& health)
@@ -61,13 +66,9 @@ int LedController::start(double fps, std::uint32_t exposure_us, gpio::GpioChip* 
     if (rig_.size() * 3 > id.channels)
         return fail(-EINVAL, "the rig has " + std::to_string(rig_.size()) + " LEDs, the MCU drives " +
                                  std::to_string(id.channels / 3));
-    mculink::Timing t;
-    t.frame_period_us = static_cast<std::uint32_t>(std::lround(1e6 / fps));
-    t.exposure_us = exposure_us;
-    t.flash_delay_us = settings_.flash_delay_us;
-    t.flash_window_us = settings_.flash_window_us ? settings_.flash_window_us
-                                                  : (exposure_us > 2 * settings_.flash_delay_us ? exposure_us - 2 * settings_.flash_delay_us : 1);
-    t.pwm_period_us = std::min<std::uint32_t>(1000, t.flash_window_us);
+    frame_period_us_ = static_cast<std::uint32_t>(std::lround(1e6 / fps));
+    start_exposure_us_ = exposure_us;
+    const mculink::Timing t = timing_for(exposure_us);
     if (int r = link_->set_safety(settings_.host_timeout_ms); r < 0) return fail(r, "set_safety refused");
     if (int r = link_->set_timing(t); r < 0)
         return fail(r, "timing refused (period " + std::to_string(t.frame_period_us) + " us, exposure " +
@@ -79,6 +80,7 @@ int LedController::start(double fps, std::uint32_t exposure_us, gpio::GpioChip* 
     const auto select = settings_.select == "gpio" ? mculink::SelectMode::Gpio : mculink::SelectMode::Alternate;
     if (select_chip_ && select_line_ >= 0) select_chip_->set_value(static_cast<unsigned>(select_line_), false);
     if (int r = link_->set_mode(mculink::TriggerMode::Master, select, 0); r < 0) return fail(r, "set_mode refused");
+    exposure_us_ = exposure_us;
     health_.mcu_state = 1;
     RFCAM_LOG(Mcu, Info) << "LED controller " << identity_ << ": master mode, " << t.frame_period_us << " us period, "
                          << t.exposure_us << " us exposure, " << t.flash_window_us << " us flash window";
@@ -86,6 +88,28 @@ int LedController::start(double fps, std::uint32_t exposure_us, gpio::GpioChip* 
     running_ = true;
     thread_ = std::thread([this] { loop(); });
     return 0;
+}
+
+mculink::Timing LedController::timing_for(std::uint32_t exposure_us) const {
+    mculink::Timing t;
+    t.frame_period_us = frame_period_us_;
+    t.exposure_us = exposure_us;
+    t.flash_delay_us = settings_.flash_delay_us;
+    const std::uint32_t d = settings_.flash_delay_us, e0 = start_exposure_us_;
+    const std::uint32_t w0 = settings_.flash_window_us ? settings_.flash_window_us : (e0 > 2 * d ? e0 - 2 * d : 1);
+    if (exposure_us == e0) {
+        t.flash_window_us = w0;
+    } else {
+        // Another exposure (calibration): the window keeps its share of the
+        // exposure, so the on-time per duty scales with the exposure as the
+        // routine assumes, within what SET_TIMING takes (delay + window <=
+        // exposure, window <= 20 ms).
+        double w = static_cast<double>(w0) * exposure_us / std::max<std::uint32_t>(1, e0);
+        w = std::min({w, static_cast<double>(exposure_us > d ? exposure_us - d : 1), static_cast<double>(kFlashWindowMaxUs)});
+        t.flash_window_us = static_cast<std::uint32_t>(std::max(1.0, std::floor(w)));
+    }
+    t.pwm_period_us = std::min<std::uint32_t>(1000, t.flash_window_us);
+    return t;
 }
 
 void LedController::set_initial_patterns(const mculink::Duties& h, const mculink::Duties& hbar) {
@@ -120,6 +144,36 @@ int LedController::light_test(const mculink::Duties& duty) {
     LinkTurn turn(link_mutex_, link_waiters_);
     if (int r = link_->set_pattern(0, duty); r < 0) return r;
     return link_->set_pattern(1, duty);
+}
+
+int LedController::set_exposure(std::uint32_t exposure_us, std::string& why) {
+    LinkTurn turn(link_mutex_, link_waiters_);
+    const std::uint32_t old = exposure_us_.load();
+    if (exposure_us == old) return 0;
+    const auto select = settings_.select == "gpio" ? mculink::SelectMode::Gpio : mculink::SelectMode::Alternate;
+    const mculink::Timing t = timing_for(exposure_us);
+    if (int r = link_->stop(); r < 0) {
+        why = "STOP failed (" + link_->error() + ")";
+        return r;
+    }
+    int r = link_->set_timing(t);
+    if (r < 0) {
+        static constexpr const char* kField[] = {"frame period", "exposure", "flash delay", "flash window", "PWM period"};
+        const mculink::Refusal& f = link_->refusal();
+        why = "SET_TIMING refused exposure " + std::to_string(exposure_us) + " us (frame period " +
+              std::to_string(t.frame_period_us) + " us, flash window " + std::to_string(t.flash_window_us) + " us" +
+              (f.status == RFC_E_RANGE && f.detail < 5 ? std::string(": ") + kField[f.detail] + " out of range" : std::string()) +
+              "; the exposure must be at most the period - 100 us)";
+        link_->set_timing(timing_for(old)); // back to the running timing
+    }
+    if (int m = link_->set_mode(mculink::TriggerMode::Master, select, 0); m < 0) {
+        why += (why.empty() ? "" : "; ") + std::string("SET_MODE failed (") + link_->error() + "): LEDs and trigger idle";
+        return m;
+    }
+    if (r < 0) return r;
+    exposure_us_ = exposure_us;
+    RFCAM_LOG(Mcu, Info) << "exposure " << exposure_us << " us, flash window " << t.flash_window_us << " us";
+    return 0;
 }
 
 int LedController::restore_patterns() {

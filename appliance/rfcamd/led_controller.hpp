@@ -51,6 +51,14 @@ public:
     int light_test(const mculink::Duties& duty);
     /// Uploads the patterns in use again (the end of an LED test).
     int restore_patterns();
+    /// Changes the exposure (the trigger pulse, which is the sensor's exposure
+    /// in external-trigger mode) and the flash window with it: STOP,
+    /// SET_TIMING, then master mode again (SET_TIMING is refused while
+    /// running). The frame period stays. On a refusal the previous timing is
+    /// put back. 0 or a negative errno; `why` says what failed. After start().
+    int set_exposure(std::uint32_t exposure_us, std::string& why);
+    /// The exposure the MCU runs now (us).
+    [[nodiscard]] std::uint32_t exposure_us() const { return exposure_us_.load(); }
     /// The patterns in use (H, H-bar). After start().
     std::array<mculink::Duties, 2> patterns();
     /// GET_STATUS, for the console. 0 or a negative errno.
@@ -64,6 +72,7 @@ public:
 private:
     void loop();
     int sync_clock();
+    [[nodiscard]] mculink::Timing timing_for(std::uint32_t exposure_us) const;
     int fail(int err, const std::string& what);
 
     // The link is not thread-safe: the loop holds link_mutex_ for each turn and
@@ -78,6 +87,9 @@ private:
     Health& health_;
     gpio::GpioChip* select_chip_ = nullptr;
     int select_line_ = -1;
+    std::uint32_t frame_period_us_ = 0;
+    std::uint32_t start_exposure_us_ = 0;   // the exposure start() was given (the flash window's reference)
+    std::atomic<std::uint32_t> exposure_us_{0};
     std::thread thread_;
     std::atomic<bool> stop_{false};
     bool running_ = false;

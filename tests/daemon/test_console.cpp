@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// rfcamd's serial console over a pty: help, status, set/save, garbage, capture, LED test, calibrate, while a client streams.
+// rfcamd's serial console over a pty: help, status, set/save, garbage, capture, LED test, calibrate (through the
+// daemon's own camera and MCU), while a client streams; no frame lit by a test or calibration duty is published.
 #include "calibration_file.hpp"
 #include "config.hpp"
 #include "daemon_test_util.hpp"
@@ -9,6 +10,8 @@
 #include <csignal>
 #include <fcntl.h>
 #include <fstream>
+#include <map>
+#include <mutex>
 #include <poll.h>
 #include <sstream>
 #include <sys/stat.h>
@@ -24,6 +27,10 @@ constexpr int kWaitMs = 30000;
 #else
 constexpr int kWaitMs = 240000; // sanitizers: the renderer is ~20x slower
 #endif
+
+// The scene in view when `calibrate` runs: the virtual rig's camera has no
+// white card, so the most neutral one (a near-white wall behind thin rods).
+constexpr const char* kCalibrationScene = "thin";
 
 std::string slurp(const std::string& path) {
     std::ifstream in(path);
@@ -85,7 +92,8 @@ TEST_CASE("console: rfcamd's serial console on a pty, while a client keeps recei
     const std::string cfg = dir + "/rfcamd.toml";
     std::ofstream(cfg) << dtest::sim_config(320, 240, 10.0, port,
                                             "[console]\ndevice = \"" + term.slave + "\"\n[calibration]\nfile = \"" + dir +
-                                                "/calibration.toml\"\n[pipeline]\nthreads = 1\n");
+                                                "/calibration.toml\"\n[pipeline]\nthreads = 1\n[virtual_rig]\nscene = \"" +
+                                                kCalibrationScene + "\"\ntruth_log = \"" + dir + "/truth.txt\"\n");
     const std::string log = dir + "/log.txt";
     const pid_t pid = fork();
     if (pid == 0) {
@@ -111,6 +119,8 @@ TEST_CASE("console: rfcamd's serial console on a pty, while a client keeps recei
     client.send(proto::SUBSCRIBE, opts);
     std::atomic<int> frames{0};
     std::atomic<bool> done{false};
+    std::mutex metas_mutex;
+    std::vector<proto::FrameMeta> metas; // every published frame's pair
     struct Joiner {
         std::atomic<bool>& done;
         std::thread t;
@@ -121,7 +131,15 @@ TEST_CASE("console: rfcamd's serial console on a pty, while a client keeps recei
     } reader{done, std::thread([&] {
         while (!done) {
             proto::Message m;
-            if (client.read(m, 500).empty() && m.header.type == proto::EDGE_FRAME) ++frames;
+            if (client.read(m, 500).empty() && m.header.type == proto::EDGE_FRAME) {
+                proto::FrameMeta meta;
+                std::vector<proto::Section> sections;
+                if (proto::parse_edge_frame(m.payload, meta, sections).empty()) {
+                    std::lock_guard lock(metas_mutex);
+                    metas.push_back(meta);
+                }
+                ++frames;
+            }
         }
     })};
     const auto frames_by = [&](int n, int ms) {
@@ -175,16 +193,47 @@ TEST_CASE("console: rfcamd's serial console on a pty, while a client keeps recei
     CHECK(r.find("ok") != std::string::npos);
     const int before_calibration = frames;
 
-    // Calibrate on the virtual rig: progress, success, the file, the upload.
-    r = term.command("calibrate");
+    // An exposure the frame period (100 ms) cannot hold: refused at the first
+    // capture, the stream's exposure and patterns put back, streaming again.
+    r = term.command("calibrate exposure-ms=150");
+    REQUIRE_MESSAGE(r.find("ok: calibration started") != std::string::npos, r);
+    {
+        const std::size_t at = term.seen.size();
+        const std::string out = term.until("rfcam> ", at);
+        CHECK_MESSAGE(out.find("[calibrate] refused: capture failed (the ambient frame): exposure 150.000 ms not applied") !=
+                          std::string::npos,
+                      out);
+    }
+    r = term.command("status");
+    CHECK_MESSAGE(r.find("state: streaming") != std::string::npos, r);
+    CHECK(r.find("led test: off") != std::string::npos);
+
+    // Calibrate through the daemon's own stream: every capture lit by the
+    // duties the routine asks for, on the virtual rig's camera (a small sweep:
+    // 2 duty steps, no uncalibrated measurement, to keep the test short).
+    const auto t_calibrate = std::chrono::steady_clock::now();
+    r = term.command("calibrate levels=2 naive=off");
     REQUIRE_MESSAGE(r.find("ok: calibration started") != std::string::npos, r);
     r = term.command("status");
     CHECK(r.find("state: calibrating") != std::string::npos);
     const std::size_t from = term.seen.size();
-    const std::string progress = term.until("[calibrate] done", from);
-    term.until("rfcam> ", from);
+    const std::string progress = term.until("rfcam> ", from, 3 * kWaitMs); // the summary line ends with a prompt
+    MESSAGE("calibrate took " << std::chrono::duration<double>(std::chrono::steady_clock::now() - t_calibrate).count()
+                              << " s");
+    REQUIRE_MESSAGE(progress.find("[calibrate] done") != std::string::npos, progress << slurp(log));
     CHECK(progress.find("[calibrate] sweep R, all LEDs") != std::string::npos);
     CHECK(progress.find("[calibrate] uploaded: patterns H and H-bar") != std::string::npos);
+    // Every LED within 3 degrees, as the routine measured it.
+    int leds_reported = 0;
+    for (std::size_t at = progress.find("[calibrate] LED "); at != std::string::npos;
+         at = progress.find("[calibrate] LED ", at + 1)) {
+        const std::size_t e = progress.find("hue error ", at), nl = progress.find('\n', at);
+        if (e == std::string::npos || e > nl) continue; // a fit line, not a result line
+        const double err_deg = std::stod(progress.substr(e + 10));
+        CHECK_MESSAGE(err_deg <= 3.0, progress.substr(at, progress.find("\n", at) - at));
+        ++leds_reported;
+    }
+    CHECK(leds_reported == 8);
     calib::CalibrationData cal;
     REQUIRE(calib::load_calibration_file(dir + "/calibration.toml", cal) == "");
     CHECK(cal.leds.size() == 8);
@@ -208,6 +257,47 @@ TEST_CASE("console: rfcamd's serial console on a pty, while a client keeps recei
     // The log names the console it served.
     const std::string text = slurp(log);
     CHECK(text.find("serial console on " + term.slave) != std::string::npos);
+
+    // No frame lit by the calibration's duties was published: the sensor
+    // sequences it captured (the log names them) are in no published pair, and
+    // every pair before them holds M1 and M2 light (the rig's truth).
+    const std::string tag = "calibration finished (";
+    const std::size_t at = text.find(tag);
+    REQUIRE_MESSAGE(at != std::string::npos, text);
+    const std::size_t seqs = text.find("sensor sequences ", at);
+    REQUIRE(seqs != std::string::npos);
+    const std::string range = text.substr(seqs + 17, text.find(')', seqs) - seqs - 17);
+    const std::uint64_t first = std::stoull(range.substr(0, range.find(".."))),
+                        last = std::stoull(range.substr(range.find("..") + 2));
+    CHECK(last > first);
+    std::map<std::uint64_t, std::string> truth;
+    std::istringstream tl(slurp(dir + "/truth.txt"));
+    for (std::string line; std::getline(tl, line);) {
+        std::istringstream ls(line);
+        std::uint64_t seq;
+        std::string pattern;
+        ls >> seq >> pattern;
+        truth[seq] = pattern;
+    }
+    int before = 0, bad = 0, during = 0;
+    {
+        std::lock_guard lock(metas_mutex);
+        for (const auto& m : metas) {
+            const std::uint64_t lo = std::min(m.m1_sequence, m.m2_sequence), hi = std::max(m.m1_sequence, m.m2_sequence);
+            if (hi >= first && lo <= last) ++during; // a pair spanning or inside the calibration
+            if (hi < first) {
+                ++before;
+                if (truth[m.m1_sequence] != "M1" || truth[m.m2_sequence] != "M2") ++bad;
+            }
+        }
+    }
+    CHECK(before > 0);
+    CHECK(bad == 0);
+    CHECK(during == 0);
+    // The calibration's frames were lit by its duties, neither pattern's.
+    int calib_none = 0;
+    for (std::uint64_t q = first; q <= last; ++q) calib_none += truth[q] == "none" ? 1 : 0;
+    CHECK(calib_none > 0);
     std::system(("rm -rf " + dir).c_str());
 }
 
