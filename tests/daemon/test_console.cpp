@@ -28,9 +28,8 @@ constexpr int kWaitMs = 30000;
 constexpr int kWaitMs = 240000; // sanitizers: the renderer is ~20x slower
 #endif
 
-// The scene in view when `calibrate` runs: the virtual rig's camera has no
-// white card, so the most neutral one (a near-white wall behind thin rods).
-constexpr const char* kCalibrationScene = "thin";
+// The scene in view when `calibrate` runs: the virtual rig's white card.
+constexpr const char* kCalibrationScene = "card";
 
 std::string slurp(const std::string& path) {
     std::ifstream in(path);

@@ -27,7 +27,11 @@ TEST_CASE("every procedural scene builds at 160x120 and has depth edges") {
         int edges = 0;
         for (int y = 0; y < 120; ++y)
             for (int x = 0; x < 160; ++x) edges += gt.edges.at(x, y) != 0;
-        CHECK(edges > 0);
+        // The calibration card is flat and white on purpose.
+        if (info.name == "card")
+            CHECK(edges == 0);
+        else
+            CHECK(edges > 0);
     }
 }
 

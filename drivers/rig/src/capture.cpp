@@ -374,7 +374,7 @@ std::string write_capture_set(const std::string& dir, const SimConfig& config, c
 std::vector<SimConfig> default_suite() {
     std::vector<SimConfig> s;
     for (const SceneInfo& info : scene_catalog()) {
-        if (info.from_files) continue;
+        if (info.from_files || info.name == "card") continue; // the card has no edges to score
         s.push_back(default_config(info.name, 1));
         if (info.name == "bin") s.push_back(default_config(info.name, 2));
     }

@@ -639,6 +639,19 @@ std::string make_procedural_scene(const SceneRequest& req, Scene& out) {
         scene_bin(cam, rng, out);
         return {};
     }
+    if (n == "card") {
+        // The calibration target: a flat white card filling the view, facing
+        // the camera at 500 mm. It has no depth edges.
+        out = Scene{};
+        out.name = n;
+        out.camera = cam;
+        out.depth_mm.resize(req.width, req.height, 500.0f);
+        for (auto& a : out.albedo) a.resize(req.width, req.height, 0.85f);
+        out.normal[0].resize(req.width, req.height, 0.0f);
+        out.normal[1].resize(req.width, req.height, 0.0f);
+        out.normal[2].resize(req.width, req.height, -1.0f);
+        return {};
+    }
     if (n == "box" || n == "boxes" || n == "cylinders" || n == "spheres" || n == "shapes" || n == "colored" ||
         n == "specular") {
         Material table = table_wood();

@@ -30,6 +30,7 @@ constexpr SceneInfo kCatalog[] = {
     {"thin", "thin rods, wires and a comb in front of a wall", false},
     {"colored", "saturated red, green, blue, yellow objects on a gray table", false},
     {"specular", "semi-specular and glossy objects (paper Fig. 9-10)", false},
+    {"card", "a flat white card filling the view (the color calibration target; no edges)", false},
     {"cones", "Middlebury 'cones' (disparity + image from files)", true},
     {"teddy", "Middlebury 'teddy' (disparity + image from files)", true},
 };
