@@ -1,9 +1,10 @@
 // SPDX-License-Identifier: MIT
 // What the calibration routine drives: flash given duty cycles, return the frame.
 //
-// The daemon implements this over its camera and MCU link (pausing or
-// interleaving the stream); VirtualCalibrationRig implements it over the
-// virtual rig. The routine calls it from its own thread, one frame at a time.
+// rfcamd implements this over its own camera and MCU link, holding the
+// stream (StreamCalibrationRig); VirtualCalibrationRig renders the virtual
+// rig's ring in front of a white card directly, for tests of the routine.
+// The routine calls it from its own thread, one frame at a time.
 #pragma once
 
 #include "rfcam/pipeline/image.hpp"

@@ -4,6 +4,8 @@
 
 #include "log.hpp"
 
+#include "toml_text.hpp"
+
 #include <toml++/toml.h>
 
 #include <arpa/inet.h>
@@ -111,13 +113,7 @@ std::string resolve(const std::string& base, const std::string& p) {
 std::string parse_daemon_config(std::string_view text, const std::string& source, const std::string& base_dir,
                                 DaemonConfig& out) {
     toml::table root;
-    try {
-        root = toml::parse(text, source);
-    } catch (const toml::parse_error& e) {
-        std::ostringstream s;
-        s << source << ": line " << e.source().begin.line << ": " << e.description();
-        return s.str();
-    }
+    if (auto err = parse_toml_text(text, source, root); !err.empty()) return err;
     DaemonConfig c;
     c.source = source;
     c.base_dir = base_dir;
