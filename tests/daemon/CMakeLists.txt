@@ -6,3 +6,7 @@ target_link_libraries(rfcam-test-daemon PRIVATE rfcamd_core rfcam_rig rfcam_cali
 target_compile_definitions(rfcam-test-daemon PRIVATE
   RFCAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" RFCAMD_PATH="$<TARGET_FILE:rfcamd>")
 add_dependencies(rfcam-test-daemon rfcamd)
+
+# cmake --install into a temporary prefix, checked file by file.
+add_test(NAME "install: binaries - unit - sysusers - tmpfiles - udev - config"
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR})
