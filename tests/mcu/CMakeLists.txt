@@ -21,4 +21,6 @@ if(TARGET rfcam_mcu_firmware)
   add_dependencies(rfcam_mcu_qemu_test rfcam_mcu_firmware)
 endif()
 add_test(NAME mcu.qemu_netduinoplus2 COMMAND rfcam_mcu_qemu_test)
-set_tests_properties(mcu.qemu_netduinoplus2 PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+# It measures the firmware against wall-clock time: alone, so a busy host cannot starve
+# its keep-alives past the MCU's host timeout.
+set_tests_properties(mcu.qemu_netduinoplus2 PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120 RUN_SERIAL TRUE)
