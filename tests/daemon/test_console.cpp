@@ -4,6 +4,7 @@
 #include "calibration_file.hpp"
 #include "config.hpp"
 #include "daemon_test_util.hpp"
+#include "../pty_terminal.hpp"
 
 #include <atomic>
 #include <chrono>
@@ -39,46 +40,8 @@ std::string slurp(const std::string& path) {
 }
 
 /// The technician's end of a pty; rfcamd gets the slave path as console.device.
-struct Terminal {
-    int fd = -1;
-    std::string slave, seen;
-    Terminal() {
-        fd = ::posix_openpt(O_RDWR | O_NOCTTY | O_NONBLOCK);
-        REQUIRE(fd >= 0);
-        REQUIRE(::grantpt(fd) == 0);
-        REQUIRE(::unlockpt(fd) == 0);
-        slave = ::ptsname(fd);
-    }
-    ~Terminal() { ::close(fd); }
-    void send(std::string_view bytes) {
-        std::size_t done = 0;
-        while (done < bytes.size()) {
-            const ssize_t n = ::write(fd, bytes.data() + done, std::min<std::size_t>(bytes.size() - done, 256));
-            if (n > 0) done += static_cast<std::size_t>(n);
-            else {
-                pollfd p{fd, POLLOUT, 0};
-                ::poll(&p, 1, 50);
-            }
-        }
-    }
-    std::string until(const std::string& what, std::size_t from, int timeout_ms = kWaitMs) {
-        const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
-        while (seen.find(what, from) == std::string::npos && std::chrono::steady_clock::now() < end) {
-            pollfd p{fd, POLLIN, 0};
-            ::poll(&p, 1, 50);
-            char buf[4096];
-            const ssize_t n = ::read(fd, buf, sizeof buf);
-            if (n > 0) seen.append(buf, static_cast<std::size_t>(n));
-        }
-        const auto at = seen.find(what, from);
-        REQUIRE_MESSAGE(at != std::string::npos, "waiting for '" << what << "', got: " << seen.substr(from));
-        return seen.substr(from, at + what.size() - from);
-    }
-    std::string command(std::string_view line) {
-        const std::size_t from = seen.size();
-        send(std::string(line) + "\r\n");
-        return until("rfcam> ", from);
-    }
+struct Terminal : rfcam::test_support::PtyTerminal {
+    Terminal() : PtyTerminal(kWaitMs) {}
 };
 
 } // namespace
