@@ -92,26 +92,31 @@ private:
     bool stop_ = false;
 };
 
-/// Per-band working memory, sized once per frame size.
+/// Per-band working memory, sized once per frame size. Rows are `stride`
+/// floats apart: the width rounded up to 64 bytes plus 64 bytes, so rows that
+/// a kernel reads and writes together do not sit a multiple of 4 KiB apart
+/// (which would make the loads wait on unrelated stores).
 struct BandBuffers {
-    int ring_rows = 0, width = 0;
-    std::vector<float> hs;    // 4 planes x ring_rows x width: x1 y1 x2 y2
-    std::vector<float> conf;  // ring_rows x width
-    std::vector<float> grad;  // 3 planes x 3 x width: gx gy gx^2+gy^2
+    int ring_rows = 0, width = 0, stride = 0;
+    std::vector<float> hs;    // 4 planes x ring_rows x stride: x1 y1 x2 y2
+    std::vector<float> conf;  // ring_rows x stride
+    std::vector<float> grad;  // 3 planes x 3 x stride: gx gy gx^2+gy^2
     Candidates candidates;
 
     void size(int rows, int w) {
         if (rows == ring_rows && w == width) return;
-        ring_rows = rows, width = w;
-        hs.assign(static_cast<std::size_t>(4) * rows * w, 0.0f);
-        conf.assign(static_cast<std::size_t>(rows) * w, 0.0f);
-        grad.assign(static_cast<std::size_t>(9) * w, 0.0f);
+        ring_rows = rows, width = w, stride = (w + 15) / 16 * 16 + 16;
+        hs.assign(static_cast<std::size_t>(4) * rows * stride, 0.0f);
+        conf.assign(static_cast<std::size_t>(rows) * stride + 16, 0.0f);
+        grad.assign(static_cast<std::size_t>(9) * stride + 32, 0.0f);
     }
     float* hs_row(int plane, int slot) {
-        return hs.data() + (static_cast<std::size_t>(plane) * ring_rows + slot) * width;
+        return hs.data() + (static_cast<std::size_t>(plane) * ring_rows + slot) * stride;
     }
-    float* conf_row(int slot) { return conf.data() + static_cast<std::size_t>(slot) * width; }
-    float* grad_row(int plane, int slot) { return grad.data() + (static_cast<std::size_t>(plane) * 3 + slot) * width; }
+    float* conf_row(int slot) { return conf.data() + 16 + static_cast<std::size_t>(slot) * stride; }
+    float* grad_row(int plane, int slot) {
+        return grad.data() + 32 + (static_cast<std::size_t>(plane) * 3 + slot) * stride;
+    }
 };
 
 class FastExtractor final : public Extractor {
@@ -160,24 +165,27 @@ private:
         const int w = in.m1.width, h = in.m1.height, K = k_half_, R = 2 * K + 1;
         const bool two = method_ == Method::TwoShot;
         buf.size(R, w);
-        buf.candidates.index.clear();
-        for (int y = y0; y < y1; ++y) {
+        buf.candidates.reset(static_cast<std::size_t>(y1 - y0) * w, w);
+        // Each output row is cleared just before its direction pass, so its
+        // lines are still in cache when candidates are written.
+        auto clear_row = [&](int y) {
             std::memset(out.labels.data() + static_cast<std::size_t>(y) * w, 0, static_cast<std::size_t>(w));
             std::memset(out.strength.data() + static_cast<std::size_t>(y) * w, 0, sizeof(float) * w);
-        }
+        };
         auto slot = [&](int r) { return ((r % R) + R) % R; };
+        // Confidence rows of the band go straight into the output when it is
+        // wanted; the halo rows (other bands' rows) into the ring.
+        auto conf_of = [&](int r) {
+            if (options_.confidence && r >= y0 && r < y1) return out.confidence.data() + static_cast<std::size_t>(r) * w;
+            return buf.conf_row(slot(r));
+        };
         auto compute_hs = [&](int r) {
             const int s = slot(r);
             kernels_.hs(in.m1.row(r), in.m1.order == ChannelOrder::BGR, two ? in.m2.row(r) : nullptr,
                         two && in.m2.order == ChannelOrder::BGR, w, two, cfg_.normalize, cfg_.dark_floor,
-                        buf.hs_row(0, s),
-                        buf.hs_row(1, s),
-                        buf.hs_row(2, s), buf.hs_row(3, s), buf.conf_row(s));
-            if (options_.confidence && r >= y0 && r < y1)
-                std::memcpy(out.confidence.data() + static_cast<std::size_t>(r) * w, buf.conf_row(s),
-                            sizeof(float) * w);
+                        buf.hs_row(0, s), buf.hs_row(1, s), buf.hs_row(2, s), buf.hs_row(3, s), conf_of(r));
         };
-        auto conf_row = [&](int r) { return buf.conf_row(slot(std::clamp(r, 0, h - 1))); };
+        auto conf_row = [&](int r) { return conf_of(std::clamp(r, 0, h - 1)); };
         auto compute_sobel = [&](int r) {
             const int g = ((r % 3) + 3) % 3;
             kernels_.sobel(conf_row(r - 1), conf_row(r), conf_row(r + 1), w, buf.grad_row(0, g), buf.grad_row(1, g),
@@ -191,6 +199,7 @@ private:
         for (int y = y0; y < y1; ++y) {
             if (y + K < h) compute_hs(y + K);
             if (y + 1 < h) compute_sobel(y + 1);
+            clear_row(y);
             if (y < 1 || y > h - 2) continue;
             for (int dy = -K; dy <= K; ++dy) {
                 const int r = y + dy;
@@ -200,7 +209,7 @@ private:
                 rs.y1[K + dy] = inside ? buf.hs_row(1, s) : nullptr;
                 rs.x2[K + dy] = inside ? buf.hs_row(2, s) : nullptr;
                 rs.y2[K + dy] = inside ? buf.hs_row(3, s) : nullptr;
-                rs.conf[K + dy] = inside ? buf.conf_row(s) : nullptr;
+                rs.conf[K + dy] = inside ? conf_of(r) : nullptr;
             }
             for (int dy = -1; dy <= 1; ++dy) {
                 const int g = (((y + dy) % 3) + 3) % 3;
@@ -208,37 +217,41 @@ private:
                 rs.gy[1 + dy] = buf.grad_row(1, g);
                 rs.mag[1 + dy] = buf.grad_row(2, g);
             }
-            kernels_.directions(cfg_, rs, y, w, out.labels.data() + static_cast<std::size_t>(y) * w,
-                                out.strength.data() + static_cast<std::size_t>(y) * w, buf.candidates);
+            (cfg_.ring8 ? kernels_.ring8 : cfg_.axes.empty() ? kernels_.directions : kernels_.axes)(
+                cfg_, rs, y, w, out.labels.data() + static_cast<std::size_t>(y) * w,
+                out.strength.data() + static_cast<std::size_t>(y) * w, buf.candidates);
         }
     }
 
-    /// Step 8 over the candidates only: flood fill from strong ones through
-    /// 8-connected candidates, then clear those not reached.
-    void hysteresis(EdgeMap& out, int w, int h) {
+    /// Step 8 over the candidates only: flood fill from the strong ones
+    /// (seeds) through 8-connected candidates, then clear those not reached.
+    /// Candidates are never on the image border, so their 8 neighbours are
+    /// all inside.
+    void hysteresis(EdgeMap& out, int w, int /*h*/) {
         std::uint8_t* labels = out.labels.data();
         float* strength = out.strength.data();
+        const int around[8] = {-w - 1, -w, -w + 1, -1, 1, w - 1, w, w + 1};
         for (const BandBuffers& b : bands_) {
-            for (int i : b.candidates.index) {
-                if (reached_[i] || strength[i] < high_) continue;
+            for (int s = 0; s < b.candidates.n_seeds; ++s) {
+                const int i = b.candidates.seeds[static_cast<std::size_t>(s)];
+                if (reached_[i]) continue;
                 reached_[i] = 1;
                 stack_.push_back(i);
                 while (!stack_.empty()) {
                     const int j = stack_.back();
                     stack_.pop_back();
-                    const int jx = j % w, jy = j / w;
-                    for (int qy = std::max(jy - 1, 0); qy <= std::min(jy + 1, h - 1); ++qy)
-                        for (int qx = std::max(jx - 1, 0); qx <= std::min(jx + 1, w - 1); ++qx) {
-                            const int k = qy * w + qx;
-                            if (reached_[k] || labels[k] == 0) continue;
-                            reached_[k] = 1;
-                            stack_.push_back(k);
-                        }
+                    for (int o : around) {
+                        const int k = j + o;
+                        if (reached_[k] || labels[k] == 0) continue;
+                        reached_[k] = 1;
+                        stack_.push_back(k);
+                    }
                 }
             }
         }
         for (const BandBuffers& b : bands_) {
-            for (int i : b.candidates.index) {
+            for (int c = 0; c < b.candidates.n_index; ++c) {
+                const int i = b.candidates.index[static_cast<std::size_t>(c)];
                 if (reached_[i]) {
                     reached_[i] = 0;
                 } else {
@@ -268,6 +281,47 @@ void split_step(double s, int& i0, float& f) {
     f = static_cast<float>(s - fl);
 }
 
+/// The ring's opposite pairs (d, d + N/2) when every direction has its exact
+/// opposite there (negated normal, swapped NMS samples); empty otherwise.
+std::vector<fast::AxisSpec> opposite_axes(const Config& cfg) {
+    const int n = static_cast<int>(cfg.dirs.size());
+    if (n % 2 != 0 || n / 2 > fast::kMaxAxes) return {};
+    std::vector<fast::AxisSpec> axes;
+    for (int a = 0; a < n / 2; ++a) {
+        const DirSpec& p = cfg.dirs[static_cast<std::size_t>(a)];
+        const DirSpec& q = cfg.dirs[static_cast<std::size_t>(a + n / 2)];
+        const bool opposite = q.nx == -p.nx && q.ny == -p.ny && q.s_x0 == p.o_x0 && q.s_y0 == p.o_y0 &&
+                              q.s_fx == p.o_fx && q.s_fy == p.o_fy && q.o_x0 == p.s_x0 && q.o_y0 == p.s_y0 &&
+                              q.o_fx == p.s_fx && q.o_fy == p.s_fy;
+        if (!opposite) return {};
+        fast::AxisSpec ax;
+        ax.pos = a;
+        ax.neg = a + n / 2;
+        ax.kind = (p.nx == 1.0f && p.ny == 0.0f) ? 1 : (p.nx == 0.0f && p.ny == 1.0f) ? 2 : 0;
+        axes.push_back(ax);
+    }
+    return axes;
+}
+
+/// True for the product's ring: 8 directions in opposite axes whose first
+/// directions step to the neighbours (1, 0), (1, 1), (0, 1), (-1, 1), with
+/// normals (1, 0) and (0, 1) on the first and third, and the color check on
+/// that neighbour (k = 1). ring8_row() has this geometry built in.
+bool is_ring8(const Config& cfg) {
+    if (cfg.dirs.size() != 8 || cfg.axes.size() != 4) return false;
+    static constexpr int kStep[4][2] = {{1, 0}, {1, 1}, {0, 1}, {-1, 1}};
+    for (int a = 0; a < 4; ++a) {
+        const DirSpec& p = cfg.dirs[static_cast<std::size_t>(a)];
+        const DirSpec& q = cfg.dirs[static_cast<std::size_t>(a + 4)];
+        const int sx = kStep[a][0], sy = kStep[a][1];
+        const bool steps = p.s_x0 == sx && p.s_y0 == sy && p.o_x0 == -sx && p.o_y0 == -sy && p.s_fx == 0.0f &&
+                           p.s_fy == 0.0f && p.o_fx == 0.0f && p.o_fy == 0.0f;
+        const bool checks = p.q_dx[0] == sx && p.q_dy[0] == sy && q.q_dx[0] == -sx && q.q_dy[0] == -sy;
+        if (!steps || !checks || cfg.axes[static_cast<std::size_t>(a)].pos != a) return false;
+    }
+    return cfg.axes[0].kind == 1 && cfg.axes[2].kind == 2;
+}
+
 } // namespace
 
 std::unique_ptr<Extractor> make_fast_extractor(Method m, const Rig& rig, const ExtractorParams& params,
@@ -291,8 +345,11 @@ std::unique_ptr<Extractor> make_fast_extractor(Method m, const Rig& rig, const E
     const Kernels* k = nullptr;
     if (options.isa == "auto") {
         k = fast::neon_kernels();
+        if (!k) k = fast::avx512_kernels();
         if (!k) k = fast::avx2_kernels();
         if (!k) k = &fast::scalar_kernels();
+    } else if (options.isa == "avx512") {
+        k = fast::avx512_kernels();
     } else if (options.isa == "avx2") {
         k = fast::avx2_kernels();
     } else if (options.isa == "neon") {
@@ -316,6 +373,7 @@ std::unique_ptr<Extractor> make_fast_extractor(Method m, const Rig& rig, const E
     }
     const Hysteresis hy = two ? params.two_shot.hysteresis : params.single_shot.hysteresis;
     cfg.low = hy.low;
+    cfg.low_positive = hy.low > 0.0f;
     // No direction's projection n.g can exceed |g| (up to rounding): blocks
     // whose gradient stays below low everywhere are skipped.
     cfg.gate2 = (hy.low * 0.999f) * (hy.low * 0.999f);
@@ -343,6 +401,9 @@ std::unique_ptr<Extractor> make_fast_extractor(Method m, const Rig& rig, const E
         }
         cfg.dirs.push_back(s);
     }
+    cfg.axes = opposite_axes(cfg);
+    cfg.high = hy.high;
+    cfg.ring8 = two && cfg.k == 1 && cfg.cos_tol == 0.0f && is_ring8(cfg);
     return std::make_unique<FastExtractor>(m, std::move(cfg), hy.high, *k, options);
 }
 

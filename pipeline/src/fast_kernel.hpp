@@ -57,9 +57,13 @@ void hs_row(const std::uint8_t* rgb1, bool bgr1, const std::uint8_t* rgb2, bool 
         const auto ey = T::sub(T::mul(c1, v2), T::mul(c2, v1));
         T::store(conf + i, T::mul(T::sqrt(T::add(T::mul(ex, ex), T::mul(ey, ey))), inv));
     };
+    // Pure per-pixel work: the row's tail is one more vector overlapping
+    // the last, recomputing the same values.
     int i = 0;
     for (; i + V::kLanes <= w; i += V::kLanes) block(V{}, i);
-    for (; i < w; ++i) block(simd::Scalar{}, i);
+    if (i < w && w >= V::kLanes) block(V{}, w - V::kLanes);
+    else
+        for (; i < w; ++i) block(simd::Scalar{}, i);
 }
 
 /// 3x3 Sobel of one row (divided by 4), border replicated, and M = gx^2 + gy^2.
@@ -75,9 +79,8 @@ void sobel_row(const float* up, const float* mid, const float* dn, int w, float*
         mag[x] = gx[x] * gx[x] + gy[x] * gy[x];
     };
     one(0);
-    int x = 1;
     const auto two = V::set(2.0f), quarter = V::set(0.25f);
-    for (; x + V::kLanes <= w - 1; x += V::kLanes) {
+    auto vec = [&](int x) {
         const auto a = V::load(up + x - 1), b = V::load(up + x), c = V::load(up + x + 1);
         const auto d = V::load(mid + x - 1), f = V::load(mid + x + 1);
         const auto g = V::load(dn + x - 1), hh = V::load(dn + x), i = V::load(dn + x + 1);
@@ -86,42 +89,270 @@ void sobel_row(const float* up, const float* mid, const float* dn, int w, float*
         V::store(gx + x, ex);
         V::store(gy + x, ey);
         V::store(mag + x, V::add(V::mul(ex, ex), V::mul(ey, ey)));
-    }
+    };
+    int x = 1;
+    for (; x + V::kLanes <= w - 1; x += V::kLanes) vec(x);
+    // The tail: one more vector overlapping the last (same values again).
+    if (x < w - 1 && w - 1 - V::kLanes >= 1) vec(w - 1 - V::kLanes), x = w - 1;
     for (; x < w; ++x) one(x);
 }
 
-/// Steps 4-6 for one output row: per direction the projected Sobel, NMS
-/// along it and the color check, keeping the strongest passing direction
-/// (the first in ties). Writes candidates into the row's label and strength
-/// and appends their indices.
+/// gradient_nms(), lane by lane: keeps the lanes of `m` whose gradient
+/// magnitude is a maximum across the edge. The neighbour pair is chosen per
+/// lane by the octant of the gradient; magnitudes come from the Sobel row
+/// kernel's M = gx^2 + gy^2 plane.
+template <class T>
+[[gnu::always_inline]] inline typename T::M across_gradient(const RowSet& rs, int x, typename T::F gxc, typename T::F gyc, typename T::M m) {
+    using F = typename T::F;
+    auto mag = [&](int dx, int dy) { return T::load(rs.mag[1 + dy] + x + dx); };
+    const F c = mag(0, 0);
+    const F ax = T::abs(gxc), ay = T::abs(gyc), tan22 = T::set(0.41421356f);
+    const auto horiz = T::ge(T::mul(ax, tan22), ay);
+    const auto vert = T::land(T::lnot(horiz), T::ge(T::mul(ay, tan22), ax));
+    const auto px = T::gt(gxc, T::set(0.0f)), py = T::gt(gyc, T::set(0.0f));
+    const F e = mag(1, 0), w_ = mag(-1, 0), s_ = mag(0, 1), n_ = mag(0, -1);
+    const F se = mag(1, 1), ne = mag(1, -1), sw = mag(-1, 1), nw = mag(-1, -1);
+    // Diagonal neighbour toward (sign gx, sign gy) and its opposite.
+    const F diag_fwd = T::select(px, T::select(py, se, ne), T::select(py, sw, nw));
+    const F diag_back = T::select(px, T::select(py, nw, sw), T::select(py, ne, se));
+    const F fwd = T::select(horiz, T::select(px, e, w_), T::select(vert, T::select(py, s_, n_), diag_fwd));
+    const F back = T::select(horiz, T::select(px, w_, e), T::select(vert, T::select(py, n_, s_), diag_back));
+    return T::gt_and(T::ge_and(T::gt_and(m, c, T::set(0.0f)), c, fwd), c, back);
+}
+
+/// The reference's projection n . g of the gradient at (x + dx, row dy),
+/// lane by lane. kind 1 / 2 (n = (1, 0) / (0, 1)) read gx / gy alone: the
+/// reference's 1 * gx + 0 * gy has the same value (up to the sign of a zero,
+/// which no comparison sees).
+template <class T>
+[[gnu::always_inline]] inline typename T::F projection(const RowSet& rs, int x, int dx, int dy, int kind, typename T::F nx, typename T::F ny) {
+    if (kind == 1) return T::load(rs.gx[1 + dy] + x + dx);
+    if (kind == 2) return T::load(rs.gy[1 + dy] + x + dx);
+    return T::add(T::mul(nx, T::load(rs.gx[1 + dy] + x + dx)), T::mul(ny, T::load(rs.gy[1 + dy] + x + dx)));
+}
+
+/// The reference's bilinear NMS sample of the projection; a zero weight adds
+/// exactly nothing there, so its far row or column is not read here.
+template <class T>
+[[gnu::always_inline]] inline typename T::F nms_sample(const RowSet& rs, int x, int x0, int y0, float fx, float fy, int kind, typename T::F nx,
+                         typename T::F ny) {
+    using F = typename T::F;
+    auto lerp_row = [&](int yy) {
+        const F a = projection<T>(rs, x, x0, yy, kind, nx, ny);
+        if (fx == 0.0f) return a;
+        return T::add(a, T::mul(T::set(fx), T::sub(projection<T>(rs, x, x0 + 1, yy, kind, nx, ny), a)));
+    };
+    const F top = lerp_row(y0);
+    if (fy == 0.0f) return top;
+    return T::add(top, T::mul(T::set(fy), T::sub(lerp_row(y0 + 1), top)));
+}
+
+/// Step 6, the color check of direction d on the lanes of `cand`: the k
+/// pixels on the shadow side have the shadow hue in M1 and its complement in
+/// M2 (two-shot), or the hue and enough saturation (single-shot).
+template <class T>
+[[gnu::always_inline]] inline typename T::M color_check(const Config& cfg, const RowSet& rs, const DirSpec& d, int x, int w, bool check_cols,
+                          typename T::M cand) {
+    using F = typename T::F;
+    const int K = rs.k_half;
+    const F zero = T::set(0.0f), c2 = T::set(cfg.cos_tol * cfg.cos_tol);
+    // hexagon_hue_within(), lane by lane, for the hue (ex, ey) or its opposite.
+    auto hue_within = [&](typename T::M m, F px, F py, F ex, F ey, bool opposite) {
+        F dot = T::add(T::mul(px, ex), T::mul(py, ey));
+        if (opposite) dot = T::neg(dot); // (-ex) px + (-ey) py, exactly
+        if (cfg.cos_tol == 0.0f) return T::gt_and(m, dot, zero);
+        const F bound = T::mul(c2, T::add(T::mul(px, px), T::mul(py, py)));
+        const F dd = T::mul(dot, dot);
+        if (cfg.cos_tol > 0.0f) return T::gt_and(T::gt_and(m, dot, zero), dd, bound);
+        return T::land(m, T::lor(T::gt(dot, zero), T::gt(bound, dd)));
+    };
+    const F hx = T::set(d.hx), hy = T::set(d.hy);
+    for (int i = 0; i < cfg.k; ++i) {
+        const int dy = d.q_dy[i], dx = d.q_dx[i];
+        const float* row_x1 = rs.x1[K + dy];
+        if (!row_x1 || (check_cols && (x + dx < 0 || x + dx >= w))) return T::none_mask();
+        const int q = x + dx;
+        cand = hue_within(cand, T::load(row_x1 + q), T::load(rs.y1[K + dy] + q), hx, hy, false);
+        if (cfg.two_shot)
+            cand = hue_within(cand, T::load(rs.x2[K + dy] + q), T::load(rs.y2[K + dy] + q), hx, hy, true);
+        else
+            cand = T::gt_and(cand, T::load(rs.conf[K + dy] + q), T::set(cfg.min_saturation));
+    }
+    return cand;
+}
+
+/// Writes the lanes with a direction (best > 0) into the row's strength and
+/// label and appends their indices.
+template <class T>
+[[gnu::always_inline]] inline void emit(const Config& cfg, int x, int y, int w, typename T::F best,
+                                        typename T::F lab, std::uint8_t* labels, float* strength, Candidates& out) {
+    std::uint32_t bits = T::bits(T::gt(best, T::set(0.0f)));
+    if (!bits) return;
+    float sb[T::kLanes], lb[T::kLanes];
+    T::store_lanes(sb, best);
+    T::store_lanes(lb, lab);
+    for (; bits; bits &= bits - 1) {
+        const int l = __builtin_ctz(bits);
+        strength[x + l] = sb[l];
+        labels[x + l] = static_cast<std::uint8_t>(lb[l]);
+        out.push(y * w + x + l, sb[l] >= cfg.high);
+    }
+}
+
+/// The product's ring (Config::ring8): 8 LEDs at 0, 45, .., 315 degrees, the
+/// two-shot color check with k = 1 and a 90 degree tolerance. The same steps
+/// as axis_row() with the ring's geometry fixed at compile time: axis 0 is
+/// n = (1, 0), axis 1 the diagonal n = (c, c), axis 2 n = (0, 1), axis 3
+/// n = (-c, c); every NMS sample and color-check pixel is one of the 8
+/// neighbours, so nothing is interpolated and nothing is outside the image.
+template <class V, bool Thin>
+void ring8_impl(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t* labels, float* strength,
+                Candidates& out) {
+    using F = typename V::F;
+    using M = typename V::M;
+    const int K = rs.k_half;
+    const float *gx0 = rs.gx[0], *gx1 = rs.gx[1], *gx2 = rs.gx[2];
+    const float *gy0 = rs.gy[0], *gy1 = rs.gy[1], *gy2 = rs.gy[2];
+    const float* mag1 = rs.mag[1];
+    const float *a1[3] = {rs.x1[K - 1], rs.x1[K], rs.x1[K + 1]}, *b1[3] = {rs.y1[K - 1], rs.y1[K], rs.y1[K + 1]};
+    const float *a2[3] = {rs.x2[K - 1], rs.x2[K], rs.x2[K + 1]}, *b2[3] = {rs.y2[K - 1], rs.y2[K], rs.y2[K + 1]};
+    const F zero = V::set(0.0f), low = V::set(cfg.low), nlow = V::set(-cfg.low), high = V::set(cfg.high);
+    const F c1x = V::set(cfg.dirs[1].nx), c1y = V::set(cfg.dirs[1].ny);
+    const F c3x = V::set(cfg.dirs[3].nx), c3y = V::set(cfg.dirs[3].ny);
+    int* bx = out.block_x.data();
+    std::uint32_t* bb = out.block_bits.data();
+
+    // Pass 1, without branches: the blocks whose gradient can reach low
+    // (the caller guarantees w >= kLanes + 2; the row's tail is one block
+    // overlapping its predecessor, with those lanes not live) ...
+    const int last = w - 1;
+    int n = 0;
+    {
+        const F gate2 = V::set(cfg.gate2);
+        int x = 1;
+        for (; x + V::kLanes <= last; x += V::kLanes) {
+            const std::uint32_t b = V::bits(V::ge(V::load(mag1 + x), gate2));
+            bx[n] = x, bb[n] = b, n += b != 0;
+        }
+        if (x < last) {
+            const int at = last - V::kLanes;
+            const std::uint32_t b = V::bits(V::ge_and(V::lnot(V::first_lanes(x - at)), V::load(mag1 + at), gate2));
+            bx[n] = at, bb[n] = b, n += b != 0;
+        }
+    }
+    // ... then of those, the lanes that are maxima across the edge.
+    if constexpr (Thin) {
+        int kept = 0;
+        for (int i = 0; i < n; ++i) {
+            const int x = bx[i];
+            const std::uint32_t b = V::bits(
+                across_gradient<V>(rs, x, V::load(gx1 + x), V::load(gy1 + x), V::from_bits(bb[i])));
+            bx[kept] = x, bb[kept] = b, kept += b != 0;
+        }
+        n = kept;
+    }
+
+    // Pass 2, again without branches, per listed block: every axis, both of
+    // its directions.
+    // Color check of direction d at the neighbour (dx, dy): the hue of d in
+    // M1 (dot > 0) and its complement in M2 (dot < 0).
+    auto color = [&](M m, int d, int x, int dx, int dy) __attribute__((always_inline)) {
+        const int q = x + dx;
+        const DirSpec& s = cfg.dirs[static_cast<std::size_t>(d)];
+        const F hx = V::set(s.hx), hy = V::set(s.hy);
+        const F dot1 = V::add(V::mul(V::load(a1[1 + dy] + q), hx), V::mul(V::load(b1[1 + dy] + q), hy));
+        const F dot2 = V::add(V::mul(V::load(a2[1 + dy] + q), hx), V::mul(V::load(b2[1 + dy] + q), hy));
+        return V::lt_and(V::gt_and(m, dot1, zero), dot2, zero);
+    };
+    auto diag = [&](F cx, F cy, const float* gxr, const float* gyr, int q) __attribute__((always_inline)) {
+        return V::add(V::mul(cx, V::load(gxr + q)), V::mul(cy, V::load(gyr + q)));
+    };
+    int* index = out.index.data() + out.n_index;
+    int* seeds = out.seeds.data() + out.n_seeds;
+    const int row = y * w;
+    for (int i = 0; i < n; ++i) {
+        const int x = bx[i];
+        const M across = V::from_bits(bb[i]);
+        const F gxc = V::load(gx1 + x), gyc = V::load(gy1 + x);
+        F best = zero, lab = zero;
+        F m[4];
+        M neg[4];
+        m[0] = gxc;
+        m[1] = V::add(V::mul(c1x, gxc), V::mul(c1y, gyc));
+        m[2] = gyc;
+        m[3] = V::add(V::mul(c3x, gxc), V::mul(c3y, gyc));
+#pragma GCC unroll 4
+        for (int a = 0; a < 4; ++a) {
+            // pos (direction a): m >= S(p + s) and m > S(p - s); neg
+            // (direction a + 4, projection -m, its p + s being our p - s):
+            // m <= S(p - s) and m < S(p + s).
+            F ss, so;
+            int sx, sy; // the shadow-side neighbour of direction a
+            switch (a) {
+            case 0: ss = V::load(gx1 + x + 1), so = V::load(gx1 + x - 1), sx = 1, sy = 0; break;
+            case 1: ss = diag(c1x, c1y, gx2, gy2, x + 1), so = diag(c1x, c1y, gx0, gy0, x - 1), sx = 1, sy = 1; break;
+            case 2: ss = V::load(gy2 + x), so = V::load(gy0 + x), sx = 0, sy = 1; break;
+            default: ss = diag(c3x, c3y, gx2, gy2, x - 1), so = diag(c3x, c3y, gx0, gy0, x + 1), sx = -1, sy = 1; break;
+            }
+            const M pos = V::gt_and(V::ge_and(V::ge_and(across, m[a], low), m[a], ss), m[a], so);
+            const M ng = V::lt_and(V::le_and(V::le_and(across, m[a], nlow), m[a], so), m[a], ss);
+            const M take = V::gt_and(color(pos, a, x, sx, sy), m[a], best);
+            best = V::select(take, m[a], best);
+            lab = V::select(take, V::set(cfg.dirs[static_cast<std::size_t>(a)].label), lab);
+            neg[a] = color(ng, a + 4, x, -sx, -sy);
+        }
+        // The opposite directions come after all first ones in ring order.
+#pragma GCC unroll 4
+        for (int a = 0; a < 4; ++a) {
+            const F mn = V::neg(m[a]);
+            const M take = V::gt_and(neg[a], mn, best);
+            best = V::select(take, mn, best);
+            lab = V::select(take, V::set(cfg.dirs[static_cast<std::size_t>(a + 4)].label), lab);
+        }
+        // Write out: lanes without a direction hold 0, and so does the
+        // (cleared) row wherever this block is first, so max / or keep what
+        // an overlapped block wrote.
+        V::store(strength + x, V::max(V::load(strength + x), best));
+        V::store_u8_or(labels + x, lab);
+        index += V::compress_index(index, V::gt(best, zero), row + x);
+        seeds += V::compress_index(seeds, V::ge(best, high), row + x);
+    }
+    out.n_index = static_cast<int>(index - out.index.data());
+    out.n_seeds = static_cast<int>(seeds - out.seeds.data());
+}
+
+/// Runs block(T, x, live, check_cols) over the output pixels 1 .. w-2 of a
+/// row: vector blocks where every color-check column is inside the image
+/// (the last one overlapping its predecessor, with those lanes not live),
+/// scalar ones near the left and right borders.
+template <class V, class Block> void for_row_blocks(const Config& cfg, int w, Block&& block) {
+    const int xa = std::max(1, -cfg.min_dx), xb = std::min(w - 1, w - cfg.max_dx);
+    int x = 1;
+    for (; x < xa && x < w - 1; ++x) block(simd::Scalar{}, x, true, true);
+    const int first = x;
+    for (; x + V::kLanes <= xb; x += V::kLanes) block(V{}, x, V::first_lanes(V::kLanes), false);
+    if (V::kLanes > 1 && x < xb && xb - V::kLanes >= first) {
+        const int at = xb - V::kLanes;
+        block(V{}, at, V::lnot(V::first_lanes(x - at)), false);
+        x = xb;
+    }
+    for (; x < w - 1; ++x) block(simd::Scalar{}, x, true, true);
+}
+
+/// Steps 4-6 for one output row, direction by direction: per direction the
+/// projected Sobel, NMS along it and the color check, keeping the strongest
+/// passing direction (the first in ties). Writes candidates into the row's
+/// label and strength and appends their indices.
 template <class V>
 void direction_row(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t* labels, float* strength,
                    Candidates& out) {
-    const int K = rs.k_half;
-    auto block = [&]<class T>(T, int x, bool check_cols) {
+    auto block = [&]<class T>(T, int x, typename T::M live, bool check_cols) {
         using F = typename T::F;
         const F gxc = T::load(rs.gx[1] + x), gyc = T::load(rs.gy[1] + x);
-        const auto gate = T::ge(T::load(rs.mag[1] + x), T::set(cfg.gate2));
-        if (!T::any(gate)) return;
-        // gradient_nms(), lane by lane: the neighbour pair across the edge
-        // is chosen per lane by the octant of the gradient. Magnitudes come
-        // from the row kernel's M = gx^2 + gy^2 plane.
-        auto across = gate;
+        auto across = T::ge_and(live, T::load(rs.mag[1] + x), T::set(cfg.gate2));
+        if (!T::any(across)) return;
         if (cfg.thin) {
-            auto mag = [&](int dx, int dy) { return T::load(rs.mag[1 + dy] + x + dx); };
-            const F c = mag(0, 0);
-            const F ax = T::abs(gxc), ay = T::abs(gyc), tan22 = T::set(0.41421356f);
-            const auto horiz = T::ge(T::mul(ax, tan22), ay);
-            const auto vert = T::land(T::lnot(horiz), T::ge(T::mul(ay, tan22), ax));
-            const auto px = T::gt(gxc, T::set(0.0f)), py = T::gt(gyc, T::set(0.0f));
-            const F e = mag(1, 0), w_ = mag(-1, 0), s_ = mag(0, 1), n_ = mag(0, -1);
-            const F se = mag(1, 1), ne = mag(1, -1), sw = mag(-1, 1), nw = mag(-1, -1);
-            // Diagonal neighbour toward (sign gx, sign gy) and its opposite.
-            const F diag_fwd = T::select(px, T::select(py, se, ne), T::select(py, sw, nw));
-            const F diag_back = T::select(px, T::select(py, nw, sw), T::select(py, ne, se));
-            const F fwd = T::select(horiz, T::select(px, e, w_), T::select(vert, T::select(py, s_, n_), diag_fwd));
-            const F back = T::select(horiz, T::select(px, w_, e), T::select(vert, T::select(py, n_, s_), diag_back));
-            across = T::land(across, T::land(T::land(T::gt(c, T::set(0.0f)), T::ge(c, fwd)), T::gt(c, back)));
+            across = across_gradient<T>(rs, x, gxc, gyc, across);
             if (!T::any(across)) return;
         }
         F best = T::set(0.0f), lab = T::set(0.0f);
@@ -133,7 +364,7 @@ void direction_row(const Config& cfg, const RowSet& rs, int y, int w, std::uint8
             for (int i = 0; i < nd; ++i) {
                 const DirSpec& d = cfg.dirs[static_cast<std::size_t>(i)];
                 const F m = T::add(T::mul(T::set(d.nx), gxc), T::mul(T::set(d.ny), gyc));
-                viable |= static_cast<std::uint64_t>(T::any(T::land(T::ge(m, T::set(cfg.low)), across))) << i;
+                viable |= static_cast<std::uint64_t>(T::any(T::ge_and(across, m, T::set(cfg.low)))) << i;
             }
         for (int di = 0; di < nd; ++di) {
             if (nd <= 64) {
@@ -144,69 +375,86 @@ void direction_row(const Config& cfg, const RowSet& rs, int y, int w, std::uint8
             const DirSpec& d = cfg.dirs[static_cast<std::size_t>(di)];
             const F nx = T::set(d.nx), ny = T::set(d.ny);
             const F m = T::add(T::mul(nx, gxc), T::mul(ny, gyc));
-            auto cand = T::land(T::land(T::land(T::gt(m, T::set(0.0f)), T::ge(m, T::set(cfg.low))), T::gt(m, best)),
-                                across);
-            auto proj = [&](int dx, int dy) {
-                return T::add(T::mul(nx, T::load(rs.gx[1 + dy] + x + dx)), T::mul(ny, T::load(rs.gy[1 + dy] + x + dx)));
-            };
-            // The reference's bilinear sample; a zero weight adds exactly
-            // nothing there, so its far row or column is not read here.
-            auto sample = [&](int x0, int y0, float fx, float fy) {
-                auto lerp_row = [&](int yy) {
-                    const F a = proj(x0, yy);
-                    if (fx == 0.0f) return a;
-                    return T::add(a, T::mul(T::set(fx), T::sub(proj(x0 + 1, yy), a)));
-                };
-                const F top = lerp_row(y0);
-                if (fy == 0.0f) return top;
-                return T::add(top, T::mul(T::set(fy), T::sub(lerp_row(y0 + 1), top)));
-            };
-            cand = T::land(cand, T::ge(m, sample(d.s_x0, d.s_y0, d.s_fx, d.s_fy)));
-            cand = T::land(cand, T::gt(m, sample(d.o_x0, d.o_y0, d.o_fx, d.o_fy)));
-            const F hx = T::set(d.hx), hy = T::set(d.hy), nhx = T::set(-d.hx), nhy = T::set(-d.hy);
-            const F zero = T::set(0.0f), c2 = T::set(cfg.cos_tol * cfg.cos_tol);
-            // hexagon_hue_within(), lane by lane.
-            auto hue_within = [&](F px, F py, F ex, F ey) {
-                const F dot = T::add(T::mul(px, ex), T::mul(py, ey));
-                const F bound = T::mul(c2, T::add(T::mul(px, px), T::mul(py, py)));
-                const F dd = T::mul(dot, dot);
-                if (cfg.cos_tol >= 0.0f) return T::land(T::gt(dot, zero), T::gt(dd, bound));
-                return T::lor(T::gt(dot, zero), T::gt(bound, dd));
-            };
-            for (int i = 0; i < cfg.k; ++i) {
-                const int dy = d.q_dy[i], dx = d.q_dx[i];
-                const float* row_x1 = rs.x1[K + dy];
-                if (!row_x1 || (check_cols && (x + dx < 0 || x + dx >= w))) {
-                    cand = T::none_mask();
-                    break;
-                }
-                const int q = x + dx;
-                cand = T::land(cand, hue_within(T::load(row_x1 + q), T::load(rs.y1[K + dy] + q), hx, hy));
-                if (cfg.two_shot)
-                    cand = T::land(cand, hue_within(T::load(rs.x2[K + dy] + q), T::load(rs.y2[K + dy] + q), nhx, nhy));
-                else
-                    cand = T::land(cand, T::gt(T::load(rs.conf[K + dy] + q), T::set(cfg.min_saturation)));
-            }
+            auto cand = T::gt_and(T::ge_and(T::gt_and(across, m, T::set(0.0f)), m, T::set(cfg.low)), m, best);
+            cand = T::ge_and(cand, m, nms_sample<T>(rs, x, d.s_x0, d.s_y0, d.s_fx, d.s_fy, 0, nx, ny));
+            cand = T::gt_and(cand, m, nms_sample<T>(rs, x, d.o_x0, d.o_y0, d.o_fx, d.o_fy, 0, nx, ny));
+            cand = color_check<T>(cfg, rs, d, x, w, check_cols, cand);
             best = T::select(cand, m, best);
             lab = T::select(cand, T::set(d.label), lab);
         }
-        if (!T::any(T::gt(best, T::set(0.0f)))) return;
-        float sb[8], lb[8];
-        T::store_lanes(sb, best);
-        T::store_lanes(lb, lab);
-        for (int l = 0; l < T::kLanes; ++l) {
-            if (sb[l] <= 0.0f) continue;
-            strength[x + l] = sb[l];
-            labels[x + l] = static_cast<std::uint8_t>(lb[l]);
-            out.index.push_back(y * w + x + l);
-        }
+        emit<T>(cfg, x, y, w, best, lab, labels, strength, out);
     };
-    // Vector blocks only where every color-check column is inside the image.
-    const int xa = std::max(1, -cfg.min_dx), xb = std::min(w - 1, w - cfg.max_dx);
-    int x = 1;
-    for (; x < xa && x < w - 1; ++x) block(simd::Scalar{}, x, true);
-    for (; x + V::kLanes <= xb; x += V::kLanes) block(V{}, x, false);
-    for (; x < w - 1; ++x) block(simd::Scalar{}, x, true);
+    for_row_blocks<V>(cfg, w, block);
+}
+
+/// The same as direction_row() for rings whose directions pair up into
+/// exactly opposite axes (Config::axes): one projection m per axis serves
+/// both directions (the opposite one's is -m exactly, and its NMS samples are
+/// this one's negated), and an axis no lane can take is skipped whole. The
+/// strongest direction is chosen in the reference's order: the axes' first
+/// directions (lower ring index), then their opposites, strictly greater.
+template <class V>
+void axis_row(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t* labels, float* strength,
+              Candidates& out) {
+    const int na = static_cast<int>(cfg.axes.size());
+    auto block = [&]<class T>(T, int x, typename T::M live, bool check_cols) {
+        using F = typename T::F;
+        using M = typename T::M;
+        const F gxc = T::load(rs.gx[1] + x), gyc = T::load(rs.gy[1] + x);
+        M across = T::ge_and(live, T::load(rs.mag[1] + x), T::set(cfg.gate2));
+        if (!T::any(across)) return;
+        if (cfg.thin) {
+            across = across_gradient<T>(rs, x, gxc, gyc, across);
+            if (!T::any(across)) return;
+        }
+        const F zero = T::set(0.0f), low = T::set(cfg.low), nlow = T::set(-cfg.low);
+        F best = zero, lab = zero;
+        F m_of[kMaxAxes];
+        M neg_ok[kMaxAxes];
+        for (int a = 0; a < na; ++a) {
+            const AxisSpec& ax = cfg.axes[static_cast<std::size_t>(a)];
+            const DirSpec& d = cfg.dirs[static_cast<std::size_t>(ax.pos)];
+            const F nx = T::set(d.nx), ny = T::set(d.ny);
+            const F m = projection<T>(rs, x, 0, 0, ax.kind, nx, ny);
+            M pos = T::ge_and(across, m, low), neg = T::le_and(across, m, nlow);
+            if (!cfg.low_positive) pos = T::gt_and(pos, m, zero), neg = T::lt_and(neg, m, zero);
+            m_of[a] = m;
+            neg_ok[a] = T::none_mask();
+            if (!T::any(T::lor(pos, neg))) continue;
+            // pos: m >= S(p + s) and m > S(p - s); neg (-m against the
+            // negated samples, its p + s being our p - s): m <= S(p - s), m < S(p + s).
+            const F ss = nms_sample<T>(rs, x, d.s_x0, d.s_y0, d.s_fx, d.s_fy, ax.kind, nx, ny);
+            const F so = nms_sample<T>(rs, x, d.o_x0, d.o_y0, d.o_fx, d.o_fy, ax.kind, nx, ny);
+            pos = T::gt_and(T::ge_and(pos, m, ss), m, so);
+            neg = T::lt_and(T::le_and(neg, m, so), m, ss);
+            if (T::any(pos)) {
+                pos = T::gt_and(color_check<T>(cfg, rs, d, x, w, check_cols, pos), m, best);
+                best = T::select(pos, m, best);
+                lab = T::select(pos, T::set(d.label), lab);
+            }
+            if (T::any(neg))
+                neg_ok[a] = color_check<T>(cfg, rs, cfg.dirs[static_cast<std::size_t>(ax.neg)], x, w, check_cols, neg);
+        }
+        for (int a = 0; a < na; ++a) {
+            if (!T::any(neg_ok[a])) continue;
+            const F m = T::neg(m_of[a]);
+            const M take = T::gt_and(neg_ok[a], m, best);
+            best = T::select(take, m, best);
+            lab = T::select(take, T::set(cfg.dirs[static_cast<std::size_t>(cfg.axes[static_cast<std::size_t>(a)].neg)].label), lab);
+        }
+        emit<T>(cfg, x, y, w, best, lab, labels, strength, out);
+    };
+    for_row_blocks<V>(cfg, w, block);
+}
+
+/// ring8_impl() for the thinning setting; rows narrower than a vector and
+/// its two border pixels go through axis_row().
+template <class V>
+void ring8_row(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t* labels, float* strength,
+               Candidates& out) {
+    if (w < V::kLanes + 2) return axis_row<V>(cfg, rs, y, w, labels, strength, out);
+    if (cfg.thin) return ring8_impl<V, true>(cfg, rs, y, w, labels, strength, out);
+    ring8_impl<V, false>(cfg, rs, y, w, labels, strength, out);
 }
 
 } // namespace

@@ -5,10 +5,15 @@
 namespace rfcam::fast {
 
 const Kernels& scalar_kernels() {
-    static const Kernels k{"scalar", &hs_row<simd::Scalar>, &sobel_row<simd::Scalar>, &direction_row<simd::Scalar>};
+    static const Kernels k{"scalar", &hs_row<simd::Scalar>, &sobel_row<simd::Scalar>, &direction_row<simd::Scalar>,
+                           &axis_row<simd::Scalar>,
+                           &ring8_row<simd::Scalar>};
     return k;
 }
 
+#if !defined(RFCAM_HAVE_AVX512_KERNELS)
+const Kernels* avx512_kernels() { return nullptr; }
+#endif
 #if !defined(RFCAM_HAVE_AVX2_KERNELS)
 const Kernels* avx2_kernels() { return nullptr; }
 #endif

@@ -8,6 +8,7 @@
 namespace rfcam::fast {
 
 inline constexpr int kMaxK = 64;
+inline constexpr int kMaxAxes = 16;
 
 /// One traversal direction, precomputed as the reference computes it.
 struct DirSpec {
@@ -21,6 +22,14 @@ struct DirSpec {
     int q_dx[kMaxK] = {}, q_dy[kMaxK] = {}; // color check pixels, i = 1..k
 };
 
+/// Two exactly opposite directions of the ring, pos < neg in ring order:
+/// n_neg == -n_pos, so the projections of the gradient are exact negatives,
+/// and each one's NMS samples are the other's. One projection serves both.
+struct AxisSpec {
+    int pos = 0, neg = 0; // indices into Config::dirs
+    int kind = 0;         // 1: n_pos = (1, 0), 2: n_pos = (0, 1), 0: any
+};
+
 struct Config {
     bool two_shot = true;
     bool thin = true; // gradient_nms() on top of each direction's NMS
@@ -28,9 +37,13 @@ struct Config {
     bool normalize = false;  // TwoShotParams::normalize
     int k = 1;
     float low = 0, gate2 = 0; // gate2: below it no direction can reach low
+    bool low_positive = true; // low > 0: m >= low implies m > 0
     float cos_tol = 0;
     float min_saturation = 0; // single-shot
     std::vector<DirSpec> dirs;
+    std::vector<AxisSpec> axes; // every direction in one axis, or empty (then per direction)
+    bool ring8 = false;         // the product's ring and two-shot check: ring8_row()
+    float high = 0;             // candidates at or above it seed the hysteresis
     int min_dx = 0, max_dx = 0; // column reach of the color check
 };
 
@@ -50,8 +63,34 @@ struct RowSet {
 };
 
 /// Edge candidates of one band, as flat pixel indices.
+/// Edge candidates of one band as flat pixel indices: the first n_index of
+/// `index`, and of `seeds` the first n_seeds (those with strength >= high).
+/// Kernels append with vector stores, so both hold kSlack entries more than
+/// the band can produce; the extractor sizes them once per frame size.
 struct Candidates {
-    std::vector<int> index;
+    static constexpr int kSlack = 64;
+    std::vector<int> index, seeds;
+    int n_index = 0, n_seeds = 0;
+    /// Per-row scratch of the kernels: x of the blocks that pass the gate and
+    /// their lane bits.
+    std::vector<int> block_x;
+    std::vector<std::uint32_t> block_bits;
+
+    void reset(std::size_t max_candidates, int width) {
+        if (index.size() < max_candidates + kSlack) {
+            index.resize(max_candidates + kSlack);
+            seeds.resize(max_candidates + kSlack);
+        }
+        if (block_x.size() < static_cast<std::size_t>(width) + kSlack) {
+            block_x.resize(static_cast<std::size_t>(width) + kSlack);
+            block_bits.resize(static_cast<std::size_t>(width) + kSlack);
+        }
+        n_index = n_seeds = 0;
+    }
+    void push(int i, bool seed) {
+        index[static_cast<std::size_t>(n_index++)] = i;
+        if (seed) seeds[static_cast<std::size_t>(n_seeds++)] = i;
+    }
 };
 
 /// The kernels of one instruction set.
@@ -61,9 +100,12 @@ struct Kernels {
                float*, float*);
     void (*sobel)(const float*, const float*, const float*, int, float*, float*, float*);
     void (*directions)(const Config&, const RowSet&, int, int, std::uint8_t*, float*, Candidates&);
+    void (*axes)(const Config&, const RowSet&, int, int, std::uint8_t*, float*, Candidates&);
+    void (*ring8)(const Config&, const RowSet&, int, int, std::uint8_t*, float*, Candidates&);
 };
 
 const Kernels& scalar_kernels();
+const Kernels* avx512_kernels(); // null when not built or the CPU lacks AVX-512 F/BW/DQ/VL/VBMI
 const Kernels* avx2_kernels(); // null when not built or the CPU lacks AVX2
 const Kernels* neon_kernels(); // null when not built
 

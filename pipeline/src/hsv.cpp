@@ -47,6 +47,7 @@ float hexagon_saturation(const Chroma& c) { return std::sqrt(c.a * c.a + c.b * c
 
 bool hexagon_hue_within(float a, float b, float hue_x, float hue_y, float cos_tol) {
     const float dot = a * hue_x + b * hue_y;
+    if (cos_tol == 0.0f) return dot > 0.0f; // within 90 degrees
     const float n2 = a * a + b * b;
     const float bound = (cos_tol * cos_tol) * n2;
     if (cos_tol >= 0.0f) return dot > 0.0f && dot * dot > bound;

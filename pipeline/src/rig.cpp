@@ -23,7 +23,11 @@ double wrap_deg(double a_deg) {
     return a;
 }
 
-float hue_cos_tolerance(double tol_deg) { return static_cast<float>(std::cos(tol_deg * kDegToRad)); }
+float hue_cos_tolerance(double tol_deg) {
+    // cos 90 is 6e-17 in double: snap it, so a 90 degree tolerance is exactly "dot > 0".
+    const double c = std::cos(tol_deg * kDegToRad);
+    return static_cast<float>(std::abs(c) < 1e-12 ? 0.0 : c);
+}
 
 double angle_of(Vec2 v) { return wrap_deg(std::atan2(v.y, v.x) / kDegToRad); }
 

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
-// A small 8-lane float vector layer for the fast extractor: native AVX2 on
-// x86-64, NEON intrinsics (pairs of float32x4_t) on aarch64, and a 1-lane
-// scalar twin. The kernels are written once against it, so every path does
+// A small float vector layer for the fast extractor: 16 lanes on AVX-512
+// and 8 on AVX2 (x86-64, chosen at run time), 8 as pairs of float32x4_t on
+// NEON (aarch64), and a 1-lane scalar twin. The kernels are written once against it, so every path does
 // the same IEEE operations in the same order and agrees with the scalar
 // reference bit for bit (no fused multiply-add anywhere).
 #pragma once
@@ -12,7 +12,7 @@
 #if defined(__aarch64__)
 #include <arm_neon.h>
 #endif
-#if defined(__AVX2__)
+#if defined(__AVX2__) || defined(__AVX512F__)
 #include <immintrin.h>
 #endif
 
@@ -51,6 +51,27 @@ struct Scalar {
     }
     static void store_lanes(float* dst, F v) { dst[0] = v; }
     static void store_mask(std::uint32_t* dst, M m) { dst[0] = m ? 1u : 0u; }
+    static F neg(F a) { return -a; }
+    static M lt(F a, F b) { return a < b; }
+    static M le(F a, F b) { return a <= b; }
+    static std::uint32_t bits(M m) { return m ? 1u : 0u; }
+    static M from_bits(std::uint32_t b) { return (b & 1u) != 0; }
+    /// Writes base + l for every lane l of m, in order, at dst (which has
+    /// room for kLanes entries) and returns how many.
+    static int compress_index(int* dst, M m, int base) {
+        dst[0] = base;
+        return m ? 1 : 0;
+    }
+    /// p[l] |= v[l] for the lanes' small non-negative integer values.
+    static void store_u8_or(std::uint8_t* p, F v) { p[0] = static_cast<std::uint8_t>(p[0] | static_cast<std::uint8_t>(v)); }
+    /// Lanes 0 .. n-1 (n may exceed kLanes).
+    static M first_lanes(int n) { return n > 0; }
+    // m & (a OP b): one masked compare on AVX-512.
+    static M gt_and(M m, F a, F b) { return land(m, gt(a, b)); }
+    static M ge_and(M m, F a, F b) { return land(m, ge(a, b)); }
+    static M lt_and(M m, F a, F b) { return land(m, lt(a, b)); }
+    static M le_and(M m, F a, F b) { return land(m, le(a, b)); }
+
 };
 
 #if defined(__AVX2__)
@@ -73,6 +94,22 @@ constexpr AvxRgbMasks make_avx_rgb_masks() {
         }
     }
     return m;
+}
+
+/// For each 8-lane mask, its set lanes in order, 3 bits each.
+struct CompressOrder {
+    std::uint32_t order[256];
+};
+constexpr CompressOrder make_compress_order() {
+    CompressOrder c{};
+    for (std::uint32_t b = 0; b < 256; ++b) {
+        std::uint32_t o = 0;
+        int n = 0;
+        for (std::uint32_t l = 0; l < 8; ++l)
+            if (b & (1u << l)) o |= l << (3 * n++);
+        c.order[b] = o;
+    }
+    return c;
 }
 
 /// AVX2: eight floats in one register. Compiled with -mavx2 in its own
@@ -101,6 +138,7 @@ struct Avx2 {
     static bool any(M m) { return _mm256_movemask_ps(m) != 0; }
     static M none_mask() { return _mm256_setzero_ps(); }
     static constexpr AvxRgbMasks kMasks = make_avx_rgb_masks();
+    static constexpr CompressOrder kCompressOrder = make_compress_order();
     /// Eight packed RGB (or BGR) pixels, exactly 24 bytes read.
     static void load_rgb(const std::uint8_t* p, bool bgr, F& r, F& g, F& b) {
         const __m128i lo = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
@@ -118,6 +156,122 @@ struct Avx2 {
     static void store_lanes(float* dst, F v) { _mm256_storeu_ps(dst, v); }
     static void store_mask(std::uint32_t* dst, M m) {
         _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst), _mm256_srli_epi32(_mm256_castps_si256(m), 31));
+    }
+    static F neg(F a) { return _mm256_xor_ps(a, _mm256_set1_ps(-0.0f)); }
+    static M lt(F a, F b) { return _mm256_cmp_ps(a, b, _CMP_LT_OQ); }
+    static M le(F a, F b) { return _mm256_cmp_ps(a, b, _CMP_LE_OQ); }
+    // m & (a OP b): one masked compare on AVX-512.
+    static M gt_and(M m, F a, F b) { return land(m, gt(a, b)); }
+    static M ge_and(M m, F a, F b) { return land(m, ge(a, b)); }
+    static M lt_and(M m, F a, F b) { return land(m, lt(a, b)); }
+    static M le_and(M m, F a, F b) { return land(m, le(a, b)); }
+    static std::uint32_t bits(M m) { return static_cast<std::uint32_t>(_mm256_movemask_ps(m)); }
+    static M from_bits(std::uint32_t b) {
+        const __m256i lane = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+        const __m256i v = _mm256_and_si256(_mm256_set1_epi32(static_cast<int>(b)), lane);
+        return _mm256_castsi256_ps(_mm256_cmpeq_epi32(v, lane));
+    }
+    static int compress_index(int* dst, M m, int base) {
+        const std::uint32_t b = bits(m);
+        const std::uint32_t order = kCompressOrder.order[b];
+        const __m256i shift = _mm256_setr_epi32(0, 3, 6, 9, 12, 15, 18, 21);
+        const __m256i idx = _mm256_and_si256(_mm256_srlv_epi32(_mm256_set1_epi32(static_cast<int>(order)), shift),
+                                             _mm256_set1_epi32(7));
+        _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst), _mm256_add_epi32(idx, _mm256_set1_epi32(base)));
+        return __builtin_popcount(b);
+    }
+    static void store_u8_or(std::uint8_t* p, F v) {
+        const __m256i i = _mm256_cvttps_epi32(v);
+        const __m128i w16 = _mm_packus_epi32(_mm256_castsi256_si128(i), _mm256_extracti128_si256(i, 1));
+        const __m128i b8 = _mm_packus_epi16(w16, w16);
+        const __m128i old = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(p));
+        _mm_storel_epi64(reinterpret_cast<__m128i*>(p), _mm_or_si128(old, b8));
+    }
+    static M first_lanes(int n) {
+        return _mm256_castsi256_ps(_mm256_cmpgt_epi32(_mm256_set1_epi32(n), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7)));
+    }
+};
+#endif
+
+#if defined(__AVX512F__)
+/// vpermb indices picking channel c of sixteen packed pixels into bytes 0..15.
+struct Avx512RgbIndex {
+    alignas(64) std::uint8_t idx[3][64];
+};
+constexpr Avx512RgbIndex make_avx512_rgb_index() {
+    Avx512RgbIndex m{};
+    for (int c = 0; c < 3; ++c)
+        for (int i = 0; i < 64; ++i) m.idx[c][i] = static_cast<std::uint8_t>(i < 16 ? 3 * i + c : 0);
+    return m;
+}
+
+/// AVX-512 (F, BW, DQ, VL, VBMI): sixteen floats in one register, lane
+/// masks in mask registers. Compiled with those flags in its own translation
+/// unit and chosen at run time.
+struct Avx512 {
+    static constexpr int kLanes = 16;
+    using F = __m512;
+    using M = __mmask16;
+    static F load(const float* p) { return _mm512_loadu_ps(p); }
+    static void store(float* p, F v) { _mm512_storeu_ps(p, v); }
+    static F set(float v) { return _mm512_set1_ps(v); }
+    static F add(F a, F b) { return _mm512_add_ps(a, b); }
+    static F sub(F a, F b) { return _mm512_sub_ps(a, b); }
+    static F mul(F a, F b) { return _mm512_mul_ps(a, b); }
+    static F div(F a, F b) { return _mm512_div_ps(a, b); }
+    static F sqrt(F a) { return _mm512_sqrt_ps(a); }
+    static F max(F a, F b) { return _mm512_max_ps(a, b); }
+    static F abs(F a) { return _mm512_abs_ps(a); }
+    static F neg(F a) { return _mm512_castsi512_ps(_mm512_xor_si512(_mm512_castps_si512(a), _mm512_set1_epi32(INT32_MIN))); }
+    static M gt(F a, F b) { return _mm512_cmp_ps_mask(a, b, _CMP_GT_OQ); }
+    static M ge(F a, F b) { return _mm512_cmp_ps_mask(a, b, _CMP_GE_OQ); }
+    static M lt(F a, F b) { return _mm512_cmp_ps_mask(a, b, _CMP_LT_OQ); }
+    static M le(F a, F b) { return _mm512_cmp_ps_mask(a, b, _CMP_LE_OQ); }
+    static M eq(F a, F b) { return _mm512_cmp_ps_mask(a, b, _CMP_EQ_OQ); }
+    static M land(M a, M b) { return static_cast<M>(a & b); }
+    static M lor(M a, M b) { return static_cast<M>(a | b); }
+    static M lnot(M a) { return static_cast<M>(~a); }
+    static F select(M m, F a, F b) { return _mm512_mask_blend_ps(m, b, a); }
+    static bool any(M m) { return m != 0; }
+    static M none_mask() { return 0; }
+    static std::uint32_t bits(M m) { return m; }
+    static M from_bits(std::uint32_t b) { return static_cast<M>(b); }
+    static int compress_index(int* dst, M m, int base) {
+        const __m512i idx = _mm512_add_epi32(_mm512_set1_epi32(base),
+                                             _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15));
+        // The register form: the memory form of vpcompressd is microcoded on AMD.
+        _mm512_storeu_si512(dst, _mm512_maskz_compress_epi32(m, idx));
+        return __builtin_popcount(m);
+    }
+    static void store_u8_or(std::uint8_t* p, F v) {
+        const __m128i b = _mm512_cvtepi32_epi8(_mm512_cvttps_epi32(v));
+        const __m128i old = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(p), _mm_or_si128(old, b));
+    }
+    static M gt_and(M m, F a, F b) { return _mm512_mask_cmp_ps_mask(m, a, b, _CMP_GT_OQ); }
+    static M ge_and(M m, F a, F b) { return _mm512_mask_cmp_ps_mask(m, a, b, _CMP_GE_OQ); }
+    static M lt_and(M m, F a, F b) { return _mm512_mask_cmp_ps_mask(m, a, b, _CMP_LT_OQ); }
+    static M le_and(M m, F a, F b) { return _mm512_mask_cmp_ps_mask(m, a, b, _CMP_LE_OQ); }
+    static M first_lanes(int n) { return n >= 16 ? M(0xffff) : static_cast<M>((1u << (n > 0 ? n : 0)) - 1u); }
+    static constexpr Avx512RgbIndex kIndex = make_avx512_rgb_index();
+    /// Sixteen packed RGB (or BGR) pixels, exactly 48 bytes read (32 + 16:
+    /// a masked byte load is several times slower here).
+    static void load_rgb(const std::uint8_t* p, bool bgr, F& r, F& g, F& b) {
+        const __m256i lo = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
+        const __m128i hi = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 32));
+        const __m512i v = _mm512_inserti64x2(_mm512_castsi256_si512(lo), hi, 2);
+        auto channel = [&](int c) {
+            const __m512i idx = _mm512_load_si512(kIndex.idx[c]);
+            const __m128i bytes = _mm512_castsi512_si128(_mm512_permutexvar_epi8(idx, v));
+            return _mm512_cvtepi32_ps(_mm512_cvtepu8_epi32(bytes));
+        };
+        r = channel(bgr ? 2 : 0);
+        g = channel(1);
+        b = channel(bgr ? 0 : 2);
+    }
+    static void store_lanes(float* dst, F v) { _mm512_storeu_ps(dst, v); }
+    static void store_mask(std::uint32_t* dst, M m) {
+        _mm512_storeu_si512(dst, _mm512_maskz_set1_epi32(m, 1));
     }
 };
 #endif
@@ -164,6 +318,37 @@ struct Neon {
     static void store_lanes(float* dst, F v) { store(dst, v); }
     static void store_mask(std::uint32_t* dst, M m) {
         vst1q_u32(dst, vshrq_n_u32(m.a, 31)), vst1q_u32(dst + 4, vshrq_n_u32(m.b, 31));
+    }
+    static F neg(F x) { return {vnegq_f32(x.a), vnegq_f32(x.b)}; }
+    static M lt(F x, F y) { return {vcltq_f32(x.a, y.a), vcltq_f32(x.b, y.b)}; }
+    static M le(F x, F y) { return {vcleq_f32(x.a, y.a), vcleq_f32(x.b, y.b)}; }
+    // m & (a OP b): one masked compare on AVX-512.
+    static M gt_and(M m, F a, F b) { return land(m, gt(a, b)); }
+    static M ge_and(M m, F a, F b) { return land(m, ge(a, b)); }
+    static M lt_and(M m, F a, F b) { return land(m, lt(a, b)); }
+    static M le_and(M m, F a, F b) { return land(m, le(a, b)); }
+    static std::uint32_t bits(M m) {
+        static constexpr std::uint32_t lo[4] = {1, 2, 4, 8}, hi[4] = {16, 32, 64, 128};
+        return vaddvq_u32(vandq_u32(m.a, vld1q_u32(lo))) + vaddvq_u32(vandq_u32(m.b, vld1q_u32(hi)));
+    }
+    static M from_bits(std::uint32_t b) {
+        static constexpr std::uint32_t lo[4] = {1, 2, 4, 8}, hi[4] = {16, 32, 64, 128};
+        const uint32x4_t v = vdupq_n_u32(b);
+        return {vtstq_u32(v, vld1q_u32(lo)), vtstq_u32(v, vld1q_u32(hi))};
+    }
+    static int compress_index(int* dst, M m, int base) {
+        int n = 0;
+        for (std::uint32_t t = bits(m); t; t &= t - 1) dst[n++] = base + __builtin_ctz(t);
+        return n;
+    }
+    static void store_u8_or(std::uint8_t* p, F v) {
+        const uint16x8_t w16 = vcombine_u16(vmovn_u32(vcvtq_u32_f32(v.a)), vmovn_u32(vcvtq_u32_f32(v.b)));
+        vst1_u8(p, vorr_u8(vld1_u8(p), vmovn_u16(w16)));
+    }
+    static M first_lanes(int n) {
+        static constexpr std::int32_t lo[4] = {0, 1, 2, 3}, hi[4] = {4, 5, 6, 7};
+        const int32x4_t nn = vdupq_n_s32(n);
+        return {vcgtq_s32(nn, vld1q_s32(lo)), vcgtq_s32(nn, vld1q_s32(hi))};
     }
 };
 #endif

@@ -51,7 +51,8 @@ float hexagon_saturation(const Chroma& c);
 /// of the unit hue vector (hue_x, hue_y), c = cos(tolerance). Scale
 /// invariant, so it takes the raw chroma; evaluated without a root as
 ///   c >= 0: dot > 0 && dot*dot > (c*c) * n2;   c < 0: dot > 0 || dot*dot < (c*c) * n2,
-/// with dot = a * hue_x + b * hue_y and n2 = a * a + b * b.
+/// with dot = a * hue_x + b * hue_y and n2 = a * a + b * b; c == 0 (a 90
+/// degree tolerance) is exactly dot > 0.
 bool hexagon_hue_within(float a, float b, float hue_x, float hue_y, float cos_tol);
 
 /// HSV planes of an image plus its hue-saturation plane coordinates.

@@ -29,7 +29,8 @@ double angle_of(Vec2 v);
 double angle_distance_deg(double a_deg, double b_deg);
 /// Wraps an angle in degrees into [0, 360).
 double wrap_deg(double a_deg);
-/// cos(tol_deg) as the float every hue test compares dot products with.
+/// cos(tol_deg) as the float every hue test compares dot products with
+/// (exactly 0 for 90 degrees).
 float hue_cos_tolerance(double tol_deg);
 
 struct Led {
