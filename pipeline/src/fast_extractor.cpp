@@ -173,17 +173,17 @@ private:
             std::memset(out.strength.data() + static_cast<std::size_t>(y) * w, 0, sizeof(float) * w);
         };
         auto slot = [&](int r) { return ((r % R) + R) % R; };
-        // Confidence rows of the band go straight into the output when it is
-        // wanted; the halo rows (other bands' rows) into the ring.
-        auto conf_of = [&](int r) {
-            if (options_.confidence && r >= y0 && r < y1) return out.confidence.data() + static_cast<std::size_t>(r) * w;
-            return buf.conf_row(slot(r));
-        };
+        // Confidence rows are computed into the ring, where the next kernels
+        // read them, and copied out (writing them straight into the output's
+        // cold lines costs more than the copy).
+        auto conf_of = [&](int r) { return buf.conf_row(slot(r)); };
         auto compute_hs = [&](int r) {
             const int s = slot(r);
             kernels_.hs(in.m1.row(r), in.m1.order == ChannelOrder::BGR, two ? in.m2.row(r) : nullptr,
                         two && in.m2.order == ChannelOrder::BGR, w, two, cfg_.normalize, cfg_.dark_floor,
                         buf.hs_row(0, s), buf.hs_row(1, s), buf.hs_row(2, s), buf.hs_row(3, s), conf_of(r));
+            if (options_.confidence && r >= y0 && r < y1)
+                std::memcpy(out.confidence.data() + static_cast<std::size_t>(r) * w, conf_of(r), sizeof(float) * w);
         };
         auto conf_row = [&](int r) { return conf_of(std::clamp(r, 0, h - 1)); };
         auto compute_sobel = [&](int r) {
@@ -223,41 +223,42 @@ private:
         }
     }
 
-    /// Step 8 over the candidates only: flood fill from the strong ones
-    /// (seeds) through 8-connected candidates, then clear those not reached.
-    /// Candidates are never on the image border, so their 8 neighbours are
-    /// all inside.
+    /// Step 8 over the candidates only. Most candidates are strong (seeds),
+    /// so the flood runs over the weak ones: each connected group of weak
+    /// candidates is kept when it touches a seed. Candidates are never on the
+    /// image border, so their 8 neighbours are all inside.
     void hysteresis(EdgeMap& out, int w, int /*h*/) {
+        enum : std::uint8_t { kUnknown = 0, kKept = 1, kInGroup = 2, kDropped = 3 };
         std::uint8_t* labels = out.labels.data();
         float* strength = out.strength.data();
         const int around[8] = {-w - 1, -w, -w + 1, -1, 1, w - 1, w, w + 1};
+        for (const BandBuffers& b : bands_)
+            for (int s = 0; s < b.candidates.n_seeds; ++s) reached_[b.candidates.seeds[static_cast<std::size_t>(s)]] = kKept;
         for (const BandBuffers& b : bands_) {
-            for (int s = 0; s < b.candidates.n_seeds; ++s) {
-                const int i = b.candidates.seeds[static_cast<std::size_t>(s)];
-                if (reached_[i]) continue;
-                reached_[i] = 1;
-                stack_.push_back(i);
-                while (!stack_.empty()) {
-                    const int j = stack_.back();
-                    stack_.pop_back();
+            for (int c = 0; c < b.candidates.n_index; ++c) {
+                const int i = b.candidates.index[static_cast<std::size_t>(c)];
+                if (reached_[i] != kUnknown) continue;
+                group_.clear();
+                group_.push_back(i);
+                reached_[i] = kInGroup;
+                bool keep = false;
+                for (std::size_t g = 0; g < group_.size(); ++g) {
+                    const int j = group_[g];
                     for (int o : around) {
                         const int k = j + o;
-                        if (reached_[k] || labels[k] == 0) continue;
-                        reached_[k] = 1;
-                        stack_.push_back(k);
+                        if (labels[k] == 0) continue;
+                        if (reached_[k] == kKept) keep = true;
+                        else if (reached_[k] == kUnknown) reached_[k] = kInGroup, group_.push_back(k);
                     }
                 }
+                for (int j : group_) reached_[j] = keep ? kKept : kDropped;
             }
         }
         for (const BandBuffers& b : bands_) {
             for (int c = 0; c < b.candidates.n_index; ++c) {
                 const int i = b.candidates.index[static_cast<std::size_t>(c)];
-                if (reached_[i]) {
-                    reached_[i] = 0;
-                } else {
-                    labels[i] = 0;
-                    strength[i] = 0.0f;
-                }
+                if (reached_[i] != kKept) labels[i] = 0, strength[i] = 0.0f;
+                reached_[i] = kUnknown;
             }
         }
     }
@@ -270,7 +271,7 @@ private:
     int k_half_ = 2;
     std::vector<BandBuffers> bands_;
     std::vector<std::uint8_t> reached_;
-    std::vector<int> stack_;
+    std::vector<int> group_;
     BandPool pool_;
 };
 

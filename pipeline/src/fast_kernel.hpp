@@ -224,7 +224,7 @@ void ring8_impl(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t*
 
     // Pass 1, without branches: the blocks whose gradient can reach low
     // (the caller guarantees w >= kLanes + 2; the row's tail is one block
-    // overlapping its predecessor, with those lanes not live) ...
+    // overlapping its predecessor, with those lanes not live).
     const int last = w - 1;
     int n = 0;
     {
@@ -255,14 +255,15 @@ void ring8_impl(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t*
     // Pass 2, again without branches, per listed block: every axis, both of
     // its directions.
     // Color check of direction d at the neighbour (dx, dy): the hue of d in
-    // M1 (dot > 0) and its complement in M2 (dot < 0).
+    // M1 (a hx + b hy > 0) and its complement in M2 (a hx + b hy < 0), as
+    // a hx > b (-hy) and a hx < b (-hy): the rounded sum of two floats has
+    // the sign of their exact sum, so this is the reference's test exactly.
     auto color = [&](M m, int d, int x, int dx, int dy) __attribute__((always_inline)) {
         const int q = x + dx;
         const DirSpec& s = cfg.dirs[static_cast<std::size_t>(d)];
-        const F hx = V::set(s.hx), hy = V::set(s.hy);
-        const F dot1 = V::add(V::mul(V::load(a1[1 + dy] + q), hx), V::mul(V::load(b1[1 + dy] + q), hy));
-        const F dot2 = V::add(V::mul(V::load(a2[1 + dy] + q), hx), V::mul(V::load(b2[1 + dy] + q), hy));
-        return V::lt_and(V::gt_and(m, dot1, zero), dot2, zero);
+        const F hx = V::set(s.hx), nhy = V::set(-s.hy);
+        const M in1 = V::gt_and(m, V::mul(V::load(a1[1 + dy] + q), hx), V::mul(V::load(b1[1 + dy] + q), nhy));
+        return V::lt_and(in1, V::mul(V::load(a2[1 + dy] + q), hx), V::mul(V::load(b2[1 + dy] + q), nhy));
     };
     auto diag = [&](F cx, F cy, const float* gxr, const float* gyr, int q) __attribute__((always_inline)) {
         return V::add(V::mul(cx, V::load(gxr + q)), V::mul(cy, V::load(gyr + q)));
@@ -272,8 +273,8 @@ void ring8_impl(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t*
     const int row = y * w;
     for (int i = 0; i < n; ++i) {
         const int x = bx[i];
-        const M across = V::from_bits(bb[i]);
         const F gxc = V::load(gx1 + x), gyc = V::load(gy1 + x);
+        const M across = V::from_bits(bb[i]);
         F best = zero, lab = zero;
         F m[4];
         M neg[4];
