@@ -93,29 +93,29 @@ private:
 };
 
 /// Per-band working memory, sized once per frame size. Rows are `stride`
-/// floats apart: the width rounded up to 64 bytes plus 64 bytes, so rows that
-/// a kernel reads and writes together do not sit a multiple of 4 KiB apart
-/// (which would make the loads wait on unrelated stores).
+/// floats apart: the width rounded up to 4 KiB plus 128 bytes, so that the
+/// rows one kernel reads and writes together (Sobel: three confidence rows
+/// in, three gradient rows out) never sit at the same offset modulo 4 KiB,
+/// where the loads would wait on unrelated stores.
 struct BandBuffers {
     int ring_rows = 0, width = 0, stride = 0;
     std::vector<float> hs;    // 4 planes x ring_rows x stride: x1 y1 x2 y2
-    std::vector<float> conf;  // ring_rows x stride
-    std::vector<float> grad;  // 3 planes x 3 x stride: gx gy gx^2+gy^2
+    std::vector<float> lines; // ring_rows confidence rows, then 9 gradient rows (gx gy gx^2+gy^2, x 3)
     Candidates candidates;
 
     void size(int rows, int w) {
         if (rows == ring_rows && w == width) return;
-        ring_rows = rows, width = w, stride = (w + 15) / 16 * 16 + 16;
+        ring_rows = rows, width = w;
+        stride = (w * 4 + 4095) / 4096 * 1024 + 32;
         hs.assign(static_cast<std::size_t>(4) * rows * stride, 0.0f);
-        conf.assign(static_cast<std::size_t>(rows) * stride + 16, 0.0f);
-        grad.assign(static_cast<std::size_t>(9) * stride + 32, 0.0f);
+        lines.assign(static_cast<std::size_t>(rows + 9) * stride, 0.0f);
     }
     float* hs_row(int plane, int slot) {
         return hs.data() + (static_cast<std::size_t>(plane) * ring_rows + slot) * stride;
     }
-    float* conf_row(int slot) { return conf.data() + 16 + static_cast<std::size_t>(slot) * stride; }
+    float* conf_row(int slot) { return lines.data() + static_cast<std::size_t>(slot) * stride; }
     float* grad_row(int plane, int slot) {
-        return grad.data() + 32 + (static_cast<std::size_t>(plane) * 3 + slot) * stride;
+        return lines.data() + (static_cast<std::size_t>(ring_rows) + plane * 3 + slot) * stride;
     }
 };
 
@@ -149,7 +149,6 @@ public:
         if (out.strength.width() != w || out.strength.height() != h) out.strength.resize(w, h);
         if (options_.confidence && (out.confidence.width() != w || out.confidence.height() != h))
             out.confidence.resize(w, h);
-        if (reached_.size() != static_cast<std::size_t>(w) * h) reached_.assign(static_cast<std::size_t>(w) * h, 0);
         const int nb = static_cast<int>(bands_.size());
         auto job = [&](int b) {
             const int y0 = h * b / nb, y1 = h * (b + 1) / nb;
@@ -223,42 +222,47 @@ private:
         }
     }
 
-    /// Step 8 over the candidates only. Most candidates are strong (seeds),
-    /// so the flood runs over the weak ones: each connected group of weak
-    /// candidates is kept when it touches a seed. Candidates are never on the
+    /// Step 8 over the candidates only. The kernels marked the strong ones
+    /// (kSeedBit in the label), and most candidates are strong, so the flood
+    /// runs over the weak ones: each connected group of weak candidates is
+    /// kept (marked kSeedBit) when it touches a marked pixel. The marks live
+    /// in the label plane the flood reads anyway. Candidates are never on the
     /// image border, so their 8 neighbours are all inside.
     void hysteresis(EdgeMap& out, int w, int /*h*/) {
-        enum : std::uint8_t { kUnknown = 0, kKept = 1, kInGroup = 2, kDropped = 3 };
+        using fast::kGroupBit;
+        using fast::kSeedBit;
         std::uint8_t* labels = out.labels.data();
         float* strength = out.strength.data();
         const int around[8] = {-w - 1, -w, -w + 1, -1, 1, w - 1, w, w + 1};
-        for (const BandBuffers& b : bands_)
-            for (int s = 0; s < b.candidates.n_seeds; ++s) reached_[b.candidates.seeds[static_cast<std::size_t>(s)]] = kKept;
         for (const BandBuffers& b : bands_) {
-            for (int c = 0; c < b.candidates.n_index; ++c) {
+            for (int c = 0; c < b.candidates.count; ++c) {
                 const int i = b.candidates.index[static_cast<std::size_t>(c)];
-                if (reached_[i] != kUnknown) continue;
+                if (labels[i] & (kSeedBit | kGroupBit)) continue;
                 group_.clear();
                 group_.push_back(i);
-                reached_[i] = kInGroup;
+                labels[i] |= kGroupBit;
                 bool keep = false;
                 for (std::size_t g = 0; g < group_.size(); ++g) {
                     const int j = group_[g];
                     for (int o : around) {
-                        const int k = j + o;
-                        if (labels[k] == 0) continue;
-                        if (reached_[k] == kKept) keep = true;
-                        else if (reached_[k] == kUnknown) reached_[k] = kInGroup, group_.push_back(k);
+                        const std::uint8_t v = labels[j + o];
+                        if (v & kSeedBit) keep = true;
+                        else if (v != 0 && !(v & kGroupBit)) labels[j + o] = v | kGroupBit, group_.push_back(j + o);
                     }
                 }
-                for (int j : group_) reached_[j] = keep ? kKept : kDropped;
+                if (keep)
+                    for (int j : group_) labels[j] = static_cast<std::uint8_t>((labels[j] & ~kGroupBit) | kSeedBit);
             }
         }
         for (const BandBuffers& b : bands_) {
-            for (int c = 0; c < b.candidates.n_index; ++c) {
+            for (int c = 0; c < b.candidates.count; ++c) {
                 const int i = b.candidates.index[static_cast<std::size_t>(c)];
-                if (reached_[i] != kKept) labels[i] = 0, strength[i] = 0.0f;
-                reached_[i] = kUnknown;
+                if (labels[i] & kSeedBit) {
+                    labels[i] &= static_cast<std::uint8_t>(~kSeedBit);
+                } else {
+                    labels[i] = 0;
+                    strength[i] = 0.0f;
+                }
             }
         }
     }
@@ -270,7 +274,6 @@ private:
     FastOptions options_;
     int k_half_ = 2;
     std::vector<BandBuffers> bands_;
-    std::vector<std::uint8_t> reached_;
     std::vector<int> group_;
     BandPool pool_;
 };
@@ -331,6 +334,11 @@ std::unique_ptr<Extractor> make_fast_extractor(Method m, const Rig& rig, const E
     if (!error.empty()) return nullptr;
     if (m != Method::TwoShot && m != Method::SingleShot) {
         error = "the fast path implements two-shot and single-shot only";
+        return nullptr;
+    }
+    if (rig.size() > fast::kMaxLeds) {
+        error = "the fast path handles rigs of up to " + std::to_string(fast::kMaxLeds) + " LEDs, got " +
+                std::to_string(rig.size());
         return nullptr;
     }
     const bool two = m == Method::TwoShot;

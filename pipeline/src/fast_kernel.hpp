@@ -194,8 +194,8 @@ template <class T>
     for (; bits; bits &= bits - 1) {
         const int l = __builtin_ctz(bits);
         strength[x + l] = sb[l];
-        labels[x + l] = static_cast<std::uint8_t>(lb[l]);
-        out.push(y * w + x + l, sb[l] >= cfg.high);
+        labels[x + l] = static_cast<std::uint8_t>(static_cast<std::uint8_t>(lb[l]) | (sb[l] >= cfg.high ? kSeedBit : 0));
+        out.push(y * w + x + l);
     }
 }
 
@@ -268,8 +268,8 @@ void ring8_impl(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t*
     auto diag = [&](F cx, F cy, const float* gxr, const float* gyr, int q) __attribute__((always_inline)) {
         return V::add(V::mul(cx, V::load(gxr + q)), V::mul(cy, V::load(gyr + q)));
     };
-    int* index = out.index.data() + out.n_index;
-    int* seeds = out.seeds.data() + out.n_seeds;
+    int* index = out.index.data() + out.count;
+    const F seed_bit = V::set(static_cast<float>(kSeedBit));
     const int row = y * w;
     for (int i = 0; i < n; ++i) {
         const int x = bx[i];
@@ -310,16 +310,15 @@ void ring8_impl(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t*
             best = V::select(take, mn, best);
             lab = V::select(take, V::set(cfg.dirs[static_cast<std::size_t>(a + 4)].label), lab);
         }
-        // Write out: lanes without a direction hold 0, and so does the
-        // (cleared) row wherever this block is first, so max / or keep what
-        // an overlapped block wrote.
+        // Write out, seeds of the hysteresis marked in the label: lanes
+        // without a direction hold 0, and so does the (cleared) row wherever
+        // this block is first, so max / or keep what an overlapped block wrote.
+        lab = V::select(V::ge(best, high), V::add(lab, seed_bit), lab);
         V::store(strength + x, V::max(V::load(strength + x), best));
         V::store_u8_or(labels + x, lab);
         index += V::compress_index(index, V::gt(best, zero), row + x);
-        seeds += V::compress_index(seeds, V::ge(best, high), row + x);
     }
-    out.n_index = static_cast<int>(index - out.index.data());
-    out.n_seeds = static_cast<int>(seeds - out.seeds.data());
+    out.count = static_cast<int>(index - out.index.data());
 }
 
 /// Runs block(T, x, live, check_cols) over the output pixels 1 .. w-2 of a

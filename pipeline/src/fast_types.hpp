@@ -43,7 +43,7 @@ struct Config {
     std::vector<DirSpec> dirs;
     std::vector<AxisSpec> axes; // every direction in one axis, or empty (then per direction)
     bool ring8 = false;         // the product's ring and two-shot check: ring8_row()
-    float high = 0;             // candidates at or above it seed the hysteresis
+    float high = 0;             // candidates at or above it seed the hysteresis (kSeedBit)
     int min_dx = 0, max_dx = 0; // column reach of the color check
 };
 
@@ -63,34 +63,34 @@ struct RowSet {
 };
 
 /// Edge candidates of one band, as flat pixel indices.
-/// Edge candidates of one band as flat pixel indices: the first n_index of
-/// `index`, and of `seeds` the first n_seeds (those with strength >= high).
-/// Kernels append with vector stores, so both hold kSlack entries more than
-/// the band can produce; the extractor sizes them once per frame size.
+/// Bits of a candidate's label during the fast path's hysteresis (labels are
+/// at most kMaxLeds, so they stay clear of these).
+inline constexpr std::uint8_t kSeedBit = 0x80;  // strength >= high, or connected to such a pixel
+inline constexpr std::uint8_t kGroupBit = 0x40; // visited while flooding a weak group
+inline constexpr int kMaxLeds = 63;
+
+/// Edge candidates of one band as flat pixel indices, the first `count` of
+/// `index`. Kernels append with vector stores, so it holds kSlack entries
+/// more than the band can produce; the extractor sizes it once per frame
+/// size.
 struct Candidates {
     static constexpr int kSlack = 64;
-    std::vector<int> index, seeds;
-    int n_index = 0, n_seeds = 0;
+    std::vector<int> index;
+    int count = 0;
     /// Per-row scratch of the kernels: x of the blocks that pass the gate and
     /// their lane bits.
     std::vector<int> block_x;
     std::vector<std::uint32_t> block_bits;
 
     void reset(std::size_t max_candidates, int width) {
-        if (index.size() < max_candidates + kSlack) {
-            index.resize(max_candidates + kSlack);
-            seeds.resize(max_candidates + kSlack);
-        }
+        if (index.size() < max_candidates + kSlack) index.resize(max_candidates + kSlack);
         if (block_x.size() < static_cast<std::size_t>(width) + kSlack) {
             block_x.resize(static_cast<std::size_t>(width) + kSlack);
             block_bits.resize(static_cast<std::size_t>(width) + kSlack);
         }
-        n_index = n_seeds = 0;
+        count = 0;
     }
-    void push(int i, bool seed) {
-        index[static_cast<std::size_t>(n_index++)] = i;
-        if (seed) seeds[static_cast<std::size_t>(n_seeds++)] = i;
-    }
+    void push(int i) { index[static_cast<std::size_t>(count++)] = i; }
 };
 
 /// The kernels of one instruction set.

@@ -194,14 +194,15 @@ struct Avx2 {
 #endif
 
 #if defined(__AVX512F__)
-/// vpermb indices picking channel c of sixteen packed pixels into bytes 0..15.
+/// vpermb indices moving channel c of sixteen packed pixels into the low
+/// byte of dword i (the other bytes are zeroed by the mask).
 struct Avx512RgbIndex {
     alignas(64) std::uint8_t idx[3][64];
 };
 constexpr Avx512RgbIndex make_avx512_rgb_index() {
     Avx512RgbIndex m{};
     for (int c = 0; c < 3; ++c)
-        for (int i = 0; i < 64; ++i) m.idx[c][i] = static_cast<std::uint8_t>(i < 16 ? 3 * i + c : 0);
+        for (int i = 0; i < 64; ++i) m.idx[c][i] = static_cast<std::uint8_t>(i % 4 == 0 ? 3 * (i / 4) + c : 0);
     return m;
 }
 
@@ -262,8 +263,7 @@ struct Avx512 {
         const __m512i v = _mm512_inserti64x2(_mm512_castsi256_si512(lo), hi, 2);
         auto channel = [&](int c) {
             const __m512i idx = _mm512_load_si512(kIndex.idx[c]);
-            const __m128i bytes = _mm512_castsi512_si128(_mm512_permutexvar_epi8(idx, v));
-            return _mm512_cvtepi32_ps(_mm512_cvtepu8_epi32(bytes));
+            return _mm512_cvtepi32_ps(_mm512_maskz_permutexvar_epi8(0x1111111111111111ull, idx, v));
         };
         r = channel(bgr ? 2 : 0);
         g = channel(1);
