@@ -27,7 +27,9 @@ Vec2 ring_direction(double angle_deg) {
 }
 
 Direction make_direction(Vec2 n, int label, double shadow_hue_deg) {
-    const Vec2 h = direction_of(shadow_hue_deg);
+    // Snapped like the normals: a shadow hue of 90 degrees up to rounding
+    // tests exactly the b component.
+    const Vec2 h = ring_direction(shadow_hue_deg);
     return {n, static_cast<std::uint8_t>(label), shadow_hue_deg, static_cast<float>(h.x),
             static_cast<float>(h.y)};
 }

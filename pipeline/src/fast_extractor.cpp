@@ -394,6 +394,7 @@ std::unique_ptr<Extractor> make_fast_extractor(Method m, const Rig& rig, const E
         s.ny = static_cast<float>(d.normal.y);
         s.hx = d.hue_x;
         s.hy = d.hue_y;
+        s.nhy = -d.hue_y;
         s.label = d.label;
         const Vec2 st = traversal_step(d.normal);
         split_step(st.x, s.s_x0, s.s_fx);
@@ -413,6 +414,10 @@ std::unique_ptr<Extractor> make_fast_extractor(Method m, const Rig& rig, const E
     cfg.axes = opposite_axes(cfg);
     cfg.high = hy.high;
     cfg.ring8 = two && cfg.k == 1 && cfg.cos_tol == 0.0f && is_ring8(cfg);
+    auto hue_is = [&](int d, float ex, float ey) {
+        return cfg.dirs[static_cast<std::size_t>(d)].hx == ex && cfg.dirs[static_cast<std::size_t>(d)].hy == ey;
+    };
+    cfg.aligned_hues = cfg.ring8 && hue_is(0, 1, 0) && hue_is(2, 0, 1) && hue_is(4, -1, 0) && hue_is(6, 0, -1);
     return std::make_unique<FastExtractor>(m, std::move(cfg), hy.high, *k, options);
 }
 

@@ -205,7 +205,7 @@ template <class T>
 /// n = (1, 0), axis 1 the diagonal n = (c, c), axis 2 n = (0, 1), axis 3
 /// n = (-c, c); every NMS sample and color-check pixel is one of the 8
 /// neighbours, so nothing is interpolated and nothing is outside the image.
-template <class V, bool Thin>
+template <class V, bool Thin, bool Aligned>
 void ring8_impl(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t* labels, float* strength,
                 Candidates& out) {
     using F = typename V::F;
@@ -258,10 +258,22 @@ void ring8_impl(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t*
     // M1 (a hx + b hy > 0) and its complement in M2 (a hx + b hy < 0), as
     // a hx > b (-hy) and a hx < b (-hy): the rounded sum of two floats has
     // the sign of their exact sum, so this is the reference's test exactly.
+    // With aligned hues, directions 0, 2, 4, 6 have the hue vectors (1, 0),
+    // (0, 1), (-1, 0), (0, -1): the products are a component and a signed
+    // zero, so the test is that component's sign.
     auto color = [&](M m, int d, int x, int dx, int dy) __attribute__((always_inline)) {
         const int q = x + dx;
+        if constexpr (Aligned) {
+            if (d % 2 == 0) {
+                const float* const* p1 = d % 4 == 0 ? a1 : b1; // d = 0, 4: a; d = 2, 6: b
+                const float* const* p2 = d % 4 == 0 ? a2 : b2;
+                const F c1 = V::load(p1[1 + dy] + q), c2 = V::load(p2[1 + dy] + q);
+                if (d < 4) return V::lt_and(V::gt_and(m, c1, zero), c2, zero);
+                return V::gt_and(V::lt_and(m, c1, zero), c2, zero);
+            }
+        }
         const DirSpec& s = cfg.dirs[static_cast<std::size_t>(d)];
-        const F hx = V::set(s.hx), nhy = V::set(-s.hy);
+        const F hx = V::set(s.hx), nhy = V::set(s.nhy);
         const M in1 = V::gt_and(m, V::mul(V::load(a1[1 + dy] + q), hx), V::mul(V::load(b1[1 + dy] + q), nhy));
         return V::lt_and(in1, V::mul(V::load(a2[1 + dy] + q), hx), V::mul(V::load(b2[1 + dy] + q), nhy));
     };
@@ -453,8 +465,12 @@ template <class V>
 void ring8_row(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t* labels, float* strength,
                Candidates& out) {
     if (w < V::kLanes + 2) return axis_row<V>(cfg, rs, y, w, labels, strength, out);
-    if (cfg.thin) return ring8_impl<V, true>(cfg, rs, y, w, labels, strength, out);
-    ring8_impl<V, false>(cfg, rs, y, w, labels, strength, out);
+    if (cfg.aligned_hues) {
+        if (cfg.thin) return ring8_impl<V, true, true>(cfg, rs, y, w, labels, strength, out);
+        return ring8_impl<V, false, true>(cfg, rs, y, w, labels, strength, out);
+    }
+    if (cfg.thin) return ring8_impl<V, true, false>(cfg, rs, y, w, labels, strength, out);
+    ring8_impl<V, false, false>(cfg, rs, y, w, labels, strength, out);
 }
 
 } // namespace

@@ -14,6 +14,7 @@ inline constexpr int kMaxAxes = 16;
 struct DirSpec {
     float nx = 0, ny = 0;    // edge normal
     float hx = 0, hy = 0;    // unit vector of the shadow hue in M1 (M2: negated)
+    float nhy = 0;           // -hy
     float label = 0;         // 1 + LED index
     // NMS samples at p + step (shadow side) and p - step (object side):
     // bilinear between (x0, y0) .. (x0 + 1, y0 + 1) with weights (fx, fy).
@@ -43,6 +44,7 @@ struct Config {
     std::vector<DirSpec> dirs;
     std::vector<AxisSpec> axes; // every direction in one axis, or empty (then per direction)
     bool ring8 = false;         // the product's ring and two-shot check: ring8_row()
+    bool aligned_hues = false;  // ring8 with hues 0, 90, 180, 270 on directions 0, 2, 4, 6
     float high = 0;             // candidates at or above it seed the hysteresis (kSeedBit)
     int min_dx = 0, max_dx = 0; // column reach of the color check
 };
