@@ -92,30 +92,35 @@ private:
     bool stop_ = false;
 };
 
-/// Per-band working memory, sized once per frame size. Rows are `stride`
-/// floats apart: the width rounded up to 4 KiB plus 128 bytes, so that the
-/// rows one kernel reads and writes together (Sobel: three confidence rows
-/// in, three gradient rows out) never sit at the same offset modulo 4 KiB,
-/// where the loads would wait on unrelated stores.
+/// Per-band working memory, sized once per frame size. A ring slot holds a
+/// record of planes (hue-saturation: x1 y1 x2 y2; gradients: gx gy
+/// gx^2+gy^2), `stride` floats apart: fast::record_stride() for frames up to
+/// 4096 wide, so a kernel compiled for that stride addresses every plane of
+/// a row from one pointer with constant offsets. Strides are 128 bytes more than a
+/// multiple of 4 KiB, so the rows one kernel reads and writes together
+/// (Sobel: three confidence rows in, three gradient rows out) never sit at
+/// the same offset modulo 4 KiB, where the loads would wait on unrelated
+/// stores.
 struct BandBuffers {
     int ring_rows = 0, width = 0, stride = 0;
-    std::vector<float> hs;    // 4 planes x ring_rows x stride: x1 y1 x2 y2
-    std::vector<float> lines; // ring_rows confidence rows, then 9 gradient rows (gx gy gx^2+gy^2, x 3)
+    std::vector<float> hs;    // ring_rows records of 4 planes
+    std::vector<float> lines; // ring_rows confidence rows, then 3 records of 3 gradient planes
     Candidates candidates;
 
     void size(int rows, int w) {
         if (rows == ring_rows && w == width) return;
         ring_rows = rows, width = w;
-        stride = (w * 4 + 4095) / 4096 * 1024 + 32;
+        stride = fast::record_stride(w);
+        if (stride == 0) stride = (w * 4 + 4095) / 4096 * 1024 + 32;
         hs.assign(static_cast<std::size_t>(4) * rows * stride, 0.0f);
         lines.assign(static_cast<std::size_t>(rows + 9) * stride, 0.0f);
     }
     float* hs_row(int plane, int slot) {
-        return hs.data() + (static_cast<std::size_t>(plane) * ring_rows + slot) * stride;
+        return hs.data() + (static_cast<std::size_t>(slot) * 4 + plane) * stride;
     }
     float* conf_row(int slot) { return lines.data() + static_cast<std::size_t>(slot) * stride; }
     float* grad_row(int plane, int slot) {
-        return lines.data() + (static_cast<std::size_t>(ring_rows) + plane * 3 + slot) * stride;
+        return lines.data() + (static_cast<std::size_t>(ring_rows) + slot * 3 + plane) * stride;
     }
 };
 
@@ -216,7 +221,8 @@ private:
                 rs.gy[1 + dy] = buf.grad_row(1, g);
                 rs.mag[1 + dy] = buf.grad_row(2, g);
             }
-            (cfg_.ring8 ? kernels_.ring8 : cfg_.axes.empty() ? kernels_.directions : kernels_.axes)(
+            const bool ring8 = cfg_.ring8 && buf.stride == fast::record_stride(w);
+            (ring8 ? kernels_.ring8 : cfg_.axes.empty() ? kernels_.directions : kernels_.axes)(
                 cfg_, rs, y, w, out.labels.data() + static_cast<std::size_t>(y) * w,
                 out.strength.data() + static_cast<std::size_t>(y) * w, buf.candidates);
         }

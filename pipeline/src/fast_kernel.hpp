@@ -205,17 +205,26 @@ template <class T>
 /// n = (1, 0), axis 1 the diagonal n = (c, c), axis 2 n = (0, 1), axis 3
 /// n = (-c, c); every NMS sample and color-check pixel is one of the 8
 /// neighbours, so nothing is interpolated and nothing is outside the image.
-template <class V, bool Thin, bool Aligned>
+template <class V, bool Thin, bool Aligned, int P>
 void ring8_impl(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t* labels, float* strength,
                 Candidates& out) {
     using F = typename V::F;
     using M = typename V::M;
     const int K = rs.k_half;
-    const float *gx0 = rs.gx[0], *gx1 = rs.gx[1], *gx2 = rs.gx[2];
-    const float *gy0 = rs.gy[0], *gy1 = rs.gy[1], *gy2 = rs.gy[2];
-    const float* mag1 = rs.mag[1];
-    const float *a1[3] = {rs.x1[K - 1], rs.x1[K], rs.x1[K + 1]}, *b1[3] = {rs.y1[K - 1], rs.y1[K], rs.y1[K + 1]};
-    const float *a2[3] = {rs.x2[K - 1], rs.x2[K], rs.x2[K + 1]}, *b2[3] = {rs.y2[K - 1], rs.y2[K], rs.y2[K + 1]};
+    // Every plane of a row from one pointer, at constant offsets (the
+    // records of fast_types.hpp, P floats apart), so the loop keeps six row
+    // pointers.
+    const float *g0 = rs.gx[0], *g1 = rs.gx[1], *g2 = rs.gx[2];
+    const float *gx0 = g0, *gx1 = g1, *gx2 = g2;
+    const float *gy0 = g0 + P, *gy1 = g1 + P, *gy2 = g2 + P;
+    const float* mag1 = g1 + 2 * P;
+    const float* c[3] = {rs.x1[K - 1], rs.x1[K], rs.x1[K + 1]};
+    struct Plane {
+        const float* const* rows;
+        int offset;
+        const float* at(int dy, int q) const { return rows[1 + dy] + offset + q; }
+    };
+    const Plane a1{c, 0}, b1{c, P}, a2{c, 2 * P}, b2{c, 3 * P};
     const F zero = V::set(0.0f), low = V::set(cfg.low), nlow = V::set(-cfg.low), high = V::set(cfg.high);
     const F c1x = V::set(cfg.dirs[1].nx), c1y = V::set(cfg.dirs[1].ny);
     const F c3x = V::set(cfg.dirs[3].nx), c3y = V::set(cfg.dirs[3].ny);
@@ -265,17 +274,17 @@ void ring8_impl(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t*
         const int q = x + dx;
         if constexpr (Aligned) {
             if (d % 2 == 0) {
-                const float* const* p1 = d % 4 == 0 ? a1 : b1; // d = 0, 4: a; d = 2, 6: b
-                const float* const* p2 = d % 4 == 0 ? a2 : b2;
-                const F c1 = V::load(p1[1 + dy] + q), c2 = V::load(p2[1 + dy] + q);
+                const Plane& p1 = d % 4 == 0 ? a1 : b1; // d = 0, 4: a; d = 2, 6: b
+                const Plane& p2 = d % 4 == 0 ? a2 : b2;
+                const F c1 = V::load(p1.at(dy, q)), c2 = V::load(p2.at(dy, q));
                 if (d < 4) return V::lt_and(V::gt_and(m, c1, zero), c2, zero);
                 return V::gt_and(V::lt_and(m, c1, zero), c2, zero);
             }
         }
         const DirSpec& s = cfg.dirs[static_cast<std::size_t>(d)];
         const F hx = V::set(s.hx), nhy = V::set(s.nhy);
-        const M in1 = V::gt_and(m, V::mul(V::load(a1[1 + dy] + q), hx), V::mul(V::load(b1[1 + dy] + q), nhy));
-        return V::lt_and(in1, V::mul(V::load(a2[1 + dy] + q), hx), V::mul(V::load(b2[1 + dy] + q), nhy));
+        const M in1 = V::gt_and(m, V::mul(V::load(a1.at(dy, q)), hx), V::mul(V::load(b1.at(dy, q)), nhy));
+        return V::lt_and(in1, V::mul(V::load(a2.at(dy, q)), hx), V::mul(V::load(b2.at(dy, q)), nhy));
     };
     auto diag = [&](F cx, F cy, const float* gxr, const float* gyr, int q) __attribute__((always_inline)) {
         return V::add(V::mul(cx, V::load(gxr + q)), V::mul(cy, V::load(gyr + q)));
@@ -287,13 +296,14 @@ void ring8_impl(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t*
         const int x = bx[i];
         const F gxc = V::load(gx1 + x), gyc = V::load(gy1 + x);
         const M across = V::from_bits(bb[i]);
-        F best = zero, lab = zero;
         F m[4];
-        M neg[4];
         m[0] = gxc;
         m[1] = V::add(V::mul(c1x, gxc), V::mul(c1y, gyc));
         m[2] = gyc;
         m[3] = V::add(V::mul(c3x, gxc), V::mul(c3y, gyc));
+        // v[d]: direction d's projection where it passes NMS and the color
+        // check, else 0 (every passing projection is >= low > 0).
+        F v[8];
 #pragma GCC unroll 4
         for (int a = 0; a < 4; ++a) {
             // pos (direction a): m >= S(p + s) and m > S(p - s); neg
@@ -309,19 +319,25 @@ void ring8_impl(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t*
             }
             const M pos = V::gt_and(V::ge_and(V::ge_and(across, m[a], low), m[a], ss), m[a], so);
             const M ng = V::lt_and(V::le_and(V::le_and(across, m[a], nlow), m[a], so), m[a], ss);
-            const M take = V::gt_and(color(pos, a, x, sx, sy), m[a], best);
-            best = V::select(take, m[a], best);
-            lab = V::select(take, V::set(cfg.dirs[static_cast<std::size_t>(a)].label), lab);
-            neg[a] = color(ng, a + 4, x, -sx, -sy);
+            v[a] = V::select(color(pos, a, x, sx, sy), m[a], zero);
+            v[a + 4] = V::select(color(ng, a + 4, x, -sx, -sy), V::neg(m[a]), zero);
         }
-        // The opposite directions come after all first ones in ring order.
-#pragma GCC unroll 4
-        for (int a = 0; a < 4; ++a) {
-            const F mn = V::neg(m[a]);
-            const M take = V::gt_and(neg[a], mn, best);
-            best = V::select(take, mn, best);
-            lab = V::select(take, V::set(cfg.dirs[static_cast<std::size_t>(a + 4)].label), lab);
-        }
+        // The strongest, the first in ring order on ties, as a tree (short
+        // dependency chains): a later subtree wins only when strictly greater.
+        struct Pick {
+            F v, lab;
+        };
+        auto pick = [&](Pick lo, Pick hi) __attribute__((always_inline)) {
+            const M take = V::gt(hi.v, lo.v);
+            return Pick{V::select(take, hi.v, lo.v), V::select(take, hi.lab, lo.lab)};
+        };
+        auto leaf = [&](int d) __attribute__((always_inline)) {
+            return Pick{v[d], V::set(cfg.dirs[static_cast<std::size_t>(d)].label)};
+        };
+        const Pick top = pick(pick(pick(leaf(0), leaf(1)), pick(leaf(2), leaf(3))),
+                              pick(pick(leaf(4), leaf(5)), pick(leaf(6), leaf(7))));
+        const F best = top.v;
+        F lab = V::select(V::gt(best, zero), top.lab, zero);
         // Write out, seeds of the hysteresis marked in the label: lanes
         // without a direction hold 0, and so does the (cleared) row wherever
         // this block is first, so max / or keep what an overlapped block wrote.
@@ -459,18 +475,26 @@ void axis_row(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t* l
     for_row_blocks<V>(cfg, w, block);
 }
 
-/// ring8_impl() for the thinning setting; rows narrower than a vector and
-/// its two border pixels go through axis_row().
+/// ring8_impl() for the thinning, hue and record-stride settings; rows
+/// narrower than a vector and its two border pixels go through axis_row().
 template <class V>
 void ring8_row(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t* labels, float* strength,
                Candidates& out) {
     if (w < V::kLanes + 2) return axis_row<V>(cfg, rs, y, w, labels, strength, out);
-    if (cfg.aligned_hues) {
-        if (cfg.thin) return ring8_impl<V, true, true>(cfg, rs, y, w, labels, strength, out);
-        return ring8_impl<V, false, true>(cfg, rs, y, w, labels, strength, out);
+    auto with_stride = [&]<int P>() {
+        if (cfg.aligned_hues) {
+            if (cfg.thin) return ring8_impl<V, true, true, P>(cfg, rs, y, w, labels, strength, out);
+            return ring8_impl<V, false, true, P>(cfg, rs, y, w, labels, strength, out);
+        }
+        if (cfg.thin) return ring8_impl<V, true, false, P>(cfg, rs, y, w, labels, strength, out);
+        ring8_impl<V, false, false, P>(cfg, rs, y, w, labels, strength, out);
+    };
+    switch (record_stride(w)) {
+    case kPlaneStrides[0]: return with_stride.template operator()<kPlaneStrides[0]>();
+    case kPlaneStrides[1]: return with_stride.template operator()<kPlaneStrides[1]>();
+    case kPlaneStrides[2]: return with_stride.template operator()<kPlaneStrides[2]>();
+    default: return axis_row<V>(cfg, rs, y, w, labels, strength, out);
     }
-    if (cfg.thin) return ring8_impl<V, true, false>(cfg, rs, y, w, labels, strength, out);
-    ring8_impl<V, false, false>(cfg, rs, y, w, labels, strength, out);
 }
 
 } // namespace

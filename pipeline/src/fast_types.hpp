@@ -9,6 +9,16 @@ namespace rfcam::fast {
 
 inline constexpr int kMaxK = 64;
 inline constexpr int kMaxAxes = 16;
+/// Ring slots hold records of planes a fixed number of floats apart: a
+/// multiple of 4 KiB plus 128 bytes, the smallest of these that fits the
+/// width (frames up to 4096 wide; wider ones use a stride computed at run
+/// time and the generic kernels).
+inline constexpr int kPlaneStrides[3] = {1024 + 32, 2048 + 32, 4096 + 32};
+constexpr int record_stride(int width) {
+    for (int s : kPlaneStrides)
+        if (width <= s - 32) return s;
+    return 0;
+}
 
 /// One traversal direction, precomputed as the reference computes it.
 struct DirSpec {
@@ -50,7 +60,9 @@ struct Config {
 };
 
 /// Rows around the output row y. Hue-saturation rows are indexed by dy in
-/// [-K, K] (null outside the image); gradient rows by dy in [-1, 1].
+/// [-K, K] (null outside the image); gradient rows by dy in [-1, 1]. With a
+/// record stride S (record_stride()), y1, x2, y2 are x1 + S, 2S, 3S and gy,
+/// mag are gx + S, 2S.
 struct RowSet {
     static constexpr int kSpan = 2 * kMaxK + 1;
     const float* x1[kSpan] = {};
