@@ -419,7 +419,7 @@ std::unique_ptr<Extractor> make_fast_extractor(Method m, const Rig& rig, const E
     }
     cfg.axes = opposite_axes(cfg);
     cfg.high = hy.high;
-    cfg.ring8 = two && cfg.k == 1 && cfg.cos_tol == 0.0f && is_ring8(cfg);
+    cfg.ring8 = two && cfg.k == 1 && cfg.cos_tol == 0.0f && cfg.low_positive && is_ring8(cfg);
     auto hue_is = [&](int d, float ex, float ey) {
         return cfg.dirs[static_cast<std::size_t>(d)].hx == ex && cfg.dirs[static_cast<std::size_t>(d)].hy == ey;
     };

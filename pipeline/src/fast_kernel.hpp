@@ -225,7 +225,7 @@ void ring8_impl(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t*
         const float* at(int dy, int q) const { return rows[1 + dy] + offset + q; }
     };
     const Plane a1{c, 0}, b1{c, P}, a2{c, 2 * P}, b2{c, 3 * P};
-    const F zero = V::set(0.0f), low = V::set(cfg.low), nlow = V::set(-cfg.low), high = V::set(cfg.high);
+    const F zero = V::set(0.0f), low = V::set(cfg.low), high = V::set(cfg.high);
     const F c1x = V::set(cfg.dirs[1].nx), c1y = V::set(cfg.dirs[1].ny);
     const F c3x = V::set(cfg.dirs[3].nx), c3y = V::set(cfg.dirs[3].ny);
     int* bx = out.block_x.data();
@@ -302,7 +302,9 @@ void ring8_impl(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t*
         m[2] = gyc;
         m[3] = V::add(V::mul(c3x, gxc), V::mul(c3y, gyc));
         // v[d]: direction d's projection where it passes NMS and the color
-        // check, else 0 (every passing projection is >= low > 0).
+        // check, else 0. The reference also requires v[d] >= low (> 0): that
+        // test moves after the choice, since the strongest passing direction
+        // is at least low exactly when some passing direction is.
         F v[8];
 #pragma GCC unroll 4
         for (int a = 0; a < 4; ++a) {
@@ -317,8 +319,8 @@ void ring8_impl(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t*
             case 2: ss = V::load(gy2 + x), so = V::load(gy0 + x), sx = 0, sy = 1; break;
             default: ss = diag(c3x, c3y, gx2, gy2, x - 1), so = diag(c3x, c3y, gx0, gy0, x + 1), sx = -1, sy = 1; break;
             }
-            const M pos = V::gt_and(V::ge_and(V::ge_and(across, m[a], low), m[a], ss), m[a], so);
-            const M ng = V::lt_and(V::le_and(V::le_and(across, m[a], nlow), m[a], so), m[a], ss);
+            const M pos = V::gt_and(V::ge(m[a], ss), m[a], so);
+            const M ng = V::lt_and(V::le(m[a], so), m[a], ss);
             v[a] = V::select(color(pos, a, x, sx, sy), m[a], zero);
             v[a + 4] = V::select(color(ng, a + 4, x, -sx, -sy), V::neg(m[a]), zero);
         }
@@ -336,15 +338,16 @@ void ring8_impl(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t*
         };
         const Pick top = pick(pick(pick(leaf(0), leaf(1)), pick(leaf(2), leaf(3))),
                               pick(pick(leaf(4), leaf(5)), pick(leaf(6), leaf(7))));
-        const F best = top.v;
-        F lab = V::select(V::gt(best, zero), top.lab, zero);
+        const M cand = V::ge_and(across, top.v, low);
+        const F best = V::select(cand, top.v, zero);
+        F lab = V::select(cand, top.lab, zero);
         // Write out, seeds of the hysteresis marked in the label: lanes
         // without a direction hold 0, and so does the (cleared) row wherever
         // this block is first, so max / or keep what an overlapped block wrote.
         lab = V::select(V::ge(best, high), V::add(lab, seed_bit), lab);
         V::store(strength + x, V::max(V::load(strength + x), best));
         V::store_u8_or(labels + x, lab);
-        index += V::compress_index(index, V::gt(best, zero), row + x);
+        index += V::compress_index(index, cand, row + x);
     }
     out.count = static_cast<int>(index - out.index.data());
 }
