@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: MIT
 # rfcam-bench: reference vs fast extractors vs OpenCV Canny on the same frames.
-add_executable(rfcam-bench bench_pipeline.cpp)
+add_executable(rfcam-bench bench_pipeline.cpp vector_probe.cpp)
 target_link_libraries(rfcam-bench PRIVATE rfcam_pipeline rfcam_warnings)
 target_include_directories(rfcam-bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 if(TARGET rfcam_rig)

@@ -8,6 +8,7 @@
 // cross build, a hand-built noisy scene (tests/pipeline/synthetic.hpp).
 #include "rfcam/pipeline/extractor.hpp"
 #include "rfcam/pipeline/fast.hpp"
+#include "vector_probe.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -108,13 +109,16 @@ std::string make_frames(int w, int h, Input& in) {
 int main(int argc, char** argv) {
     bool quick = false;
     int w = 1024, h = 768;
+    std::string isa = "auto";
     for (int i = 1; i < argc; ++i) {
         if (!std::strcmp(argv[i], "--quick")) {
             quick = true;
         } else if (!std::strcmp(argv[i], "--size") && i + 1 < argc && std::sscanf(argv[i + 1], "%dx%d", &w, &h) == 2) {
             ++i;
+        } else if (!std::strcmp(argv[i], "--isa") && i + 1 < argc) {
+            isa = argv[++i];
         } else {
-            std::fprintf(stderr, "usage: rfcam-bench [--quick] [--size WxH]\n");
+            std::fprintf(stderr, "usage: rfcam-bench [--quick] [--size WxH] [--isa auto|avx512|avx2|neon|scalar]\n");
             return 2;
         }
     }
@@ -142,6 +146,7 @@ int main(int argc, char** argv) {
     auto ref_hex = make_reference_extractor(Method::TwoShot, rig, hex, err);
     FastOptions one;
     one.confidence = true;
+    one.isa = isa;
     FastOptions all = one;
     all.threads = threads;
     auto fast1 = make_fast_extractor(Method::TwoShot, rig, hex, one, err);
@@ -167,18 +172,45 @@ int main(int argc, char** argv) {
 
     const double t_ref_hsv = median_ms(ref_runs, run(*ref_hsv));
     const double t_ref_hex = median_ms(ref_runs, run(*ref_hex));
-    const double t_fast1 = median_ms(fast_runs, run(*fast1));
-    const double t_fastn = median_ms(fast_runs, run(*fastn));
-    const double t_fast_ss = median_ms(fast_runs, run(*fast_ss));
-    double t_canny = -1.0;
+    // The fast extractors and Canny in interleaved rounds (one run of each per
+    // round): this machine's speed drifts within seconds, and each ratio is
+    // the median of its per-round ratios, so a drift cancels.
+    std::function<void()> canny;
 #if defined(RFCAM_BENCH_HAVE_OPENCV)
     cv::setNumThreads(1);
     const cv::Mat rgb(h, w, CV_8UC3, in.m1.pixels.data());
     cv::Mat gray, edges;
     cv::cvtColor(rgb, gray, cv::COLOR_RGB2GRAY);
     cv::Canny(gray, edges, 50, 150, 3);
-    t_canny = median_ms(fast_runs, [&] { cv::Canny(gray, edges, 50, 150, 3); });
+    canny = [&] { cv::Canny(gray, edges, 50, 150, 3); };
 #endif
+    std::vector<double> s_fast1, s_fastn, s_fast_ss, s_canny, r_canny, r_threads;
+    auto time_ms = [](const std::function<void()>& fn) {
+        const auto a = std::chrono::steady_clock::now();
+        fn();
+        return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count();
+    };
+    const auto f1 = run(*fast1), fn = run(*fastn), fss = run(*fast_ss);
+    for (int i = 0; i < fast_runs; ++i) {
+        s_fast1.push_back(time_ms(f1));
+        s_fastn.push_back(time_ms(fn));
+        s_fast_ss.push_back(time_ms(fss));
+        r_threads.push_back(s_fast1.back() / s_fastn.back());
+        if (canny) {
+            s_canny.push_back(time_ms(canny));
+            r_canny.push_back(s_fast1.back() / s_canny.back());
+        }
+    }
+    auto median = [](std::vector<double> v) {
+        if (v.empty()) return -1.0;
+        std::sort(v.begin(), v.end());
+        return v[v.size() / 2];
+    };
+    const double t_fast1 = median(s_fast1), t_fastn = median(s_fastn), t_fast_ss = median(s_fast_ss);
+    const double t_canny = median(s_canny);
+    // The machine's own ceiling for thread scaling of vector-bound code.
+    const bool wide = fast1->implementation() == "fast-avx512";
+    const double vector_scaling = threads > 1 ? bench::vector_thread_scaling(threads, wide) : 1.0;
     int edge_pixels = 0;
     run(*fast1)();
     for (int y = 0; y < h; ++y)
@@ -196,13 +228,14 @@ int main(int argc, char** argv) {
     std::printf("  \"fast_single_shot_1thread_ms\": %.3f,\n", t_fast_ss);
     if (t_canny > 0) {
         std::printf("  \"canny_1thread_ms\": %.3f,\n", t_canny);
-        std::printf("  \"fast_vs_canny\": %.3f,\n", t_fast1 / t_canny);
+        std::printf("  \"fast_vs_canny\": %.3f,\n", median(r_canny));
     } else {
         std::printf("  \"canny_1thread_ms\": null,\n  \"fast_vs_canny\": null,\n");
     }
     std::printf("  \"fast_vs_reference\": %.4f,\n", t_fast1 / t_ref_hex);
     std::printf("  \"fast_vs_reference_hsv\": %.4f,\n", t_fast1 / t_ref_hsv);
-    std::printf("  \"thread_scaling\": %.3f,\n", t_fast1 / t_fastn);
+    std::printf("  \"thread_scaling\": %.3f,\n", median(r_threads));
+    std::printf("  \"machine_vector_thread_scaling\": %.3f,\n", vector_scaling);
     std::printf("  \"steady_state_bytes_allocated_per_frame\": %.1f,\n", alloc_bytes_per_frame);
     std::printf("  \"steady_state_allocations_per_frame\": %.1f\n", allocs_per_frame);
     std::printf("}\n");

@@ -9,6 +9,8 @@
 #include "rfcam/pipeline/directional.hpp"
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <cmath>
 #include <condition_variable>
 #include <cstring>
@@ -25,7 +27,31 @@ using fast::DirSpec;
 using fast::Kernels;
 using fast::RowSet;
 
+/// Spin-wait hint for the CPU.
+inline void cpu_relax() {
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#elif defined(__aarch64__)
+    asm volatile("yield");
+#endif
+}
+
+/// Spins until done() or `budget` has passed; true if done.
+template <class Done> bool spin_until(Done done, std::chrono::microseconds budget) {
+    const auto until = std::chrono::steady_clock::now() + budget;
+    for (;;) {
+        for (int i = 0; i < 64; ++i) {
+            if (done()) return true;
+            cpu_relax();
+        }
+        if (std::chrono::steady_clock::now() >= until) return done();
+    }
+}
+
 /// A fixed set of worker threads that run one job per band and wait for all.
+/// Workers spin a little after a job before they sleep, so back-to-back
+/// frames do not pay a thread wake-up each (a wake-up through the kernel
+/// costs tens of microseconds, a sizeable part of a frame's work).
 class BandPool {
 public:
     explicit BandPool(int threads) {
@@ -34,7 +60,7 @@ public:
     ~BandPool() {
         {
             std::lock_guard lock(mutex_);
-            stop_ = true;
+            stop_.store(true);
         }
         start_.notify_all();
         for (auto& t : workers_) t.join();
@@ -46,17 +72,23 @@ public:
     /// when all are done. The job is passed by reference (no std::function,
     /// so nothing is allocated per frame).
     template <class Job> void run(Job& job) {
+        if (workers_.empty()) return job(0);
+        job_ctx_ = &job;
+        job_call_ = [](void* ctx, int i) { (*static_cast<Job*>(ctx))(i); };
+        pending_.store(static_cast<int>(workers_.size()), std::memory_order_relaxed);
+        generation_.fetch_add(1, std::memory_order_release);
         {
             std::lock_guard lock(mutex_);
-            job_ctx_ = &job;
-            job_call_ = [](void* ctx, int i) { (*static_cast<Job*>(ctx))(i); };
-            pending_ = static_cast<int>(workers_.size());
-            ++generation_;
+            if (sleepers_ > 0) start_.notify_all();
         }
-        start_.notify_all();
         job(0);
-        std::unique_lock lock(mutex_);
-        done_.wait(lock, [this] { return pending_ == 0; });
+        auto done = [this] { return pending_.load(std::memory_order_acquire) == 0; };
+        if (!spin_until(done, std::chrono::microseconds(200))) {
+            std::unique_lock lock(mutex_);
+            main_waiting_ = true;
+            done_.wait(lock, done);
+            main_waiting_ = false;
+        }
         job_ctx_ = nullptr;
     }
 
@@ -64,20 +96,19 @@ private:
     void loop(int index) {
         std::uint64_t seen = 0;
         for (;;) {
-            void* ctx;
-            void (*call)(void*, int);
-            {
+            auto ready = [&] { return stop_.load() || generation_.load(std::memory_order_acquire) != seen; };
+            if (!spin_until(ready, std::chrono::microseconds(50))) {
                 std::unique_lock lock(mutex_);
-                start_.wait(lock, [&] { return stop_ || generation_ != seen; });
-                if (stop_) return;
-                seen = generation_;
-                ctx = job_ctx_;
-                call = job_call_;
+                ++sleepers_;
+                start_.wait(lock, ready);
+                --sleepers_;
             }
-            call(ctx, index);
-            {
+            if (stop_.load()) return;
+            seen = generation_.load(std::memory_order_acquire);
+            job_call_(job_ctx_, index);
+            if (pending_.fetch_sub(1, std::memory_order_acq_rel) == 1) {
                 std::lock_guard lock(mutex_);
-                if (--pending_ == 0) done_.notify_one();
+                if (main_waiting_) done_.notify_one();
             }
         }
     }
@@ -85,11 +116,14 @@ private:
     std::vector<std::thread> workers_;
     std::mutex mutex_;
     std::condition_variable start_, done_;
+    // Published to the workers by the release increment of generation_.
     void* job_ctx_ = nullptr;
     void (*job_call_)(void*, int) = nullptr;
-    int pending_ = 0;
-    std::uint64_t generation_ = 0;
-    bool stop_ = false;
+    std::atomic<std::uint64_t> generation_{0};
+    std::atomic<int> pending_{0};
+    std::atomic<bool> stop_{false};
+    int sleepers_ = 0;          // guarded by mutex_
+    bool main_waiting_ = false; // guarded by mutex_
 };
 
 /// Per-band working memory, sized once per frame size. A ring slot holds a
