@@ -212,8 +212,9 @@ private:
         };
         auto slot = [&](int r) { return ((r % R) + R) % R; };
         // Confidence rows are computed into the ring, where the next kernels
-        // read them, and copied out (writing them straight into the output's
-        // cold lines costs more than the copy).
+        // read them, and streamed out past the caches (nothing here reads
+        // them again; writing them straight into the output's cold lines
+        // costs more).
         auto conf_of = [&](int r) { return buf.conf_row(slot(r)); };
         auto compute_hs = [&](int r) {
             const int s = slot(r);
@@ -221,7 +222,7 @@ private:
                         two && in.m2.order == ChannelOrder::BGR, w, two, cfg_.normalize, cfg_.dark_floor,
                         buf.hs_row(0, s), buf.hs_row(1, s), buf.hs_row(2, s), buf.hs_row(3, s), conf_of(r));
             if (options_.confidence && r >= y0 && r < y1)
-                std::memcpy(out.confidence.data() + static_cast<std::size_t>(r) * w, conf_of(r), sizeof(float) * w);
+                kernels_.stream_row(out.confidence.data() + static_cast<std::size_t>(r) * w, conf_of(r), w);
         };
         auto conf_row = [&](int r) { return conf_of(std::clamp(r, 0, h - 1)); };
         auto compute_sobel = [&](int r) {
@@ -260,6 +261,7 @@ private:
                 cfg_, rs, y, w, out.labels.data() + static_cast<std::size_t>(y) * w,
                 out.strength.data() + static_cast<std::size_t>(y) * w, buf.candidates);
         }
+        kernels_.stream_fence();
     }
 
     /// Step 8 over the candidates only. The kernels marked the strong ones

@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <cstring>
 
 namespace rfcam::fast {
 namespace {
@@ -476,6 +477,22 @@ void axis_row(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t* l
         emit<T>(cfg, x, y, w, best, lab, labels, strength, out);
     };
     for_row_blocks<V>(cfg, w, block);
+}
+
+/// A copy of n floats that bypasses the caches where the layer can (the
+/// output confidence plane is not read again by the extractor).
+template <class V> void stream_row(float* dst, const float* src, int n) {
+    if constexpr (requires { V::stream(dst, V::load(src)); }) {
+        int i = 0;
+        for (; i < n && (reinterpret_cast<std::uintptr_t>(dst + i) % (4 * V::kLanes)) != 0; ++i) dst[i] = src[i];
+        for (; i + V::kLanes <= n; i += V::kLanes) V::stream(dst + i, V::load(src + i));
+        for (; i < n; ++i) dst[i] = src[i];
+    } else {
+        std::memcpy(dst, src, sizeof(float) * static_cast<std::size_t>(n));
+    }
+}
+template <class V> void stream_fence() {
+    if constexpr (requires { V::fence(); }) V::fence();
 }
 
 /// ring8_impl() for the thinning, hue and record-stride settings; rows

@@ -7,7 +7,8 @@ namespace rfcam::fast {
 const Kernels* neon_kernels() {
     static const Kernels k{"neon", &hs_row<simd::Neon>, &sobel_row<simd::Neon>, &direction_row<simd::Neon>,
                            &axis_row<simd::Neon>,
-                           &ring8_row<simd::Neon>};
+                           &ring8_row<simd::Neon>, &stream_row<simd::Neon>,
+                           &stream_fence<simd::Neon>};
     return &k;
 }
 

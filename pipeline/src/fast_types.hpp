@@ -116,6 +116,11 @@ struct Kernels {
     void (*directions)(const Config&, const RowSet&, int, int, std::uint8_t*, float*, Candidates&);
     void (*axes)(const Config&, const RowSet&, int, int, std::uint8_t*, float*, Candidates&);
     void (*ring8)(const Config&, const RowSet&, int, int, std::uint8_t*, float*, Candidates&);
+    /// Copies a row of floats to memory that is not read back soon
+    /// (non-temporal stores where there are such), and orders those stores
+    /// before what the thread writes next.
+    void (*stream_row)(float*, const float*, int);
+    void (*stream_fence)();
 };
 
 const Kernels& scalar_kernels();

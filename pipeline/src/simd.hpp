@@ -180,6 +180,9 @@ struct Avx2 {
         _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst), _mm256_add_epi32(idx, _mm256_set1_epi32(base)));
         return __builtin_popcount(b);
     }
+    /// Non-temporal store to a 32-byte aligned address; fence() orders them.
+    static void stream(float* p, F v) { _mm256_stream_ps(p, v); }
+    static void fence() { _mm_sfence(); }
     static void store_u8_or(std::uint8_t* p, F v) {
         const __m256i i = _mm256_cvttps_epi32(v);
         const __m128i w16 = _mm_packus_epi32(_mm256_castsi256_si128(i), _mm256_extracti128_si256(i, 1));
@@ -244,6 +247,9 @@ struct Avx512 {
         _mm512_storeu_si512(dst, _mm512_maskz_compress_epi32(m, idx));
         return __builtin_popcount(m);
     }
+    /// Non-temporal store to a 64-byte aligned address; fence() orders them.
+    static void stream(float* p, F v) { _mm512_stream_ps(p, v); }
+    static void fence() { _mm_sfence(); }
     static void store_u8_or(std::uint8_t* p, F v) {
         const __m128i b = _mm512_cvtepi32_epi8(_mm512_cvttps_epi32(v));
         const __m128i old = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
