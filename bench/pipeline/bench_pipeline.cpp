@@ -172,9 +172,10 @@ int main(int argc, char** argv) {
 
     const double t_ref_hsv = median_ms(ref_runs, run(*ref_hsv));
     const double t_ref_hex = median_ms(ref_runs, run(*ref_hex));
-    // The fast extractors and Canny in interleaved rounds (one run of each per
-    // round): this machine's speed drifts within seconds, and each ratio is
-    // the median of its per-round ratios, so a drift cancels.
+    // The fast extractors and Canny in interleaved rounds: this machine's
+    // speed drifts within seconds, so each round times a short batch of
+    // back-to-back runs of each (steady state: warm caches, as in a stream
+    // of frames) and each ratio is the median of its per-round ratios.
     std::function<void()> canny;
 #if defined(RFCAM_BENCH_HAVE_OPENCV)
     cv::setNumThreads(1);
@@ -184,28 +185,34 @@ int main(int argc, char** argv) {
     cv::Canny(gray, edges, 50, 150, 3);
     canny = [&] { cv::Canny(gray, edges, 50, 150, 3); };
 #endif
-    std::vector<double> s_fast1, s_fastn, s_fast_ss, s_canny, r_canny, r_threads;
-    auto time_ms = [](const std::function<void()>& fn) {
-        const auto a = std::chrono::steady_clock::now();
-        fn();
-        return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count();
-    };
-    const auto f1 = run(*fast1), fn = run(*fastn), fss = run(*fast_ss);
-    for (int i = 0; i < fast_runs; ++i) {
-        s_fast1.push_back(time_ms(f1));
-        s_fastn.push_back(time_ms(fn));
-        s_fast_ss.push_back(time_ms(fss));
-        r_threads.push_back(s_fast1.back() / s_fastn.back());
-        if (canny) {
-            s_canny.push_back(time_ms(canny));
-            r_canny.push_back(s_fast1.back() / s_canny.back());
-        }
-    }
     auto median = [](std::vector<double> v) {
         if (v.empty()) return -1.0;
         std::sort(v.begin(), v.end());
         return v[v.size() / 2];
     };
+    constexpr int kBatch = 5;
+    auto batch_ms = [&](const std::function<void()>& fn) {
+        std::vector<double> t;
+        for (int i = 0; i < kBatch; ++i) {
+            const auto a = std::chrono::steady_clock::now();
+            fn();
+            t.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count());
+        }
+        return median(t);
+    };
+    std::vector<double> s_fast1, s_fastn, s_fast_ss, s_canny, r_canny, r_threads;
+    const auto f1 = run(*fast1), fn = run(*fastn), fss = run(*fast_ss);
+    const int rounds = std::max(3, fast_runs / kBatch);
+    for (int i = 0; i < rounds; ++i) {
+        s_fast1.push_back(batch_ms(f1));
+        s_fastn.push_back(batch_ms(fn));
+        s_fast_ss.push_back(batch_ms(fss));
+        r_threads.push_back(s_fast1.back() / s_fastn.back());
+        if (canny) {
+            s_canny.push_back(batch_ms(canny));
+            r_canny.push_back(s_fast1.back() / s_canny.back());
+        }
+    }
     const double t_fast1 = median(s_fast1), t_fastn = median(s_fastn), t_fast_ss = median(s_fast_ss);
     const double t_canny = median(s_canny);
     // The machine's own ceiling for thread scaling of vector-bound code.
