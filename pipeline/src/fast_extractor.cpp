@@ -188,10 +188,19 @@ public:
         if (out.strength.width() != w || out.strength.height() != h) out.strength.resize(w, h);
         if (options_.confidence && (out.confidence.width() != w || out.confidence.height() != h))
             out.confidence.resize(w, h);
-        const int nb = static_cast<int>(bands_.size());
-        auto job = [&](int b) {
-            const int y0 = h * b / nb, y1 = h * (b + 1) / nb;
-            run_band(in, out, bands_[static_cast<std::size_t>(b)], y0, y1);
+        // With several threads, the frame is cut into more bands than threads
+        // and each thread takes the next band when done with one, so a band
+        // dense in edges does not hold the others up. The output is the same
+        // for any cut.
+        const int threads = static_cast<int>(bands_.size());
+        const int nb = threads == 1 ? 1 : std::min(h, threads * kBandsPerThread);
+        next_band_.store(0, std::memory_order_relaxed);
+        auto job = [&](int t) {
+            BandBuffers& buf = bands_[static_cast<std::size_t>(t)];
+            buf.candidates.reset(static_cast<std::size_t>(w) * h, w);
+            for (int b = next_band_.fetch_add(1, std::memory_order_relaxed); b < nb;
+                 b = next_band_.fetch_add(1, std::memory_order_relaxed))
+                run_band(in, out, buf, h * b / nb, h * (b + 1) / nb);
         };
         pool_.run(job);
         hysteresis(out, w, h);
@@ -203,7 +212,6 @@ private:
         const int w = in.m1.width, h = in.m1.height, K = k_half_, R = 2 * K + 1;
         const bool two = method_ == Method::TwoShot;
         buf.size(R, w);
-        buf.candidates.reset(static_cast<std::size_t>(y1 - y0) * w, w);
         // Each output row is cleared just before its direction pass, so its
         // lines are still in cache when candidates are written.
         auto clear_row = [&](int y) {
@@ -315,7 +323,9 @@ private:
     const Kernels& kernels_;
     FastOptions options_;
     int k_half_ = 2;
-    std::vector<BandBuffers> bands_;
+    static constexpr int kBandsPerThread = 4;
+    std::vector<BandBuffers> bands_; // one per thread
+    std::atomic<int> next_band_{0};
     std::vector<int> group_;
     BandPool pool_;
 };
