@@ -170,6 +170,46 @@ TEST_CASE("fast path on irregular rigs (fractional traversal steps) and BGR inpu
     }
 }
 
+TEST_CASE("fast path: the 8-LED kernel's variants equal the reference") {
+    // Rotated hues (no hue on an axis), a threshold of 0 (the kernel that
+    // tests low per direction) and a frame wider than the record strides.
+    Rig rotated = Rig::regular(8);
+    for (auto& l : rotated.leds) l.hue_deg += 22.5;
+    ExtractorParams zero_low = hexagon_params();
+    zero_low.two_shot.hysteresis.low = 0.0f;
+    struct Case {
+        const char* what;
+        Rig rig;
+        ExtractorParams params;
+        int w, h;
+    };
+    for (const Case& c : {Case{"rotated hues", rotated, hexagon_params(), 203, 90},
+                          Case{"low = 0", Rig::regular(8), zero_low, 130, 70},
+                          Case{"wider than 4096", Rig::regular(8), hexagon_params(), 4133, 9}}) {
+        const Pair s = noisy_scene(c.rig, c.w, c.h, 8, 5);
+        Frames f;
+        f.m1 = s.m1.view();
+        f.m2 = s.m2.view();
+        const EdgeMap want = reference(Method::TwoShot, c.rig, c.params, f);
+        for (const std::string& isa : available_isas()) {
+            CAPTURE(c.what);
+            CAPTURE(isa);
+            FastOptions o;
+            o.isa = isa;
+            o.threads = 2;
+            std::string err;
+            auto fast = make_fast_extractor(Method::TwoShot, c.rig, c.params, o, err);
+            REQUIRE_MESSAGE(fast, err);
+            EdgeMap got;
+            REQUIRE(fast->extract(f, got).empty());
+            const Diff d = compare(want, got);
+            CHECK(d.edge_pixels > 20);
+            CHECK(d.label_pixels == 0);
+            CHECK(d.max_strength == 0.0);
+        }
+    }
+}
+
 TEST_CASE("fast path: tiny and thin images, and frame size changes") {
     const Rig rig = Rig::regular(8);
     const ExtractorParams p = hexagon_params();
@@ -204,6 +244,9 @@ TEST_CASE("fast path refuses what it does not implement") {
     o.isa = "auto";
     o.threads = 0;
     CHECK_FALSE(make_fast_extractor(Method::TwoShot, Rig::regular(8), hexagon_params(), o, err));
+    CHECK_FALSE(make_fast_extractor(Method::TwoShot, Rig::regular(64), hexagon_params(), {}, err));
+    CHECK(err.find("63 LEDs") != std::string::npos);
+    CHECK(make_fast_extractor(Method::TwoShot, Rig::regular(63), hexagon_params(), {}, err));
     auto ok = make_fast_extractor(Method::TwoShot, Rig::regular(8), hexagon_params(), {}, err);
     REQUIRE(ok);
     EdgeMap out;
