@@ -208,7 +208,7 @@ std::string parse_daemon_config(std::string_view text, const std::string& source
         Section s(top.table("pipeline"), "pipeline", err);
         s.integer("threads", c.pipeline.threads, 1, 64);
         s.boolean("confidence", c.pipeline.confidence);
-        s.str("isa", c.pipeline.isa, {"auto", "avx2", "neon", "scalar"});
+        s.str("isa", c.pipeline.isa, {"auto", "avx512", "avx2", "neon", "scalar"});
         s.finish();
     }
     {

@@ -194,10 +194,15 @@ public:
         // for any cut.
         const int threads = static_cast<int>(bands_.size());
         const int nb = threads == 1 ? 1 : std::min(h, threads * kBandsPerThread);
+        // Every thread's buffers are sized here, whichever bands it ends up
+        // taking, so a steady stream of frames allocates nothing.
+        for (BandBuffers& buf : bands_) {
+            buf.size(2 * k_half_ + 1, w);
+            buf.candidates.reset(static_cast<std::size_t>(w) * h, w);
+        }
         next_band_.store(0, std::memory_order_relaxed);
         auto job = [&](int t) {
             BandBuffers& buf = bands_[static_cast<std::size_t>(t)];
-            buf.candidates.reset(static_cast<std::size_t>(w) * h, w);
             for (int b = next_band_.fetch_add(1, std::memory_order_relaxed); b < nb;
                  b = next_band_.fetch_add(1, std::memory_order_relaxed))
                 run_band(in, out, buf, h * b / nb, h * (b + 1) / nb);
@@ -211,7 +216,6 @@ private:
     void run_band(const Frames& in, EdgeMap& out, BandBuffers& buf, int y0, int y1) {
         const int w = in.m1.width, h = in.m1.height, K = k_half_, R = 2 * K + 1;
         const bool two = method_ == Method::TwoShot;
-        buf.size(R, w);
         // Each output row is cleared just before its direction pass, so its
         // lines are still in cache when candidates are written.
         auto clear_row = [&](int y) {
