@@ -140,6 +140,8 @@ struct BandBuffers {
     std::vector<float> hs;    // ring_rows records of 4 planes
     std::vector<float> lines; // ring_rows confidence rows, then 3 records of 3 gradient planes
     Candidates candidates;
+    std::vector<int> group;    // hysteresis: the group being flooded
+    std::vector<int> deferred; // hysteresis: a pixel of each group left for the second step
 
     void size(int rows, int w) {
         if (rows == ring_rows && w == width) return;
@@ -203,12 +205,16 @@ public:
         next_band_.store(0, std::memory_order_relaxed);
         auto job = [&](int t) {
             BandBuffers& buf = bands_[static_cast<std::size_t>(t)];
+            buf.deferred.clear();
             for (int b = next_band_.fetch_add(1, std::memory_order_relaxed); b < nb;
-                 b = next_band_.fetch_add(1, std::memory_order_relaxed))
-                run_band(in, out, buf, h * b / nb, h * (b + 1) / nb);
+                 b = next_band_.fetch_add(1, std::memory_order_relaxed)) {
+                const int y0 = h * b / nb, y1 = h * (b + 1) / nb, first = buf.candidates.count;
+                run_band(in, out, buf, y0, y1);
+                hysteresis_in_band(out, w, y0, y1, first, buf);
+            }
         };
         pool_.run(job);
-        hysteresis(out, w, h);
+        hysteresis_across_bands(out, w);
         return {};
     }
 
@@ -276,42 +282,91 @@ private:
         kernels_.stream_fence();
     }
 
-    /// Step 8 over the candidates only. The kernels marked the strong ones
-    /// (kSeedBit in the label), and most candidates are strong, so the flood
-    /// runs over the weak ones: each connected group of weak candidates is
-    /// kept (marked kSeedBit) when it touches a marked pixel. The marks live
-    /// in the label plane the flood reads anyway. Candidates are never on the
-    /// image border, so their 8 neighbours are all inside.
-    void hysteresis(EdgeMap& out, int w, int /*h*/) {
+    // Step 8 over the candidates only. The kernels marked the strong ones
+    // (kSeedBit in the label, which the flood reads anyway), and most
+    // candidates are strong, so the flood runs over the weak ones: each
+    // connected group of weak candidates is kept when it touches a kept
+    // pixel. Per band, on the band's thread, then the groups that reach a
+    // band's edge on one thread. Label states (top two bits): 0x80 kept (a
+    // seed, or a group touching one), 0x40 in a group being flooded or
+    // deferred to the second step, 0xc0 dropped. Candidates are never on the
+    // image border, so their 8 neighbours are all inside.
+
+    /// The weak groups of band [y0, y1) whose candidates are
+    /// buf.candidates.index[first ..]: floods them without reading outside
+    /// the band (other threads own those rows), keeps those touching a kept
+    /// pixel, drops those that cannot reach another band, and defers the
+    /// rest.
+    void hysteresis_in_band(EdgeMap& out, int w, int y0, int y1, int first, BandBuffers& buf) {
         using fast::kGroupBit;
         using fast::kSeedBit;
         std::uint8_t* labels = out.labels.data();
+        const int around[8] = {-w - 1, -w, -w + 1, -1, 1, w - 1, w, w + 1};
+        const int lo = y0 * w, hi = y1 * w; // the band's pixel indices
+        std::vector<int>& group = buf.group;
+        for (int c = first; c < buf.candidates.count; ++c) {
+            const int i = buf.candidates.index[static_cast<std::size_t>(c)];
+            if (labels[i] & (kSeedBit | kGroupBit)) continue;
+            group.clear();
+            group.push_back(i);
+            labels[i] |= kGroupBit;
+            bool keep = false, edge = false;
+            for (std::size_t g = 0; g < group.size(); ++g) {
+                const int j = group[g];
+                for (int o : around) {
+                    const int k = j + o;
+                    if (k < lo || k >= hi) {
+                        edge = true;
+                        continue;
+                    }
+                    const std::uint8_t v = labels[k];
+                    if ((v & (kSeedBit | kGroupBit)) == kSeedBit) keep = true;
+                    else if (v != 0 && !(v & (kSeedBit | kGroupBit))) labels[k] = v | kGroupBit, group.push_back(k);
+                }
+            }
+            if (keep) {
+                for (int j : group) labels[j] = static_cast<std::uint8_t>((labels[j] & ~kGroupBit) | kSeedBit);
+            } else if (!edge) {
+                for (int j : group) labels[j] |= kSeedBit; // dropped: both bits
+            } else {
+                buf.deferred.push_back(i);
+            }
+        }
+    }
+
+    /// The deferred groups, flooded across bands, then every candidate
+    /// settled: kept ones lose their marks, the others are cleared.
+    void hysteresis_across_bands(EdgeMap& out, int w) {
+        using fast::kGroupBit;
+        using fast::kSeedBit;
+        constexpr std::uint8_t kState = kSeedBit | kGroupBit;
+        std::uint8_t* labels = out.labels.data();
         float* strength = out.strength.data();
         const int around[8] = {-w - 1, -w, -w + 1, -1, 1, w - 1, w, w + 1};
+        std::vector<int>& group = bands_[0].group;
         for (const BandBuffers& b : bands_) {
-            for (int c = 0; c < b.candidates.count; ++c) {
-                const int i = b.candidates.index[static_cast<std::size_t>(c)];
-                if (labels[i] & (kSeedBit | kGroupBit)) continue;
-                group_.clear();
-                group_.push_back(i);
-                labels[i] |= kGroupBit;
+            for (int i : b.deferred) {
+                if ((labels[i] & kState) != kGroupBit) continue; // settled by an earlier group
+                group.clear();
+                group.push_back(i);
+                labels[i] |= kSeedBit; // visited: dropped unless kept below
                 bool keep = false;
-                for (std::size_t g = 0; g < group_.size(); ++g) {
-                    const int j = group_[g];
+                for (std::size_t g = 0; g < group.size(); ++g) {
+                    const int j = group[g];
                     for (int o : around) {
                         const std::uint8_t v = labels[j + o];
-                        if (v & kSeedBit) keep = true;
-                        else if (v != 0 && !(v & kGroupBit)) labels[j + o] = v | kGroupBit, group_.push_back(j + o);
+                        if ((v & kState) == kSeedBit) keep = true;
+                        else if ((v & kState) == kGroupBit) labels[j + o] = v | kSeedBit, group.push_back(j + o);
                     }
                 }
                 if (keep)
-                    for (int j : group_) labels[j] = static_cast<std::uint8_t>((labels[j] & ~kGroupBit) | kSeedBit);
+                    for (int j : group) labels[j] = static_cast<std::uint8_t>(labels[j] & ~kGroupBit);
             }
         }
         for (const BandBuffers& b : bands_) {
             for (int c = 0; c < b.candidates.count; ++c) {
                 const int i = b.candidates.index[static_cast<std::size_t>(c)];
-                if (labels[i] & kSeedBit) {
+                if ((labels[i] & kState) == kSeedBit) {
                     labels[i] &= static_cast<std::uint8_t>(~kSeedBit);
                 } else {
                     labels[i] = 0;
@@ -330,7 +385,6 @@ private:
     static constexpr int kBandsPerThread = 4;
     std::vector<BandBuffers> bands_; // one per thread
     std::atomic<int> next_band_{0};
-    std::vector<int> group_;
     BandPool pool_;
 };
 

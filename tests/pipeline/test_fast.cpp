@@ -106,7 +106,7 @@ TEST_CASE("fast two-shot and single-shot equal the reference bit for bit") {
             f.m2 = s.m2.view();
             for (Method m : {Method::TwoShot, Method::SingleShot}) {
                 const EdgeMap want = reference(m, rig, p, f);
-                for (int threads : {1, 2, 3}) {
+                for (int threads : {1, 2, 3, 8}) { // 8: bands of a few rows, groups across many
                     CAPTURE(isa);
                     CAPTURE(w);
                     CAPTURE(method_name(m));
