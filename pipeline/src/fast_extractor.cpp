@@ -142,6 +142,7 @@ struct BandBuffers {
     Candidates candidates;
     std::vector<int> group;    // hysteresis: the group being flooded
     std::vector<int> deferred; // hysteresis: a pixel of each group left for the second step
+    std::vector<int> late;     // hysteresis: candidates the second step settles
 
     void size(int rows, int w) {
         if (rows == ring_rows && w == width) return;
@@ -192,7 +193,7 @@ public:
             out.confidence.resize(w, h);
         // With several threads, the frame is cut into more bands than threads
         // and each thread takes the next band when done with one, so a band
-        // dense in edges does not hold the others up. The output is the same
+        // dense in edges holds the others up less. The output is the same
         // for any cut.
         const int threads = static_cast<int>(bands_.size());
         const int nb = threads == 1 ? 1 : std::min(h, threads * kBandsPerThread);
@@ -206,11 +207,12 @@ public:
         auto job = [&](int t) {
             BandBuffers& buf = bands_[static_cast<std::size_t>(t)];
             buf.deferred.clear();
+            buf.late.clear();
             for (int b = next_band_.fetch_add(1, std::memory_order_relaxed); b < nb;
                  b = next_band_.fetch_add(1, std::memory_order_relaxed)) {
                 const int y0 = h * b / nb, y1 = h * (b + 1) / nb, first = buf.candidates.count;
                 run_band(in, out, buf, y0, y1);
-                hysteresis_in_band(out, w, y0, y1, first, buf);
+                hysteresis_in_band(out, w, y0, y1, first, nb > 1, buf);
             }
         };
         pool_.run(job);
@@ -297,7 +299,7 @@ private:
     /// the band (other threads own those rows), keeps those touching a kept
     /// pixel, drops those that cannot reach another band, and defers the
     /// rest.
-    void hysteresis_in_band(EdgeMap& out, int w, int y0, int y1, int first, BandBuffers& buf) {
+    void hysteresis_in_band(EdgeMap& out, int w, int y0, int y1, int first, bool settle, BandBuffers& buf) {
         using fast::kGroupBit;
         using fast::kSeedBit;
         std::uint8_t* labels = out.labels.data();
@@ -332,10 +334,29 @@ private:
                 buf.deferred.push_back(i);
             }
         }
+        // With several bands, settle what the second step cannot read: it
+        // floods the deferred groups, whose neighbours in this band are their
+        // own pixels or settled ones, and in other bands lie on those bands'
+        // first or last row. Those rows and the deferred groups keep their
+        // marks for it. (With one band, settling here measured 9% slower for
+        // the whole frame than in the second step, so all is left to it.)
+        float* strength = out.strength.data();
+        for (int c = first; c < buf.candidates.count; ++c) {
+            const int i = buf.candidates.index[static_cast<std::size_t>(c)];
+            const std::uint8_t state = labels[i] & (kSeedBit | kGroupBit);
+            if (!settle || state == kGroupBit || i < lo + w || i >= hi - w) {
+                buf.late.push_back(i);
+            } else if (state == kSeedBit) {
+                labels[i] &= static_cast<std::uint8_t>(~kSeedBit);
+            } else {
+                labels[i] = 0;
+                strength[i] = 0.0f;
+            }
+        }
     }
 
-    /// The deferred groups, flooded across bands, then every candidate
-    /// settled: kept ones lose their marks, the others are cleared.
+    /// The deferred groups, flooded across bands, then the candidates left
+    /// unsettled: kept ones lose their marks, the others are cleared.
     void hysteresis_across_bands(EdgeMap& out, int w) {
         using fast::kGroupBit;
         using fast::kSeedBit;
@@ -364,8 +385,7 @@ private:
             }
         }
         for (const BandBuffers& b : bands_) {
-            for (int c = 0; c < b.candidates.count; ++c) {
-                const int i = b.candidates.index[static_cast<std::size_t>(c)];
+            for (int i : b.late) {
                 if ((labels[i] & kState) == kSeedBit) {
                     labels[i] &= static_cast<std::uint8_t>(~kSeedBit);
                 } else {
@@ -382,7 +402,7 @@ private:
     const Kernels& kernels_;
     FastOptions options_;
     int k_half_ = 2;
-    static constexpr int kBandsPerThread = 4;
+    static constexpr int kBandsPerThread = 2;
     std::vector<BandBuffers> bands_; // one per thread
     std::atomic<int> next_band_{0};
     BandPool pool_;
