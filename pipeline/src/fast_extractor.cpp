@@ -202,6 +202,9 @@ public:
         for (BandBuffers& buf : bands_) {
             buf.size(2 * k_half_ + 1, w);
             buf.candidates.reset(static_cast<std::size_t>(w) * h, w);
+            // Bounded by the candidates (only touched as far as used).
+            for (std::vector<int>* v : {&buf.group, &buf.deferred, &buf.late})
+                v->reserve(static_cast<std::size_t>(w) * h);
         }
         next_band_.store(0, std::memory_order_relaxed);
         auto job = [&](int t) {
