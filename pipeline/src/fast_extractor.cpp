@@ -142,7 +142,6 @@ struct BandBuffers {
     Candidates candidates;
     std::vector<int> group;    // hysteresis: the group being flooded
     std::vector<int> deferred; // hysteresis: a pixel of each group left for the second step
-    std::vector<int> late;     // hysteresis: candidates the second step settles
 
     void size(int rows, int w) {
         if (rows == ring_rows && w == width) return;
@@ -203,19 +202,18 @@ public:
             buf.size(2 * k_half_ + 1, w);
             buf.candidates.reset(static_cast<std::size_t>(w) * h, w);
             // Bounded by the candidates (only touched as far as used).
-            for (std::vector<int>* v : {&buf.group, &buf.deferred, &buf.late})
+            for (std::vector<int>* v : {&buf.group, &buf.deferred})
                 v->reserve(static_cast<std::size_t>(w) * h);
         }
         next_band_.store(0, std::memory_order_relaxed);
         auto job = [&](int t) {
             BandBuffers& buf = bands_[static_cast<std::size_t>(t)];
             buf.deferred.clear();
-            buf.late.clear();
             for (int b = next_band_.fetch_add(1, std::memory_order_relaxed); b < nb;
                  b = next_band_.fetch_add(1, std::memory_order_relaxed)) {
                 const int y0 = h * b / nb, y1 = h * (b + 1) / nb, first = buf.candidates.count;
                 run_band(in, out, buf, y0, y1);
-                hysteresis_in_band(out, w, y0, y1, first, nb > 1, buf);
+                hysteresis_in_band(out, w, y0, y1, first, buf);
             }
         };
         pool_.run(job);
@@ -287,34 +285,34 @@ private:
         kernels_.stream_fence();
     }
 
-    // Step 8 over the candidates only. The kernels marked the strong ones
-    // (kSeedBit in the label, which the flood reads anyway), and most
-    // candidates are strong, so the flood runs over the weak ones: each
-    // connected group of weak candidates is kept when it touches a kept
-    // pixel. Per band, on the band's thread, then the groups that reach a
-    // band's edge on one thread. Label states (top two bits): 0x80 kept (a
-    // seed, or a group touching one), 0x40 in a group being flooded or
-    // deferred to the second step, 0xc0 dropped. Candidates are never on the
-    // image border, so their 8 neighbours are all inside.
+    // Step 8 over the weak candidates only: the kernels marked them
+    // (kWeakBit in the label, which the flood reads anyway) and listed them;
+    // strong ones are kept as they are. Each connected group of weak
+    // candidates is kept when it touches a kept pixel (a label without
+    // marks). Per band, on the band's thread, then the groups that reach a
+    // band's edge on one thread. Candidates are never on the image border,
+    // so their 8 neighbours are all inside.
 
-    /// The weak groups of band [y0, y1) whose candidates are
-    /// buf.candidates.index[first ..]: floods them without reading outside
-    /// the band (other threads own those rows), keeps those touching a kept
-    /// pixel, drops those that cannot reach another band, and defers the
-    /// rest.
-    void hysteresis_in_band(EdgeMap& out, int w, int y0, int y1, int first, bool settle, BandBuffers& buf) {
-        using fast::kGroupBit;
-        using fast::kSeedBit;
+    /// The weak groups of band [y0, y1), listed in buf.candidates.index[first
+    /// ..]: floods them without reading outside the band (other threads own
+    /// those rows), keeps those touching a kept pixel, clears those that
+    /// cannot reach another band, and defers the rest (left marked
+    /// kWeakBit | kVisitBit).
+    void hysteresis_in_band(EdgeMap& out, int w, int y0, int y1, int first, BandBuffers& buf) {
+        using fast::kVisitBit;
+        using fast::kWeakBit;
+        constexpr std::uint8_t kMarks = kWeakBit | kVisitBit;
         std::uint8_t* labels = out.labels.data();
+        float* strength = out.strength.data();
         const int around[8] = {-w - 1, -w, -w + 1, -1, 1, w - 1, w, w + 1};
         const int lo = y0 * w, hi = y1 * w; // the band's pixel indices
         std::vector<int>& group = buf.group;
         for (int c = first; c < buf.candidates.count; ++c) {
             const int i = buf.candidates.index[static_cast<std::size_t>(c)];
-            if (labels[i] & (kSeedBit | kGroupBit)) continue;
+            if ((labels[i] & kMarks) != kWeakBit) continue; // settled, or deferred
             group.clear();
             group.push_back(i);
-            labels[i] |= kGroupBit;
+            labels[i] |= kVisitBit;
             bool keep = false, edge = false;
             for (std::size_t g = 0; g < group.size(); ++g) {
                 const int j = group[g];
@@ -325,75 +323,50 @@ private:
                         continue;
                     }
                     const std::uint8_t v = labels[k];
-                    if ((v & (kSeedBit | kGroupBit)) == kSeedBit) keep = true;
-                    else if (v != 0 && !(v & (kSeedBit | kGroupBit))) labels[k] = v | kGroupBit, group.push_back(k);
+                    if (v == 0) continue;
+                    if (!(v & kMarks)) keep = true;
+                    else if (!(v & kVisitBit)) labels[k] = v | kVisitBit, group.push_back(k);
                 }
             }
             if (keep) {
-                for (int j : group) labels[j] = static_cast<std::uint8_t>((labels[j] & ~kGroupBit) | kSeedBit);
+                for (int j : group) labels[j] &= static_cast<std::uint8_t>(~kMarks);
             } else if (!edge) {
-                for (int j : group) labels[j] |= kSeedBit; // dropped: both bits
+                for (int j : group) labels[j] = 0, strength[j] = 0.0f;
             } else {
                 buf.deferred.push_back(i);
             }
         }
-        // With several bands, settle what the second step cannot read: it
-        // floods the deferred groups, whose neighbours in this band are their
-        // own pixels or settled ones, and in other bands lie on those bands'
-        // first or last row. Those rows and the deferred groups keep their
-        // marks for it. (With one band, settling here measured 9% slower for
-        // the whole frame than in the second step, so all is left to it.)
-        float* strength = out.strength.data();
-        for (int c = first; c < buf.candidates.count; ++c) {
-            const int i = buf.candidates.index[static_cast<std::size_t>(c)];
-            const std::uint8_t state = labels[i] & (kSeedBit | kGroupBit);
-            if (!settle || state == kGroupBit || i < lo + w || i >= hi - w) {
-                buf.late.push_back(i);
-            } else if (state == kSeedBit) {
-                labels[i] &= static_cast<std::uint8_t>(~kSeedBit);
-            } else {
-                labels[i] = 0;
-                strength[i] = 0.0f;
-            }
-        }
     }
 
-    /// The deferred groups, flooded across bands, then the candidates left
-    /// unsettled: kept ones lose their marks, the others are cleared.
+    /// The deferred groups, flooded across bands: kept when they touch a kept
+    /// pixel, cleared otherwise.
     void hysteresis_across_bands(EdgeMap& out, int w) {
-        using fast::kGroupBit;
-        using fast::kSeedBit;
-        constexpr std::uint8_t kState = kSeedBit | kGroupBit;
+        using fast::kVisitBit;
+        using fast::kWeakBit;
+        constexpr std::uint8_t kMarks = kWeakBit | kVisitBit;
         std::uint8_t* labels = out.labels.data();
         float* strength = out.strength.data();
         const int around[8] = {-w - 1, -w, -w + 1, -1, 1, w - 1, w, w + 1};
         std::vector<int>& group = bands_[0].group;
         for (const BandBuffers& b : bands_) {
             for (int i : b.deferred) {
-                if ((labels[i] & kState) != kGroupBit) continue; // settled by an earlier group
+                if ((labels[i] & kMarks) != kMarks) continue; // settled by an earlier group
                 group.clear();
                 group.push_back(i);
-                labels[i] |= kSeedBit; // visited: dropped unless kept below
+                labels[i] &= static_cast<std::uint8_t>(~kVisitBit); // in this group: weak bit only
                 bool keep = false;
                 for (std::size_t g = 0; g < group.size(); ++g) {
                     const int j = group[g];
                     for (int o : around) {
                         const std::uint8_t v = labels[j + o];
-                        if ((v & kState) == kSeedBit) keep = true;
-                        else if ((v & kState) == kGroupBit) labels[j + o] = v | kSeedBit, group.push_back(j + o);
+                        if (v == 0) continue;
+                        if (!(v & kMarks)) keep = true;
+                        else if ((v & kMarks) == kMarks) labels[j + o] = v & ~kVisitBit, group.push_back(j + o);
                     }
                 }
-                if (keep)
-                    for (int j : group) labels[j] = static_cast<std::uint8_t>(labels[j] & ~kGroupBit);
-            }
-        }
-        for (const BandBuffers& b : bands_) {
-            for (int i : b.late) {
-                if ((labels[i] & kState) == kSeedBit) {
-                    labels[i] &= static_cast<std::uint8_t>(~kSeedBit);
-                } else {
-                    labels[i] = 0;
-                    strength[i] = 0.0f;
+                for (int j : group) {
+                    if (keep) labels[j] &= static_cast<std::uint8_t>(~kMarks);
+                    else labels[j] = 0, strength[j] = 0.0f;
                 }
             }
         }

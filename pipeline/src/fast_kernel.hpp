@@ -195,8 +195,9 @@ template <class T>
     for (; bits; bits &= bits - 1) {
         const int l = __builtin_ctz(bits);
         strength[x + l] = sb[l];
-        labels[x + l] = static_cast<std::uint8_t>(static_cast<std::uint8_t>(lb[l]) | (sb[l] >= cfg.high ? kSeedBit : 0));
-        out.push(y * w + x + l);
+        const bool weak = sb[l] < cfg.high;
+        labels[x + l] = static_cast<std::uint8_t>(static_cast<std::uint8_t>(lb[l]) | (weak ? kWeakBit : 0));
+        if (weak) out.push(y * w + x + l);
     }
 }
 
@@ -291,7 +292,7 @@ void ring8_impl(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t*
         return V::add(V::mul(cx, V::load(gxr + q)), V::mul(cy, V::load(gyr + q)));
     };
     int* index = out.index.data() + out.count;
-    const F seed_bit = V::set(static_cast<float>(kSeedBit));
+    const F weak_bit = V::set(static_cast<float>(kWeakBit));
     const int row = y * w;
     for (int i = 0; i < n; ++i) {
         const int x = bx[i];
@@ -342,13 +343,15 @@ void ring8_impl(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t*
         const M cand = V::ge_and(across, top.v, low);
         const F best = V::select(cand, top.v, zero);
         F lab = V::select(cand, top.lab, zero);
-        // Write out, seeds of the hysteresis marked in the label: lanes
-        // without a direction hold 0, and so does the (cleared) row wherever
-        // this block is first, so max / or keep what an overlapped block wrote.
-        lab = V::select(V::ge(best, high), V::add(lab, seed_bit), lab);
+        // Write out, weak candidates marked in the label and listed for the
+        // hysteresis: lanes without a direction hold 0, and so does the
+        // (cleared) row wherever this block is first, so max / or keep what
+        // an overlapped block wrote.
+        const M weak = V::lt_and(cand, best, high);
+        lab = V::select(weak, V::add(lab, weak_bit), lab);
         V::store(strength + x, V::max(V::load(strength + x), best));
         V::store_u8_or(labels + x, lab);
-        index += V::compress_index(index, cand, row + x);
+        index += V::compress_index(index, weak, row + x);
     }
     out.count = static_cast<int>(index - out.index.data());
 }

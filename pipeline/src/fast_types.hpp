@@ -55,7 +55,7 @@ struct Config {
     std::vector<AxisSpec> axes; // every direction in one axis, or empty (then per direction)
     bool ring8 = false;         // the product's ring and two-shot check: ring8_row()
     bool aligned_hues = false;  // ring8 with hues 0, 90, 180, 270 on directions 0, 2, 4, 6
-    float high = 0;             // candidates at or above it seed the hysteresis (kSeedBit)
+    float high = 0;             // candidates below it are weak (kWeakBit)
     int min_dx = 0, max_dx = 0; // column reach of the color check
 };
 
@@ -76,14 +76,15 @@ struct RowSet {
     int k_half = 0; // K: index of dy = 0 is K
 };
 
-/// Edge candidates of one band, as flat pixel indices.
 /// Bits of a candidate's label during the fast path's hysteresis (labels are
-/// at most kMaxLeds, so they stay clear of these).
-inline constexpr std::uint8_t kSeedBit = 0x80;  // strength >= high, or connected to such a pixel
-inline constexpr std::uint8_t kGroupBit = 0x40; // visited while flooding a weak group
+/// at most kMaxLeds, so they stay clear of these). A label without them is a
+/// kept candidate: strong (strength >= high), or weak and connected to one.
+inline constexpr std::uint8_t kWeakBit = 0x40;  // weak, not settled yet
+inline constexpr std::uint8_t kVisitBit = 0x80; // weak, in a group being flooded or left for the second step
 inline constexpr int kMaxLeds = 63;
 
-/// Edge candidates of one band as flat pixel indices, the first `count` of
+/// The weak edge candidates of one band (low <= strength < high; the strong
+/// ones need no hysteresis) as flat pixel indices, the first `count` of
 /// `index`. Kernels append with vector stores, so it holds kSlack entries
 /// more than the band can produce; the extractor sizes it once per frame
 /// size.
