@@ -72,9 +72,9 @@ struct Input {
     std::string source;
 };
 
-std::string make_frames(int w, int h, Input& in) {
+std::string make_frames(int w, int h, const std::string& scene, Input& in) {
 #if defined(RFCAM_BENCH_HAVE_RIG)
-    sim::SimConfig cfg = sim::default_config("bin", 1, 8);
+    sim::SimConfig cfg = sim::default_config(scene, 1, 8);
     cfg.scene.width = w;
     cfg.scene.height = h;
     cfg.scene.size_given = true;
@@ -84,8 +84,9 @@ std::string make_frames(int w, int h, Input& in) {
     if (auto err = sim::render_capture_set(cfg, cap, opt); !err.empty()) return err;
     in.m1 = std::move(cap.m1);
     in.m2 = std::move(cap.m2);
-    in.source = "virtual rig, bin scene";
+    in.source = "virtual rig, " + scene + " scene";
 #else
+    (void)scene;
     const Rig rig = Rig::regular(8);
     test::SceneSpec s;
     s.width = w;
@@ -110,6 +111,7 @@ int main(int argc, char** argv) {
     bool quick = false;
     int w = 1024, h = 768;
     std::string isa = "auto";
+    std::string scene = "bin"; // a virtual-rig scene (host build)
     for (int i = 1; i < argc; ++i) {
         if (!std::strcmp(argv[i], "--quick")) {
             quick = true;
@@ -117,8 +119,10 @@ int main(int argc, char** argv) {
             ++i;
         } else if (!std::strcmp(argv[i], "--isa") && i + 1 < argc) {
             isa = argv[++i];
+        } else if (!std::strcmp(argv[i], "--scene") && i + 1 < argc) {
+            scene = argv[++i];
         } else {
-            std::fprintf(stderr, "usage: rfcam-bench [--quick] [--size WxH] [--isa auto|avx512|avx2|neon|scalar]\n");
+            std::fprintf(stderr, "usage: rfcam-bench [--quick] [--size WxH] [--isa auto|avx512|avx2|neon|scalar] [--scene NAME]\n");
             return 2;
         }
     }
@@ -127,7 +131,7 @@ int main(int argc, char** argv) {
         return 2;
     }
     Input in;
-    if (auto err = make_frames(w, h, in); !err.empty()) {
+    if (auto err = make_frames(w, h, scene, in); !err.empty()) {
         std::fprintf(stderr, "rfcam-bench: %s\n", err.c_str());
         return 1;
     }
