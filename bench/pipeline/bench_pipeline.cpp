@@ -222,14 +222,21 @@ int main(int argc, char** argv) {
     // The machine's own ceiling for thread scaling of vector-bound code.
     const bool wide = fast1->implementation() == "fast-avx512";
     const double vector_scaling = threads > 1 ? bench::vector_thread_scaling(threads, wide) : 1.0;
-    int edge_pixels = 0;
+    // The fast path against the reference computing the same formulation.
+    EdgeMap ref_out;
+    if (auto x = ref_hex->extract(f, ref_out); !x.empty()) std::fprintf(stderr, "rfcam-bench: %s\n", x.c_str());
+    int edge_pixels = 0, differing = 0;
     run(*fast1)();
     for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) edge_pixels += out.labels.at(x, y) != 0;
+        for (int x = 0; x < w; ++x) {
+            edge_pixels += out.labels.at(x, y) != 0;
+            differing += out.labels.at(x, y) != ref_out.labels.at(x, y);
+        }
 
     std::printf("{\n");
     std::printf("  \"frames\": \"%s\", \"width\": %d, \"height\": %d, \"edge_pixels\": %d,\n", in.source.c_str(), w, h,
                 edge_pixels);
+    std::printf("  \"label_pixels_differing_from_reference\": %d,\n", differing);
     std::printf("  \"fast_implementation\": \"%s\", \"threads\": %d, \"quick\": %s,\n", fast1->implementation().c_str(),
                 threads, quick ? "true" : "false");
     std::printf("  \"reference_two_shot_ms\": %.3f,\n", t_ref_hsv);
