@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
 // The fast extractor: row bands, each streamed top to bottom through small
 // ring buffers (hue-saturation rows, confidence, gradients) that stay in
-// cache, then one sparse hysteresis pass over the candidates of all bands.
+// cache, each followed by the hysteresis over its weak candidates; groups
+// that reach another band are settled after all bands.
 #include "rfcam/pipeline/fast.hpp"
 
 #include "directions.hpp"

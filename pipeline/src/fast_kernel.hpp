@@ -1,8 +1,11 @@
 // SPDX-License-Identifier: MIT
 // Row kernels of the fast extractor, written once over the vector layer in
 // simd.hpp and instantiated per instruction set (one translation unit each,
-// internal linkage). Each kernel does exactly the reference's IEEE
-// operations in the reference's order, lane by lane.
+// internal linkage). Every value a kernel stores or compares is the
+// reference's, rounded the same way, lane by lane; where a kernel takes a
+// shorter route to a decision (a sign test without the sum, the threshold
+// after the choice of direction), the comment there says why the decision
+// is the same.
 #pragma once
 
 #include "fast_types.hpp"
