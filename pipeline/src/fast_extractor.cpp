@@ -199,6 +199,11 @@ public:
         const int nb = threads == 1 ? 1 : std::min(h, threads * kBandsPerThread);
         // Every thread's buffers are sized here, whichever bands it ends up
         // taking, so a steady stream of frames allocates nothing.
+        if (slot_of_.size() != static_cast<std::size_t>(h + 2 * k_half_ + 2)) {
+            slot_of_.resize(static_cast<std::size_t>(h + 2 * k_half_ + 2));
+            for (std::size_t i = 0; i < slot_of_.size(); ++i)
+                slot_of_[i] = static_cast<int>(i) % (2 * k_half_ + 1); // row i - K
+        }
         for (BandBuffers& buf : bands_) {
             buf.size(2 * k_half_ + 1, w);
             buf.candidates.reset(static_cast<std::size_t>(w) * h, w);
@@ -224,7 +229,7 @@ public:
 
 private:
     void run_band(const Frames& in, EdgeMap& out, BandBuffers& buf, int y0, int y1) {
-        const int w = in.m1.width, h = in.m1.height, K = k_half_, R = 2 * K + 1;
+        const int w = in.m1.width, h = in.m1.height, K = k_half_;
         const bool two = method_ == Method::TwoShot;
         // Each output row is cleared just before its direction pass, so its
         // lines are still in cache when candidates are written.
@@ -232,7 +237,10 @@ private:
             std::memset(out.labels.data() + static_cast<std::size_t>(y) * w, 0, static_cast<std::size_t>(w));
             std::memset(out.strength.data() + static_cast<std::size_t>(y) * w, 0, sizeof(float) * w);
         };
-        auto slot = [&](int r) { return ((r % R) + R) % R; };
+        // Ring slot of row r (r >= -K): (r + K) mod R, from a table (no
+        // division per call).
+        const int* slots = slot_of_.data() + K;
+        auto slot = [&](int r) { return slots[r]; };
         // Confidence rows are computed into the ring, where the next kernels
         // read them, and streamed out past the caches (nothing here reads
         // them again; writing them straight into the output's cold lines
@@ -382,6 +390,7 @@ private:
     static constexpr int kBandsPerThread = 2;
     std::vector<BandBuffers> bands_; // one per thread
     std::atomic<int> next_band_{0};
+    std::vector<int> slot_of_; // ring slot of each row, from row -K
     BandPool pool_;
 };
 
