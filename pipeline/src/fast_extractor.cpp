@@ -163,8 +163,8 @@ struct BandBuffers {
 
 class FastExtractor final : public Extractor {
 public:
-    FastExtractor(Method m, Config cfg, float high, const Kernels& k, const FastOptions& o)
-        : method_(m), cfg_(std::move(cfg)), high_(high), kernels_(k), options_(o),
+    FastExtractor(Method m, Config cfg, const Kernels& k, const FastOptions& o)
+        : method_(m), cfg_(std::move(cfg)), kernels_(k), options_(o),
           bands_(static_cast<std::size_t>(std::max(1, o.threads))),
           pool_(std::max(1, o.threads)) {
         int reach = 2; // Sobel of row y + 1 needs confidence of row y + 2
@@ -197,13 +197,13 @@ public:
         // for any cut.
         const int threads = static_cast<int>(bands_.size());
         const int nb = threads == 1 ? 1 : std::min(h, threads * kBandsPerThread);
-        // Every thread's buffers are sized here, whichever bands it ends up
-        // taking, so a steady stream of frames allocates nothing.
         if (slot_of_.size() != static_cast<std::size_t>(h + 2 * k_half_ + 2)) {
             slot_of_.resize(static_cast<std::size_t>(h + 2 * k_half_ + 2));
             for (std::size_t i = 0; i < slot_of_.size(); ++i)
                 slot_of_[i] = static_cast<int>(i) % (2 * k_half_ + 1); // row i - K
         }
+        // Every thread's buffers are sized here, whichever bands it ends up
+        // taking, so a steady stream of frames allocates nothing.
         for (BandBuffers& buf : bands_) {
             buf.size(2 * k_half_ + 1, w);
             buf.candidates.reset(static_cast<std::size_t>(w) * h, w);
@@ -263,6 +263,10 @@ private:
         // Prologue: hue-saturation rows up to y0 + K - 1, gradients of rows y0 - 1 and y0.
         for (int r = std::max(0, y0 - K); r < std::min(h, y0 + K); ++r) compute_hs(r);
         for (int r = std::max(0, y0 - 1); r <= std::min(h - 1, y0); ++r) compute_sobel(r);
+        // The direction kernel: the 8-LED one needs rows at its compiled-in stride.
+        const auto directions = cfg_.ring8 && buf.stride == fast::record_stride(w) ? kernels_.ring8
+                                : cfg_.axes.empty()                                ? kernels_.directions
+                                                                                   : kernels_.axes;
         RowSet rs;
         rs.k_half = K;
         for (int y = y0; y < y1; ++y) {
@@ -286,10 +290,8 @@ private:
                 rs.gy[1 + dy] = buf.grad_row(1, g);
                 rs.mag[1 + dy] = buf.grad_row(2, g);
             }
-            const bool ring8 = cfg_.ring8 && buf.stride == fast::record_stride(w);
-            (ring8 ? kernels_.ring8 : cfg_.axes.empty() ? kernels_.directions : kernels_.axes)(
-                cfg_, rs, y, w, out.labels.data() + static_cast<std::size_t>(y) * w,
-                out.strength.data() + static_cast<std::size_t>(y) * w, buf.candidates);
+            directions(cfg_, rs, y, w, out.labels.data() + static_cast<std::size_t>(y) * w,
+                       out.strength.data() + static_cast<std::size_t>(y) * w, buf.candidates);
         }
         kernels_.stream_fence();
     }
@@ -383,7 +385,6 @@ private:
 
     Method method_;
     Config cfg_;
-    float high_;
     const Kernels& kernels_;
     FastOptions options_;
     int k_half_ = 2;
@@ -534,7 +535,7 @@ std::unique_ptr<Extractor> make_fast_extractor(Method m, const Rig& rig, const E
         return cfg.dirs[static_cast<std::size_t>(d)].hx == ex && cfg.dirs[static_cast<std::size_t>(d)].hy == ey;
     };
     cfg.aligned_hues = cfg.ring8 && hue_is(0, 1, 0) && hue_is(2, 0, 1) && hue_is(4, -1, 0) && hue_is(6, 0, -1);
-    return std::make_unique<FastExtractor>(m, std::move(cfg), hy.high, *k, options);
+    return std::make_unique<FastExtractor>(m, std::move(cfg), *k, options);
 }
 
 } // namespace rfcam

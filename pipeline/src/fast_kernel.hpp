@@ -124,6 +124,16 @@ template <class T>
     return T::gt_and(T::ge_and(T::gt_and(m, c, T::set(0.0f)), c, fwd), c, back);
 }
 
+/// The live lanes whose gradient can reach low and, with thinning, that are
+/// maxima across the edge; none when the gate alone leaves no lane.
+template <class T>
+[[gnu::always_inline]] inline typename T::M gated_lanes(const Config& cfg, const RowSet& rs, int x, typename T::F gxc,
+                                                        typename T::F gyc, typename T::M live) {
+    const auto gate = T::ge_and(live, T::load(rs.mag[1] + x), T::set(cfg.gate2));
+    if (!cfg.thin || !T::any(gate)) return gate;
+    return across_gradient<T>(rs, x, gxc, gyc, gate);
+}
+
 /// The reference's projection n . g of the gradient at (x + dx, row dy),
 /// lane by lane. kind 1 / 2 (n = (1, 0) / (0, 1)) read gx / gy alone: the
 /// reference's 1 * gx + 0 * gy has the same value (up to the sign of a zero,
@@ -387,12 +397,8 @@ void direction_row(const Config& cfg, const RowSet& rs, int y, int w, std::uint8
     auto block = [&]<class T>(T, int x, typename T::M live, bool check_cols) {
         using F = typename T::F;
         const F gxc = T::load(rs.gx[1] + x), gyc = T::load(rs.gy[1] + x);
-        auto across = T::ge_and(live, T::load(rs.mag[1] + x), T::set(cfg.gate2));
+        const auto across = gated_lanes<T>(cfg, rs, x, gxc, gyc, live);
         if (!T::any(across)) return;
-        if (cfg.thin) {
-            across = across_gradient<T>(rs, x, gxc, gyc, across);
-            if (!T::any(across)) return;
-        }
         F best = T::set(0.0f), lab = T::set(0.0f);
         // Directions some lane could take (projection >= low), as bits; the
         // loop below visits only those, in order, without further branches.
@@ -439,12 +445,8 @@ void axis_row(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t* l
         using F = typename T::F;
         using M = typename T::M;
         const F gxc = T::load(rs.gx[1] + x), gyc = T::load(rs.gy[1] + x);
-        M across = T::ge_and(live, T::load(rs.mag[1] + x), T::set(cfg.gate2));
+        const M across = gated_lanes<T>(cfg, rs, x, gxc, gyc, live);
         if (!T::any(across)) return;
-        if (cfg.thin) {
-            across = across_gradient<T>(rs, x, gxc, gyc, across);
-            if (!T::any(across)) return;
-        }
         const F zero = T::set(0.0f), low = T::set(cfg.low), nlow = T::set(-cfg.low);
         F best = zero, lab = zero;
         F m_of[kMaxAxes];
