@@ -39,7 +39,6 @@ struct Scalar {
     static F abs(F a) { return __builtin_fabsf(a); }
     static M gt(F a, F b) { return a > b; }
     static M ge(F a, F b) { return a >= b; }
-    static M eq(F a, F b) { return a == b; }
     static M land(M a, M b) { return a && b; }
     static M lor(M a, M b) { return a || b; }
     static M lnot(M a) { return !a; }
@@ -50,7 +49,6 @@ struct Scalar {
         r = p[bgr ? 2 : 0], g = p[1], b = p[bgr ? 0 : 2];
     }
     static void store_lanes(float* dst, F v) { dst[0] = v; }
-    static void store_mask(std::uint32_t* dst, M m) { dst[0] = m ? 1u : 0u; }
     static F neg(F a) { return -a; }
     static M lt(F a, F b) { return a < b; }
     static M le(F a, F b) { return a <= b; }
@@ -130,7 +128,6 @@ struct Avx2 {
     static F abs(F a) { return _mm256_and_ps(a, _mm256_castsi256_ps(_mm256_set1_epi32(0x7fffffff))); }
     static M gt(F a, F b) { return _mm256_cmp_ps(a, b, _CMP_GT_OQ); }
     static M ge(F a, F b) { return _mm256_cmp_ps(a, b, _CMP_GE_OQ); }
-    static M eq(F a, F b) { return _mm256_cmp_ps(a, b, _CMP_EQ_OQ); }
     static M land(M a, M b) { return _mm256_and_ps(a, b); }
     static M lor(M a, M b) { return _mm256_or_ps(a, b); }
     static M lnot(M a) { return _mm256_xor_ps(a, _mm256_castsi256_ps(_mm256_set1_epi32(-1))); }
@@ -154,9 +151,6 @@ struct Avx2 {
         b = channel(bgr ? 0 : 2);
     }
     static void store_lanes(float* dst, F v) { _mm256_storeu_ps(dst, v); }
-    static void store_mask(std::uint32_t* dst, M m) {
-        _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst), _mm256_srli_epi32(_mm256_castps_si256(m), 31));
-    }
     static F neg(F a) { return _mm256_xor_ps(a, _mm256_set1_ps(-0.0f)); }
     static M lt(F a, F b) { return _mm256_cmp_ps(a, b, _CMP_LT_OQ); }
     static M le(F a, F b) { return _mm256_cmp_ps(a, b, _CMP_LE_OQ); }
@@ -231,7 +225,6 @@ struct Avx512 {
     static M ge(F a, F b) { return _mm512_cmp_ps_mask(a, b, _CMP_GE_OQ); }
     static M lt(F a, F b) { return _mm512_cmp_ps_mask(a, b, _CMP_LT_OQ); }
     static M le(F a, F b) { return _mm512_cmp_ps_mask(a, b, _CMP_LE_OQ); }
-    static M eq(F a, F b) { return _mm512_cmp_ps_mask(a, b, _CMP_EQ_OQ); }
     static M land(M a, M b) { return static_cast<M>(a & b); }
     static M lor(M a, M b) { return static_cast<M>(a | b); }
     static M lnot(M a) { return static_cast<M>(~a); }
@@ -276,9 +269,6 @@ struct Avx512 {
         b = channel(bgr ? 0 : 2);
     }
     static void store_lanes(float* dst, F v) { _mm512_storeu_ps(dst, v); }
-    static void store_mask(std::uint32_t* dst, M m) {
-        _mm512_storeu_si512(dst, _mm512_maskz_set1_epi32(m, 1));
-    }
 };
 #endif
 
@@ -304,7 +294,6 @@ struct Neon {
     static F abs(F x) { return {vabsq_f32(x.a), vabsq_f32(x.b)}; }
     static M gt(F x, F y) { return {vcgtq_f32(x.a, y.a), vcgtq_f32(x.b, y.b)}; }
     static M ge(F x, F y) { return {vcgeq_f32(x.a, y.a), vcgeq_f32(x.b, y.b)}; }
-    static M eq(F x, F y) { return {vceqq_f32(x.a, y.a), vceqq_f32(x.b, y.b)}; }
     static M land(M x, M y) { return {vandq_u32(x.a, y.a), vandq_u32(x.b, y.b)}; }
     static M lor(M x, M y) { return {vorrq_u32(x.a, y.a), vorrq_u32(x.b, y.b)}; }
     static M lnot(M x) { return {vmvnq_u32(x.a), vmvnq_u32(x.b)}; }
@@ -322,9 +311,6 @@ struct Neon {
         b = to_f(px.val[bgr ? 0 : 2]);
     }
     static void store_lanes(float* dst, F v) { store(dst, v); }
-    static void store_mask(std::uint32_t* dst, M m) {
-        vst1q_u32(dst, vshrq_n_u32(m.a, 31)), vst1q_u32(dst + 4, vshrq_n_u32(m.b, 31));
-    }
     static F neg(F x) { return {vnegq_f32(x.a), vnegq_f32(x.b)}; }
     static M lt(F x, F y) { return {vcltq_f32(x.a, y.a), vcltq_f32(x.b, y.b)}; }
     static M le(F x, F y) { return {vcleq_f32(x.a, y.a), vcleq_f32(x.b, y.b)}; }
