@@ -12,70 +12,44 @@
 #include <thread>
 #include <vector>
 
-#if defined(__x86_64__)
-#include <immintrin.h>
-#elif defined(__aarch64__)
-#include <arm_neon.h>
-#endif
 
 namespace rfcam::bench {
 
 namespace {
 
+/// Eight independent multiply chains on vectors of type Vec (GCC vector
+/// extensions), compiled into each caller at that caller's instruction set.
+template <class Vec> [[gnu::always_inline]] inline float load_of(long n) {
+    constexpr int kLanes = sizeof(Vec) / sizeof(float);
+    Vec a[8];
+    for (int i = 0; i < 8; ++i)
+        for (int l = 0; l < kLanes; ++l) a[i][l] = 1.0f + 1e-3f * static_cast<float>(i);
+    Vec k;
+    for (int l = 0; l < kLanes; ++l) k[l] = 0.9999999f;
+    for (long i = 0; i < n; ++i)
+        for (auto& v : a) v = v * k;
+    float s = 0;
+    for (auto& v : a)
+        for (int l = 0; l < kLanes; ++l) s += v[l];
+    return s;
+}
+
+using V16 = float __attribute__((vector_size(64)));
+using V8 = float __attribute__((vector_size(32)));
+using V4 = float __attribute__((vector_size(16)));
+
 #if defined(__x86_64__)
-__attribute__((target("avx512f"))) float load_avx512(long n) {
-    __m512 a[8];
-    for (int i = 0; i < 8; ++i) a[i] = _mm512_set1_ps(1.0f + 1e-3f * static_cast<float>(i));
-    const __m512 k = _mm512_set1_ps(0.9999999f);
-    for (long i = 0; i < n; ++i)
-        for (auto& v : a) v = _mm512_mul_ps(v, k);
-    alignas(64) float out[16];
-    float s = 0;
-    for (auto& v : a) {
-        _mm512_store_ps(out, v);
-        for (float f : out) s += f;
-    }
-    return s;
-}
-__attribute__((target("avx2"))) float load_avx2(long n) {
-    __m256 a[8];
-    for (int i = 0; i < 8; ++i) a[i] = _mm256_set1_ps(1.0f + 1e-3f * static_cast<float>(i));
-    const __m256 k = _mm256_set1_ps(0.9999999f);
-    for (long i = 0; i < n; ++i)
-        for (auto& v : a) v = _mm256_mul_ps(v, k);
-    alignas(32) float out[8];
-    float s = 0;
-    for (auto& v : a) {
-        _mm256_store_ps(out, v);
-        for (float f : out) s += f;
-    }
-    return s;
-}
+__attribute__((target("avx512f"))) float load_avx512(long n) { return load_of<V16>(n); }
+__attribute__((target("avx2"))) float load_avx2(long n) { return load_of<V8>(n); }
 #endif
 
 float vector_load(long n, bool wide) {
 #if defined(__x86_64__)
     if (wide && __builtin_cpu_supports("avx512f")) return load_avx512(n);
     if (__builtin_cpu_supports("avx2")) return load_avx2(n);
-    float s = 1.0f;
-    for (long i = 0; i < n; ++i) s *= 0.9999999f;
-    return s;
-#elif defined(__aarch64__)
-    (void)wide;
-    float32x4_t a[8];
-    for (int i = 0; i < 8; ++i) a[i] = vdupq_n_f32(1.0f + 1e-3f * static_cast<float>(i));
-    const float32x4_t k = vdupq_n_f32(0.9999999f);
-    for (long i = 0; i < n; ++i)
-        for (auto& v : a) v = vmulq_f32(v, k);
-    float s = 0;
-    for (auto& v : a) s += vaddvq_f32(v);
-    return s;
-#else
-    (void)wide;
-    float s = 1.0f;
-    for (long i = 0; i < n; ++i) s *= 0.9999999f;
-    return s;
 #endif
+    (void)wide;
+    return load_of<V4>(n); // SSE2 on x86-64, NEON on aarch64
 }
 
 } // namespace
