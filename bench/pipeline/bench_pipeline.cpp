@@ -56,6 +56,13 @@ using namespace rfcam;
 
 namespace {
 
+/// The median of v (-1 when empty).
+double median(std::vector<double> v) {
+    if (v.empty()) return -1.0;
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+}
+
 double median_ms(int runs, const std::function<void()>& f) {
     std::vector<double> t;
     for (int i = 0; i < runs; ++i) {
@@ -63,8 +70,7 @@ double median_ms(int runs, const std::function<void()>& f) {
         f();
         t.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count());
     }
-    std::sort(t.begin(), t.end());
-    return t[t.size() / 2];
+    return median(std::move(t));
 }
 
 struct Input {
@@ -189,21 +195,8 @@ int main(int argc, char** argv) {
     cv::Canny(gray, edges, 50, 150, 3);
     canny = [&] { cv::Canny(gray, edges, 50, 150, 3); };
 #endif
-    auto median = [](std::vector<double> v) {
-        if (v.empty()) return -1.0;
-        std::sort(v.begin(), v.end());
-        return v[v.size() / 2];
-    };
     constexpr int kBatch = 5;
-    auto batch_ms = [&](const std::function<void()>& fn) {
-        std::vector<double> t;
-        for (int i = 0; i < kBatch; ++i) {
-            const auto a = std::chrono::steady_clock::now();
-            fn();
-            t.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count());
-        }
-        return median(t);
-    };
+    auto batch_ms = [&](const std::function<void()>& fn) { return median_ms(kBatch, fn); };
     std::vector<double> s_fast1, s_fastn, s_fast_ss, s_canny, r_canny, r_threads;
     const auto f1 = run(*fast1), fn = run(*fastn), fss = run(*fast_ss);
     const int rounds = std::max(3, fast_runs / kBatch);
