@@ -3,6 +3,7 @@
 add_library(rfcam_pipeline
   src/rig.cpp
   src/hsv.cpp
+  src/noise.cpp
   src/confidence.cpp
   src/directional.cpp
   src/hysteresis.cpp
@@ -17,7 +18,7 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   set_source_files_properties(src/fast_kernels_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2")
   # GCC 12 warns about its own _mm512_undefined_* in the intrinsic headers.
   set_source_files_properties(src/fast_kernels_avx512.cpp PROPERTIES
-    COMPILE_OPTIONS "-mavx512f;-mavx512bw;-mavx512dq;-mavx512vl;-mavx512vbmi;-Wno-maybe-uninitialized")
+    COMPILE_OPTIONS "-mavx512f;-mavx512bw;-mavx512dq;-mavx512vl;-mavx512vbmi;-Wno-maybe-uninitialized;-Wno-uninitialized")
   target_compile_definitions(rfcam_pipeline PRIVATE RFCAM_HAVE_AVX2_KERNELS RFCAM_HAVE_AVX512_KERNELS)
 elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "aarch64|arm64")
   target_sources(rfcam_pipeline PRIVATE src/fast_kernels_neon.cpp)

@@ -60,8 +60,10 @@ struct Runner {
     int n = 0;
     std::array<int, 4> roi{};
     bool roi_set = false;
-    ColorImage frame;
+    ColorImage frame, frame2;
     std::vector<double> duty;
+    CameraTone tone;
+    std::array<double, 256> linear{}; // tone.decode_table()
 
     void say(const std::string& line) const {
         if (progress) progress(line);
@@ -81,7 +83,7 @@ struct Runner {
                        std::to_string(frame.width) + "x" + std::to_string(frame.height) + " frame";
             roi_set = true;
         }
-        const RegionStats s = region_stats(frame, roi);
+        const RegionStats s = region_stats(frame, roi, &linear);
         if (s.clipped > opt.max_clipped)
             return "target saturated: " + what + " clips " + pct(s.clipped) + " of the region at exposure " +
                    fmt(exposure_ms, 3) + " ms (mean " + fmt(255.0 * s.mean[0], 0) + "," + fmt(255.0 * s.mean[1], 0) +
@@ -91,6 +93,73 @@ struct Runner {
     }
 
     void set_off() { std::fill(duty.begin(), duty.end(), 0.0); }
+
+    /// EMVA 1288's temporal noise on the white target: per level, every
+    /// sub-LED at half max-duty (within the MCU's total limit) for two frames
+    /// at the exposure the all-LED fit and the ambient predict for that mean
+    /// code. A level that fails to capture (an exposure the camera refuses)
+    /// or clips at 0 or 255 is skipped; none usable leaves data.noise empty.
+    std::string measure_noise(double ring_ms, const Vec3d& amb_ring) {
+        const double w = 0.5 * opt.max_duty;
+        const Vec3d led = res.ring_model.predict({w, w, w});
+        double rate = 0.0; // linear signal per ms, mean of the channels
+        for (std::size_t c = 0; c < 3; ++c) rate += (led[c] + amb_ring[c]) / ring_ms / 3.0;
+        if (!(rate > 0.0) || !std::isfinite(rate)) {
+            say("noise: no light to measure it with; the calibration file gets no [noise]");
+            return {};
+        }
+        std::fill(duty.begin(), duty.end(), w);
+        std::vector<NoiseSample> samples;
+        std::string skipped;
+        auto skip = [&skipped](double level, const std::string& why) {
+            skipped += ' ';
+            skipped += fmt(level, 0);
+            skipped += " (";
+            skipped += why;
+            skipped += ')';
+        };
+        for (double target : opt.noise_levels) {
+            const double e = tone.decode(target) / rate;
+            const std::string what = "noise level " + fmt(target, 0);
+            bool ok = e > 0.0 && std::isfinite(e);
+            for (ColorImage* f : {&frame, &frame2}) {
+                if (!ok) break;
+                if (cancel && cancel->load()) return "cancelled";
+                if (auto err = rig.capture(duty, e, *f); !err.empty()) {
+                    skip(target, err);
+                    ok = false;
+                    break;
+                }
+                ++res.frames;
+            }
+            if (!ok) continue;
+            if (frame.width != frame2.width || frame.height != frame2.height || frame.width <= 0) {
+                skip(target, "frame sizes differ");
+                continue;
+            }
+            const PairNoise p = pair_noise(frame, frame2, roi);
+            if (p.clipped > opt.noise_max_clipped) {
+                skip(target, pct(p.clipped) + " clipped");
+                continue;
+            }
+            samples.push_back({e, p.mean, p.sigma});
+            say(what + ": exposure " + fmt(e, 3) + " ms, mean " + fmt(p.mean[0], 1) + " " + fmt(p.mean[1], 1) + " " +
+                fmt(p.mean[2], 1) + ", sigma " + fmt(p.sigma[0], 2) + " " + fmt(p.sigma[1], 2) + " " + fmt(p.sigma[2], 2));
+        }
+        res.noise_samples = samples;
+        res.data.noise = noise_curve_of(samples, rig.analog_gain(), 1.0, &res.noise_exposure_ms);
+        if (auto err = res.data.noise.validate(); !err.empty()) {
+            say("noise: no usable level (" + err + "); the calibration file gets no [noise]" +
+                (skipped.empty() ? std::string() : ", skipped:" + skipped));
+            res.data.noise = NoiseCurve{};
+            res.noise_exposure_ms.clear();
+            return {};
+        }
+        say("noise: " + std::to_string(res.data.noise.level.size()) + " levels " + fmt(res.data.noise.level.front(), 0) +
+            ".." + fmt(res.data.noise.level.back(), 0) + " at gain " + fmt(res.data.noise.analog_gain, 2) +
+            (skipped.empty() ? std::string() : "; skipped:" + skipped));
+        return {};
+    }
 
     std::string run() {
         const Rig ring = rig.rig();
@@ -103,6 +172,8 @@ struct Runner {
         const double exp_ms = opt.exposure_ms > 0.0 ? opt.exposure_ms : 2.0 * nominal;
         if (!(exp_ms > 0.0) || !std::isfinite(exp_ms)) return "no exposure: the rig reports none and none was given";
         const double ring_ms = exp_ms / n;
+        tone = opt.tone ? *opt.tone : rig.tone_curve();
+        linear = tone.decode_table();
         duty.assign(static_cast<std::size_t>(3 * n), 0.0);
         std::vector<double> level(static_cast<std::size_t>(opt.levels));
         for (int j = 0; j < opt.levels; ++j)
@@ -110,7 +181,7 @@ struct Runner {
 
         say("calibrate: " + std::to_string(n) + " LEDs, " + std::to_string(opt.levels) + " duty steps " +
             fmt(opt.min_duty, 2) + ".." + fmt(opt.max_duty, 2) + ", exposure " + fmt(exp_ms, 3) +
-            " ms (all-LED sweeps " + fmt(ring_ms, 3) + " ms), " + (opt.per_led ? "per-LED" : "shared") + " response");
+            " ms (all-LED sweeps " + fmt(ring_ms, 3) + " ms), " + (opt.per_led ? "per-LED" : "shared") + " response, camera tone " + tone.name());
 
         // Ambient (and black level) at both exposures: subtracted from every sample.
         Vec3d amb{}, amb_ring{};
@@ -261,6 +332,7 @@ struct Runner {
         data.value = value;
         data.saturation = saturation;
         data.roi = roi;
+        data.tone_curve = tone.name();
         data.leds.resize(static_cast<std::size_t>(n));
         res.leds.assign(static_cast<std::size_t>(n), LedReport{});
         for (int i = 0; i < n; ++i) {
@@ -341,6 +413,10 @@ struct Runner {
             return "verification failed: LED " + std::to_string(worst) + " measures " + fmt(res.worst_hue_error_deg, 1) +
                    " deg off its hue (limit " + fmt(opt.max_hue_error_deg, 1) + "); did the target or light change?";
         }
+
+        // 6. The noise curve, on the same white target.
+        if (opt.measure_noise)
+            if (auto e = measure_noise(ring_ms, amb_ring); !e.empty()) return e;
         say("verified: worst hue error " + fmt(res.worst_hue_error_deg, 2) + " deg after, " +
             (opt.measure_naive ? fmt(res.worst_naive_hue_error_deg, 1) + " deg before, " : std::string()) +
             std::to_string(res.frames) + " frames");
@@ -371,22 +447,155 @@ std::array<int, 4> resolve_roi(const std::array<int, 4>& roi, int width, int hei
     return {x0, y0, x1 - x0, y1 - y0};
 }
 
-RegionStats region_stats(const ColorImage& image, const std::array<int, 4>& roi) {
+RegionStats region_stats(const ColorImage& image, const std::array<int, 4>& roi, const std::array<double, 256>* decode) {
     RegionStats s;
-    double sum[3] = {0.0, 0.0, 0.0};
+    // Histograms per channel: the mean of any per-code function is then exact and cheap.
+    std::array<std::array<long, 256>, 3> hist{};
     long clipped = 0, count = 0;
     for (int y = roi[1]; y < roi[1] + roi[3]; ++y) {
         const std::uint8_t* p = image.pixels.data() + (static_cast<std::size_t>(y) * image.width + roi[0]) * 3;
         for (int x = 0; x < roi[2]; ++x, p += 3) {
-            sum[0] += p[0], sum[1] += p[1], sum[2] += p[2];
+            ++hist[0][p[0]], ++hist[1][p[1]], ++hist[2][p[2]];
             clipped += (p[0] >= 254 || p[1] >= 254 || p[2] >= 254) ? 1 : 0;
             ++count;
         }
     }
     if (count == 0) return s;
-    for (std::size_t c = 0; c < 3; ++c) s.mean[c] = sum[c] / (255.0 * static_cast<double>(count));
+    for (std::size_t c = 0; c < 3; ++c) {
+        double sum = 0.0;
+        for (std::size_t v = 0; v < 256; ++v)
+            sum += static_cast<double>(hist[c][v]) * (decode ? (*decode)[v] : static_cast<double>(v) / 255.0);
+        s.mean[c] = sum / static_cast<double>(count);
+    }
     s.clipped = static_cast<double>(clipped) / static_cast<double>(count);
     return s;
+}
+
+PairNoise pair_noise(const ColorImage& a, const ColorImage& b, const std::array<int, 4>& roi) {
+    PairNoise r;
+    double sum[3] = {0.0, 0.0, 0.0}, dsum[3] = {0.0, 0.0, 0.0}, dsq[3] = {0.0, 0.0, 0.0};
+    long clip[3] = {0, 0, 0}, count = 0;
+    for (int y = roi[1]; y < roi[1] + roi[3]; ++y) {
+        const std::size_t row = (static_cast<std::size_t>(y) * a.width + roi[0]) * 3;
+        const std::uint8_t* p = a.pixels.data() + row;
+        const std::uint8_t* q = b.pixels.data() + row;
+        for (int x = 0; x < roi[2]; ++x, p += 3, q += 3) {
+            for (std::size_t c = 0; c < 3; ++c) {
+                const int u = p[c], v = q[c], d = u - v;
+                sum[c] += u + v;
+                dsum[c] += d;
+                dsq[c] += static_cast<double>(d * d);
+                clip[c] += (u == 0 || u == 255 || v == 0 || v == 255) ? 1 : 0;
+            }
+            ++count;
+        }
+    }
+    if (count < 2) return r;
+    const double n = static_cast<double>(count);
+    for (std::size_t c = 0; c < 3; ++c) {
+        r.mean[c] = sum[c] / (2.0 * n);
+        const double md = dsum[c] / n;
+        const double var_d = std::max(0.0, (dsq[c] - n * md * md) / (n - 1.0));
+        r.sigma[c] = std::sqrt(var_d / 2.0);
+        r.clipped = std::max(r.clipped, static_cast<double>(clip[c]) / n);
+    }
+    return r;
+}
+
+NoiseCurve noise_curve_of(const std::vector<NoiseSample>& samples, double analog_gain, double merge_codes,
+                          std::vector<double>* exposure_ms) {
+    NoiseCurve curve;
+    curve.analog_gain = analog_gain;
+    if (exposure_ms) exposure_ms->clear();
+    // Common levels: each sample's mean over the channels, sorted, near-equal ones merged.
+    struct Level {
+        double level, exposure;
+        int count;
+    };
+    std::vector<Level> levels;
+    for (const NoiseSample& s : samples) {
+        bool ok = s.exposure_ms >= 0.0;
+        for (std::size_t c = 0; c < 3; ++c) ok = ok && std::isfinite(s.mean[c]) && std::isfinite(s.sigma[c]) && s.sigma[c] > 0.0;
+        if (ok) levels.push_back({(s.mean[0] + s.mean[1] + s.mean[2]) / 3.0, s.exposure_ms, 1});
+    }
+    std::sort(levels.begin(), levels.end(), [](const Level& a, const Level& b) { return a.level < b.level; });
+    std::vector<Level> merged;
+    for (const Level& l : levels) {
+        if (!merged.empty() && l.level - merged.back().level / merged.back().count < merge_codes) {
+            merged.back().level += l.level, merged.back().exposure += l.exposure, ++merged.back().count;
+            continue;
+        }
+        merged.push_back(l);
+    }
+    for (Level& l : merged) l.level /= l.count, l.exposure /= l.count;
+    // Each channel's sigma at those levels, linear in its own (mean, sigma)
+    // points (extended along the end segments, never below the nearest point's half).
+    for (std::size_t c = 0; c < 3; ++c) {
+        std::vector<std::pair<double, double>> pts;
+        for (const NoiseSample& s : samples)
+            if (std::isfinite(s.mean[c]) && std::isfinite(s.sigma[c]) && s.sigma[c] > 0.0) pts.emplace_back(s.mean[c], s.sigma[c]);
+        std::sort(pts.begin(), pts.end());
+        std::vector<std::pair<double, double>> uniq; // equal means averaged
+        for (const auto& p : pts) {
+            if (!uniq.empty() && p.first - uniq.back().first < 1e-9) {
+                uniq.back().second = 0.5 * (uniq.back().second + p.second);
+                continue;
+            }
+            uniq.push_back(p);
+        }
+        auto at = [&](double v) {
+            if (uniq.size() == 1) return uniq[0].second;
+            std::size_t i = 1;
+            while (i + 1 < uniq.size() && uniq[i].first < v) ++i;
+            const auto& [x0, y0] = uniq[i - 1];
+            const auto& [x1, y1] = uniq[i];
+            const double y = y0 + (v - x0) * (y1 - y0) / (x1 - x0);
+            const double nearest = v < x0 ? y0 : (v > x1 ? y1 : std::min(y0, y1));
+            return std::max(y, 0.5 * nearest);
+        };
+        // Stored to 0.001 code (the measurement's own uncertainty is ~1%).
+        auto& sig = curve.sigma[c];
+        for (const Level& l : merged)
+            sig.push_back(uniq.empty() ? 0.0f : static_cast<float>(std::round(1000.0 * at(l.level)) / 1000.0));
+    }
+    for (const Level& l : merged) {
+        curve.level.push_back(static_cast<float>(std::round(100.0 * l.level) / 100.0)); // to 0.01 code
+        if (exposure_ms) exposure_ms->push_back(l.exposure);
+    }
+    return curve;
+}
+
+double CameraTone::decode(double code) const {
+    sim::SensorModel m;
+    m.tone = curve;
+    m.gamma = gamma;
+    m.black_level_dn = black_level_dn;
+    return m.decode(code);
+}
+
+std::array<double, 256> CameraTone::decode_table() const {
+    std::array<double, 256> t{};
+    for (std::size_t v = 0; v < t.size(); ++v) t[v] = decode(static_cast<double>(v));
+    return t;
+}
+
+std::string CameraTone::name() const {
+    if (curve == sim::ToneCurve::Gamma) return "gamma:" + fmt(gamma, 2);
+    return sim::tone_curve_name(curve);
+}
+
+bool CameraTone::parse(std::string_view text, CameraTone& out) {
+    CameraTone t;
+    if (text.rfind("gamma:", 0) == 0) {
+        double g = 0.0;
+        if (!parse_double(std::string(text.substr(6)), g) || g < 0.1 || g > 10.0) return false;
+        t.curve = sim::ToneCurve::Gamma;
+        t.gamma = g;
+    } else if (!sim::parse_tone_curve(text, t.curve)) {
+        return false;
+    }
+    out = t;
+    return true;
 }
 
 std::string run_calibration(CalibrationRig& rig, const CalibrationOptions& options, const ProgressFn& progress,
@@ -445,13 +654,22 @@ std::string parse_calibration_options(const std::vector<std::string>& words, Cal
             if (val == "per-led") o.per_led = true;
             else if (val == "shared") o.per_led = false;
             else return "calibrate: mode must be per-led or shared, got '" + val + "'";
+        } else if (key == "tone") {
+            CameraTone t;
+            if (val == "auto") o.tone.reset();
+            else if (CameraTone::parse(val, t)) o.tone = t;
+            else return "calibrate: tone must be auto, srgb, linear, gamma or gamma:G (G in 0.1..10), got '" + val + "'";
+        } else if (key == "noise") {
+            if (val == "on") o.measure_noise = true;
+            else if (val == "off") o.measure_noise = false;
+            else return "calibrate: noise must be on or off, got '" + val + "'";
         } else if (key == "naive") {
             if (val == "on") o.measure_naive = true;
             else if (val == "off") o.measure_naive = false;
             else return "calibrate: naive must be on or off, got '" + val + "'";
         } else {
             return "calibrate: unknown option '" + key +
-                   "' (roi, levels, min-duty, max-duty, exposure-ms, mode, max-residual, max-hue-error, naive)";
+                   "' (roi, levels, min-duty, max-duty, exposure-ms, mode, max-residual, max-hue-error, naive, tone, noise)";
         }
         if (!err.empty()) return err;
     }

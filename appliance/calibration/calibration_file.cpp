@@ -3,11 +3,13 @@
 #include "calibration_file.hpp"
 
 #include "atomic_file.hpp"
+#include "rig_file.hpp"
 #include "toml_text.hpp"
 
 #include <rfc_proto.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -104,7 +106,75 @@ void apply(const toml::table& t, const std::string& prefix, const std::map<std::
         if (!seen.count(r)) throw ParseError{"missing key '" + prefix + r + "'" + table_where};
 }
 
+std::vector<float> numbers(const toml::node& n, const std::string& key) {
+    const auto* a = n.as_array();
+    if (!a) throw ParseError{key + ": expected an array of numbers (" + where(n) + ")"};
+    std::vector<float> v;
+    for (std::size_t i = 0; i < a->size(); ++i) {
+        const std::string ki = key + "[" + std::to_string(i) + "]";
+        auto x = a->get(i)->value<double>();
+        if (!x) throw ParseError{ki + ": expected a number (" + where(n) + ")"};
+        if (!std::isfinite(*x) || std::abs(*x) > 1e30) throw ParseError{ki + ": must be a finite number (" + where(n) + ")"};
+        v.push_back(static_cast<float>(*x));
+    }
+    return v;
+}
+
+/// [noise]: the same keys as the rig file's (rig_file.hpp): analog_gain,
+/// level, and sigma or sigma_r, sigma_g and sigma_b.
+NoiseCurve parse_noise(const toml::table& t, const std::string& k) {
+    NoiseCurve c;
+    std::vector<float> sigma;
+    bool have_sigma = false;
+    std::array<bool, 3> have{false, false, false};
+    auto channel = [&](std::size_t i) -> Setter {
+        return [&, i](const toml::node& m, const std::string& kk) {
+            c.sigma[i] = numbers(m, kk);
+            have[i] = true;
+        };
+    };
+    apply(t, k + ".",
+          {{"analog_gain", [&](const toml::node& m, const std::string& kk) { c.analog_gain = number(m, kk, 1e-3, 1e3); }},
+           {"level", [&](const toml::node& m, const std::string& kk) { c.level = numbers(m, kk); }},
+           {"sigma",
+            [&](const toml::node& m, const std::string& kk) {
+                sigma = numbers(m, kk);
+                have_sigma = true;
+            }},
+           {"sigma_r", channel(0)},
+           {"sigma_g", channel(1)},
+           {"sigma_b", channel(2)}},
+          {"level"}, " in [" + k + "] (" + where(t) + ")");
+    const bool any = have[0] || have[1] || have[2];
+    if (have_sigma && any)
+        throw ParseError{k + ".sigma: give either sigma (all channels) or sigma_r, sigma_g and sigma_b, not both (" + where(t) + ")"};
+    if (!have_sigma && !any)
+        throw ParseError{"missing key '" + k + ".sigma' (or sigma_r, sigma_g and sigma_b) in [" + k + "] (" + where(t) + ")"};
+    static const char* kKey[3] = {"sigma_r", "sigma_g", "sigma_b"};
+    if (have_sigma)
+        for (auto& s : c.sigma) s = sigma;
+    else
+        for (std::size_t i = 0; i < 3; ++i)
+            if (!have[i]) throw ParseError{"missing key '" + k + "." + kKey[i] + "' in [" + k + "] (" + where(t) + ")"};
+    if (auto e = noise_curve_error(c, have_sigma, k); !e.empty()) throw ParseError{e + " (" + where(t) + ")"};
+    return c;
+}
+
 } // namespace
+
+NoiseCurve calibration_noise(const CalibrationData& data, const std::string& source, const NoiseCurve& rig_noise,
+                             std::string& warning) {
+    warning.clear();
+    if (!data.noise.empty()) return data.noise;
+    if (!rig_noise.empty()) {
+        warning = source + " has no [noise] (calibrated before the noise measurement?): the rig file's noise curve "
+                           "instead; run `calibrate` again to measure this camera's";
+        return rig_noise;
+    }
+    warning = source + " has no [noise] (calibrated before the noise measurement?): the default sensor's noise "
+                       "curve instead; run `calibrate` again to measure this camera's";
+    return NoiseCurve::default_sensor();
+}
 
 std::string to_toml(const CalibrationData& d) {
     std::ostringstream o;
@@ -120,6 +190,7 @@ std::string to_toml(const CalibrationData& d) {
       << "\nsource = " << toml_string(d.source) << "\nmethod = " << toml_string(d.method) << "\nexposure_ms = " << toml_float(d.exposure_ms)
       << "\nmax_duty = " << toml_float(d.max_duty) << "\nvalue = " << toml_float(d.value) << "\nsaturation = " << toml_float(d.saturation) << "\nroi = [" << d.roi[0] << ", " << d.roi[1]
       << ", " << d.roi[2] << ", " << d.roi[3] << "] # x, y, width, height (pixels)\n";
+    if (!d.tone_curve.empty()) o << "tone_curve = " << toml_string(d.tone_curve) << " # frames decoded with it before the fits\n";
     for (std::size_t i = 0; i < d.leds.size(); ++i) {
         const LedCalibration& l = d.leds[i];
         o << "\n[[led]]\nindex = " << i << "\nangle_deg = " << toml_float(l.angle_deg) << "\nhue_deg = " << toml_float(l.hue_deg)
@@ -131,6 +202,11 @@ std::string to_toml(const CalibrationData& d) {
             o << "h_hue_deg = " << toml_float(l.h_hue_deg) << " # measured\nh_saturation = " << toml_float(l.h_saturation)
               << "\nhbar_hue_deg = " << toml_float(l.hbar_hue_deg) << "\nhbar_saturation = " << toml_float(l.hbar_saturation) << "\n";
     }
+    if (!d.noise.empty())
+        o << "\n# The camera's temporal noise on the white target (EMVA 1288): per mean 8-bit\n"
+             "# code level, sigma = sqrt(var(frame1 - frame2) / 2) between two frames of the\n"
+             "# same light, per channel (sigma: all three alike). For the two-shot extractor.\n"
+          << noise_to_toml(d.noise);
     return o.str();
 }
 
@@ -168,6 +244,11 @@ std::string parse_calibration_toml(std::string_view text_in, const std::string& 
                            {"max_duty", [&](const toml::node& m, const std::string& kk) { d.max_duty = number(m, kk, 1e-3, 1.0); }},
                            {"value", [&](const toml::node& m, const std::string& kk) { d.value = number(m, kk, 0.0, 100.0); }},
                            {"saturation", [&](const toml::node& m, const std::string& kk) { d.saturation = number(m, kk, 0.0, 1.0); }},
+                           {"tone_curve",
+                            [&](const toml::node& m, const std::string& kk) {
+                                d.tone_curve = text(m, kk);
+                                if (d.tone_curve.empty()) throw ParseError{kk + ": must not be empty (" + where(m) + ")"};
+                            }},
                            {"roi",
                             [&](const toml::node& m, const std::string& kk) {
                                 const auto* a = m.as_array();
@@ -221,6 +302,12 @@ std::string parse_calibration_toml(std::string_view text_in, const std::string& 
                               " in [[led]] " + std::to_string(i) + " (" + where(t) + ")");
                         d.leds.push_back(l);
                     }
+                }},
+               {"noise",
+                [&](const toml::node& n, const std::string& k) {
+                    const auto* t = n.as_table();
+                    if (!t) throw ParseError{k + ": expected a table (" + where(n) + ")"};
+                    d.noise = parse_noise(*t, k);
                 }}},
               {"calibration"}, "");
         if (!have_leds || d.leds.empty()) throw ParseError{"no [[led]] tables"};

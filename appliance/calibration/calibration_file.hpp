@@ -4,6 +4,8 @@
 
 #include "response_model.hpp"
 
+#include "rfcam/pipeline/noise.hpp"
+
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -35,13 +37,30 @@ struct CalibrationData {
     double value = 0.0;        // common HSV value of every LED (equal brightness), model units
     double saturation = 1.0;   // common HSV saturation of every LED (the least the cross-talk allows)
     std::array<int, 4> roi{};  // x, y, width, height of the measured region (pixels)
+    /// The camera tone curve the frames were decoded with (CameraTone::name());
+    /// empty: not recorded (optional key).
+    std::string tone_curve;
     std::vector<LedCalibration> leds;
+    /// The camera's temporal noise measured on the white target ([noise];
+    /// docs/calibration.md, "Noise"); empty: the file has none, and the
+    /// user falls back (calibration_noise()).
+    NoiseCurve noise;
 };
+
+/// The noise curve a calibration gives the extractor: its own [noise]; a
+/// file without one (written before the noise measurement, or where no
+/// level was usable) falls back to `rig_noise` (the rig file's [noise]) when
+/// not empty, else NoiseCurve::default_sensor(), and `warning` says so (one
+/// line naming `source`, for the log; else cleared).
+NoiseCurve calibration_noise(const CalibrationData& data, const std::string& source, const NoiseCurve& rig_noise,
+                             std::string& warning);
 
 /// TOML text of a calibration (stable key order, comments saying what the numbers mean).
 std::string to_toml(const CalibrationData& data);
 /// Parses calibration TOML. Unknown or missing keys and bad values are
-/// errors naming the key ("SOURCE: led[2].h_duty: expected 3 numbers (line 40)").
+/// errors naming the key ("SOURCE: led[2].h_duty: expected 3 numbers (line 40)");
+/// a bad [noise] curve too ("SOURCE: noise.level: noise curve: levels must
+/// strictly increase (line 90)"). The [noise] table is optional.
 std::string parse_calibration_toml(std::string_view text, const std::string& source_name, CalibrationData& out);
 std::string load_calibration_file(const std::string& path, CalibrationData& out);
 /// Writes atomically (PATH.prev keeps the previous calibration).

@@ -9,11 +9,32 @@
 
 #include "rfcam/pipeline/image.hpp"
 #include "rfcam/pipeline/rig.hpp"
+#include "rfcam/rig/renderer.hpp"
 
+#include <array>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace rfcam::calib {
+
+/// How the camera's ISP turns linear light into its 8-bit output codes. The
+/// LED response fit works on linear values, so every frame is decoded
+/// through this first (docs/calibration.md, "Tone curve").
+struct CameraTone {
+    sim::ToneCurve curve = sim::ToneCurve::Srgb; // libcamera's RGB streams are sRGB-encoded
+    double gamma = 2.2;                          // ToneCurve::Gamma's exponent
+    double black_level_dn = 0.0;                 // pedestal left in the codes
+
+    /// The linear signal (fraction of full scale) of an output code.
+    [[nodiscard]] double decode(double code) const;
+    /// decode() of every code 0..255.
+    [[nodiscard]] std::array<double, 256> decode_table() const;
+    /// "srgb", "linear", "gamma:2.2" (what parse() reads back).
+    [[nodiscard]] std::string name() const;
+    /// Reads "srgb", "linear", "gamma" (2.2) or "gamma:G" (G in 0.1..10).
+    static bool parse(std::string_view text, CameraTone& out);
+};
 
 class CalibrationRig {
 public:
@@ -29,6 +50,12 @@ public:
     virtual std::string capture(const std::vector<double>& duty, double exposure_ms, ColorImage& out) = 0;
     /// One line for the calibration file's metadata ("virtual rig ...", a serial number).
     [[nodiscard]] virtual std::string describe() const = 0;
+    /// The camera's tone curve (CalibrationOptions::tone overrides it). The
+    /// default, sRGB, is what a libcamera RGB stream delivers.
+    [[nodiscard]] virtual CameraTone tone_curve() const { return {}; }
+    /// The analog gain the frames are taken at (recorded with the noise
+    /// curve the routine measures; informational).
+    [[nodiscard]] virtual double analog_gain() const { return 1.0; }
 };
 
 } // namespace rfcam::calib

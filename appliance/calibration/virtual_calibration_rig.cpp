@@ -25,6 +25,15 @@ std::string VirtualCalibrationRig::setup(const sim::RingModel& ring, const White
     return rig_.setup(make_white_target(target), ring, light, sensor);
 }
 
+CameraTone VirtualCalibrationRig::tone_curve() const {
+    const sim::SensorModel& s = rig_.sensor();
+    CameraTone t;
+    t.curve = s.tone;
+    t.gamma = s.gamma;
+    t.black_level_dn = s.black_level_dn;
+    return t;
+}
+
 std::string VirtualCalibrationRig::capture(const std::vector<double>& duty, double exposure_ms, ColorImage& out) {
     if (!rig_.ready()) return "virtual rig not set up";
     if (duty.size() != static_cast<std::size_t>(3 * rig_.leds()))

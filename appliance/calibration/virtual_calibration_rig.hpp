@@ -31,6 +31,9 @@ public:
     [[nodiscard]] double nominal_exposure_ms() const override { return rig_.exposure_ms(); }
     std::string capture(const std::vector<double>& duty, double exposure_ms, ColorImage& out) override;
     [[nodiscard]] std::string describe() const override { return description_; }
+    /// The sensor model's tone curve and the gain auto exposure settled on.
+    [[nodiscard]] CameraTone tone_curve() const override;
+    [[nodiscard]] double analog_gain() const override { return rig_.analog_gain(); }
 
     [[nodiscard]] int frames() const { return frames_; }
     sim::VirtualRig& virtual_rig() { return rig_; }

@@ -8,21 +8,38 @@
 namespace rfcam {
 
 struct EdgeScore {
-    int detected = 0; // edge pixels in the map
-    int truth = 0;    // ground-truth edge pixels
-    int matched = 0;  // one-to-one pairs within the tolerance
+    int detected = 0;     // edge pixels in the map, after thinning
+    int truth = 0;        // ground-truth edge pixels, after thinning
+    int detected_raw = 0; // edge pixels in the map as given
+    int truth_raw = 0;    // ground-truth edge pixels as given
+    int matched = 0;      // one-to-one pairs within the tolerance
     double precision = 0.0, recall = 0.0, f1 = 0.0;
     int labelled = 0;                   // matched pairs where the map has an LED label
     double orientation_accuracy = 0.0;  // of those, same label as the truth
     double orientation_within_one = 0.0; // label off by at most one LED around the ring
 };
 
+/// Thins an edge mask (nonzero = edge) in place to 8-connected lines one
+/// pixel wide: Guo-Hall thinning (two parallel sub-iterations per round),
+/// then sequential raster-order passes that drop staircase corners (a pixel
+/// with two orthogonal 4-neighbours whose shared diagonal is background and
+/// whose removal keeps its neighbours 8-connected), both repeated until
+/// nothing changes. Removed pixels become 0; kept pixels keep their value.
+/// Topology is preserved: isolated pixels, line endpoints and 1- or 2-pixel
+/// segments stay; straight horizontal, vertical and 45-degree lines are unchanged.
+/// Returns the number of pixels removed.
+int thin_edge_mask(ByteView mask);
+
 /// `labels`: 0 none, 1..N LED labels, anything else (Canny's 255) an edge
 /// without orientation. `gt_edges`: nonzero on true edges; `gt_labels`: 1..N.
+/// With `thin` (the scoring rule), both the map and the ground truth are
+/// first thinned by thin_edge_mask(), so that a slanted edge counts one pixel
+/// per step on both sides; detected pixels keep their labels, ground-truth
+/// labels are read at the kept ground-truth pixels.
 /// Pairs (detected, true) closer than `tolerance_px` (Euclidean) are matched
 /// greedily in order of increasing distance, each pixel at most once: a
 /// deterministic stand-in for the optimal assignment that it matches on thin edges.
 EdgeScore score_edges(ConstByteView labels, ConstByteView gt_edges, ConstByteView gt_labels, int n_leds,
-                      double tolerance_px = 2.0);
+                      double tolerance_px = 2.0, bool thin = true);
 
 } // namespace rfcam

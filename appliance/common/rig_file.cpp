@@ -4,11 +4,15 @@
 
 #include "toml_text.hpp"
 
+#include <array>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <functional>
 #include <map>
 #include <sstream>
+#include <vector>
 #include <toml++/toml.h>
 
 namespace rfcam {
@@ -131,6 +135,28 @@ void parse_extractor(const toml::table& t, ExtractorParams& p) {
          }},
         {"two_shot", [&](const toml::node& n, const std::string& k) {
              auto& s = p.two_shot;
+             auto paper_only = [](const toml::node& m, const std::string& kk) {
+                 throw ParseError{kk + ": belongs in [extractor.two_shot_paper] (the paper's Equation 1); the "
+                                       "noise-aware two-shot method has no such setting (" + where(m) + ")"};
+             };
+             apply_table(as_table(n, k), k + ".",
+                         {{"k", k_pixels(s.k)},
+                          {"hue_tolerance_deg", hue_tolerance(s.hue_tolerance_deg)},
+                          {"low", hysteresis_low(s.hysteresis)},
+                          {"high", hysteresis_high(s.hysteresis)},
+                          {"significance", [&](const toml::node& m, const std::string& kk) {
+                               s.significance = static_cast<float>(get_range(m, kk, 0.0, 100.0));
+                           }},
+                          {"shrink", [&](const toml::node& m, const std::string& kk) {
+                               s.shrink = static_cast<float>(get_range(m, kk, 0.0, 100.0));
+                           }},
+                          {"hs_plane", paper_only},
+                          {"normalize", paper_only},
+                          {"dark_floor", paper_only}});
+             check_hysteresis(s.hysteresis, k);
+         }},
+        {"two_shot_paper", [&](const toml::node& n, const std::string& k) {
+             auto& s = p.two_shot_paper;
              apply_table(as_table(n, k), k + ".",
                          {{"k", k_pixels(s.k)},
                           {"normalize", [&](const toml::node& m, const std::string& kk) {
@@ -179,7 +205,117 @@ void parse_extractor(const toml::table& t, ExtractorParams& p) {
     });
 }
 
+
+std::vector<float> float_array(const toml::node& n, const std::string& key) {
+    const auto* a = n.as_array();
+    if (!a) throw ParseError{key + ": expected an array of numbers (" + where(n) + ")"};
+    std::vector<float> v;
+    v.reserve(a->size());
+    for (std::size_t i = 0; i < a->size(); ++i) {
+        const double d = get_number(*a->get(i), key + "[" + std::to_string(i) + "]");
+        if (std::abs(d) > 1e30) throw ParseError{key + "[" + std::to_string(i) + "]: out of range (" + where(n) + ")"};
+        v.push_back(static_cast<float>(d));
+    }
+    return v;
+}
+
+/// The [noise] table: analog_gain, level, and sigma or sigma_r/sigma_g/sigma_b.
+NoiseCurve parse_noise(const toml::table& t, const std::string& table) {
+    NoiseCurve c;
+    bool have_level = false, have_sigma = false;
+    std::array<bool, 3> have_channel{false, false, false};
+    std::vector<float> sigma;
+    auto channel = [&](std::size_t i) -> Setter {
+        return [&, i](const toml::node& n, const std::string& k) {
+            c.sigma[i] = float_array(n, k);
+            have_channel[i] = true;
+        };
+    };
+    apply_table(t, table + ".", {
+        {"analog_gain", [&](const toml::node& n, const std::string& k) { c.analog_gain = get_range(n, k, 1e-3, 1e3); }},
+        {"level", [&](const toml::node& n, const std::string& k) {
+             c.level = float_array(n, k);
+             have_level = true;
+         }},
+        {"sigma", [&](const toml::node& n, const std::string& k) {
+             sigma = float_array(n, k);
+             have_sigma = true;
+         }},
+        {"sigma_r", channel(0)},
+        {"sigma_g", channel(1)},
+        {"sigma_b", channel(2)},
+    });
+    const bool any_channel = have_channel[0] || have_channel[1] || have_channel[2];
+    if (!have_level) throw ParseError{table + ".level: missing (" + where(t) + ")"};
+    if (have_sigma && any_channel)
+        throw ParseError{table + ".sigma: give either sigma (all channels) or sigma_r, sigma_g and sigma_b, not both (" +
+                         where(t) + ")"};
+    if (!have_sigma && !any_channel)
+        throw ParseError{table + ".sigma: missing (sigma, or sigma_r, sigma_g and sigma_b) (" + where(t) + ")"};
+    if (have_sigma) {
+        for (auto& s : c.sigma) s = sigma;
+    } else {
+        static const char* kKey[3] = {"sigma_r", "sigma_g", "sigma_b"};
+        for (std::size_t i = 0; i < 3; ++i)
+            if (!have_channel[i]) throw ParseError{table + "." + kKey[i] + ": missing (" + where(t) + ")"};
+    }
+    if (auto e = noise_curve_error(c, have_sigma, table); !e.empty()) throw ParseError{e + " (" + where(t) + ")"};
+    return c;
+}
+
+/// The shortest decimal text that reads back to the same float (with a '.'
+/// or an exponent, so TOML keeps it a float).
+std::string float_text(float f) {
+    char buf[64];
+    for (int prec = 3; prec <= 9; ++prec) {
+        std::snprintf(buf, sizeof buf, "%.*g", prec, static_cast<double>(f));
+        if (std::strtof(buf, nullptr) == f) break;
+    }
+    std::string s = buf;
+    if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
+    return s;
+}
+
+std::string float_list(const std::vector<float>& v) {
+    std::string s = "[";
+    for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + float_text(v[i]);
+    return s + "]";
+}
+
 } // namespace
+
+std::string noise_curve_error(const NoiseCurve& c, bool one_sigma, const std::string& table) {
+    const std::string problem = c.validate();
+    if (problem.empty()) return {};
+    static const char* kKey[3] = {"sigma_r", "sigma_g", "sigma_b"};
+    auto sigma_key = [&](std::size_t ch) { return table + "." + (one_sigma ? "sigma" : kKey[ch]); };
+    std::string key = table + ".level";
+    if (!c.level.empty()) {
+        bool found = false;
+        for (std::size_t ch = 0; ch < 3 && !found; ++ch)
+            if (c.sigma[ch].size() != c.level.size()) key = sigma_key(ch), found = true;
+        for (std::size_t i = 0; i < c.level.size() && !found; ++i) {
+            if (!std::isfinite(c.level[i]) || c.level[i] < 0.0f || c.level[i] > 255.0f ||
+                (i > 0 && !(c.level[i] > c.level[i - 1])))
+                key = table + ".level", found = true;
+            for (std::size_t ch = 0; ch < 3 && !found; ++ch) {
+                const float s = c.sigma[ch][i];
+                if (!std::isfinite(s) || s <= 0.0f || s > 128.0f) key = sigma_key(ch), found = true;
+            }
+        }
+        if (!found) key = table + ".analog_gain";
+    }
+    return key + ": " + problem;
+}
+
+std::string noise_to_toml(const NoiseCurve& c, const std::string& table) {
+    if (c.empty()) return {};
+    std::string s = "[" + table + "]\nanalog_gain = " + toml_float(c.analog_gain) + "\nlevel = " + float_list(c.level) + "\n";
+    if (c.sigma[0] == c.sigma[1] && c.sigma[0] == c.sigma[2]) return s + "sigma = " + float_list(c.sigma[0]) + "\n";
+    static const char* kKey[3] = {"sigma_r", "sigma_g", "sigma_b"};
+    for (std::size_t ch = 0; ch < 3; ++ch) s += std::string(kKey[ch]) + " = " + float_list(c.sigma[ch]) + "\n";
+    return s;
+}
 
 std::string parse_rig_toml(std::string_view text, const std::string& source_name, RigFile& out) {
     RigFile r;
@@ -227,7 +363,11 @@ std::string parse_rig_toml(std::string_view text, const std::string& source_name
             {"extractor", [&](const toml::node& n, const std::string& k) {
                  parse_extractor(as_table(n, k), r.params);
              }},
+            {"noise", [&](const toml::node& n, const std::string& k) {
+                 r.noise = parse_noise(as_table(n, k), k);
+             }},
         });
+        if (!r.noise.empty()) r.params.two_shot.noise = NoiseModel::fit(r.noise);
         if (!have_leds) throw ParseError{"no [[led]] tables: a rig needs at least 2 LEDs"};
         if (auto err = r.rig.validate(); !err.empty()) throw ParseError{err};
     } catch (const ParseError& e) {
@@ -263,11 +403,14 @@ std::string rig_to_toml(const RigFile& r, bool with_params) {
            << "\nmin_saturation = " << p.single_shot.min_saturation
            << "\nhue_tolerance_deg = " << p.single_shot.hue_tolerance_deg << "\n";
         hyst(p.single_shot.hysteresis);
-        os << "\n[extractor.two_shot]\nhs_plane = \"" << hs_plane_name(p.two_shot.hs_plane)
-           << "\"\nnormalize = " << (p.two_shot.normalize ? "true" : "false")
-           << "\ndark_floor = " << p.two_shot.dark_floor << "\nk = " << p.two_shot.k
-           << "\nhue_tolerance_deg = " << p.two_shot.hue_tolerance_deg << "\n";
+        os << "\n[extractor.two_shot]\nk = " << p.two_shot.k << "\nhue_tolerance_deg = " << p.two_shot.hue_tolerance_deg
+           << "\nsignificance = " << p.two_shot.significance << "\nshrink = " << p.two_shot.shrink << "\n";
         hyst(p.two_shot.hysteresis);
+        const TwoShotParams& paper = p.two_shot_paper;
+        os << "\n[extractor.two_shot_paper]\nhs_plane = \"" << hs_plane_name(paper.hs_plane)
+           << "\"\nnormalize = " << (paper.normalize ? "true" : "false") << "\ndark_floor = " << paper.dark_floor
+           << "\nk = " << paper.k << "\nhue_tolerance_deg = " << paper.hue_tolerance_deg << "\n";
+        hyst(paper.hysteresis);
         os << "\n[extractor.conventional]\n";
         hyst(p.conventional.hysteresis);
         os << "\n[extractor.feris]\nk = " << p.feris.k
@@ -276,6 +419,9 @@ std::string rig_to_toml(const RigFile& r, bool with_params) {
         os << "\n[extractor.canny]\nlow = " << p.canny.low << "\nhigh = " << p.canny.high
            << "\naperture = " << p.canny.aperture << "\n";
     }
+    if (!r.noise.empty())
+        os << "\n# The camera's temporal noise: sigma of the 8-bit code between frames at each mean level\n"
+           << noise_to_toml(r.noise);
     return os.str();
 }
 

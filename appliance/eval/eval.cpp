@@ -21,6 +21,7 @@ namespace {
 std::string scene_id(const sim::SimConfig& c) {
     std::string id = c.scene.name;
     if (c.scene.seed != 1) id += "-s" + std::to_string(c.scene.seed);
+    if (c.low_light_gain > 1.0) id += "-g" + std::to_string(static_cast<int>(c.low_light_gain + 0.5));
     if (c.ring.rig.size() != 8) id += "-" + (c.rig_name.empty() ? std::to_string(c.ring.rig.size()) : c.rig_name);
     return id;
 }
@@ -61,9 +62,10 @@ std::string fmt(double v, int digits = 3) {
 } // namespace
 
 std::vector<MethodSpec> all_methods() {
-    return {{"two-shot", Method::TwoShot, HsPlane::Hsv},
-            {"two-shot-hexagon", Method::TwoShot, HsPlane::Hexagon},
-            {"two-shot-normalized", Method::TwoShot, HsPlane::Hsv, true},
+    return {{"two-shot", Method::TwoShot, HsPlane::Hexagon},
+            {"two-shot-paper", Method::TwoShotPaper, HsPlane::Hsv},
+            {"two-shot-hexagon", Method::TwoShotPaper, HsPlane::Hexagon},
+            {"two-shot-normalized", Method::TwoShotPaper, HsPlane::Hsv, true},
             {"single-shot", Method::SingleShot, HsPlane::Hsv},
             {"conventional", Method::Conventional, HsPlane::Hsv},
             {"feris", Method::Feris, HsPlane::Hsv},
@@ -148,9 +150,11 @@ std::string run(const std::vector<sim::SimConfig>& suite, const std::vector<Meth
             r.method = m.name;
             if (applies(m, ring)) {
                 ExtractorParams p;
-                p.two_shot.hs_plane = m.hs_plane;
+                p.two_shot_paper.hs_plane = m.hs_plane;
                 p.single_shot.hs_plane = m.hs_plane;
-                p.two_shot.normalize = m.normalize;
+                p.two_shot_paper.normalize = m.normalize;
+                // The camera's own noise curve, as a calibration measures it.
+                p.two_shot.noise = NoiseModel::fit(cap.noise);
                 std::string err;
                 auto ex = make_extractor(m.method, ring, p, err);
                 if (!ex) return id + ": " + m.name + ": " + err;

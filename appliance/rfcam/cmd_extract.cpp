@@ -44,12 +44,11 @@ std::string load_input(const std::string& path, ColorImage& img, std::optional<s
 int run_extract(const ExtractOptions& o) {
     Method method;
     if (!parse_method(o.method, method))
-        return fail("--method: unknown method '" + o.method +
-                    "' (two-shot, single-shot, conventional, feris, canny)");
+        return fail("--method: unknown method '" + o.method + "' (" + method_names() + ")");
 
     // Which inputs each method takes; anything else given is a mistake worth naming.
     const bool wants_m1 = method != Method::Conventional;
-    const bool wants_m2 = method == Method::TwoShot;
+    const bool wants_m2 = is_two_shot(method);
     const bool wants_white = method == Method::Feris;
     const bool wants_flash = method == Method::Conventional;
     auto unused = [&](bool given, bool wanted, const char* flag) -> std::string {
@@ -62,7 +61,7 @@ int run_extract(const ExtractOptions& o) {
                      unused(!o.ambient.empty(), wants_flash, "--ambient")})
         if (!err.empty()) return fail(err);
     if (wants_m1 && o.m1.empty()) return fail("--method " + o.method + " needs --m1");
-    if (wants_m2 && o.m2.empty()) return fail("--method two-shot needs --m2");
+    if (wants_m2 && o.m2.empty()) return fail("--method " + o.method + " needs --m2");
     if (wants_white && o.white.empty()) return fail("--method feris needs --white");
     if (wants_flash && o.flashes.empty()) return fail("--method conventional needs --flash images");
     if (method != Method::Canny && o.rig.empty()) return fail("--method " + o.method + " needs --rig");
@@ -105,7 +104,7 @@ int run_extract(const ExtractOptions& o) {
             return fail(err);
     }
     if (!o.confidence.empty()) {
-        const float full = method == Method::TwoShot ? 2.0f : 1.0f;
+        const float full = method == Method::TwoShotPaper ? 2.0f : 1.0f;
         const auto gray = confidence_to_gray(edges.confidence.view(), full);
         if (auto err = save_gray_png(o.confidence, gray.view()); !err.empty()) return fail(err);
     }
@@ -118,9 +117,10 @@ void register_extract(CLI::App& app, int& exit_code) {
     auto opts = std::make_shared<ExtractOptions>();
     CLI::App* cmd = app.add_subcommand("extract", "Extract depth edges from image files");
     cmd->add_option("--rig", opts->rig, "Rig file (TOML: [[led]] angle_deg, hue_deg; optional [extractor])");
-    cmd->add_option("--method", opts->method, "two-shot, single-shot, conventional, feris or canny")->required();
+    cmd->add_option("--method", opts->method, "two-shot (noise-aware, the default of rfcamd), two-shot-paper (Equation 1 as the paper has it), "
+                   "single-shot, conventional, feris or canny")->required();
     cmd->add_option("--m1", opts->m1, "M1: flash with hues H (feris: the RGB flash image)");
-    cmd->add_option("--m2", opts->m2, "M2: flash with hues H-bar (two-shot)");
+    cmd->add_option("--m2", opts->m2, "M2: flash with hues H-bar (two-shot, two-shot-paper)");
     cmd->add_option("--flash", opts->flashes, "Flash image of one LED in white, in LED order (conventional)")
         ->take_all();
     cmd->add_option("--ambient", opts->ambient, "Ambient image, no LED on (conventional, optional)");

@@ -4,12 +4,15 @@
 
 #include "log.hpp"
 
+#include "calibration_file.hpp"
 #include "toml_text.hpp"
 
 #include <toml++/toml.h>
 
 #include <arpa/inet.h>
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -102,6 +105,15 @@ private:
     std::string& error_;
     std::set<std::string> used_;
 };
+
+/// "11 levels 2..250, analog gain 1" for the log.
+std::string describe_curve(const NoiseCurve& c) {
+    char b[128];
+    std::snprintf(b, sizeof b, "%zu levels %.0f..%.0f, analog gain %g", c.level.size(),
+                  c.level.empty() ? 0.0 : static_cast<double>(c.level.front()),
+                  c.level.empty() ? 0.0 : static_cast<double>(c.level.back()), c.analog_gain);
+    return b;
+}
 
 std::string resolve(const std::string& base, const std::string& p) {
     if (p.empty() || p[0] == '/' || base.empty()) return p;
@@ -292,6 +304,30 @@ std::string load_daemon_config(const std::string& path, DaemonConfig& out) {
     const std::string rig_path = resolve(base, out.rig_file);
     if (auto e = load_rig_file(rig_path, out.rig); !e.empty()) return path + ": rig.file: " + e;
     out.rig_file = rig_path;
+    return select_noise_curve(out);
+}
+
+std::string select_noise_curve(DaemonConfig& c) {
+    c.noise_warning.clear();
+    const std::string& cal = c.calibration.file;
+    std::error_code ec;
+    if (!cal.empty() && std::filesystem::exists(cal, ec)) {
+        calib::CalibrationData data;
+        if (auto e = calib::load_calibration_file(cal, data); !e.empty()) return c.source + ": calibration.file: " + e;
+        c.noise = calib::calibration_noise(data, cal, c.rig.noise, c.noise_warning);
+        if (!data.noise.empty()) {
+            c.noise_source = "calibration file " + cal + " (" + describe_curve(c.noise) + ", measured " + data.created_utc + ")";
+            return {};
+        }
+    } else if (!c.rig.noise.empty()) {
+        c.noise = c.rig.noise;
+    } else {
+        c.noise = NoiseCurve::default_sensor();
+    }
+    c.noise_source = !c.rig.noise.empty()
+                         ? "rig file " + c.rig_file + " [noise] (" + describe_curve(c.noise) + ")"
+                         : "the default sensor's (IMX296 class behind sRGB, " + describe_curve(c.noise) +
+                               "): neither the calibration nor the rig file has a [noise]";
     return {};
 }
 

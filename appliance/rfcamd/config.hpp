@@ -105,6 +105,12 @@ struct DaemonConfig {
     HealthSettings health;
     ConsoleSettings console;
     CalibrationSettings calibration;
+    /// The sensor noise the two-shot extractor is given (docs/daemon.md,
+    /// "Noise curve"): the calibration file's [noise], else the rig file's,
+    /// else NoiseCurve::default_sensor(). Set by select_noise_curve().
+    NoiseCurve noise;
+    std::string noise_source;  // one line for the log: which curve, from where
+    std::string noise_warning; // non-empty: the calibration file has no [noise] (logged as a warning)
     std::string log_level = "info";
     std::vector<std::pair<std::string, std::string>> log_categories; // category -> level
 };
@@ -114,7 +120,14 @@ struct DaemonConfig {
 /// the key.
 std::string parse_daemon_config(std::string_view text, const std::string& source, const std::string& base_dir,
                                 DaemonConfig& out);
-/// Reads, parses and validates a configuration file (and the rig file it names).
+/// Reads, parses and validates a configuration file (and the rig file it
+/// names), then select_noise_curve().
 std::string load_daemon_config(const std::string& path, DaemonConfig& out);
+/// Fills config.noise, noise_source and noise_warning from calibration.file
+/// (when it exists; read in full, so any error in it is one, e.g.
+/// "CONFIG: calibration.file: FILE: noise.level: noise curve: levels must
+/// strictly increase (line 90)"), else from the rig file's [noise], else the
+/// default sensor's. Empty on success.
+std::string select_noise_curve(DaemonConfig& config);
 
 } // namespace rfcam::daemon

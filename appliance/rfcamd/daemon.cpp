@@ -351,8 +351,19 @@ int Daemon::start() {
     }
 
     // The extractor first: a configuration it refuses should fail before any device opens.
+    // Its noise (docs/daemon.md, "Noise curve"): the calibration file's, else the rig file's, else the default sensor's.
+    if (s.config.noise.empty())
+        if (auto e = select_noise_curve(s.config); !e.empty()) {
+            s.error = e;
+            return -EINVAL;
+        }
     ExtractorParams params = s.config.rig.params;
-    params.two_shot.hs_plane = HsPlane::Hexagon; // the fast path's plane
+    params.two_shot.noise = NoiseModel::fit(s.config.noise);
+    if (!s.config.noise_warning.empty())
+        RFCAM_LOG(Pipeline, Warn) << "noise curve: " << s.config.noise_warning;
+    else
+        RFCAM_LOG(Pipeline, Info) << "noise curve: " << s.config.noise_source;
+    params.two_shot_paper.hs_plane = HsPlane::Hexagon; // the fast path's plane (Equation 1)
     FastOptions fo;
     fo.threads = s.config.pipeline.threads;
     fo.confidence = s.config.pipeline.confidence;

@@ -18,6 +18,7 @@ namespace rfcam {
 std::string_view method_name(Method m) {
     switch (m) {
     case Method::TwoShot: return "two-shot";
+    case Method::TwoShotPaper: return "two-shot-paper";
     case Method::SingleShot: return "single-shot";
     case Method::Conventional: return "conventional";
     case Method::Feris: return "feris";
@@ -30,6 +31,12 @@ bool parse_method(std::string_view name, Method& out) {
     for (Method m : kAllMethods)
         if (method_name(m) == name) return out = m, true;
     return false;
+}
+
+std::string method_names() {
+    std::string s;
+    for (Method m : kAllMethods) s += (s.empty() ? "" : ", ") + std::string(method_name(m));
+    return s;
 }
 
 using detail::Direction;
@@ -145,31 +152,35 @@ public:
 
     std::string extract(const Frames& in, EdgeMap& out) override {
         if (auto e = check_input(in.m1, "M1", in.m1); !e.empty()) return e;
-        const bool two = method_ == Method::TwoShot;
+        const bool two = is_two_shot(method_);
         if (two)
             if (auto e = check_input(in.m2, "M2", in.m1); !e.empty()) return e;
         const int w = in.m1.width, h = in.m1.height;
-        const HsPlane model = two ? p_.two_shot.hs_plane : p_.single_shot.hs_plane;
-        const float floor = two ? p_.two_shot.dark_floor : p_.single_shot.dark_floor;
-        if (two && p_.two_shot.normalize) {
-            m1_.compute_normalized(in.m1, in.m2, model, floor);
-            m2_.compute_normalized(in.m2, in.m1, model, floor);
-        } else {
-            m1_.compute(in.m1, model, floor);
-            if (two) m2_.compute(in.m2, model, floor);
-        }
         ensure(out.confidence, w, h);
-        if (two) {
-            two_shot_confidence(m1_, m2_, out.confidence.view());
+        if (method_ == Method::TwoShot) {
+            light_planes(in.m1, in.m2, out.confidence.view());
         } else {
-            single_shot_confidence(m1_, out.confidence.view());
+            const HsPlane model = two ? p_.two_shot_paper.hs_plane : p_.single_shot.hs_plane;
+            const float floor = two ? p_.two_shot_paper.dark_floor : p_.single_shot.dark_floor;
+            if (two && p_.two_shot_paper.normalize) {
+                m1_.compute_normalized(in.m1, in.m2, model, floor);
+                m2_.compute_normalized(in.m2, in.m1, model, floor);
+            } else {
+                m1_.compute(in.m1, model, floor);
+                if (two) m2_.compute(in.m2, model, floor);
+            }
+            if (two) {
+                two_shot_confidence(m1_, m2_, out.confidence.view());
+            } else {
+                single_shot_confidence(m1_, out.confidence.view());
+            }
         }
         core_.reset(w, h, out);
         core_.gradients(out.confidence.view());
         for (const Direction& d : dirs_) {
             if (two) {
-                const TwoShotParams& t = p_.two_shot;
-                const HueTest hue(t.hs_plane, t.hue_tolerance_deg);
+                const TwoShotParams& t = two_params();
+                const HueTest hue(method_ == Method::TwoShot ? HsPlane::Hexagon : t.hs_plane, t.hue_tolerance_deg);
                 core_.direction(d, t.hysteresis.low, [&](const Direction& dd, int x, int y) {
                     return shadow_side(w, h, dd, x, y, t.k, [&](int qx, int qy) {
                         return hue(m1_, qx, qy, dd, false) && hue(m2_, qx, qy, dd, true);
@@ -185,15 +196,62 @@ public:
                 }, out);
             }
         }
-        core_.finish(two ? p_.two_shot.hysteresis : p_.single_shot.hysteresis, out);
+        core_.finish(two ? two_params().hysteresis : p_.single_shot.hysteresis, out);
         return {};
     }
 
 private:
+    [[nodiscard]] const TwoShotParams& two_params() const {
+        return method_ == Method::TwoShot ? p_.two_shot : p_.two_shot_paper;
+    }
+
+    /// Method::TwoShot: the light's chroma of every pixel into the planes
+    /// the color check reads (M1: (a, b); M2: (-a, -b), its complement) and
+    /// the noise-aware confidence.
+    void light_planes(const ColorView& m1, const ColorView& m2, FloatView conf) {
+        const int w = m1.width, h = m1.height;
+        for (HsvPlanes* hp : {&m1_, &m2_}) {
+            for (Plane<float>* p : {&hp->h, &hp->s, &hp->v, &hp->x, &hp->y})
+                if (p->width() != w || p->height() != h) p->resize(w, h);
+            hp->model = HsPlane::Hexagon;
+        }
+        const NoiseAware k = NoiseAware::from(p_.two_shot);
+        for (Plane<float>* p : {&ra_, &rb_, &rnv_})
+            if (p->width() != w || p->height() != h) p->resize(w, h);
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                std::uint8_t a[3], b[3];
+                m1.rgb(x, y, a[0], a[1], a[2]);
+                m2.rgb(x, y, b[0], b[1], b[2]);
+                float f1[3], f2[3];
+                for (int c = 0; c < 3; ++c) f1[c] = static_cast<float>(a[c]), f2[c] = static_cast<float>(b[c]);
+                const LightChroma c = light_chroma(f1, f2, k);
+                ra_.at(x, y) = c.a, rb_.at(x, y) = c.b, rnv_.at(x, y) = c.nv;
+            }
+        // The (1 2 1) x (1 2 1) sums (nv: (1 4 1) x (1 4 1)), rows first, borders replicated.
+        auto sum3 = [&](const Plane<float>& p, int x, int y, float mid) {
+            auto col = [&](int xx) {
+                xx = std::clamp(xx, 0, w - 1);
+                return (p.at(xx, std::max(y - 1, 0)) + mid * p.at(xx, y)) + p.at(xx, std::min(y + 1, h - 1));
+            };
+            return (col(x - 1) + mid * col(x)) + col(x + 1);
+        };
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                const LightEstimate e = light_estimate(sum3(ra_, x, y, 2.0f), sum3(rb_, x, y, 2.0f),
+                                                       sum3(rnv_, x, y, 4.0f), k);
+                m1_.x.at(x, y) = e.a, m1_.y.at(x, y) = e.b;
+                m2_.x.at(x, y) = -e.a, m2_.y.at(x, y) = -e.b;
+                m1_.s.at(x, y) = m2_.s.at(x, y) = e.confidence;
+                conf.at(x, y) = e.confidence;
+            }
+    }
+
     Method method_;
     std::vector<Direction> dirs_;
     ExtractorParams p_;
     HsvPlanes m1_, m2_;
+    Plane<float> ra_, rb_, rnv_; // Method::TwoShot: the light's chroma and its variance per pixel
     DirectionalCore core_;
 };
 
@@ -335,6 +393,7 @@ std::unique_ptr<Extractor> make_reference_extractor(Method m, const Rig& rig,
     if (!error.empty()) return nullptr;
     switch (m) {
     case Method::TwoShot:
+    case Method::TwoShotPaper:
     case Method::SingleShot: return std::make_unique<RainbowExtractor>(m, rig, params);
     case Method::Conventional: return std::make_unique<ConventionalExtractor>(rig, params);
     case Method::Feris: {

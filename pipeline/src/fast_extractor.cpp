@@ -140,6 +140,7 @@ struct BandBuffers {
     int ring_rows = 0, width = 0, stride = 0;
     std::vector<float> hs;    // ring_rows records of 4 planes
     std::vector<float> lines; // ring_rows confidence rows, then 3 records of 3 gradient planes
+    std::vector<float> raw;   // Method::TwoShot: 3 rows of the raw light chroma (a, b, nv), by row mod 3
     Candidates candidates;
     std::vector<int> group;    // hysteresis: the group being flooded
     std::vector<int> deferred; // hysteresis: a pixel of each group left for the second step
@@ -151,7 +152,9 @@ struct BandBuffers {
         if (stride == 0) stride = (w * 4 + 4095) / 4096 * 1024 + 32;
         hs.assign(static_cast<std::size_t>(4) * rows * stride, 0.0f);
         lines.assign(static_cast<std::size_t>(rows + 9) * stride, 0.0f);
+        raw.assign(static_cast<std::size_t>(9) * stride, 0.0f);
     }
+    float* raw_row(int plane, int row) { return raw.data() + (static_cast<std::size_t>(row % 3) * 3 + plane) * stride; }
     float* hs_row(int plane, int slot) {
         return hs.data() + (static_cast<std::size_t>(slot) * 4 + plane) * stride;
     }
@@ -177,7 +180,7 @@ public:
     std::string implementation() const override { return std::string("fast-") + kernels_.name; }
 
     std::string extract(const Frames& in, EdgeMap& out) override {
-        const bool two = method_ == Method::TwoShot;
+        const bool two = is_two_shot(method_);
         if (in.m1.empty()) return "missing M1 image";
         if (in.m1.width < 3 || in.m1.height < 3) return "M1 image is smaller than 3x3";
         if (two) {
@@ -230,7 +233,7 @@ public:
 private:
     void run_band(const Frames& in, EdgeMap& out, BandBuffers& buf, int y0, int y1) {
         const int w = in.m1.width, h = in.m1.height, K = k_half_;
-        const bool two = method_ == Method::TwoShot;
+        const bool two = is_two_shot(method_);
         // Each output row is cleared just before its direction pass, so its
         // lines are still in cache when candidates are written.
         auto clear_row = [&](int y) {
@@ -246,11 +249,33 @@ private:
         // them again; writing them straight into the output's cold lines
         // costs more).
         auto conf_of = [&](int r) { return buf.conf_row(slot(r)); };
+        // Method::TwoShot: the raw light chroma is computed one row ahead
+        // (rows of 3, by row mod 3), and each row's estimate pools its 3x3
+        // neighbourhood (rows clamped at the image's border).
+        int raw_next = std::max(0, y0 - K - 1);
+        auto compute_light = [&](int r) {
+            for (; raw_next <= std::min(r + 1, h - 1); ++raw_next) {
+                const int q = raw_next;
+                kernels_.hs(cfg_, in.m1.row(q), in.m1.order == ChannelOrder::BGR, in.m2.row(q),
+                            in.m2.order == ChannelOrder::BGR, w, buf.raw_row(0, q), buf.raw_row(1, q),
+                            buf.raw_row(2, q), nullptr, nullptr);
+            }
+            const int rows[3] = {std::max(r - 1, 0), r, std::min(r + 1, h - 1)};
+            const float* pa[3];
+            const float* pb[3];
+            const float* pv[3];
+            for (int i = 0; i < 3; ++i)
+                pa[i] = buf.raw_row(0, rows[i]), pb[i] = buf.raw_row(1, rows[i]), pv[i] = buf.raw_row(2, rows[i]);
+            const int s = slot(r);
+            kernels_.light(cfg_, pa, pb, pv, w, buf.hs_row(0, s), buf.hs_row(1, s), buf.hs_row(2, s), buf.hs_row(3, s),
+                           conf_of(r));
+        };
         auto compute_hs = [&](int r) {
             const int s = slot(r);
-            kernels_.hs(in.m1.row(r), in.m1.order == ChannelOrder::BGR, two ? in.m2.row(r) : nullptr,
-                        two && in.m2.order == ChannelOrder::BGR, w, two, cfg_.normalize, cfg_.dark_floor,
-                        buf.hs_row(0, s), buf.hs_row(1, s), buf.hs_row(2, s), buf.hs_row(3, s), conf_of(r));
+            if (cfg_.noise_aware) compute_light(r);
+            else
+            kernels_.hs(cfg_, in.m1.row(r), in.m1.order == ChannelOrder::BGR, two ? in.m2.row(r) : nullptr,
+                        two && in.m2.order == ChannelOrder::BGR, w, buf.hs_row(0, s), buf.hs_row(1, s), buf.hs_row(2, s), buf.hs_row(3, s), conf_of(r));
             if (options_.confidence && r >= y0 && r < y1)
                 kernels_.stream_row(out.confidence.data() + static_cast<std::size_t>(r) * w, conf_of(r), w);
         };
@@ -449,8 +474,8 @@ std::unique_ptr<Extractor> make_fast_extractor(Method m, const Rig& rig, const E
                                                const FastOptions& options, std::string& error) {
     error = rig.validate();
     if (!error.empty()) return nullptr;
-    if (m != Method::TwoShot && m != Method::SingleShot) {
-        error = "the fast path implements two-shot and single-shot only";
+    if (!is_two_shot(m) && m != Method::SingleShot) {
+        error = "the fast path implements two-shot, two-shot-paper and single-shot only";
         return nullptr;
     }
     if (rig.size() > fast::kMaxLeds) {
@@ -458,9 +483,11 @@ std::unique_ptr<Extractor> make_fast_extractor(Method m, const Rig& rig, const E
                 std::to_string(rig.size());
         return nullptr;
     }
-    const bool two = m == Method::TwoShot;
-    const HsPlane model = two ? params.two_shot.hs_plane : params.single_shot.hs_plane;
-    if (model != HsPlane::Hexagon) {
+    const bool two = is_two_shot(m);
+    const bool noise_aware = m == Method::TwoShot;
+    const TwoShotParams& tp = noise_aware ? params.two_shot : params.two_shot_paper;
+    const HsPlane model = two ? tp.hs_plane : params.single_shot.hs_plane;
+    if (!noise_aware && model != HsPlane::Hexagon) {
         error = "the fast path needs hs_plane = \"hexagon\" (the trig-free hue-saturation plane)";
         return nullptr;
     }
@@ -490,20 +517,22 @@ std::unique_ptr<Extractor> make_fast_extractor(Method m, const Rig& rig, const E
     Config cfg;
     cfg.two_shot = two;
     cfg.thin = params.thin;
-    cfg.normalize = two && params.two_shot.normalize;
-    cfg.dark_floor = std::max(1.0f, two ? params.two_shot.dark_floor : params.single_shot.dark_floor);
-    cfg.k = two ? params.two_shot.k : params.single_shot.k;
+    cfg.normalize = two && !noise_aware && tp.normalize;
+    cfg.noise_aware = noise_aware;
+    if (noise_aware) cfg.na = NoiseAware::from(tp);
+    cfg.dark_floor = std::max(1.0f, two ? tp.dark_floor : params.single_shot.dark_floor);
+    cfg.k = two ? tp.k : params.single_shot.k;
     if (cfg.k < 1 || cfg.k > fast::kMaxK) {
         error = "k must be 1.." + std::to_string(fast::kMaxK);
         return nullptr;
     }
-    const Hysteresis hy = two ? params.two_shot.hysteresis : params.single_shot.hysteresis;
+    const Hysteresis hy = two ? tp.hysteresis : params.single_shot.hysteresis;
     cfg.low = hy.low;
     cfg.low_positive = hy.low > 0.0f;
     // No direction's projection n.g can exceed |g| (up to rounding): blocks
     // whose gradient stays below low everywhere are skipped.
     cfg.gate2 = (hy.low * 0.999f) * (hy.low * 0.999f);
-    cfg.cos_tol = hue_cos_tolerance(two ? params.two_shot.hue_tolerance_deg : params.single_shot.hue_tolerance_deg);
+    cfg.cos_tol = hue_cos_tolerance(two ? tp.hue_tolerance_deg : params.single_shot.hue_tolerance_deg);
     cfg.min_saturation = params.single_shot.min_saturation;
     for (const detail::Direction& d : detail::led_directions(rig)) {
         DirSpec s;

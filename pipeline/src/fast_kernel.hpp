@@ -21,8 +21,10 @@ namespace {
 
 /// Hexagon chroma (raw, for the hue tests) and confidence of one row.
 template <class V>
-void hs_row(const std::uint8_t* rgb1, bool bgr1, const std::uint8_t* rgb2, bool bgr2, int w, bool two,
-            bool normalize, float dark_floor, float* x1, float* y1, float* x2, float* y2, float* conf) {
+void hs_row(const Config& cfg, const std::uint8_t* rgb1, bool bgr1, const std::uint8_t* rgb2, bool bgr2, int w,
+            float* x1, float* y1, float* x2, float* y2, float* conf) {
+    const bool two = cfg.two_shot, normalize = cfg.normalize;
+    const float dark_floor = cfg.dark_floor;
     // hexagon_chroma(), hexagon_distance() and hexagon_saturation(), lane by lane.
     auto chroma_of = [&]<class T>(T, typename T::F r, typename T::F g, typename T::F b, typename T::F& ca,
                                   typename T::F& cb, typename T::F& v) {
@@ -42,6 +44,38 @@ void hs_row(const std::uint8_t* rgb1, bool bgr1, const std::uint8_t* rgb2, bool 
         }
         typename T::F r2, g2, b2;
         T::load_rgb(rgb2 + 3 * i, bgr2, r2, g2, b2);
+        if (cfg.noise_aware) {
+            // light_chroma(), lane by lane, into x1 (a), y1 (b) and x2 (nv).
+            using F = typename T::F;
+            const NoiseAware& k = cfg.na;
+            const F m1[3] = {r1, g1, b1}, m2[3] = {r2, g2, b2};
+            F s[3], d[3], var[3], den[3];
+            typename T::M clip[3];
+            for (int c = 0; c < 3; ++c) {
+                s[c] = T::add(m1[c], m2[c]);
+                d[c] = T::sub(m1[c], m2[c]);
+                const F t = T::add(T::mul(s[c], s[c]), T::mul(d[c], d[c]));
+                var[c] = T::max(T::add(T::add(T::set(k.k0[c]), T::mul(s[c], T::set(k.k1[c]))), T::mul(t, T::set(k.k2[c]))),
+                                T::set(k.vfloor));
+                den[c] = T::add(T::mul(s[c], s[c]), T::mul(T::set(k.shrink2), var[c]));
+                clip[c] = T::ge(T::max(m1[c], m2[c]), T::set(255.0f));
+            }
+            const F gb = T::mul(den[1], den[2]), rb = T::mul(den[0], den[2]), rg = T::mul(den[0], den[1]);
+            const F inv = T::div(T::set(1.0f), T::mul(den[0], gb));
+            const F zero = T::set(0.0f);
+            F q[3] = {T::mul(T::mul(s[0], gb), inv), T::mul(T::mul(s[1], rb), inv), T::mul(T::mul(s[2], rg), inv)};
+            F r[3], rv[3];
+            for (int c = 0; c < 3; ++c) {
+                q[c] = T::select(clip[c], zero, q[c]);
+                r[c] = T::mul(d[c], q[c]);
+                rv[c] = T::mul(T::mul(var[c], q[c]), q[c]);
+            }
+            // Raw chroma and its variance; light_row() pools and gates them.
+            T::store(x1 + i, T::sub(r[0], T::mul(T::add(r[1], r[2]), T::set(0.5f))));
+            T::store(y1 + i, T::mul(T::set(0.8660254f), T::sub(r[1], r[2])));
+            T::store(x2 + i, T::add(T::add(rv[0], rv[1]), rv[2]));
+            return;
+        }
         if (normalize) {
             // HsvPlanes::compute_normalized(): n = a * (255 / max(a + b, floor)).
             auto norm = [&](typename T::F& p, typename T::F& q) {
@@ -68,6 +102,43 @@ void hs_row(const std::uint8_t* rgb1, bool bgr1, const std::uint8_t* rgb2, bool 
     if (i < w && w >= V::kLanes) block(V{}, w - V::kLanes);
     else
         for (; i < w; ++i) block(simd::Scalar{}, i);
+}
+
+/// Method::TwoShot's second step, light_estimate() of one row: the
+/// (1 2 1) x (1 2 1) sums of the raw chroma rows a, b (up, mid, down) and the
+/// (1 4 1) x (1 4 1) sum of nv, borders replicated, rows first; then the
+/// significance test and the debiased confidence. M2's chroma is M1's negated.
+template <class V>
+void light_row(const Config& cfg, const float* const a[3], const float* const b[3], const float* const nv[3], int w,
+               float* x1, float* y1, float* x2, float* y2, float* conf) {
+    auto block = [&]<class T>(T, int x, bool border) {
+        using F = typename T::F;
+        auto load = [&](const float* r, int xx) {
+            if (border) return T::set(r[std::clamp(xx, 0, w - 1)]);
+            return T::load(r + xx);
+        };
+        auto sum = [&](const float* const p[3], float mid) {
+            const F m = T::set(mid);
+            auto col = [&](int xx) { return T::add(T::add(load(p[0], xx), T::mul(m, load(p[1], xx))), load(p[2], xx)); };
+            return T::add(T::add(col(x - 1), T::mul(m, col(x))), col(x + 1));
+        };
+        const F sa = sum(a, 2.0f), sb = sum(b, 2.0f), snv = sum(nv, 4.0f);
+        const F ea = T::mul(sa, T::set(1.0f / 16.0f)), eb = T::mul(sb, T::set(1.0f / 16.0f));
+        const F v = T::mul(snv, T::set(1.0f / 256.0f));
+        const F e = T::sub(T::add(T::mul(ea, ea), T::mul(eb, eb)), T::mul(T::set(cfg.na.sig2), v));
+        const F zero = T::set(0.0f);
+        const auto sig = T::gt(e, zero);
+        const F ca = T::select(sig, ea, zero), cb = T::select(sig, eb, zero);
+        T::store(x1 + x, ca), T::store(y1 + x, cb);
+        T::store(x2 + x, T::neg(ca)), T::store(y2 + x, T::neg(cb));
+        T::store(conf + x, T::sqrt(T::select(sig, e, zero)));
+    };
+    block(simd::Scalar{}, 0, true);
+    int x = 1;
+    for (; x + V::kLanes <= w - 1; x += V::kLanes) block(V{}, x, false);
+    // The tail: one more vector overlapping the last (same values again).
+    if (x < w - 1 && w - 1 - V::kLanes >= 1) block(V{}, w - 1 - V::kLanes, false), x = w - 1;
+    for (; x < w; ++x) block(simd::Scalar{}, x, true);
 }
 
 /// 3x3 Sobel of one row (divided by 4), border replicated, and M = gx^2 + gy^2.

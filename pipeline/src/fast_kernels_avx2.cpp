@@ -5,7 +5,7 @@
 namespace rfcam::fast {
 
 const Kernels* avx2_kernels() {
-    static const Kernels k{"avx2", &hs_row<simd::Avx2>, &sobel_row<simd::Avx2>, &direction_row<simd::Avx2>,
+    static const Kernels k{"avx2", &hs_row<simd::Avx2>, &light_row<simd::Avx2>, &sobel_row<simd::Avx2>, &direction_row<simd::Avx2>,
                            &axis_row<simd::Avx2>,
                            &ring8_row<simd::Avx2>, &stream_row<simd::Avx2>,
                            &stream_fence<simd::Avx2>};

@@ -6,7 +6,7 @@
 namespace rfcam::fast {
 
 const Kernels* avx512_kernels() {
-    static const Kernels k{"avx512", &hs_row<simd::Avx512>, &sobel_row<simd::Avx512>, &direction_row<simd::Avx512>,
+    static const Kernels k{"avx512", &hs_row<simd::Avx512>, &light_row<simd::Avx512>, &sobel_row<simd::Avx512>, &direction_row<simd::Avx512>,
                            &axis_row<simd::Avx512>,
                            &ring8_row<simd::Avx512>, &stream_row<simd::Avx512>,
                            &stream_fence<simd::Avx512>};

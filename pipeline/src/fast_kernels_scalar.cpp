@@ -5,7 +5,7 @@
 namespace rfcam::fast {
 
 const Kernels& scalar_kernels() {
-    static const Kernels k{"scalar", &hs_row<simd::Scalar>, &sobel_row<simd::Scalar>, &direction_row<simd::Scalar>,
+    static const Kernels k{"scalar", &hs_row<simd::Scalar>, &light_row<simd::Scalar>, &sobel_row<simd::Scalar>, &direction_row<simd::Scalar>,
                            &axis_row<simd::Scalar>,
                            &ring8_row<simd::Scalar>, &stream_row<simd::Scalar>,
                            &stream_fence<simd::Scalar>};

@@ -2,6 +2,8 @@
 // Types shared by the fast extractor and its per-instruction-set row kernels.
 #pragma once
 
+#include "rfcam/pipeline/hsv.hpp"
+
 #include <cstdint>
 #include <vector>
 
@@ -46,6 +48,8 @@ struct Config {
     bool thin = true; // gradient_nms() on top of each direction's NMS
     float dark_floor = 1.0f; // hexagon_chroma()'s floor
     bool normalize = false;  // TwoShotParams::normalize
+    bool noise_aware = false; // Method::TwoShot: light_chroma() instead of Equation 1
+    NoiseAware na;            // its constants
     int k = 1;
     float low = 0, gate2 = 0; // gate2: below it no direction can reach low
     bool low_positive = true; // low > 0: m >= low implies m > 0
@@ -111,8 +115,10 @@ struct Candidates {
 /// The kernels of one instruction set.
 struct Kernels {
     const char* name;
-    void (*hs)(const std::uint8_t*, bool, const std::uint8_t*, bool, int, bool, bool, float, float*, float*, float*,
+    void (*hs)(const Config&, const std::uint8_t*, bool, const std::uint8_t*, bool, int, float*, float*, float*,
                float*, float*);
+    void (*light)(const Config&, const float* const*, const float* const*, const float* const*, int, float*, float*,
+                  float*, float*, float*);
     void (*sobel)(const float*, const float*, const float*, int, float*, float*, float*);
     void (*directions)(const Config&, const RowSet&, int, int, std::uint8_t*, float*, Candidates&);
     void (*axes)(const Config&, const RowSet&, int, int, std::uint8_t*, float*, Candidates&);

@@ -54,6 +54,54 @@ bool hexagon_hue_within(float a, float b, float hue_x, float hue_y, float cos_to
     return dot > 0.0f || dot * dot < bound;
 }
 
+NoiseAware NoiseAware::from(const TwoShotParams& p) {
+    NoiseAware k;
+    for (std::size_t c = 0; c < 3; ++c) {
+        k.k0[c] = 2.0f * p.noise.c0[c];
+        k.k1[c] = p.noise.c1[c];
+        k.k2[c] = 0.5f * p.noise.c2[c];
+    }
+    k.vfloor = 2.0f * p.noise.floor;
+    k.shrink2 = p.shrink * p.shrink;
+    k.sig2 = p.significance * p.significance;
+    return k;
+}
+
+LightChroma light_chroma(const float m1[3], const float m2[3], const NoiseAware& k) {
+    float s[3], d[3], var[3], den[3];
+    bool clip[3];
+    for (int c = 0; c < 3; ++c) {
+        s[c] = m1[c] + m2[c];
+        d[c] = m1[c] - m2[c];
+        var[c] = std::max(k.k0[c] + s[c] * k.k1[c] + (s[c] * s[c] + d[c] * d[c]) * k.k2[c], k.vfloor);
+        den[c] = s[c] * s[c] + k.shrink2 * var[c];
+        clip[c] = std::max(m1[c], m2[c]) >= 255.0f;
+    }
+    const float gb = den[1] * den[2], rb = den[0] * den[2], rg = den[0] * den[1];
+    const float inv = 1.0f / (den[0] * gb);
+    float q[3] = {s[0] * gb * inv, s[1] * rb * inv, s[2] * rg * inv};
+    float r[3], rv[3];
+    for (int c = 0; c < 3; ++c) {
+        if (clip[c]) q[c] = 0.0f;
+        r[c] = d[c] * q[c];
+        rv[c] = (var[c] * q[c]) * q[c];
+    }
+    LightChroma out;
+    out.a = r[0] - (r[1] + r[2]) * 0.5f;
+    out.b = 0.8660254f * (r[1] - r[2]);
+    out.nv = (rv[0] + rv[1]) + rv[2];
+    return out;
+}
+
+LightEstimate light_estimate(float sa, float sb, float snv, const NoiseAware& k) {
+    const float a = sa * (1.0f / 16.0f), b = sb * (1.0f / 16.0f), v = snv * (1.0f / 256.0f);
+    const float e = (a * a + b * b) - k.sig2 * v;
+    LightEstimate out;
+    out.confidence = std::sqrt(e > 0.0f ? e : 0.0f);
+    if (e > 0.0f) out.a = a, out.b = b;
+    return out;
+}
+
 namespace {
 
 /// Fills pixel (x, y) of the planes from 8-bit-scaled channel values.

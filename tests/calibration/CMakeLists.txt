@@ -7,6 +7,7 @@ rfcam_add_test_suite(rfcam_calibration_tests
   test_response_model.cpp
   test_calibration_routine.cpp
   test_calibration_file.cpp
+  test_noise_curve.cpp
 )
 target_link_libraries(rfcam_calibration_tests PRIVATE rfcam_calibration rfcam_eval rfcam_mculink rfcam_mcu_core_host)
 target_compile_definitions(rfcam_calibration_tests PRIVATE RFCAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -61,7 +61,82 @@ TEST_CASE("calibration TOML round-trips exactly") {
         CHECK(back.leds[i].model.dead_zone == d.leds[i].model.dead_zone);
         CHECK(back.leds[i].h_hue_deg == d.leds[i].h_hue_deg);
     }
+    CHECK(back.tone_curve == "srgb");
+    REQUIRE_FALSE(d.noise.empty()); // measured on the white target
+    CHECK(back.noise.level == d.noise.level);
+    CHECK(back.noise.sigma == d.noise.sigma);
+    CHECK(back.noise.analog_gain == d.noise.analog_gain);
     CHECK(to_toml(back) == to_toml(d));
+}
+
+namespace {
+/// The calibration text without its [noise] table (it is the last).
+std::string without_noise(const std::string& text) {
+    const auto p = text.find("\n# The camera's temporal noise");
+    REQUIRE(p != std::string::npos);
+    return text.substr(0, p + 1);
+}
+} // namespace
+
+TEST_CASE("calibration [noise]: one sigma for all channels, and a file without [noise] falls back") {
+    const std::string base = without_noise(to_toml(ideal_calibration()));
+    CalibrationData d;
+    REQUIRE(parse_calibration_toml(base + "[noise]\nanalog_gain = 2.0\nlevel = [16, 64.5, 200]\nsigma = [2.5, 1.5, 1.25]\n",
+                                   "cal.toml", d) == "");
+    CHECK(d.noise.level == std::vector<float>{16.0f, 64.5f, 200.0f});
+    for (const auto& s : d.noise.sigma) CHECK(s == std::vector<float>{2.5f, 1.5f, 1.25f});
+    CHECK(d.noise.analog_gain == 2.0);
+    CHECK(to_toml(d).find("sigma = [2.5, 1.5, 1.25]") != std::string::npos); // written back alike
+    std::string warning;
+    CHECK(calibration_noise(d, "cal.toml", NoiseCurve{}, warning).level == d.noise.level);
+    CHECK(warning.empty());
+
+    CalibrationData old;
+    REQUIRE(parse_calibration_toml(base, "cal.toml", old) == ""); // a calibration from before the noise measurement
+    CHECK(old.noise.empty());
+    NoiseCurve rig_curve;
+    rig_curve.level = {10.0f, 100.0f};
+    for (auto& s : rig_curve.sigma) s = {3.0f, 2.0f};
+    CHECK(calibration_noise(old, "cal.toml", rig_curve, warning).level == rig_curve.level);
+    CHECK(warning.find("cal.toml has no [noise]") == 0);
+    CHECK(warning.find("rig file") != std::string::npos);
+    CHECK(calibration_noise(old, "cal.toml", NoiseCurve{}, warning).level == NoiseCurve::default_sensor().level);
+    CHECK(warning.find("default sensor") != std::string::npos);
+    CHECK(warning.find('\n') == std::string::npos);
+}
+
+TEST_CASE("calibration [noise] errors are one line naming the file and the key") {
+    const std::string base = without_noise(to_toml(ideal_calibration()));
+    struct Case {
+        std::string noise, expect;
+    } cases[] = {
+        {"[noise]\nlevel = [16, 32]\nsigma = [1.5, -1]\n", "noise.sigma: noise curve: sigma -1"},
+        {"[noise]\nlevel = [32, 16]\nsigma = [1.5, 1.4]\n", "noise.level: noise curve: levels must strictly increase"},
+        {"[noise]\nlevel = [16, 16]\nsigma = [1.5, 1.4]\n", "noise.level: noise curve: levels must strictly increase"},
+        {"[noise]\nlevel = [16, 300]\nsigma = [1.5, 1.4]\n", "noise.level: noise curve: level 300"},
+        {"[noise]\nlevel = []\nsigma = []\n", "noise.level: noise curve has no levels"},
+        {"[noise]\nlevel = [16, 32]\nsigma_r = [1, 1]\nsigma_g = [1]\nsigma_b = [1, 1]\n", "noise.sigma_g: noise curve: 2 levels but 1"},
+        {"[noise]\nlevel = [16, 32]\nsigma_r = [1, 1]\nsigma_b = [1, 1]\n", "missing key 'noise.sigma_g'"},
+        {"[noise]\nlevel = [16, 32]\nsigma = [nan, 1]\n", "noise.sigma[0]: must be a finite number"},
+        {"[noise]\nlevel = [16, \"x\"]\nsigma = [1, 1]\n", "noise.level[1]: expected a number"},
+        {"[noise]\nsigma = [1, 1]\n", "missing key 'noise.level'"},
+        {"[noise]\nlevel = [16]\n", "missing key 'noise.sigma'"},
+        {"[noise]\nlevel = [16]\nsigma = [1]\nsigma_r = [1]\n", "noise.sigma: give either sigma"},
+        {"[noise]\nlevel = [16]\nsigmas = [1]\n", "unknown key 'noise.sigmas' (did you mean 'noise.sigma'?)"},
+        {"[noise]\nlevel = [16]\nsigma = [1]\nanalog_gain = 0\n", "noise.analog_gain: 0.0 is out of range"},
+        {"[noise]\nlevel = 16\nsigma = [1]\n", "noise.level: expected an array of numbers"},
+    };
+    for (const Case& c : cases) {
+        CAPTURE(c.noise);
+        CalibrationData out;
+        const std::string e = parse_calibration_toml(base + c.noise, "cal.toml", out);
+        CAPTURE(e);
+        CHECK(e.rfind("cal.toml: ", 0) == 0);
+        CHECK(e.find(c.expect) != std::string::npos);
+        CHECK(e.find('\n') == std::string::npos);
+    }
+    CalibrationData out;
+    CHECK(parse_calibration_toml("noise = 3\n" + base, "cal.toml", out).find("cal.toml: noise: expected a table") == 0);
 }
 
 TEST_CASE("calibration TOML errors name the key") {

@@ -66,7 +66,9 @@ double two_shot_f1(const sim::SimConfig& cfg, const sim::CaptureSet& cap, const 
     frames.m1 = f1.view();
     frames.m2 = f2.view();
     std::string err;
-    auto ex = make_reference_extractor(Method::TwoShot, cap.ring.rig, ExtractorParams{}, err);
+    ExtractorParams params;
+    params.two_shot.noise = NoiseModel::fit(rig.noise_curve()); // the sensor's true noise at this setup
+    auto ex = make_reference_extractor(Method::TwoShot, cap.ring.rig, params, err);
     REQUIRE(ex);
     EdgeMap e;
     REQUIRE(ex->extract(frames, e).empty());

@@ -1,8 +1,14 @@
 // SPDX-License-Identifier: MIT
 // rfcamd's configuration: the shipped files load, every kind of bad input is an error naming the key.
 #include "config.hpp"
+#include "daemon.hpp"
 
 #include <doctest/doctest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <unistd.h>
 
 using namespace rfcam::daemon;
 
@@ -69,4 +75,121 @@ TEST_CASE("config: [console] and [calibration]") {
 TEST_CASE("config: a missing file or rig file is a clear error") {
     DaemonConfig c;
     CHECK(load_daemon_config("/nonexistent/rfcamd.toml", c).find("/nonexistent/rfcamd.toml: cannot read") == 0);
+}
+
+namespace {
+
+std::string slurp(const std::string& path) {
+    std::ifstream in(path);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+}
+
+void spit(const std::string& path, const std::string& text) {
+    std::ofstream out(path, std::ios::trunc);
+    out << text;
+}
+
+/// A folder with rfcamd.toml, a rig file and (optionally) a calibration file.
+struct NoiseFiles {
+    std::string dir, config, rig, calibration;
+    NoiseFiles() {
+        dir = (std::filesystem::temp_directory_path() / ("rfcam-noise-config-" + std::to_string(::getpid()))).string();
+        std::filesystem::create_directories(dir);
+        config = dir + "/rfcamd.toml";
+        rig = dir + "/rig.toml";
+        calibration = dir + "/calibration.toml";
+        spit(config, "[camera]\nbackend = \"virtual-rig\"\n[rig]\nfile = \"rig.toml\"\n[calibration]\nfile = \"calibration.toml\"\n");
+        spit(rig, slurp(RFCAM_SOURCE_DIR "/config/rig-8.toml"));
+    }
+    ~NoiseFiles() { std::filesystem::remove_all(dir); }
+    /// The sample calibration with its [noise] table replaced (empty: none).
+    void write_calibration(const std::string& noise) {
+        std::string text = slurp(RFCAM_SOURCE_DIR "/config/calibration-sample.toml");
+        const auto p = text.find("\n# The camera's temporal noise");
+        REQUIRE(p != std::string::npos);
+        spit(calibration, text.substr(0, p + 1) + noise);
+    }
+};
+
+const std::string kRigNoise = "\n[noise]\nanalog_gain = 2.0\nlevel = [20, 120, 220]\nsigma = [2.9, 2.1, 1.8]\n";
+
+} // namespace
+
+TEST_CASE("config: the noise curve comes from the calibration file, else the rig file, else the default sensor") {
+    NoiseFiles f;
+    DaemonConfig c;
+    // Neither has one (calibration.file not there yet): the default sensor, no warning.
+    REQUIRE(load_daemon_config(f.config, c) == "");
+    CHECK(c.noise.level == rfcam::NoiseCurve::default_sensor().level);
+    CHECK(c.noise_source.find("default sensor") != std::string::npos);
+    CHECK(c.noise_warning.empty());
+
+    // The rig file's [noise].
+    spit(f.rig, slurp(f.rig) + kRigNoise);
+    REQUIRE(load_daemon_config(f.config, c) == "");
+    CHECK(c.noise.level == std::vector<float>{20.0f, 120.0f, 220.0f});
+    CHECK(c.noise.analog_gain == 2.0);
+    CHECK(c.noise_source.find("rig file " + f.rig) == 0);
+    CHECK(c.noise_warning.empty());
+
+    // A calibration file with [noise] takes precedence.
+    f.write_calibration("[noise]\nanalog_gain = 1.0\nlevel = [16, 64, 224]\nsigma_r = [2.1, 1.5, 1.2]\n"
+                        "sigma_g = [2.0, 1.5, 1.2]\nsigma_b = [2.2, 1.5, 1.2]\n");
+    REQUIRE(load_daemon_config(f.config, c) == "");
+    CHECK(c.noise.level == std::vector<float>{16.0f, 64.0f, 224.0f});
+    CHECK(c.noise.sigma[2][0] == 2.2f);
+    CHECK(c.noise_source.find("calibration file " + f.calibration) == 0);
+    CHECK(c.noise_warning.empty());
+
+    // A calibration file without [noise] (from before the noise measurement): the rig file's, with a warning.
+    f.write_calibration("");
+    REQUIRE(load_daemon_config(f.config, c) == "");
+    CHECK(c.noise.level == std::vector<float>{20.0f, 120.0f, 220.0f});
+    CHECK(c.noise_warning.find(f.calibration + " has no [noise]") == 0);
+    CHECK(c.noise_warning.find("rig file") != std::string::npos);
+    CHECK(c.noise_warning.find('\n') == std::string::npos);
+    // ... and without the rig's either: the default sensor's, with a warning.
+    spit(f.rig, slurp(RFCAM_SOURCE_DIR "/config/rig-8.toml"));
+    REQUIRE(load_daemon_config(f.config, c) == "");
+    CHECK(c.noise.level == rfcam::NoiseCurve::default_sensor().level);
+    CHECK(c.noise_warning.find("default sensor") != std::string::npos);
+}
+
+TEST_CASE("config: a bad noise curve is a startup error naming the file") {
+    NoiseFiles f;
+    DaemonConfig c;
+    struct Case {
+        std::string noise, expect;
+    } cases[] = {
+        {"[noise]\nlevel = [16, 64]\nsigma = [2.0, -1.0]\n", "noise.sigma: noise curve: sigma -1"},
+        {"[noise]\nlevel = [64, 16]\nsigma = [2.0, 1.5]\n", "noise.level: noise curve: levels must strictly increase"},
+        {"[noise]\nlevel = [16, 64]\nsigma_r = [2.0, 1.5]\nsigma_g = [2.0]\nsigma_b = [2.0, 1.5]\n", "noise.sigma_g"},
+    };
+    for (const Case& k : cases) {
+        CAPTURE(k.noise);
+        f.write_calibration(k.noise);
+        const std::string e = load_daemon_config(f.config, c);
+        CAPTURE(e);
+        CHECK(e.find(f.config + ": calibration.file: " + f.calibration + ": ") == 0);
+        CHECK(e.find(k.expect) != std::string::npos);
+        CHECK(e.find('\n') == std::string::npos);
+    }
+    // The rig file's [noise] likewise.
+    f.write_calibration("");
+    spit(f.rig, slurp(f.rig) + "\n[noise]\nlevel = [16, 64]\nsigma = [2.0, 0.0]\n");
+    const std::string e = load_daemon_config(f.config, c);
+    CHECK(e.find(f.config + ": rig.file: " + f.rig + ": noise.sigma: noise curve: sigma 0") == 0);
+
+    // A daemon given a parsed configuration (no load_daemon_config) selects at start, and refuses the same.
+    spit(f.rig, slurp(RFCAM_SOURCE_DIR "/config/rig-8.toml"));
+    f.write_calibration("[noise]\nlevel = [16, 16]\nsigma = [2.0, 1.5]\n");
+    DaemonConfig parsed;
+    REQUIRE(parse_daemon_config("[camera]\nbackend = \"virtual-rig\"\n[calibration]\nfile = \"calibration.toml\"\n",
+                                f.config, f.dir, parsed) == "");
+    REQUIRE(rfcam::load_rig_file(f.rig, parsed.rig) == "");
+    Daemon d(parsed);
+    CHECK(d.start() < 0);
+    CHECK(d.error().find(f.config + ": calibration.file: " + f.calibration + ": noise.level") == 0);
 }

@@ -83,15 +83,17 @@ SceneSpec square_scene(double first_normal_deg, int sides, int scale = 1) {
 } // namespace
 
 TEST_CASE("two-shot: axis-aligned square, exact edges and labels for 2, 4 and 8 LEDs") {
+    for (Method m : {Method::TwoShotPaper, Method::TwoShot})
     for (int n : {2, 4, 8}) {
         CAPTURE(n);
+        CAPTURE(method_name(m));
         const Rig rig = Rig::regular(n);
         const SceneSpec s = square_scene(0.0, 4);
         const ColorImage m1 = test::render(s, rig, 0.0), m2 = test::render(s, rig, 180.0);
         Frames f;
         f.m1 = m1.view();
         f.m2 = m2.view();
-        const EdgeMap e = run(Method::TwoShot, rig, f);
+        const EdgeMap e = run(m, rig, f);
         ExpectedEdges want = test::expected_edges(s, rig);
         // With 2 LEDs (0 and 180 degrees) the top and bottom sides cast no shadow.
         if (n == 2)
@@ -105,11 +107,19 @@ TEST_CASE("two-shot: axis-aligned square, exact edges and labels for 2, 4 and 8 
         // Within a shadow width of a corner, the shadows of different LEDs
         // overlap in partial regions whose boundaries are real confidence
         // steps; the exact comparison covers the straight sides.
-        const Score sc = score(e, want, s, 0, 1.5 * s.shadow_px);
+        // The noise-aware confidence pools 3x3 neighbourhoods: its step is a
+        // pixel wider, so it is scored within 1 px.
+        const Score sc = score(e, want, s, m == Method::TwoShotPaper ? 0 : 1, 1.5 * s.shadow_px);
+        MESSAGE(method_name(m), " ", n, " LEDs: found ", sc.found, "/", sc.expected, ", spurious ", sc.spurious);
         CHECK(sc.expected > 0);
-        CHECK(sc.found == sc.expected);
-        CHECK(sc.spurious == 0);
         CHECK(sc.correct_label == sc.matched);
+        if (m == Method::TwoShotPaper) {
+            CHECK(sc.found == sc.expected);
+            CHECK(sc.spurious == 0);
+        } else {
+            CHECK(sc.found >= 0.95 * sc.expected);
+            CHECK(sc.spurious <= 0.05 * sc.detected);
+        }
     }
 }
 
@@ -294,7 +304,7 @@ TEST_CASE("extractors report bad inputs instead of failing") {
 TEST_CASE("an extractor reused on frames of another size stays correct") {
     const Rig rig = Rig::regular(8);
     std::string err;
-    auto ex = make_reference_extractor(Method::TwoShot, rig, {}, err);
+    auto ex = make_reference_extractor(Method::TwoShotPaper, rig, {}, err);
     EdgeMap out;
     for (int w : {160, 97, 160}) {
         SceneSpec s = square_scene(0.0, 4);
@@ -325,15 +335,21 @@ TEST_CASE("two-shot normalize: shadows on saturated surfaces keep their hue") {
     f.m1 = m1.view();
     f.m2 = m2.view();
     ExtractorParams plain, norm;
-    norm.two_shot.normalize = true;
+    norm.two_shot_paper.normalize = true;
     std::string err;
-    auto a = make_reference_extractor(Method::TwoShot, rig, plain, err);
-    auto b = make_reference_extractor(Method::TwoShot, rig, norm, err);
-    EdgeMap ea, eb;
+    auto a = make_reference_extractor(Method::TwoShotPaper, rig, plain, err);
+    auto b = make_reference_extractor(Method::TwoShotPaper, rig, norm, err);
+    auto c = make_reference_extractor(Method::TwoShot, rig, plain, err);
+    EdgeMap ea, eb, ec;
     REQUIRE(a->extract(f, ea).empty());
     REQUIRE(b->extract(f, eb).empty());
-    const PR pa = pr(ea, s, rig), pb = pr(eb, s, rig);
-    MESSAGE("recall plain ", pa.recall, ", normalized ", pb.recall);
+    REQUIRE(c->extract(f, ec).empty());
+    const PR pa = pr(ea, s, rig), pb = pr(eb, s, rig), pc = pr(ec, s, rig);
+    MESSAGE("recall plain ", pa.recall, ", normalized ", pb.recall, ", noise-aware ", pc.recall);
+    // The noise-aware method judges the shadow by the light's color too.
+    CHECK(pc.recall >= 0.9);
+    CHECK(pc.precision >= 0.95);
+    CHECK(pc.recall > pa.recall + 0.1);
     CHECK(pb.recall >= 0.95);
     CHECK(pb.precision >= 0.95);
     CHECK(pb.label_accuracy >= 0.95);

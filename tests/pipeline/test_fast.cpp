@@ -18,8 +18,8 @@ namespace {
 ExtractorParams hexagon_params(bool thin = true, bool normalize = false) {
     ExtractorParams p;
     p.thin = thin;
-    p.two_shot.normalize = normalize;
-    p.two_shot.hs_plane = HsPlane::Hexagon;
+    p.two_shot_paper.normalize = normalize;
+    p.two_shot_paper.hs_plane = HsPlane::Hexagon;
     p.single_shot.hs_plane = HsPlane::Hexagon;
     return p;
 }
@@ -104,7 +104,7 @@ TEST_CASE("fast two-shot and single-shot equal the reference bit for bit") {
             Frames f;
             f.m1 = s.m1.view();
             f.m2 = s.m2.view();
-            for (Method m : {Method::TwoShot, Method::SingleShot}) {
+            for (Method m : {Method::TwoShot, Method::TwoShotPaper, Method::SingleShot}) {
                 const EdgeMap want = reference(m, rig, p, f);
                 for (int threads : {1, 2, 3, 8}) { // 8: bands of a few rows, groups across many
                     CAPTURE(isa);
@@ -148,15 +148,17 @@ TEST_CASE("fast path on irregular rigs (fractional traversal steps) and BGR inpu
         f.m2 = s.m2.view();
         fb.m1 = {b1.pixels.data(), b1.width, b1.height, b1.width * 3, ChannelOrder::BGR};
         fb.m2 = {b2.pixels.data(), b2.width, b2.height, b2.width * 3, ChannelOrder::BGR};
-        const EdgeMap want = reference(Method::TwoShot, rig, p, f);
+        for (Method m : {Method::TwoShot, Method::TwoShotPaper})
         for (const std::string& isa : available_isas()) {
+            const EdgeMap want = reference(m, rig, p, f);
             CAPTURE(n);
             CAPTURE(isa);
+            CAPTURE(method_name(m));
             FastOptions o;
             o.isa = isa;
             o.threads = 2;
             std::string err;
-            auto fast = make_fast_extractor(Method::TwoShot, rig, p, o, err);
+            auto fast = make_fast_extractor(m, rig, p, o, err);
             REQUIRE(fast);
             EdgeMap got;
             REQUIRE(fast->extract(fb, got).empty());
@@ -177,6 +179,7 @@ TEST_CASE("fast path: the 8-LED kernel's variants equal the reference") {
     for (auto& l : rotated.leds) l.hue_deg += 22.5;
     ExtractorParams zero_low = hexagon_params();
     zero_low.two_shot.hysteresis.low = 0.0f;
+    zero_low.two_shot_paper.hysteresis.low = 0.0f;
     struct Case {
         const char* what;
         Rig rig;
@@ -190,15 +193,17 @@ TEST_CASE("fast path: the 8-LED kernel's variants equal the reference") {
         Frames f;
         f.m1 = s.m1.view();
         f.m2 = s.m2.view();
-        const EdgeMap want = reference(Method::TwoShot, c.rig, c.params, f);
+        for (Method m : {Method::TwoShot, Method::TwoShotPaper})
         for (const std::string& isa : available_isas()) {
+            const EdgeMap want = reference(m, c.rig, c.params, f);
             CAPTURE(c.what);
             CAPTURE(isa);
+            CAPTURE(method_name(m));
             FastOptions o;
             o.isa = isa;
             o.threads = 2;
             std::string err;
-            auto fast = make_fast_extractor(Method::TwoShot, c.rig, c.params, o, err);
+            auto fast = make_fast_extractor(m, c.rig, c.params, o, err);
             REQUIRE_MESSAGE(fast, err);
             EdgeMap got;
             REQUIRE(fast->extract(f, got).empty());
@@ -216,7 +221,8 @@ TEST_CASE("fast path: tiny and thin images, and frame size changes") {
     FastOptions o;
     o.threads = 3;
     std::string err;
-    auto fast = make_fast_extractor(Method::TwoShot, rig, p, o, err);
+    for (Method m : {Method::TwoShot, Method::TwoShotPaper}) {
+    auto fast = make_fast_extractor(m, rig, p, o, err);
     REQUIRE(fast);
     for (auto [w, h] : {std::pair{3, 3}, std::pair{9, 4}, std::pair{4, 40}, std::pair{64, 48}, std::pair{17, 5}}) {
         CAPTURE(w);
@@ -227,15 +233,16 @@ TEST_CASE("fast path: tiny and thin images, and frame size changes") {
         f.m2 = s.m2.view();
         EdgeMap got;
         REQUIRE(fast->extract(f, got).empty());
-        const Diff d = compare(reference(Method::TwoShot, rig, p, f), got);
+        const Diff d = compare(reference(m, rig, p, f), got);
         CHECK(d.label_pixels == 0);
         CHECK(d.max_confidence == 0.0);
+    }
     }
 }
 
 TEST_CASE("fast path refuses what it does not implement") {
     std::string err;
-    CHECK_FALSE(make_fast_extractor(Method::TwoShot, Rig::regular(8), ExtractorParams{}, {}, err));
+    CHECK_FALSE(make_fast_extractor(Method::TwoShotPaper, Rig::regular(8), ExtractorParams{}, {}, err));
     CHECK(err.find("hexagon") != std::string::npos);
     CHECK_FALSE(make_fast_extractor(Method::Conventional, Rig::regular(8), hexagon_params(), {}, err));
     FastOptions o;
@@ -264,8 +271,8 @@ TEST_CASE("reference with hs_plane = hexagon finds what hsv finds on the octagon
     Frames f;
     f.m1 = m1.view();
     f.m2 = m2.view();
-    const EdgeMap hex = reference(Method::TwoShot, rig, hexagon_params(), f);
-    const EdgeMap hsv = reference(Method::TwoShot, rig, ExtractorParams{}, f);
+    const EdgeMap hex = reference(Method::TwoShotPaper, rig, hexagon_params(), f);
+    const EdgeMap hsv = reference(Method::TwoShotPaper, rig, ExtractorParams{}, f);
     const Diff d = compare(hsv, hex);
     MESSAGE("hsv edge pixels ", d.edge_pixels, ", label differences with hexagon ", d.label_pixels);
     CHECK(d.edge_pixels > 150);

@@ -5,6 +5,7 @@ rfcam_add_test_suite(test_rig
   test_ground_truth.cpp
   test_scenes.cpp
   test_cli.cpp
+  test_sensor.cpp
 )
 target_link_libraries(test_rig PRIVATE rfcam_rig)
 # The CLI tests run the built tool.

@@ -26,11 +26,14 @@ inline Scene card_scene(int w, int h, int x0, int x1, int y0, int y1, float z_ca
     return s;
 }
 
-/// A noise-free, blur-free sensor without ambient light or black level, at a
-/// fixed exposure: images are the physics alone (quantized).
+/// A noise-free, blur-free, linear sensor without ambient light, black
+/// level or fixed pattern: images are the physics alone (quantized to 8 bits).
 inline void clean(LightModel& light, SensorModel& sensor) {
     light.ambient_per_ms = {0.0, 0.0, 0.0};
     sensor.noise = false;
+    sensor.tone = ToneCurve::Linear;
+    sensor.prnu = 0.0;
+    sensor.adc_bits = 0;
     sensor.blur_sigma_px = 0.0;
     sensor.black_level_dn = 0.0;
     sensor.auto_exposure = true;

@@ -162,7 +162,10 @@ TEST_CASE("additivity: M1 is the sum of single-LED renders tinted by their color
     const Scene s = test::card_scene(kW, kH, kX0, kX1, kY0, kY1, kZCard, kZWall);
     const RingModel ring = RingModel::regular(8);
     VirtualRig rig;
-    REQUIRE(rig.setup(s, ring, LightModel{}, SensorModel{}).empty()); // ambient, noise, blur: the defaults
+    // Ambient, noise, blur: the defaults; linear output, so that frames add.
+    SensorModel linear;
+    linear.tone = ToneCurve::Linear;
+    REQUIRE(rig.setup(s, ring, LightModel{}, linear).empty());
     const auto m1 = duty_m1(ring.rig);
 
     SUBCASE("exactly, in the linear signal") {

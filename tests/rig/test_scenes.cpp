@@ -1,10 +1,14 @@
 // SPDX-License-Identifier: MIT
-// Scenes: every catalog scene builds, seeds reproduce, sizes are checked, scene.toml round-trips.
+// Scenes: every catalog scene builds, seeds reproduce, sizes are checked, scene.toml round-trips,
+// the stress scenes (dark, black, poster, plastic) have what they are for.
 #include "rfcam/rig/capture.hpp"
+#include "rfcam/rig/ground_truth.hpp"
 #include "rfcam/rig/scene.hpp"
 
 #include <algorithm>
+#include <cstdint>
 #include <doctest/doctest.h>
+#include <string>
 
 using namespace rfcam;
 using namespace rfcam::sim;
@@ -133,4 +137,91 @@ TEST_CASE("Middlebury scenes load from files when the data is present") {
     req.size_given = true, req.width = 225, req.height = 188;
     REQUIRE(make_scene(req, s).empty());
     CHECK(s.width() == 225);
+}
+
+namespace {
+
+/// Builds a scene at 320x240 twice and checks the two are identical.
+Scene build_twice(const char* name, std::uint64_t seed) {
+    SceneRequest req;
+    req.name = name;
+    req.seed = seed;
+    req.width = 320;
+    req.height = 240;
+    Scene a, b;
+    REQUIRE(make_scene(req, a).empty());
+    REQUIRE(make_scene(req, b).empty());
+    CHECK(a.validate().empty());
+    auto same = [](const Plane<float>& p, const Plane<float>& q) {
+        return p.width() == q.width() && p.height() == q.height() &&
+               std::equal(p.data(), p.data() + p.width() * p.height(), q.data());
+    };
+    CHECK(same(a.depth_mm, b.depth_mm));
+    for (int c = 0; c < 3; ++c) CHECK(same(a.albedo[c], b.albedo[c]));
+    return a;
+}
+
+/// The fraction of pixels whose albedo (max channel, min channel) passes `pred`.
+template <class Pred> double albedo_fraction(const Scene& s, Pred pred) {
+    int n = 0;
+    for (int y = 0; y < s.height(); ++y)
+        for (int x = 0; x < s.width(); ++x) {
+            const float r = s.albedo[0].at(x, y), g = s.albedo[1].at(x, y), b = s.albedo[2].at(x, y);
+            n += pred(std::max({r, g, b}), std::min({r, g, b})) ? 1 : 0;
+        }
+    return double(n) / (double(s.width()) * s.height());
+}
+
+bool saturated(float mx, float mn) { return mx > 4.0f * mn; }
+
+} // namespace
+
+TEST_CASE("scene dark: black velvet covers most of the view") {
+    for (std::uint64_t seed : {1u, 2u, 3u}) {
+        CAPTURE(seed);
+        const Scene s = build_twice("dark", seed);
+        CHECK(albedo_fraction(s, [](float mx, float) { return mx < 0.05f; }) >= 0.4);
+        // The objects are mostly gray (0.3-0.7), not all dark.
+        CHECK(albedo_fraction(s, [](float mx, float) { return mx > 0.25f; }) >= 0.03);
+    }
+}
+
+TEST_CASE("scene black: black objects nearer than the gray table and wall") {
+    for (std::uint64_t seed : {1u, 2u, 3u}) {
+        CAPTURE(seed);
+        const Scene s = build_twice("black", seed);
+        GroundTruth gt;
+        REQUIRE(compute_ground_truth(s, RingModel::regular(8), gt).empty());
+        // Edge pixels are on the near side of a depth step: dark ones are objects.
+        int dark_edges = 0;
+        for (int y = 0; y < s.height(); ++y)
+            for (int x = 0; x < s.width(); ++x) {
+                const float mx = std::max({s.albedo[0].at(x, y), s.albedo[1].at(x, y), s.albedo[2].at(x, y)});
+                dark_edges += gt.edges.at(x, y) != 0 && mx < 0.12f;
+            }
+        CHECK(dark_edges >= 50);
+        CHECK(albedo_fraction(s, [](float mx, float) { return mx < 0.12f; }) >= 0.02);
+        // The table and the wall are mid-gray and light.
+        CHECK(albedo_fraction(s, [](float mx, float) { return mx > 0.3f; }) >= 0.5);
+    }
+}
+
+TEST_CASE("scenes poster and plastic: mostly saturated albedo") {
+    for (const char* name : {"poster", "plastic"})
+        for (std::uint64_t seed : {1u, 2u, 3u}) {
+            CAPTURE(std::string(name));
+            CAPTURE(seed);
+            const Scene s = build_twice(name, seed);
+            CHECK(albedo_fraction(s, saturated) >= 0.3);
+        }
+}
+
+TEST_CASE("scene plastic: semi-glossy parts") {
+    const Scene s = build_twice("plastic", 1);
+    REQUIRE(s.has_specular());
+    float ks_max = 0.0f;
+    for (int y = 0; y < s.height(); ++y)
+        for (int x = 0; x < s.width(); ++x) ks_max = std::max(ks_max, s.specular.at(x, y));
+    CHECK(ks_max >= 0.05f);
+    CHECK(ks_max <= 0.15f);
 }

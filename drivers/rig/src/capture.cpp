@@ -55,9 +55,27 @@ std::string render_capture_set(const SimConfig& config, VirtualRig& rig, Capture
     if (auto e = make_scene(config.scene, out.scene); !e.empty()) return e;
     out.ring = config.ring;
     if (config.led_spread > 0.0) out.ring.randomize_response(config.led_spread, config.scene.seed);
-    if (auto e = rig.setup(out.scene, out.ring, config.light, config.sensor); !e.empty()) return e;
+    if (!(config.low_light_gain >= 1.0 && config.low_light_gain <= 1000.0))
+        return "low_light_gain must be in 1..1000";
+    if (config.low_light_gain > 1.0) {
+        // The exposure the scene gets with all of its light caps auto
+        // exposure; with 1/g of the light the gain rises by g instead.
+        if (auto e = rig.setup(out.scene, out.ring, config.light, config.sensor); !e.empty()) return e;
+        LightModel dim = config.light;
+        dim.led_power_per_ms /= config.low_light_gain;
+        for (double& a : dim.ambient_per_ms) a /= config.low_light_gain;
+        if (dim.ref_distance_mm <= 0.0) dim.ref_distance_mm = rig.ref_distance_mm();
+        SensorModel capped = config.sensor;
+        capped.ae_max_exposure_ms = rig.exposure_ms();
+        capped.ae_max_gain = std::max(capped.ae_max_gain, rig.analog_gain() * config.low_light_gain);
+        if (auto e = rig.setup(out.scene, out.ring, dim, capped); !e.empty()) return e;
+    } else if (auto e = rig.setup(out.scene, out.ring, config.light, config.sensor); !e.empty()) {
+        return e;
+    }
     if (auto e = compute_ground_truth(out.scene, out.ring, out.truth); !e.empty()) return e;
     out.exposure_ms = rig.exposure_ms();
+    out.analog_gain = rig.analog_gain();
+    out.noise = rig.noise_curve();
     out.ref_distance_mm = rig.ref_distance_mm();
     const Rig& r = out.ring.rig;
     const std::uint64_t seed = config.scene.seed;
@@ -128,12 +146,17 @@ std::string config_to_toml(const SimConfig& c, const CaptureSet* r) {
     const LightModel& l = c.light;
     o << "\n[light]\nled_power_per_ms = " << toml_float(l.led_power_per_ms) << "\nref_distance_mm = " << toml_float(l.ref_distance_mm)
       << "\nambient_per_ms = [" << toml_float(l.ambient_per_ms[0]) << ", " << toml_float(l.ambient_per_ms[1]) << ", "
-      << toml_float(l.ambient_per_ms[2]) << "]\nambient_diffuse = " << toml_float(l.ambient_diffuse) << "\nfar_field = " << (l.far_field ? "true" : "false") << "\n";
+      << toml_float(l.ambient_per_ms[2]) << "]\nambient_diffuse = " << toml_float(l.ambient_diffuse) << "\nfar_field = " << (l.far_field ? "true" : "false")
+      << "\nlow_light_gain = " << toml_float(c.low_light_gain) << "\n";
     const SensorModel& s = c.sensor;
     o << "\n[sensor]\nauto_exposure = " << (s.auto_exposure ? "true" : "false") << "\nae_target = " << toml_float(s.ae_target)
       << "\nae_percentile = " << toml_float(s.ae_percentile) << "\nexposure_ms = " << toml_float(s.exposure_ms)
+      << "\nae_max_exposure_ms = " << toml_float(s.ae_max_exposure_ms) << "\nae_max_gain = " << toml_float(s.ae_max_gain)
       << "\nanalog_gain = " << toml_float(s.analog_gain) << "\nfull_well_e = " << toml_float(s.full_well_e)
-      << "\nread_noise_e = " << toml_float(s.read_noise_e) << "\nblack_level_dn = " << toml_float(s.black_level_dn)
+      << "\nread_noise_e = " << toml_float(s.read_noise_e) << "\ndark_current_e_per_s = " << toml_float(s.dark_current_e_per_s)
+      << "\nprnu = " << toml_float(s.prnu) << "\nadc_bits = " << s.adc_bits
+      << "\nblack_level_dn = " << toml_float(s.black_level_dn)
+      << "\ntone_curve = " << toml_string(tone_curve_name(s.tone))
       << "\ngamma = " << toml_float(s.gamma) << "\nnoise = " << (s.noise ? "true" : "false")
       << "\nblur_sigma_px = " << toml_float(s.blur_sigma_px) << "\nflash_exposure_scale = " << toml_float(c.flash_exposure_scale)
       << "\n";
@@ -143,7 +166,7 @@ std::string config_to_toml(const SimConfig& c, const CaptureSet* r) {
             for (int x = 0; x < r->truth.edges.width(); ++x) edges += r->truth.edges.at(x, y) != 0;
         o << "\n# What setup derived (informational; ignored when read back).\n[derived]\n"
           << "width = " << r->scene.width() << "\nheight = " << r->scene.height()
-          << "\nfocal_px = " << toml_float(r->scene.camera.focal_px) << "\nexposure_ms = " << toml_float(r->exposure_ms) << "\nref_distance_mm = " << toml_float(r->ref_distance_mm)
+          << "\nfocal_px = " << toml_float(r->scene.camera.focal_px) << "\nexposure_ms = " << toml_float(r->exposure_ms) << "\nanalog_gain = " << toml_float(r->analog_gain) << "\nref_distance_mm = " << toml_float(r->ref_distance_mm)
           << "\nflash_exposure_ms = " << toml_float(r->flash_exposure_ms)
           << "\ngt_edge_pixels = " << edges << "\n";
     }
@@ -239,6 +262,8 @@ std::string parse_config_toml(std::string_view text, const std::string& source_n
     std::array<double, 3> amb = c.light.ambient_per_ms;
     std::vector<LedResponse> responses;
     bool any_response = false;
+    std::int64_t adc_bits = c.sensor.adc_bits;
+    bool tone_given = false, gamma_given = false;
     rd.table(root, "", {
         {"scene", [&](const toml::node& n, const std::string& k) {
              rd.table(n, k, {{"name", rd.string(c.scene.name)},
@@ -290,6 +315,7 @@ std::string parse_config_toml(std::string_view text, const std::string& source_n
                              {"ref_distance_mm", rd.number(c.light.ref_distance_mm, 0.0, 1e7)},
                              {"ambient_diffuse", rd.number(c.light.ambient_diffuse, 0.0, 1.0)},
                              {"far_field", rd.boolean(c.light.far_field)},
+                             {"low_light_gain", rd.number(c.low_light_gain, 1.0, 1000.0)},
                              {"ambient_per_ms", rd.darray(amb, 0.0, 1e6)}});
          }},
         {"sensor", [&](const toml::node& n, const std::string& k) {
@@ -298,11 +324,26 @@ std::string parse_config_toml(std::string_view text, const std::string& source_n
                              {"ae_target", rd.number(s.ae_target, 1e-3, 1.0)},
                              {"ae_percentile", rd.number(s.ae_percentile, 0.0, 1.0)},
                              {"exposure_ms", rd.number(s.exposure_ms, 1e-6, 1e6)},
+                             {"ae_max_exposure_ms", rd.number(s.ae_max_exposure_ms, 0.0, 1e6)},
+                             {"ae_max_gain", rd.number(s.ae_max_gain, 1e-3, 1e3)},
+                             {"dark_current_e_per_s", rd.number(s.dark_current_e_per_s, 0.0, 1e9)},
+                             {"prnu", rd.number(s.prnu, 0.0, 0.5)},
+                             {"adc_bits", rd.integer(adc_bits, 0, 16)},
+                             {"tone_curve", [&](const toml::node& v, const std::string& kk) {
+                                  std::string name;
+                                  rd.string(name)(v, kk);
+                                  if (rd.error.empty() && !parse_tone_curve(name, s.tone))
+                                      rd.fail(kk, "must be \"srgb\", \"gamma\" or \"linear\"");
+                                  tone_given = true;
+                              }},
+                             {"gamma", [&](const toml::node& v, const std::string& kk) {
+                                  rd.number(s.gamma, 0.1, 10.0)(v, kk);
+                                  gamma_given = true;
+                              }},
                              {"analog_gain", rd.number(s.analog_gain, 1e-3, 1e3)},
                              {"full_well_e", rd.number(s.full_well_e, 1.0, 1e9)},
                              {"read_noise_e", rd.number(s.read_noise_e, 0.0, 1e6)},
                              {"black_level_dn", rd.number(s.black_level_dn, 0.0, 128.0)},
-                             {"gamma", rd.number(s.gamma, 0.1, 10.0)},
                              {"noise", rd.boolean(s.noise)},
                              {"blur_sigma_px", rd.number(s.blur_sigma_px, 0.0, 10.0)},
                              {"flash_exposure_scale", rd.number(c.flash_exposure_scale, 0.0, 1000.0)}});
@@ -310,6 +351,9 @@ std::string parse_config_toml(std::string_view text, const std::string& source_n
         {"derived", [](const toml::node&, const std::string&) {}},
     });
     if (!rd.error.empty()) return rd.error;
+    c.sensor.adc_bits = static_cast<int>(adc_bits);
+    // Files from before tone_curve existed: gamma alone says the curve (1: linear).
+    if (gamma_given && !tone_given) c.sensor.tone = c.sensor.gamma == 1.0 ? ToneCurve::Linear : ToneCurve::Gamma;
     if (c.ring.rig.leds.empty()) c.ring.rig = Rig::regular(8);
     if (any_response) c.ring.response = responses;
     if (auto e = c.ring.validate(); !e.empty()) return source_name + ": [ring]: " + e;
@@ -367,6 +411,7 @@ std::string write_capture_set(const std::string& dir, const SimConfig& config, c
     rf.name = config.rig_name;
     rf.radius_mm = cap.ring.radius_mm;
     rf.rig = cap.ring.rig;
+    rf.noise = cap.noise; // the camera's noise at this render's gain, for the noise-aware two-shot
     if (auto e = text("rig.toml", rig_to_toml(rf, false)); !e.empty()) return e;
     return text("scene.toml", config_to_toml(config, &cap));
 }
@@ -378,6 +423,14 @@ std::vector<SimConfig> default_suite() {
         s.push_back(default_config(info.name, 1));
         if (info.name == "bin") s.push_back(default_config(info.name, 2));
     }
+    // Low-light variants: 1/4 and 1/8 of the light, so auto exposure raises
+    // the analog gain by 4 and 8.
+    for (const char* name : {"bin", "shapes"})
+        for (double g : {4.0, 8.0}) {
+            SimConfig c = default_config(name, 1);
+            c.low_light_gain = g;
+            s.push_back(c);
+        }
     if (!found_data_dir().empty()) {
         s.push_back(default_config("cones", 1));
         s.push_back(default_config("teddy", 1));

@@ -626,6 +626,212 @@ void scene_thin(Builder& b, Rng& rng) {
     for (int k = 0; k < 12; ++k) b.box({cx - 50 + k * 9.0, yc, cz - 30}, {1.6, 2.0, 24}, 0, mat_dark);
 }
 
+// ------------------------------------------- scenes that stress the camera
+
+/// Saturated primaries and secondaries (posters, colored plastic): the
+/// largest channel is at least 8 times the smallest.
+constexpr Vec3 kSaturated[] = {{0.75, 0.05, 0.05}, {0.05, 0.60, 0.08}, {0.06, 0.08, 0.70}, {0.80, 0.70, 0.05},
+                               {0.70, 0.05, 0.60}, {0.05, 0.55, 0.65}, {0.80, 0.30, 0.04}};
+
+/// A saturated poster: the square cut into large rectangles of flat
+/// saturated color (no paper showing), a few large disks on top.
+std::shared_ptr<const ImageTex> make_blocks(Rng& rng, int size) {
+    auto tex = std::make_shared<ImageTex>();
+    tex->w = tex->h = size;
+    tex->rgb.assign(static_cast<std::size_t>(size) * size * 3, 0.0f);
+    auto paint = [&](int x, int y, Vec3 c) {
+        x = ((x % size) + size) % size, y = ((y % size) + size) % size;
+        float* p = tex->rgb.data() + (static_cast<std::size_t>(y) * size + x) * 3;
+        p[0] = static_cast<float>(c.x), p[1] = static_cast<float>(c.y), p[2] = static_cast<float>(c.z);
+    };
+    struct Block {
+        int x0, y0, x1, y1;
+    };
+    std::vector<Block> todo{{0, 0, size, size}};
+    const int lo = size / 10; // the smallest side
+    int prev = -1;
+    while (!todo.empty()) {
+        const Block r = todo.back();
+        todo.pop_back();
+        const int w = r.x1 - r.x0, h = r.y1 - r.y0;
+        const bool cut_x = w >= h;
+        const int side = cut_x ? w : h;
+        if (side < 2 * lo || (side < size / 3 && rng.chance(0.35))) {
+            int k = rng.below(7);
+            if (k == prev) k = (k + 1 + rng.below(6)) % 7;
+            prev = k;
+            for (int y = r.y0; y < r.y1; ++y)
+                for (int x = r.x0; x < r.x1; ++x) paint(x, y, kSaturated[k]);
+            continue;
+        }
+        const int cut = lo + rng.below(side - 2 * lo + 1);
+        if (cut_x) {
+            todo.push_back({r.x0, r.y0, r.x0 + cut, r.y1});
+            todo.push_back({r.x0 + cut, r.y0, r.x1, r.y1});
+        } else {
+            todo.push_back({r.x0, r.y0, r.x1, r.y0 + cut});
+            todo.push_back({r.x0, r.y0 + cut, r.x1, r.y1});
+        }
+    }
+    const int disks = 3 + rng.below(3);
+    for (int s = 0; s < disks; ++s) {
+        const Vec3 c = kSaturated[rng.below(7)];
+        const int cx = rng.below(size), cy = rng.below(size), rad = size / 14 + rng.below(size / 10);
+        for (int dy = -rad; dy <= rad; ++dy)
+            for (int dx = -rad; dx <= rad; ++dx)
+                if (dx * dx + dy * dy <= rad * rad) paint(cx + dx, cy + dy, c);
+    }
+    return tex;
+}
+
+/// Neutral gray between lo and hi, slightly tinted (cardboard, paint, plastic).
+Vec3 neutral_between(Rng& rng, double lo, double hi) {
+    const double v = rng.range(lo, hi);
+    return {v * rng.range(0.97, 1.03), v * rng.range(0.97, 1.03), v * rng.range(0.94, 1.0)};
+}
+
+/// Neutral objects on black velvet, one or two of them dark too.
+void scene_dark(const Camera& cam, Rng& rng, Scene& out) {
+    Material velvet;
+    velvet.kind = Material::Kind::Noise;
+    velvet.c0 = gray(0.02);
+    velvet.c1 = gray(0.04);
+    velvet.scale_mm = 30.0;
+    velvet.mono = true;
+    velvet.seed = rng.next();
+    Builder b = tabletop(cam, rng, velvet);
+    const int count = 7 + rng.below(3); // tries: a crowded table leaves some out
+    const int second_dark = 2 + rng.below(count - 2); // the first object is always dark, this one half the time
+    int k = 0;
+    scene_objects(b, rng, {Shape::Box, Shape::Cylinder, Shape::Lying, Shape::Sphere}, count, [&](Rng& r) {
+        const int i = k++;
+        if (i == 0 || (i == second_dark && r.chance(0.5))) return solid(neutral_between(r, 0.05, 0.09));
+        return solid(neutral_between(r, 0.3, 0.7));
+    });
+    b.render("dark", out);
+}
+
+/// Black objects on a gray table and a black board standing in front of the wall.
+void scene_black(const Camera& cam, Rng& rng, Scene& out) {
+    Material table;
+    table.kind = Material::Kind::Noise;
+    table.c0 = gray(0.42);
+    table.c1 = gray(0.50);
+    table.scale_mm = 30.0;
+    table.mono = true;
+    table.seed = 23;
+    Builder b = front(cam, rng, table, plain_wall());
+    // The board: thin, upright, between the objects and the wall (40-60 mm in front of it).
+    const Vec3 half{rng.range(60, 90), rng.range(3, 5), rng.range(55, 75)};
+    b.box({rng.range(-110, 110), rng.range(72, 88), half.z}, half, rng.range(-0.15, 0.15),
+          b.material(solid(gray(rng.range(0.04, 0.06)), 0.04, 10)));
+    auto black = [](Rng& r) {
+        switch (r.below(3)) {
+        case 0: return solid(gray(r.range(0.04, 0.07)), 0.04, 10); // black paint
+        case 1: return solid(neutral_between(r, 0.05, 0.10), r.range(0.08, 0.15), r.range(20, 40)); // black plastic
+        default: { // dark rubber: matte, a fine texture
+            Material m;
+            m.kind = Material::Kind::Noise;
+            m.c0 = gray(0.03);
+            m.c1 = gray(0.05);
+            m.scale_mm = 4.0;
+            m.mono = true;
+            m.seed = r.next();
+            return m;
+        }
+        }
+    };
+    scene_objects(b, rng, {Shape::Box, Shape::Cylinder, Shape::Sphere, Shape::Lying}, 7 + rng.below(2), black, 52);
+    b.render("black", out);
+}
+
+/// Objects in front of a saturated poster that covers the wall and part of the table.
+void scene_poster(const Camera& cam, Rng& rng, Scene& out) {
+    Material wall;
+    wall.kind = Material::Kind::Image;
+    wall.image = make_blocks(rng, 512);
+    wall.scale_mm = 1.3;
+    Material sheet = wall;
+    sheet.image = make_blocks(rng, 512);
+    sheet.scale_mm = 1.1;
+    Builder b = front(cam, rng, table_wood(), wall);
+    // The poster's twin lying on the table up to the wall (a rect's local x is world -y here).
+    b.rect({0, 10, 0.3}, {0, 0, 1}, 120, 250, b.material(sheet));
+    scene_objects(b, rng, {Shape::Box, Shape::Cylinder, Shape::Sphere, Shape::Lying}, 6 + rng.below(2),
+                  [](Rng& r) { return r.chance(0.5) ? solid(neutral(r)) : solid(kSaturated[r.below(7)]); }, 70);
+    b.render("poster", out);
+}
+
+/// Saturated glossy plastic parts (boxes, cylinders) piled in a saturated tray, from above.
+void scene_plastic(const Camera& cam, Rng& rng, Scene& out) {
+    Builder b(cam, {rng.range(-5, 5), rng.range(-5, 5), rng.range(500, 530)}, {0, 0, 0});
+    b.rect({0, 0, -1}, {0, 0, 1}, 2000, 2000, b.material(solid({0.45, 0.44, 0.42}))); // the table under the tray
+    const Vec3 trays[] = {kSaturated[2], kSaturated[0], kSaturated[1]}; // blue, red, green
+    const int mt = b.material(solid(trays[rng.below(3)], 0.05, 12));
+    const double bx = 185, by = 140, wall_h = 28, t = 5;
+    b.box({0, 0, 2}, {bx + t, by + t, 2}, 0, mt);
+    b.box({bx + t / 2, 0, wall_h / 2}, {t / 2, by + t, wall_h / 2}, 0, mt);
+    b.box({-bx - t / 2, 0, wall_h / 2}, {t / 2, by + t, wall_h / 2}, 0, mt);
+    b.box({0, by + t / 2, wall_h / 2}, {bx, t / 2, wall_h / 2}, 0, mt);
+    b.box({0, -by - t / 2, wall_h / 2}, {bx, t / 2, wall_h / 2}, 0, mt);
+
+    const int colors[] = {0, 1, 2, 3, 6}; // red, green, blue, yellow, orange
+    // Height field of the pile on a 4 mm grid, as in the bin.
+    constexpr double kCell = 4.0;
+    const int gw = static_cast<int>(2 * bx / kCell) + 1, gh = static_cast<int>(2 * by / kCell) + 1;
+    std::vector<double> height(static_cast<std::size_t>(gw) * gh, 4.0);
+    auto cell = [&](double x, double y, int& i, int& j) {
+        i = std::clamp(static_cast<int>((x + bx) / kCell), 0, gw - 1);
+        j = std::clamp(static_cast<int>((y + by) / kCell), 0, gh - 1);
+    };
+    const int parts = 18 + rng.below(6);
+    const double max_top = 62.0;
+    for (int k = 0, tries = 0; k < parts && tries < 300; ++tries) {
+        const int kind = rng.below(3); // 0 box, 1 lying cylinder, 2 standing cylinder (a puck or cap)
+        Mat3 r;
+        Vec3 half, e;
+        if (kind == 0) {
+            half = {rng.range(12, 30), rng.range(8, 20), rng.range(5, 14)};
+            r = rot_x(rng.range(-0.15, 0.15)).then(rot_y(rng.range(-0.15, 0.15))).then(rot_z(rng.range(0, kPi)));
+            e = {std::abs(r.c0.x) * half.x + std::abs(r.c1.x) * half.y + std::abs(r.c2.x) * half.z,
+                 std::abs(r.c0.y) * half.x + std::abs(r.c1.y) * half.y + std::abs(r.c2.y) * half.z,
+                 std::abs(r.c0.z) * half.x + std::abs(r.c1.z) * half.y + std::abs(r.c2.z) * half.z};
+        } else {
+            half = kind == 1 ? Vec3{rng.range(7, 14), 0, rng.range(18, 40)} : Vec3{rng.range(9, 17), 0, rng.range(5, 14)};
+            const double tilt = rng.range(-0.18, 0.18);
+            r = (kind == 1 ? rot_x(kPi / 2 + tilt) : rot_x(tilt)).then(rot_z(rng.range(0, 2 * kPi)));
+            const Vec3 a = r.c2;
+            e = {std::abs(a.x) * half.z + half.x * std::sqrt(std::max(0.0, 1 - a.x * a.x)),
+                 std::abs(a.y) * half.z + half.x * std::sqrt(std::max(0.0, 1 - a.y * a.y)),
+                 std::abs(a.z) * half.z + half.x * std::sqrt(std::max(0.0, 1 - a.z * a.z))};
+        }
+        // Toward the middle (the mean of two uniforms): parts pile up there.
+        const double cx = 0.5 * (rng.range(-bx + e.x, bx - e.x) + rng.range(-bx + e.x, bx - e.x));
+        const double cy = 0.5 * (rng.range(-by + e.y, by - e.y) + rng.range(-by + e.y, by - e.y));
+        const Vec3 color = kSaturated[colors[rng.below(5)]] * rng.range(0.9, 1.05);
+        const double ks = rng.range(0.05, 0.15), shininess = rng.range(15, 40);
+        int i0, j0, i1, j1;
+        cell(cx - e.x * 0.7, cy - e.y * 0.7, i0, j0);
+        cell(cx + e.x * 0.7, cy + e.y * 0.7, i1, j1);
+        double z = 0.0;
+        for (int j = j0; j <= j1; ++j)
+            for (int i = i0; i <= i1; ++i) z = std::max(z, height[static_cast<std::size_t>(j) * gw + i]);
+        z += e.z - 1.5; // resting on the highest point under it, settled a little
+        if (z + e.z > max_top) continue; // would stick out of the pile: try elsewhere
+        ++k;
+        cell(cx - e.x * 0.6, cy - e.y * 0.6, i0, j0);
+        cell(cx + e.x * 0.6, cy + e.y * 0.6, i1, j1);
+        for (int j = j0; j <= j1; ++j)
+            for (int i = i0; i <= i1; ++i) {
+                double& hv = height[static_cast<std::size_t>(j) * gw + i];
+                hv = std::max(hv, z + e.z);
+            }
+        b.add(kind == 0 ? Prim::Kind::Box : Prim::Kind::Cylinder, {cx, cy, z}, r, half,
+              b.material(solid(color, ks, shininess)));
+    }
+    b.render("plastic", out);
+}
+
 } // namespace
 
 std::string make_procedural_scene(const SceneRequest& req, Scene& out) {
@@ -728,6 +934,13 @@ std::string make_procedural_scene(const SceneRequest& req, Scene& out) {
         if (n == "thin") scene_thin(b, rng);
         else scene_objects(b, rng, {Shape::Box, Shape::Cylinder, Shape::Sphere, Shape::Lying}, 5 + rng.below(2), objects, 70);
         b.render(n, out);
+        return {};
+    }
+    if (n == "dark" || n == "black" || n == "poster" || n == "plastic") {
+        if (n == "dark") scene_dark(cam, rng, out);
+        else if (n == "black") scene_black(cam, rng, out);
+        else if (n == "poster") scene_poster(cam, rng, out);
+        else scene_plastic(cam, rng, out);
         return {};
     }
     return "unknown procedural scene '" + n + "'";

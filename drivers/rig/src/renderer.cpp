@@ -25,7 +25,98 @@ inline float gauss(std::uint64_t key, std::uint64_t counter) {
     return (static_cast<float>(static_cast<std::int64_t>(s) - 131070)) * kScale;
 }
 
+/// The sRGB transfer function and its inverse on [0, 1].
+double srgb_encode(double x) { return x <= 0.0031308 ? 12.92 * x : 1.055 * std::pow(x, 1.0 / 2.4) - 0.055; }
+double srgb_slope(double x) { return x <= 0.0031308 ? 12.92 : 1.055 / 2.4 * std::pow(x, 1.0 / 2.4 - 1.0); }
+double srgb_decode(double y) { return y <= 0.04045 ? y / 12.92 : std::pow((y + 0.055) / 1.055, 2.4); }
+
+/// A fixed-pattern standard normal per (pixel, channel): PRNU is the same in every frame.
+inline float fixed_gauss(std::uint64_t counter) { return gauss(0x50524E55ull /* "PRNU" */, counter); }
+
 } // namespace
+
+const char* tone_curve_name(ToneCurve t) {
+    switch (t) {
+    case ToneCurve::Linear: return "linear";
+    case ToneCurve::Gamma: return "gamma";
+    case ToneCurve::Srgb: return "srgb";
+    }
+    return "srgb";
+}
+
+bool parse_tone_curve(std::string_view name, ToneCurve& out) {
+    for (ToneCurve t : {ToneCurve::Linear, ToneCurve::Gamma, ToneCurve::Srgb})
+        if (name == tone_curve_name(t)) return out = t, true;
+    return false;
+}
+
+double SensorModel::encode(double x) const {
+    x = std::clamp(x, 0.0, 1.0);
+    double y = x;
+    if (tone == ToneCurve::Gamma) y = std::pow(x, 1.0 / gamma);
+    else if (tone == ToneCurve::Srgb) y = srgb_encode(x);
+    return black_level_dn + (255.0 - black_level_dn) * y;
+}
+
+double SensorModel::encode_slope(double x) const {
+    x = std::clamp(x, 1e-9, 1.0);
+    double d = 1.0;
+    if (tone == ToneCurve::Gamma) d = std::pow(x, 1.0 / gamma - 1.0) / gamma;
+    else if (tone == ToneCurve::Srgb) d = srgb_slope(x);
+    return (255.0 - black_level_dn) * d;
+}
+
+double SensorModel::decode(double code) const {
+    const double y = std::clamp((code - black_level_dn) / (255.0 - black_level_dn), 0.0, 1.0);
+    if (tone == ToneCurve::Gamma) return std::pow(y, gamma);
+    if (tone == ToneCurve::Srgb) return srgb_decode(y);
+    return y;
+}
+
+double SensorModel::noise_sigma(double code, double gain, double exposure) const {
+    const double x = decode(code);
+    const double per_e = gain / full_well_e; // linear signal per electron
+    const double e = x / per_e;
+    const double dark = dark_current_e_per_s * exposure * 1e-3;
+    double var_x = noise ? (e + dark + read_noise_e * read_noise_e) * per_e * per_e : 0.0;
+    if (adc_bits > 0) {
+        const double q = 1.0 / ((1 << adc_bits) - 1);
+        var_x += q * q / 12.0;
+    }
+    const double slope = encode_slope(x);
+    return std::sqrt(slope * slope * var_x + 1.0 / 12.0);
+}
+
+NoiseCurve SensorModel::noise_curve(const std::vector<float>& levels, double gain, double exposure) const {
+    NoiseCurve c;
+    c.level = levels;
+    c.analog_gain = gain;
+    for (auto& s : c.sigma) {
+        s.clear();
+        for (float l : levels) s.push_back(static_cast<float>(noise_sigma(l, gain, exposure)));
+    }
+    return c;
+}
+
+std::string SensorModel::validate() const {
+    if (!finite_in(exposure_ms, 1e-6, 1e6) || !finite_in(analog_gain, 1e-3, 1e3) ||
+        !finite_in(full_well_e, 1.0, 1e9) || !finite_in(read_noise_e, 0.0, 1e6) ||
+        !finite_in(black_level_dn, 0.0, 128.0) || !finite_in(gamma, 0.1, 10.0) ||
+        !finite_in(blur_sigma_px, 0.0, 10.0) || !finite_in(ae_target, 1e-3, 1.0) ||
+        !finite_in(ae_percentile, 0.0, 1.0) || !finite_in(ae_max_exposure_ms, 0.0, 1e6) ||
+        !finite_in(ae_max_gain, 1e-3, 1e3) || !finite_in(dark_current_e_per_s, 0.0, 1e9) ||
+        !finite_in(prnu, 0.0, 0.5) || adc_bits < 0 || adc_bits > 16)
+        return "sensor: a parameter is out of range (exposure_ms > 0, gain > 0, black_level_dn 0..128, "
+               "gamma 0.1..10, blur_sigma_px 0..10, ae_target 0..1, ae_percentile 0..1, ae_max_exposure_ms >= 0, "
+               "ae_max_gain > 0, dark_current_e_per_s >= 0, prnu 0..0.5, adc_bits 0..16)";
+    return {};
+}
+
+std::vector<float> default_noise_levels() { return {2, 8, 16, 32, 64, 96, 128, 160, 192, 224, 250}; }
+
+NoiseCurve VirtualRig::noise_curve() const {
+    return sensor_.noise_curve(default_noise_levels(), gain_, exposure_ms_);
+}
 
 std::array<float, 3> LedResponse::emit(const float duty[3]) const {
     float on[3];
@@ -104,13 +195,7 @@ std::string VirtualRig::setup(const Scene& scene_in, const RingModel& ring, cons
         return "light: led_power_per_ms, ref_distance_mm or ambient_diffuse out of range";
     for (double a : light.ambient_per_ms)
         if (!finite_in(a, 0.0, 1e6)) return "light: ambient_per_ms must be >= 0";
-    if (!finite_in(sensor.exposure_ms, 1e-6, 1e6) || !finite_in(sensor.analog_gain, 1e-3, 1e3) ||
-        !finite_in(sensor.full_well_e, 1.0, 1e9) || !finite_in(sensor.read_noise_e, 0.0, 1e6) ||
-        !finite_in(sensor.black_level_dn, 0.0, 128.0) || !finite_in(sensor.gamma, 0.1, 10.0) ||
-        !finite_in(sensor.blur_sigma_px, 0.0, 10.0) || !finite_in(sensor.ae_target, 1e-3, 1.0) ||
-        !finite_in(sensor.ae_percentile, 0.0, 1.0))
-        return "sensor: a parameter is out of range (exposure_ms > 0, gain > 0, black_level_dn 0..128, "
-               "gamma 0.1..10, blur_sigma_px 0..10, ae_target 0..1, ae_percentile 0..1)";
+    if (auto e = sensor.validate(); !e.empty()) return e;
 
     // Normals are needed for shading; compute them from depth when absent.
     Scene with_normals;
@@ -209,13 +294,13 @@ std::string VirtualRig::setup(const Scene& scene_in, const RingModel& ring, cons
                 std::exp(-0.5 * i * i / (sensor.blur_sigma_px * sensor.blur_sigma_px));
         for (double v : k) blur_kernel_.push_back(static_cast<float>(v / sum));
     }
-    // Output transfer: black level + (255 - black) * v^(1/gamma), tabulated.
-    lut_.resize(16384);
+    // Output transfer, tabulated: ADC code (or, without an ADC, a fine step
+    // of the linear signal) -> tone curve -> 8-bit code.
+    const std::size_t lut_size = sensor.adc_bits > 0 ? (std::size_t{1} << sensor.adc_bits) : 16384;
+    lut_.resize(lut_size);
     for (std::size_t i = 0; i < lut_.size(); ++i) {
         const double v = static_cast<double>(i) / static_cast<double>(lut_.size() - 1);
-        const double g = sensor.gamma == 1.0 ? v : std::pow(v, 1.0 / sensor.gamma);
-        lut_[i] = static_cast<std::uint8_t>(
-            std::clamp(std::floor(sensor.black_level_dn + (255.0 - sensor.black_level_dn) * g + 0.5), 0.0, 255.0));
+        lut_[i] = static_cast<std::uint8_t>(std::clamp(std::floor(sensor.encode(v) + 0.5), 0.0, 255.0));
     }
     mix_.assign(static_cast<std::size_t>(n) * 3, 0.0f);
     leds_ = n;
@@ -223,6 +308,7 @@ std::string VirtualRig::setup(const Scene& scene_in, const RingModel& ring, cons
     // Auto exposure on the noise-free white frame (1 ms probe; everything is
     // linear in exposure when the flash spans it).
     exposure_ms_ = sensor.exposure_ms;
+    gain_ = sensor.analog_gain;
     if (sensor.auto_exposure) {
         const std::vector<float> duty = duty_white(ring.rig);
         FrameRequest probe;
@@ -237,6 +323,12 @@ std::string VirtualRig::setup(const Scene& scene_in, const RingModel& ring, cons
         const std::size_t k = std::min(v.size() - 1, static_cast<std::size_t>(sensor.ae_percentile * static_cast<double>(v.size() - 1)));
         std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
         if (v[k] > 1e-9f) exposure_ms_ = std::clamp(sensor.ae_target / v[k], 1e-3, 1e4);
+        // Past the longest exposure, the gain rises instead (AGC), up to its limit.
+        if (sensor.ae_max_exposure_ms > 0.0 && exposure_ms_ > sensor.ae_max_exposure_ms) {
+            const double g = std::clamp(gain_ * exposure_ms_ / sensor.ae_max_exposure_ms, gain_, std::max(gain_, sensor.ae_max_gain));
+            exposure_ms_ = exposure_ms_ * gain_ / g;
+            gain_ = g;
+        }
     }
     return {};
 }
@@ -258,7 +350,7 @@ void VirtualRig::accumulate(const FrameRequest& r) {
     const double exposure = r.exposure_ms > 0.0 ? r.exposure_ms : exposure_ms_;
     // Light outside the exposure window is not integrated.
     const double window = r.flash_ms > 0.0 ? std::min(r.flash_ms, exposure) : exposure;
-    const double g = sensor_.analog_gain;
+    const double g = gain_;
     bool any_led = false;
     for (int i = 0; i < n; ++i) {
         const float* d = r.duty.data() + 3 * i;
@@ -372,14 +464,14 @@ std::string VirtualRig::render(const FrameRequest& request, ColorImage& out) {
         out.pixels.size() != static_cast<std::size_t>(width_) * height_ * 3)
         out = ColorImage(width_, height_);
 
-    const float gain = static_cast<float>(sensor_.analog_gain);
+    const float gain = static_cast<float>(gain_);
     const float fw = static_cast<float>(sensor_.full_well_e);
     const float rn2 = static_cast<float>(sensor_.read_noise_e * sensor_.read_noise_e);
     const float to_e = fw / gain, to_v = gain / fw;
     const bool noise = sensor_.noise;
-    const bool linear_out = sensor_.gamma == 1.0;
-    const float black = static_cast<float>(sensor_.black_level_dn);
-    const float span = 255.0f - black;
+    const double exposure = request.exposure_ms > 0.0 ? request.exposure_ms : exposure_ms_;
+    const float dark = static_cast<float>(sensor_.dark_current_e_per_s * exposure * 1e-3);
+    const float prnu = static_cast<float>(sensor_.prnu);
     const float lut_max = static_cast<float>(lut_.size() - 1);
     const std::uint64_t key = mix64(request.noise_seed ^ 0x6E6F697365ull);
     const std::size_t npix = static_cast<std::size_t>(width_) * height_;
@@ -389,21 +481,19 @@ std::string VirtualRig::render(const FrameRequest& request, ColorImage& out) {
         for (std::size_t p = 0; p < npix; ++p) {
             float v = l[p];
             if (noise) {
-                // Electrons at the photosite (clipped at full well), then
-                // shot noise (Poisson ~ Gaussian, var = e) and read noise.
-                const float e = std::clamp(v * to_e, 0.0f, fw);
+                // Electrons at the photosite: the signal with the pixel's own
+                // response (PRNU), clipped at full well, plus dark current;
+                // then shot noise (Poisson ~ Gaussian, var = e) and read
+                // noise; the mean dark signal is removed with the black level.
+                float e = v * to_e;
+                if (prnu > 0.0f) e *= 1.0f + prnu * fixed_gauss(p * 3 + c);
+                e = std::clamp(e, 0.0f, fw) + dark;
                 const float sigma = std::sqrt(e + rn2);
-                v = (e + sigma * gauss(key, p * 3 + c)) * to_v;
+                v = (e - dark + sigma * gauss(key, p * 3 + c)) * to_v;
             }
-            std::uint8_t dn;
-            if (linear_out) {
-                const float f = std::clamp(black + span * v, 0.0f, 255.0f);
-                dn = static_cast<std::uint8_t>(f + 0.5f);
-            } else {
-                const float f = std::clamp(v, 0.0f, 1.0f) * lut_max + 0.5f;
-                dn = lut_[static_cast<std::size_t>(f)];
-            }
-            o[p * 3 + c] = dn;
+            // ADC (clipped at 0 and full scale), then the ISP's tone curve.
+            const float f = std::clamp(v, 0.0f, 1.0f) * lut_max + 0.5f;
+            o[p * 3 + c] = lut_[static_cast<std::size_t>(f)];
         }
     }
     return {};

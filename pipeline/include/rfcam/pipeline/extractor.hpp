@@ -23,13 +23,19 @@
 
 namespace rfcam {
 
-enum class Method { TwoShot, SingleShot, Conventional, Feris, Canny };
+/// TwoShot: the noise-aware two-shot extractor (the product's default);
+/// TwoShotPaper: Algorithm 2 with the paper's Equation 1.
+enum class Method { TwoShot, TwoShotPaper, SingleShot, Conventional, Feris, Canny };
 
-/// "two-shot", "single-shot", "conventional", "feris", "canny".
+/// "two-shot", "two-shot-paper", "single-shot", "conventional", "feris", "canny".
 std::string_view method_name(Method m);
 bool parse_method(std::string_view name, Method& out);
-inline constexpr Method kAllMethods[] = {Method::TwoShot, Method::SingleShot, Method::Conventional,
-                                         Method::Feris, Method::Canny};
+inline constexpr Method kAllMethods[] = {Method::TwoShot, Method::TwoShotPaper, Method::SingleShot,
+                                         Method::Conventional, Method::Feris, Method::Canny};
+/// Methods that take M1 and M2.
+constexpr bool is_two_shot(Method m) { return m == Method::TwoShot || m == Method::TwoShotPaper; }
+/// "two-shot, two-shot-paper, single-shot, conventional, feris, canny".
+std::string method_names();
 
 /// The images a method may use; each method checks for the ones it needs.
 struct Frames {

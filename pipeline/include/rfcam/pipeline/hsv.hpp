@@ -55,6 +55,49 @@ float hexagon_saturation(const Chroma& c);
 /// degree tolerance) is exactly dot > 0.
 bool hexagon_hue_within(float a, float b, float hue_x, float hue_y, float cos_tol);
 
+/// Method::TwoShot's per-pixel constants, from TwoShotParams (see
+/// NoiseAware::from): per channel var(M1) + var(M2) = k0 + k1 s + k2 t with
+/// s = M1 + M2, t = s^2 + d^2, d = M1 - M2 (the quadratic NoiseModel at M1
+/// and M2), floored at vfloor; shrink2 and sig2 are the squared shrink and
+/// significance.
+struct NoiseAware {
+    float k0[3] = {}, k1[3] = {}, k2[3] = {};
+    float vfloor = 1.0f / 6.0f;
+    float shrink2 = 4.0f, sig2 = 9.0f;
+    static NoiseAware from(const TwoShotParams& p);
+};
+
+/// Method::TwoShot, first step, at one pixel: M1 and M2 as 8-bit code
+/// values (R, G, B). Computed in exactly this order by every implementation:
+///   per channel: s = m1 + m2, d = m1 - m2, var = max(k0 + s k1 + (s s + d d) k2, vfloor),
+///                den = s s + shrink2 var;
+///   inv = 1 / (den_r (den_g den_b));
+///   q_r = s_r (den_g den_b) inv, q_g = s_g (den_r den_b) inv, q_b = s_b (den_r den_g) inv,
+///   q = 0 where m1 or m2 is 255 (clipped: the channel says nothing);
+///   r = d q (the light's contrast, pulled to neutral where s is weak), rv = (var q) q (its variance);
+///   a = r_r - (r_g + r_b) 0.5, b = 0.8660254 (r_g - r_b) (the light's chroma),
+///   nv = rv_r + rv_g + rv_b (the variance of that chroma: trace of its covariance).
+struct LightChroma {
+    float a = 0.0f, b = 0.0f, nv = 0.0f;
+};
+LightChroma light_chroma(const float m1[3], const float m2[3], const NoiseAware& k);
+
+/// Method::TwoShot, second step: the light's chroma averaged over the 3x3
+/// neighbourhood with weights (1 2 1) x (1 2 1) / 16 (its variance then
+/// (1 4 1) x (1 4 1) / 256 of the pixels'), from the sums
+///   sa, sb = sum w a, sum w b  (w = (1 2 1) x (1 2 1)),  snv = sum w^2 nv,
+/// each taken rows first, (up + 2 mid) + down (nv: (up + 4 mid) + down), then
+/// columns the same way, borders replicated:
+///   A = sa / 16, B = sb / 16, V = snv / 256, e = (A A + B B) - sig2 V;
+///   confidence = sqrt(e) where e > 0 (significant), else 0;
+///   chroma (A, B) where significant, else (0, 0) (neutral: no hue).
+/// M2's chroma is the negated one (the complement's hue), so the color check
+/// of Algorithm 2 applies unchanged.
+struct LightEstimate {
+    float a = 0.0f, b = 0.0f, confidence = 0.0f;
+};
+LightEstimate light_estimate(float sa, float sb, float snv, const NoiseAware& k);
+
 /// HSV planes of an image plus its hue-saturation plane coordinates.
 /// With HsPlane::Hexagon, x and y hold the raw chroma (a, b), v the value
 /// (0..255, at least 1) and s the hexagon saturation; h is not filled.

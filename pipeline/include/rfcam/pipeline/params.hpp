@@ -2,6 +2,8 @@
 // Parameters of the depth-edge extractors (defaults are the paper's where it gives them).
 #pragma once
 
+#include "rfcam/pipeline/noise.hpp"
+
 namespace rfcam {
 
 /// How a pixel is placed on the hue-saturation plane.
@@ -42,9 +44,23 @@ struct SingleShotParams {
     Hysteresis hysteresis{0.1f, 0.2f};
 };
 
-/// Algorithm 2: confidence = D_HS(M1, M2) (Equation 1); the k pixels before
-/// the edge must have hues within hue_tolerance_deg of the shadow hue in M1
-/// and of its complement in M2.
+/// Algorithm 2 (two frames, M1 with hues H and M2 with H + 180).
+///
+/// Method::TwoShotPaper: confidence = D_HS(M1, M2) (Equation 1); the k
+/// pixels before the edge must have hues within hue_tolerance_deg of the
+/// shadow hue in M1 and of its complement in M2. hs_plane, normalize and
+/// dark_floor apply to it alone.
+///
+/// Method::TwoShot (the product's default, docs/pipeline.md): the same
+/// steps 4-8 on a confidence in units of the sensor's noise. Per channel the
+/// light's contrast r = (M1 - M2) / (M1 + M2) (the surface color and the
+/// ambient light cancel), pulled toward neutral where M1 + M2 is not well
+/// above its noise (r = d s / (s^2 + shrink^2 var_d)); the chroma of r,
+/// kept only where its squared length exceeds significance^2 times its
+/// noise variance, and debiased: confidence = sqrt(|c|^2 - significance^2 var_c).
+/// The color check reads the hue of that chroma, so a shadow is judged by
+/// the color of the light, not of the surface, and a pixel whose chroma is
+/// not significant has no hue.
 struct TwoShotParams {
     HsPlane hs_plane = HsPlane::Hsv;
     /// Divide both frames, channel by channel, by their sum before Equation 1:
@@ -58,8 +74,25 @@ struct TwoShotParams {
     int k = 1;
     double hue_tolerance_deg = 90.0;
     Hysteresis hysteresis{0.12f, 0.3f};
-};
+    /// Method::TwoShot: the sensor's noise (code values of the 8-bit stream).
+    NoiseModel noise = NoiseModel::fit(NoiseCurve::default_sensor());
+    /// Method::TwoShot: sigmas of its own noise the light's chroma must exceed.
+    float significance = 3.0f;
+    /// Method::TwoShot: sigmas of noise in M1 + M2 below which a channel's
+    /// contrast is pulled to neutral.
+    float shrink = 2.0f;
 
+    /// Method::TwoShot's defaults: the light's chroma (contrast units) is
+    /// about half of Equation 1's distance in a shadow, and the pooled,
+    /// significance-tested confidence is 0 wherever nothing is significant,
+    /// so lower hysteresis thresholds hold (tuned on `rfcam eval`).
+    static TwoShotParams noise_aware() {
+        TwoShotParams p;
+        p.hs_plane = HsPlane::Hexagon; // its own plane (the light's chroma is a hexagon chroma)
+        p.hysteresis = {0.04f, 0.1f};
+        return p;
+    }
+};
 /// Conventional multi-flash (Raskar et al.): ratio images of N flash images
 /// after ambient subtraction; no color check.
 struct ConventionalParams {
@@ -86,7 +119,9 @@ struct ExtractorParams {
     /// direction's NMS, for every method but Canny.
     bool thin = true;
     SingleShotParams single_shot;
-    TwoShotParams two_shot;
+    /// Method::TwoShot (noise-aware) and Method::TwoShotPaper (Equation 1).
+    TwoShotParams two_shot = TwoShotParams::noise_aware();
+    TwoShotParams two_shot_paper;
     ConventionalParams conventional;
     FerisParams feris;
     CannyParams canny;

@@ -33,6 +33,11 @@ struct SimConfig {
     /// camera would expose its single flashes. The ambient image shares the
     /// flashes' exposure because it is subtracted from them.
     double flash_exposure_scale = 0.0;
+    /// > 1: a low-light variant. The scene gets 1/low_light_gain of the light
+    /// (LEDs and ambient) and auto exposure may not expose longer than it
+    /// would with all of it, so the camera raises its analog gain by this
+    /// factor, as it does in a dim room.
+    double low_light_gain = 1.0;
 };
 
 /// Default configuration for a scene name, seed and LED count.
@@ -43,6 +48,8 @@ struct CaptureSet {
     Scene scene;
     RingModel ring;   // as rendered (responses filled in when spread > 0)
     double exposure_ms = 0.0;
+    double analog_gain = 1.0;     // as auto exposure set it
+    NoiseCurve noise;             // the sensor's temporal noise at that gain (VirtualRig::noise_curve)
     double ref_distance_mm = 0.0; // where the LED power applies (auto: median depth)
     double flash_exposure_ms = 0.0; // exposure of flash_i and ambient
     ColorImage m1, m2, white, ambient;

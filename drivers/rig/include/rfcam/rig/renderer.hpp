@@ -14,8 +14,9 @@
 //   integrates as on-time: duty * flash_ms. The response of LED i maps duty
 //   to camera RGB: rgb = crosstalk * (gain .* max(0, duty - offset)).
 // - Sensor: exposure, analog gain, shot and read noise (seeded, counter-based,
-//   so a frame is reproducible bit for bit), black level, saturation, 8 bits,
-//   optional gamma; a small Gaussian lens blur before the sensor.
+//   so a frame is reproducible bit for bit), dark current, PRNU, ADC,
+//   saturation, an ISP tone curve (sRGB by default) to 8 bits; a small
+//   Gaussian lens blur before the sensor.
 //
 // Speed: setup() precomputes, per LED, shadow x shading maps once; render()
 // is then a weighted sum of those maps plus ambient, blur and noise, and
@@ -23,6 +24,7 @@
 #pragma once
 
 #include "rfcam/pipeline/image.hpp"
+#include "rfcam/pipeline/noise.hpp"
 #include "rfcam/pipeline/rig.hpp"
 #include "rfcam/rig/scene.hpp"
 
@@ -30,6 +32,7 @@
 #include <cstdint>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace rfcam::sim {
@@ -88,21 +91,61 @@ struct LightModel {
     bool far_field = false;
 };
 
+/// How the camera's ISP encodes the linear signal into 8-bit output codes.
+enum class ToneCurve {
+    Linear, // code = black + (255 - black) * x
+    Gamma,  // code = black + (255 - black) * x^(1/gamma)
+    Srgb,   // the sRGB transfer function (IEC 61966-2-1), as a libcamera RGB stream is encoded
+};
+/// "linear", "gamma", "srgb".
+const char* tone_curve_name(ToneCurve t);
+bool parse_tone_curve(std::string_view name, ToneCurve& out);
+
+/// The sensor and its ISP, by default as a libcamera RGB stream from a
+/// global-shutter sensor of the IMX296 class delivers it (figures and their
+/// sources: docs/virtual-rig.md, "Sensor").
 struct SensorModel {
     /// When set, setup() picks exposure_ms so that the ae_percentile of the
-    /// all-white frame's brightest channel lands at ae_target of full scale.
+    /// all-white frame's brightest channel lands at ae_target of full scale
+    /// (linear), up to ae_max_exposure_ms; beyond it, the analog gain rises
+    /// (from analog_gain up to ae_max_gain), as a camera's AGC does in dim scenes.
     bool auto_exposure = true;
     double ae_target = 0.75;
     double ae_percentile = 0.99;
+    double ae_max_exposure_ms = 30.0; // the flash window of a 30 fps frame
+    double ae_max_gain = 16.0;
     double exposure_ms = 10.0;
-    double analog_gain = 1.0;
-    double full_well_e = 10000.0; // electrons at full scale and gain 1
-    double read_noise_e = 6.0;
-    double black_level_dn = 3.0;  // pedestal added to every output value
-    double gamma = 1.0;           // 1: linear output; e.g. 2.2 for a display-referred camera
+    double analog_gain = 1.0;      // fixed gain, or the lowest AE uses
+    double full_well_e = 10000.0;  // electrons at full scale and gain 1 (saturation capacity)
+    double read_noise_e = 2.5;     // temporal dark noise, electrons rms
+    double dark_current_e_per_s = 20.0; // mean dark signal; its shot noise stays after black-level subtraction
+    double prnu = 0.01;            // pixel response non-uniformity, rms (fixed pattern, the same in every frame)
+    int adc_bits = 10;             // 0: no ADC quantization before the tone curve
+    double black_level_dn = 0.0;   // pedestal left in the output codes (the ISP subtracts the sensor's)
+    ToneCurve tone = ToneCurve::Srgb;
+    double gamma = 2.2;            // ToneCurve::Gamma's exponent
     bool noise = true;
-    double blur_sigma_px = 0.5;   // lens and demosaic blur; 0 disables it
+    double blur_sigma_px = 0.5;    // lens and demosaic blur; 0 disables it
+
+    /// The tone curve: linear signal x in [0, 1] -> output code (unrounded).
+    [[nodiscard]] double encode(double x) const;
+    /// Its derivative d code / d x.
+    [[nodiscard]] double encode_slope(double x) const;
+    /// The linear signal whose code is `code` (inverse of encode()).
+    [[nodiscard]] double decode(double code) const;
+    /// Temporal noise (sigma of the output code between frames) at a mean
+    /// output code, for analog gain `gain` and exposure `exposure_ms`:
+    /// shot noise of signal and dark current, read noise, ADC and 8-bit
+    /// quantization, propagated through the tone curve. The same for every
+    /// channel (the channels share the pixel design).
+    [[nodiscard]] double noise_sigma(double code, double gain, double exposure) const;
+    /// noise_sigma() sampled at `levels`, as a NoiseCurve.
+    [[nodiscard]] NoiseCurve noise_curve(const std::vector<float>& levels, double gain, double exposure) const;
+    [[nodiscard]] std::string validate() const;
 };
+
+/// The code levels a noise curve is sampled at by default (2 .. 250).
+std::vector<float> default_noise_levels();
 
 /// One frame: the duty cycles the MCU lit and the sensor's exposure.
 struct FrameRequest {
@@ -133,6 +176,11 @@ public:
     [[nodiscard]] int leds() const { return leds_; }
     /// The exposure render() uses when the request gives none (auto or fixed).
     [[nodiscard]] double exposure_ms() const { return exposure_ms_; }
+    /// The analog gain every frame is taken at (auto exposure may raise it).
+    [[nodiscard]] double analog_gain() const { return gain_; }
+    /// The sensor's temporal noise at this setup's gain and exposure: the
+    /// truth a calibration measures, and what the extractor is given.
+    [[nodiscard]] NoiseCurve noise_curve() const;
     /// The distance at which led_power_per_ms applies (auto: median depth).
     [[nodiscard]] double ref_distance_mm() const { return ref_distance_mm_; }
     [[nodiscard]] const RingModel& ring() const { return ring_; }
@@ -150,6 +198,7 @@ private:
     LightModel light_;
     SensorModel sensor_;
     double exposure_ms_ = 0.0;
+    double gain_ = 1.0;
     double ref_distance_mm_ = 0.0;
     std::vector<Plane<std::uint8_t>> shadow_;
     std::vector<Plane<float>> diffuse_;  // per LED: shadow * cos * falloff / d^2 (albedo applied per frame)
@@ -160,7 +209,7 @@ private:
     Plane<float> blur_tmp_;
     std::vector<float> blur_kernel_;
     std::vector<float> mix_;       // per-frame N x 3 weights
-    std::vector<std::uint8_t> lut_; // gamma LUT
+    std::vector<std::uint8_t> lut_; // ADC code (or a fine linear step without ADC) -> output code
 };
 
 } // namespace rfcam::sim

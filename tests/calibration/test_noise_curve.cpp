@@ -1,0 +1,178 @@
+// SPDX-License-Identifier: MIT
+// The calibration's noise measurement (EMVA 1288 temporal noise) against the virtual sensor's truth.
+#include "calibration.hpp"
+#include "calibration_file.hpp"
+#include "virtual_calibration_rig.hpp"
+
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+using namespace rfcam;
+using namespace rfcam::calib;
+
+namespace {
+
+/// The LED sweeps are not what this file tests: the shortest routine that
+/// still measures the noise (shared response, no uncalibrated pass, 3 duty steps).
+CalibrationOptions quick() {
+    CalibrationOptions o;
+    o.per_led = false;
+    o.measure_naive = false;
+    o.levels = 3;
+    return o;
+}
+
+/// Runs the calibration and checks every level and channel of the measured
+/// curve against SensorModel::noise_sigma at the rig's gain and that level's
+/// exposure; returns the table (level, measured R G B, true, worst relative error).
+std::string check_against_truth(VirtualCalibrationRig& rig, std::size_t min_levels) {
+    CalibrationResult res;
+    REQUIRE(run_calibration(rig, quick(), nullptr, res) == "");
+    const NoiseCurve& n = res.data.noise;
+    REQUIRE(n.validate() == "");
+    REQUIRE(res.noise_exposure_ms.size() == n.level.size());
+    CHECK(n.level.size() >= min_levels);
+    CHECK(n.level.front() >= 12.0f); // the 8-bit output is not clipped at 0 there
+    CHECK(n.level.back() <= 240.0f);
+    const sim::SensorModel& sensor = rig.virtual_rig().sensor();
+    const double gain = rig.virtual_rig().analog_gain();
+    CHECK(n.analog_gain == doctest::Approx(gain));
+    char line[160];
+    std::snprintf(line, sizeof line, "gain %.2f, exposure %.3f ms nominal\n  level  measured R/G/B        true   rel. error\n",
+                  gain, rig.nominal_exposure_ms());
+    std::string table = line;
+    for (std::size_t i = 0; i < n.level.size(); ++i) {
+        const double truth = sensor.noise_sigma(n.level[i], gain, res.noise_exposure_ms[i]);
+        double worst = 0.0;
+        for (int c = 0; c < 3; ++c) {
+            const double m = n.sigma[static_cast<std::size_t>(c)][i];
+            const double rel = m / truth - 1.0;
+            if (std::abs(rel) > std::abs(worst)) worst = rel;
+            CAPTURE(i);
+            CAPTURE(c);
+            CAPTURE(n.level[i]);
+            CHECK(std::abs(rel) <= 0.10);
+        }
+        std::snprintf(line, sizeof line, "  %5.1f  %.3f %.3f %.3f  %.3f  %+.1f%%\n", static_cast<double>(n.level[i]),
+                      static_cast<double>(n.sigma[0][i]), static_cast<double>(n.sigma[1][i]),
+                      static_cast<double>(n.sigma[2][i]), truth, 100.0 * worst);
+        table += line;
+    }
+    return table;
+}
+
+} // namespace
+
+TEST_CASE("noise curve: measured on the white target within 10% of the default sensor's truth (gain 1)") {
+    VirtualCalibrationRig rig;
+    REQUIRE(rig.setup(sim::RingModel::regular(8)).empty());
+    REQUIRE(rig.virtual_rig().analog_gain() == doctest::Approx(1.0));
+    MESSAGE("default sensor, " << check_against_truth(rig, 8));
+}
+
+TEST_CASE("noise curve: within 10% at analog gain 4 (auto exposure off)") {
+    // The same light per frame as auto exposure gives at gain 1: a quarter of its exposure.
+    VirtualCalibrationRig probe;
+    REQUIRE(probe.setup(sim::RingModel::regular(8)).empty());
+    sim::SensorModel sensor;
+    sensor.auto_exposure = false;
+    sensor.analog_gain = 4.0;
+    sensor.exposure_ms = probe.nominal_exposure_ms() / 4.0;
+    VirtualCalibrationRig rig;
+    REQUIRE(rig.setup(sim::RingModel::regular(8), {}, {}, sensor).empty());
+    REQUIRE(rig.virtual_rig().analog_gain() == doctest::Approx(4.0));
+    MESSAGE("gain 4, " << check_against_truth(rig, 6));
+}
+
+TEST_CASE("noise curve: a spread ring (unequal white) still gives one level per pair, sorted") {
+    sim::RingModel ring = sim::RingModel::regular(8);
+    ring.randomize_response(0.25, 5);
+    VirtualCalibrationRig rig;
+    REQUIRE(rig.setup(ring).empty());
+    CalibrationOptions per_led = quick();
+    per_led.per_led = true; // the shared response cannot light a spread ring at its hues
+    CalibrationResult res;
+    REQUIRE(run_calibration(rig, per_led, nullptr, res) == "");
+    REQUIRE(res.data.noise.validate() == "");
+    const sim::SensorModel& sensor = rig.virtual_rig().sensor();
+    for (std::size_t i = 0; i < res.data.noise.level.size(); ++i)
+        for (std::size_t c = 0; c < 3; ++c)
+            CHECK(res.data.noise.sigma[c][i] ==
+                  doctest::Approx(sensor.noise_sigma(res.data.noise.level[i], 1.0, res.noise_exposure_ms[i])).epsilon(0.12));
+}
+
+TEST_CASE("noise curve: noise=off measures none; pairs merge, sort and interpolate per channel") {
+    VirtualCalibrationRig rig;
+    REQUIRE(rig.setup(sim::RingModel::regular(8)).empty());
+    CalibrationOptions off = quick();
+    REQUIRE(parse_calibration_options({"noise=off"}, off).empty());
+    CalibrationResult res;
+    REQUIRE(run_calibration(rig, off, nullptr, res) == "");
+    CHECK(res.data.noise.empty());
+    CHECK(res.noise_samples.empty());
+
+    // Two samples 0.4 codes apart merge; the channels' own means are interpolated.
+    std::vector<NoiseSample> s = {
+        {2.0, {100.0, 102.0, 98.0}, {1.3, 1.4, 1.2}},
+        {1.0, {50.0, 52.0, 48.0}, {1.5, 1.6, 1.4}},
+        {1.1, {50.4, 52.4, 48.4}, {1.5, 1.6, 1.4}},
+    };
+    std::vector<double> exposure;
+    const NoiseCurve c = noise_curve_of(s, 2.0, 1.0, &exposure);
+    REQUIRE(c.validate() == "");
+    REQUIRE(c.level.size() == 2);
+    CHECK(c.level[0] == doctest::Approx(50.2));
+    CHECK(c.level[1] == doctest::Approx(100.0));
+    CHECK(exposure[0] == doctest::Approx(1.05));
+    CHECK(c.analog_gain == doctest::Approx(2.0));
+    CHECK(c.sigma[0][1] == doctest::Approx(1.3));
+    CHECK(c.sigma[1][1] == doctest::Approx(1.4 + (100.0 - 102.0) * (1.4 - 1.6) / (102.0 - 52.2)).epsilon(1e-4));
+    CHECK(noise_curve_of({}, 1.0).empty());
+}
+
+TEST_CASE("pair_noise: the difference of two frames removes a fixed pattern") {
+    ColorImage a(40, 30), b(40, 30);
+    std::uint32_t h = 12345;
+    auto rnd = [&h] { return (h = h * 1664525u + 1013904223u) >> 24; };
+    for (std::size_t i = 0; i < a.pixels.size(); ++i) {
+        const int fixed = static_cast<int>(i % 7) * 10; // a strong fixed pattern, the same in both
+        a.pixels[i] = static_cast<std::uint8_t>(60 + fixed + (rnd() & 1));
+        b.pixels[i] = static_cast<std::uint8_t>(60 + fixed + (rnd() & 1));
+    }
+    const PairNoise p = pair_noise(a, b, {0, 0, 40, 30});
+    for (std::size_t c = 0; c < 3; ++c) CHECK(p.sigma[c] == doctest::Approx(0.5).epsilon(0.05)); // a fair coin: sigma 1/2
+    CHECK(p.clipped == 0.0);
+}
+
+TEST_CASE("tone curves: the rig's, the option's, and their names") {
+    VirtualCalibrationRig rig;
+    REQUIRE(rig.setup(sim::RingModel::regular(8)).empty());
+    CHECK(rig.tone_curve().name() == "srgb");
+    CHECK(rig.tone_curve().decode(255.0) == doctest::Approx(1.0));
+    CHECK(rig.tone_curve().decode(128.0) == doctest::Approx(0.2158605).epsilon(1e-5));
+    CameraTone t;
+    CHECK(CameraTone::parse("gamma:1.8", t));
+    CHECK(t.name() == "gamma:1.80");
+    CHECK(t.decode(127.5) == doctest::Approx(std::pow(0.5, 1.8)));
+    CHECK(CameraTone::parse("linear", t));
+    CHECK(t.decode(51.0) == doctest::Approx(0.2));
+    CHECK_FALSE(CameraTone::parse("gamma:99", t));
+    CHECK_FALSE(CameraTone::parse("log", t));
+    CalibrationOptions o;
+    REQUIRE(parse_calibration_options({"tone=linear"}, o).empty());
+    REQUIRE(o.tone);
+    CHECK(o.tone->curve == sim::ToneCurve::Linear);
+    REQUIRE(parse_calibration_options({"tone=auto"}, o).empty());
+    CHECK_FALSE(o.tone);
+    CHECK(parse_calibration_options({"tone=hdr"}, o).find("tone must be") != std::string::npos);
+    CHECK(parse_calibration_options({"noise=maybe"}, o).find("noise must be on or off") != std::string::npos);
+
+    // Decoding with the wrong curve (linear on an sRGB camera) bends the response: the fit refuses.
+    CalibrationOptions wrong = quick();
+    wrong.tone = CameraTone{sim::ToneCurve::Linear};
+    CalibrationResult res;
+    CHECK(run_calibration(rig, wrong, nullptr, res).rfind("fit poor:", 0) == 0);
+}

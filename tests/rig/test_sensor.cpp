@@ -1,0 +1,185 @@
+// SPDX-License-Identifier: MIT
+// The sensor as a camera delivers it: tone curve, auto exposure raising the
+// gain, temporal noise matching its model, PRNU fixed between frames, and
+// the default noise curve the extractor falls back to.
+#include "card_scene.hpp"
+
+#include "rfcam/rig/capture.hpp"
+#include "rfcam/rig/patterns.hpp"
+
+#include <cmath>
+#include <doctest/doctest.h>
+
+using namespace rfcam;
+using namespace rfcam::sim;
+
+namespace {
+
+/// A flat gray card filling the frame (no shadows, no edges).
+Scene flat(int w, int h, float albedo) { return test::card_scene(w, h, 0, w - 1, 0, h - 1, 500.0f, 600.0f, albedo); }
+
+struct Stats {
+    double mean = 0, sigma = 0;
+};
+
+/// Mean and temporal sigma of channel c over the frame's centre, from two
+/// frames of the same duty: var(f1 - f2) / 2 (fixed patterns cancel).
+Stats temporal(const ColorImage& a, const ColorImage& b, int c) {
+    double s = 0, d = 0, d2 = 0;
+    int n = 0;
+    for (int y = a.height / 4; y < 3 * a.height / 4; ++y)
+        for (int x = a.width / 4; x < 3 * a.width / 4; ++x) {
+            const std::size_t i = (static_cast<std::size_t>(y) * a.width + x) * 3 + c;
+            const double p = a.pixels[i], q = b.pixels[i];
+            s += p + q, d += p - q, d2 += (p - q) * (p - q), ++n;
+        }
+    const double md = d / n;
+    return {s / (2.0 * n), std::sqrt((d2 / n - md * md) / 2.0)};
+}
+
+} // namespace
+
+TEST_CASE("tone curves: encode and decode invert each other; sRGB is the default") {
+    SensorModel s;
+    CHECK(s.tone == ToneCurve::Srgb);
+    for (ToneCurve t : {ToneCurve::Linear, ToneCurve::Gamma, ToneCurve::Srgb}) {
+        s.tone = t;
+        for (double x : {0.0, 0.001, 0.01, 0.2, 0.5, 1.0}) CHECK(s.decode(s.encode(x)) == doctest::Approx(x).epsilon(1e-9));
+    }
+    s.tone = ToneCurve::Srgb;
+    CHECK(s.encode(0.5) == doctest::Approx(255.0 * 0.735357).epsilon(1e-5)); // sRGB of 0.5
+    ToneCurve t;
+    CHECK(parse_tone_curve("gamma", t));
+    CHECK(t == ToneCurve::Gamma);
+    CHECK_FALSE(parse_tone_curve("log", t));
+}
+
+TEST_CASE("auto exposure raises the analog gain when the exposure is capped") {
+    const Scene s = flat(64, 48, 0.5f);
+    const RingModel ring = RingModel::regular(8);
+    VirtualRig rig;
+    SensorModel sensor;
+    REQUIRE(rig.setup(s, ring, LightModel{}, sensor).empty());
+    const double e1 = rig.exposure_ms();
+    CHECK(rig.analog_gain() == 1.0);
+    sensor.ae_max_exposure_ms = e1 / 4.0;
+    REQUIRE(rig.setup(s, ring, LightModel{}, sensor).empty());
+    CHECK(rig.analog_gain() == doctest::Approx(4.0));
+    CHECK(rig.exposure_ms() == doctest::Approx(e1 / 4.0));
+    sensor.ae_max_gain = 2.0; // the gain's limit holds
+    REQUIRE(rig.setup(s, ring, LightModel{}, sensor).empty());
+    CHECK(rig.analog_gain() == doctest::Approx(2.0));
+}
+
+TEST_CASE("low-light variants: 1/g of the light, gain g, same exposure") {
+    for (double g : {4.0, 8.0}) {
+        SimConfig c = default_config("shapes", 1);
+        c.scene.width = 160, c.scene.height = 120, c.scene.size_given = true;
+        CaptureSet full, dim;
+        REQUIRE(render_capture_set(c, full, {false, false, false}).empty());
+        c.low_light_gain = g;
+        REQUIRE(render_capture_set(c, dim, {false, false, false}).empty());
+        CHECK(dim.analog_gain == doctest::Approx(g * full.analog_gain));
+        CHECK(dim.exposure_ms == doctest::Approx(full.exposure_ms));
+        // The same mean picture, noisier.
+        CHECK(dim.noise.sigma[1][5] > 1.8 * full.noise.sigma[1][5]);
+        double sf = 0, sd = 0;
+        for (std::size_t i = 0; i < full.m1.pixels.size(); ++i) sf += full.m1.pixels[i], sd += dim.m1.pixels[i];
+        CHECK(sd == doctest::Approx(sf).epsilon(0.02));
+    }
+}
+
+TEST_CASE("temporal noise of rendered frames matches the sensor's noise curve within 10%") {
+    const RingModel ring = RingModel::regular(8);
+    for (double gain : {1.0, 8.0}) {
+        for (float albedo : {0.05f, 0.2f, 0.7f}) {
+            CAPTURE(gain);
+            CAPTURE(albedo);
+            SensorModel sensor;
+            sensor.auto_exposure = false;
+            sensor.analog_gain = gain;
+            sensor.exposure_ms = 12.0 / gain;
+            sensor.blur_sigma_px = 0.0;
+            LightModel light;
+            light.ambient_per_ms = {0.0, 0.0, 0.0};
+            VirtualRig rig;
+            REQUIRE(rig.setup(flat(160, 120, albedo), ring, light, sensor).empty());
+            const auto duty = duty_white(ring.rig);
+            FrameRequest r;
+            r.duty = duty;
+            ColorImage a, b;
+            r.noise_seed = 11;
+            REQUIRE(rig.render(r, a).empty());
+            r.noise_seed = 12;
+            REQUIRE(rig.render(r, b).empty());
+            for (int c = 0; c < 3; ++c) {
+                const Stats st = temporal(a, b, c);
+                if (st.mean < 12.0 || st.mean > 245.0) continue; // clipped at 0 or 255
+                const double want = sensor.noise_sigma(st.mean, gain, sensor.exposure_ms);
+                CAPTURE(st.mean);
+                CHECK(st.sigma == doctest::Approx(want).epsilon(0.10));
+            }
+        }
+    }
+}
+
+TEST_CASE("PRNU is a fixed pattern: the same in every frame, and it leaves the temporal noise alone") {
+    SensorModel sensor;
+    sensor.prnu = 0.05;
+    sensor.blur_sigma_px = 0.0;
+    sensor.noise = false; // only the fixed pattern differs from pixel to pixel
+    const RingModel ring = RingModel::regular(8);
+    VirtualRig rig;
+    REQUIRE(rig.setup(flat(64, 48, 0.4f), ring, LightModel{}, sensor).empty());
+    const auto duty = duty_white(ring.rig);
+    FrameRequest r;
+    r.duty = duty;
+    ColorImage a, b;
+    r.noise_seed = 1;
+    REQUIRE(rig.render(r, a).empty());
+    r.noise_seed = 2;
+    REQUIRE(rig.render(r, b).empty());
+    CHECK(a.pixels == b.pixels);
+    int distinct = 0;
+    for (std::size_t i = 3; i < a.pixels.size(); i += 3) distinct += a.pixels[i] != a.pixels[0];
+    CHECK(distinct > 100);
+}
+
+TEST_CASE("the extractor's fallback noise curve is the default sensor's at gain 1") {
+    const SensorModel sensor;
+    const NoiseCurve want = sensor.noise_curve(default_noise_levels(), 1.0, 12.0);
+    const NoiseCurve got = NoiseCurve::default_sensor();
+    REQUIRE(got.validate().empty());
+    REQUIRE(got.level == want.level);
+    for (int c = 0; c < 3; ++c)
+        for (std::size_t i = 0; i < got.level.size(); ++i)
+            CHECK(got.sigma[static_cast<std::size_t>(c)][i] == doctest::Approx(want.sigma[static_cast<std::size_t>(c)][i]).epsilon(0.01));
+    // The quadratic the extractor evaluates stays near the curve where it matters.
+    const NoiseModel m = NoiseModel::fit(got);
+    CHECK(m.max_relative_error(got) < 0.35);
+}
+
+TEST_CASE("scene.toml keeps the new sensor keys; old files without tone_curve read gamma") {
+    SimConfig c = default_config("box", 3);
+    c.sensor.tone = ToneCurve::Gamma;
+    c.sensor.gamma = 1.8;
+    c.sensor.prnu = 0.02;
+    c.sensor.dark_current_e_per_s = 5.0;
+    c.sensor.adc_bits = 12;
+    c.sensor.ae_max_exposure_ms = 20.0;
+    c.low_light_gain = 4.0;
+    SimConfig r;
+    REQUIRE(parse_config_toml(config_to_toml(c, nullptr), "scene.toml", r).empty());
+    CHECK(r.sensor.tone == ToneCurve::Gamma);
+    CHECK(r.sensor.gamma == 1.8);
+    CHECK(r.sensor.prnu == doctest::Approx(0.02));
+    CHECK(r.sensor.dark_current_e_per_s == 5.0);
+    CHECK(r.sensor.adc_bits == 12);
+    CHECK(r.sensor.ae_max_exposure_ms == 20.0);
+    CHECK(r.low_light_gain == 4.0);
+    SimConfig old;
+    REQUIRE(parse_config_toml("[scene]\nname = \"box\"\n[sensor]\ngamma = 1.0\n", "old.toml", old).empty());
+    CHECK(old.sensor.tone == ToneCurve::Linear);
+    const std::string err = parse_config_toml("[sensor]\ntone_curve = \"log\"\n", "bad.toml", old);
+    CHECK(err.find("bad.toml: sensor.tone_curve") != std::string::npos);
+}
