@@ -97,20 +97,32 @@ struct Runner {
     /// EMVA 1288's temporal noise on the white target: per level, every
     /// sub-LED at half max-duty (within the MCU's total limit) for two frames
     /// at the exposure the all-LED fit and the ambient predict for that mean
-    /// code. A level that fails to capture (an exposure the camera refuses)
-    /// or clips at 0 or 255 is skipped; none usable leaves data.noise empty.
+    /// code. An exposure the camera refuses (shorter than the MCU's flash
+    /// delay, say) is doubled, up to 4 times, with the duties lowered to keep
+    /// the level (the ambient then takes a larger share); a level that still
+    /// fails, or clips at 0 or 255, is skipped. None usable leaves data.noise empty.
     std::string measure_noise(double ring_ms, const Vec3d& amb_ring) {
         const double w = 0.5 * opt.max_duty;
         const Vec3d led = res.ring_model.predict({w, w, w});
-        double rate = 0.0; // linear signal per ms, mean of the channels
-        for (std::size_t c = 0; c < 3; ++c) rate += (led[c] + amb_ring[c]) / ring_ms / 3.0;
-        if (!(rate > 0.0) || !std::isfinite(rate)) {
+        double led_rate = 0.0, amb_rate = 0.0; // linear signal per ms, mean of the channels
+        for (std::size_t c = 0; c < 3; ++c) {
+            led_rate += led[c] / ring_ms / 3.0;
+            amb_rate += std::max(0.0, amb_ring[c]) / ring_ms / 3.0;
+        }
+        if (!(led_rate > 0.0) || !std::isfinite(led_rate + amb_rate)) {
             say("noise: no light to measure it with; the calibration file gets no [noise]");
             return {};
         }
-        std::fill(duty.begin(), duty.end(), w);
+        // Sub-LED k at a share f of its light at duty w: t_k + f (w - t_k).
+        auto light = [&](double f) {
+            for (int i = 0; i < n; ++i)
+                for (std::size_t k = 0; k < 3; ++k) {
+                    const double t = std::min(res.ring_model.dead_zone[k], w);
+                    duty[3 * static_cast<std::size_t>(i) + k] = t + f * (w - t);
+                }
+        };
         std::vector<NoiseSample> samples;
-        std::string skipped;
+        std::string skipped, first_error;
         auto skip = [&skipped](double level, const std::string& why) {
             skipped += ' ';
             skipped += fmt(level, 0);
@@ -118,21 +130,36 @@ struct Runner {
             skipped += why;
             skipped += ')';
         };
+        double refused_ms = 0.0; // the longest exposure the rig refused so far
         for (double target : opt.noise_levels) {
-            const double e = tone.decode(target) / rate;
-            const std::string what = "noise level " + fmt(target, 0);
+            const double x = tone.decode(target);
+            double e = x / (led_rate + amb_rate), f = 1.0;
+            auto longer = [&] { // twice the exposure, the LEDs' share lowered to keep the level
+                e *= 2.0;
+                f = (x - amb_rate * e) / (led_rate * e);
+                return f >= 0.02 && f <= 1.0;
+            };
             bool ok = e > 0.0 && std::isfinite(e);
-            for (ColorImage* f : {&frame, &frame2}) {
-                if (!ok) break;
-                if (cancel && cancel->load()) return "cancelled";
-                if (auto err = rig.capture(duty, e, *f); !err.empty()) {
-                    skip(target, err);
-                    ok = false;
-                    break;
+            int attempts = 0;
+            while (ok && e <= refused_ms && attempts < 4) ok = longer(), ++attempts;
+            std::string err;
+            while (ok) {
+                light(f);
+                err.clear();
+                for (ColorImage* img : {&frame, &frame2}) {
+                    if (cancel && cancel->load()) return "cancelled";
+                    if (err = rig.capture(duty, e, *img); !err.empty()) break;
+                    ++res.frames;
                 }
-                ++res.frames;
+                if (err.empty()) break;
+                refused_ms = std::max(refused_ms, e);
+                if (first_error.empty()) first_error = err;
+                ok = ++attempts <= 4 && longer();
             }
-            if (!ok) continue;
+            if (!ok) {
+                skip(target, err.empty() ? "the ambient light alone is brighter" : "capture failed");
+                continue;
+            }
             if (frame.width != frame2.width || frame.height != frame2.height || frame.width <= 0) {
                 skip(target, "frame sizes differ");
                 continue;
@@ -143,21 +170,22 @@ struct Runner {
                 continue;
             }
             samples.push_back({e, p.mean, p.sigma});
-            say(what + ": exposure " + fmt(e, 3) + " ms, mean " + fmt(p.mean[0], 1) + " " + fmt(p.mean[1], 1) + " " +
-                fmt(p.mean[2], 1) + ", sigma " + fmt(p.sigma[0], 2) + " " + fmt(p.sigma[1], 2) + " " + fmt(p.sigma[2], 2));
+            say("noise level " + fmt(target, 0) + ": exposure " + fmt(e, 3) + " ms, LEDs at " + fmt(100.0 * f, 0) +
+                "%, mean " + fmt(p.mean[0], 1) + " " + fmt(p.mean[1], 1) + " " + fmt(p.mean[2], 1) + ", sigma " +
+                fmt(p.sigma[0], 2) + " " + fmt(p.sigma[1], 2) + " " + fmt(p.sigma[2], 2));
         }
+        std::string note = skipped.empty() ? std::string() : "; skipped:" + skipped;
+        if (!first_error.empty()) note += "; exposures lengthened after a refusal (the first: " + first_error + ")";
         res.noise_samples = samples;
         res.data.noise = noise_curve_of(samples, rig.analog_gain(), 1.0, &res.noise_exposure_ms);
         if (auto err = res.data.noise.validate(); !err.empty()) {
-            say("noise: no usable level (" + err + "); the calibration file gets no [noise]" +
-                (skipped.empty() ? std::string() : ", skipped:" + skipped));
+            say("noise: no usable level (" + err + "); the calibration file gets no [noise]" + note);
             res.data.noise = NoiseCurve{};
             res.noise_exposure_ms.clear();
             return {};
         }
         say("noise: " + std::to_string(res.data.noise.level.size()) + " levels " + fmt(res.data.noise.level.front(), 0) +
-            ".." + fmt(res.data.noise.level.back(), 0) + " at gain " + fmt(res.data.noise.analog_gain, 2) +
-            (skipped.empty() ? std::string() : "; skipped:" + skipped));
+            ".." + fmt(res.data.noise.level.back(), 0) + " at gain " + fmt(res.data.noise.analog_gain, 2) + note);
         return {};
     }
 

@@ -58,7 +58,8 @@ constexpr CommandHelp kCommands[] = {
     {"capture", "capture PATH", "capture one frame to a PNG file"},
     {"calibrate", "calibrate [dry-run] [KEY=VALUE ...]",
      "calibrate the LED colors on a white target: roi=X,Y,W,H levels=N min-duty=D max-duty=D exposure-ms=E "
-     "mode=per-led|shared max-residual=R max-hue-error=DEG naive=on|off; runs in the background"},
+     "mode=per-led|shared max-residual=R max-hue-error=DEG naive=on|off tone=auto|srgb|linear|gamma|gamma:G "
+     "noise=on|off; runs in the background"},
     {"cancel", "cancel", "stop a running calibration (nothing is written)"},
     {"quit", "quit", "end the session"},
 };

@@ -48,6 +48,8 @@ public:
     Rig rig() const override { return inner_.rig(); }
     double nominal_exposure_ms() const override { return inner_.nominal_exposure_ms(); }
     std::string describe() const override { return inner_.describe(); }
+    calib::CameraTone tone_curve() const override { return inner_.tone_curve(); }
+    double analog_gain() const override { return inner_.analog_gain(); }
     std::uint64_t frames() const { return frames_.load(); }
     std::string capture(const std::vector<double>& duty, double exposure_ms, ColorImage& out) override {
         ++frames_;

@@ -57,6 +57,10 @@ public:
     [[nodiscard]] double nominal_exposure_ms() const override { return hooks_.nominal_exposure_ms; }
     std::string capture(const std::vector<double>& duty, double exposure_ms, ColorImage& out) override;
     [[nodiscard]] std::string describe() const override { return description_; }
+    /// camera.analogue_gain: the gain the stream runs at (a fixed control,
+    /// set at start, that calibration does not change). The tone curve stays
+    /// the base class's sRGB, what a libcamera RGB stream delivers.
+    [[nodiscard]] double analog_gain() const override { return hooks_.config->camera.analogue_gain; }
     /// Frames captured so far (any thread).
     [[nodiscard]] std::uint64_t frames() const { return frames_.load(); }
     /// Puts the stream's exposure back. Empty on success.

@@ -148,12 +148,16 @@ int main(int argc, char** argv) {
     const int ref_runs = quick ? 3 : 9, fast_runs = quick ? 21 : 101;
     const int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 
+    // Timed: the noise-aware two-shot (the product's method) and, in the same
+    // rounds, the paper's Equation 1 on the hexagon plane (the fast path's
+    // method before it).
     ExtractorParams hsv, hex;
-    hex.two_shot.hs_plane = HsPlane::Hexagon;
+    hex.two_shot_paper.hs_plane = HsPlane::Hexagon;
     hex.single_shot.hs_plane = HsPlane::Hexagon;
     std::string err;
-    auto ref_hsv = make_reference_extractor(Method::TwoShot, rig, hsv, err);
-    auto ref_hex = make_reference_extractor(Method::TwoShot, rig, hex, err);
+    auto ref_na = make_reference_extractor(Method::TwoShot, rig, hex, err);
+    auto ref_hsv = make_reference_extractor(Method::TwoShotPaper, rig, hsv, err);
+    auto ref_hex = make_reference_extractor(Method::TwoShotPaper, rig, hex, err);
     FastOptions one;
     one.confidence = true;
     one.isa = isa;
@@ -162,7 +166,8 @@ int main(int argc, char** argv) {
     auto fast1 = make_fast_extractor(Method::TwoShot, rig, hex, one, err);
     auto fastn = make_fast_extractor(Method::TwoShot, rig, hex, all, err);
     auto fast_ss = make_fast_extractor(Method::SingleShot, rig, hex, one, err);
-    if (!ref_hsv || !ref_hex || !fast1 || !fastn || !fast_ss) {
+    auto fast_paper = make_fast_extractor(Method::TwoShotPaper, rig, hex, one, err);
+    if (!ref_na || !ref_hsv || !ref_hex || !fast1 || !fastn || !fast_ss || !fast_paper) {
         std::fprintf(stderr, "rfcam-bench: %s\n", err.c_str());
         return 1;
     }
@@ -180,6 +185,7 @@ int main(int argc, char** argv) {
     const double alloc_bytes_per_frame = double(g_allocated_bytes - bytes_before) / 20.0;
     const double allocs_per_frame = double(g_allocations - count_before) / 20.0;
 
+    const double t_ref_na = median_ms(ref_runs, run(*ref_na));
     const double t_ref_hsv = median_ms(ref_runs, run(*ref_hsv));
     const double t_ref_hex = median_ms(ref_runs, run(*ref_hex));
     // The fast extractors and Canny in interleaved rounds: this machine's
@@ -197,17 +203,19 @@ int main(int argc, char** argv) {
 #endif
     constexpr int kBatch = 5;
     auto batch_ms = [&](const std::function<void()>& fn) { return median_ms(kBatch, fn); };
-    std::vector<double> s_fast1, s_fastn, s_fast_ss, s_canny, r_canny, r_threads;
-    const auto f1 = run(*fast1), fn = run(*fastn), fss = run(*fast_ss);
+    std::vector<double> s_fast1, s_fastn, s_fast_ss, s_paper, s_canny, r_canny, r_paper_canny, r_threads;
+    const auto f1 = run(*fast1), fn = run(*fastn), fss = run(*fast_ss), fp = run(*fast_paper);
     const int rounds = std::max(3, fast_runs / kBatch);
     for (int i = 0; i < rounds; ++i) {
         s_fast1.push_back(batch_ms(f1));
         s_fastn.push_back(batch_ms(fn));
         s_fast_ss.push_back(batch_ms(fss));
+        s_paper.push_back(batch_ms(fp));
         r_threads.push_back(s_fast1.back() / s_fastn.back());
         if (canny) {
             s_canny.push_back(batch_ms(canny));
             r_canny.push_back(s_fast1.back() / s_canny.back());
+            r_paper_canny.push_back(s_paper.back() / s_canny.back());
         }
     }
     const double t_fast1 = median(s_fast1), t_fastn = median(s_fastn), t_fast_ss = median(s_fast_ss);
@@ -217,7 +225,7 @@ int main(int argc, char** argv) {
     const double vector_scaling = threads > 1 ? bench::vector_thread_scaling(threads, wide) : 1.0;
     // The fast path against the reference computing the same formulation.
     EdgeMap ref_out;
-    if (auto x = ref_hex->extract(f, ref_out); !x.empty()) std::fprintf(stderr, "rfcam-bench: %s\n", x.c_str());
+    if (auto x = ref_na->extract(f, ref_out); !x.empty()) std::fprintf(stderr, "rfcam-bench: %s\n", x.c_str());
     int edge_pixels = 0, differing = 0;
     run(*fast1)();
     for (int y = 0; y < h; ++y)
@@ -232,18 +240,21 @@ int main(int argc, char** argv) {
     std::printf("  \"label_pixels_differing_from_reference\": %d,\n", differing);
     std::printf("  \"fast_implementation\": \"%s\", \"threads\": %d, \"quick\": %s,\n", fast1->implementation().c_str(),
                 threads, quick ? "true" : "false");
-    std::printf("  \"reference_two_shot_ms\": %.3f,\n", t_ref_hsv);
+    std::printf("  \"reference_two_shot_ms\": %.3f,\n", t_ref_na);
+    std::printf("  \"reference_two_shot_paper_ms\": %.3f,\n", t_ref_hsv);
     std::printf("  \"reference_two_shot_hexagon_ms\": %.3f,\n", t_ref_hex);
     std::printf("  \"fast_two_shot_1thread_ms\": %.3f,\n", t_fast1);
     std::printf("  \"fast_two_shot_all_threads_ms\": %.3f,\n", t_fastn);
     std::printf("  \"fast_single_shot_1thread_ms\": %.3f,\n", t_fast_ss);
+    std::printf("  \"fast_two_shot_paper_1thread_ms\": %.3f,\n", median(s_paper));
     if (t_canny > 0) {
         std::printf("  \"canny_1thread_ms\": %.3f,\n", t_canny);
         std::printf("  \"fast_vs_canny\": %.3f,\n", median(r_canny));
+        std::printf("  \"fast_paper_vs_canny\": %.3f,\n", median(r_paper_canny));
     } else {
-        std::printf("  \"canny_1thread_ms\": null,\n  \"fast_vs_canny\": null,\n");
+        std::printf("  \"canny_1thread_ms\": null,\n  \"fast_vs_canny\": null,\n  \"fast_paper_vs_canny\": null,\n");
     }
-    std::printf("  \"fast_vs_reference\": %.4f,\n", t_fast1 / t_ref_hex);
+    std::printf("  \"fast_vs_reference\": %.4f,\n", t_fast1 / t_ref_na);
     std::printf("  \"fast_vs_reference_hsv\": %.4f,\n", t_fast1 / t_ref_hsv);
     std::printf("  \"thread_scaling\": %.3f,\n", median(r_threads));
     std::printf("  \"machine_vector_thread_scaling\": %.3f,\n", vector_scaling);

@@ -140,7 +140,7 @@ struct BandBuffers {
     int ring_rows = 0, width = 0, stride = 0;
     std::vector<float> hs;    // ring_rows records of 4 planes
     std::vector<float> lines; // ring_rows confidence rows, then 3 records of 3 gradient planes
-    std::vector<float> raw;   // Method::TwoShot: 3 rows of the raw light chroma (a, b, nv), by row mod 3
+    std::vector<float> raw;   // Method::TwoShot: 3 records of the raw light chroma (a, b, nv), by row mod 3, then scratch
     Candidates candidates;
     std::vector<int> group;    // hysteresis: the group being flooded
     std::vector<int> deferred; // hysteresis: a pixel of each group left for the second step
@@ -152,9 +152,11 @@ struct BandBuffers {
         if (stride == 0) stride = (w * 4 + 4095) / 4096 * 1024 + 32;
         hs.assign(static_cast<std::size_t>(4) * rows * stride, 0.0f);
         lines.assign(static_cast<std::size_t>(rows + 9) * stride, 0.0f);
-        raw.assign(static_cast<std::size_t>(9) * stride, 0.0f);
+        raw.assign(static_cast<std::size_t>(12) * stride, 0.0f);
     }
     float* raw_row(int plane, int row) { return raw.data() + (static_cast<std::size_t>(row % 3) * 3 + plane) * stride; }
+    /// The light kernel's scratch: 3 rows of column sums after the 3 raw records.
+    float* raw_scratch() { return raw.data() + static_cast<std::size_t>(9) * stride; }
     float* hs_row(int plane, int slot) {
         return hs.data() + (static_cast<std::size_t>(slot) * 4 + plane) * stride;
     }
@@ -267,7 +269,7 @@ private:
             for (int i = 0; i < 3; ++i)
                 pa[i] = buf.raw_row(0, rows[i]), pb[i] = buf.raw_row(1, rows[i]), pv[i] = buf.raw_row(2, rows[i]);
             const int s = slot(r);
-            kernels_.light(cfg_, pa, pb, pv, w, buf.hs_row(0, s), buf.hs_row(1, s), buf.hs_row(2, s), buf.hs_row(3, s),
+            kernels_.light(cfg_, pa, pb, pv, w, buf.raw_scratch(), buf.stride, buf.hs_row(0, s), buf.hs_row(1, s), buf.hs_row(2, s), buf.hs_row(3, s),
                            conf_of(r));
         };
         auto compute_hs = [&](int r) {

@@ -106,23 +106,40 @@ void hs_row(const Config& cfg, const std::uint8_t* rgb1, bool bgr1, const std::u
 
 /// Method::TwoShot's second step, light_estimate() of one row: the
 /// (1 2 1) x (1 2 1) sums of the raw chroma rows a, b (up, mid, down) and the
-/// (1 4 1) x (1 4 1) sum of nv, borders replicated, rows first; then the
+/// (1 4 1) x (1 4 1) sum of nv, borders replicated, rows first (into the
+/// scratch rows `vs`, 3 planes `stride` floats apart), then columns; then the
 /// significance test and the debiased confidence. M2's chroma is M1's negated.
 template <class V>
 void light_row(const Config& cfg, const float* const a[3], const float* const b[3], const float* const nv[3], int w,
-               float* x1, float* y1, float* x2, float* y2, float* conf) {
+               float* vs, int stride, float* x1, float* y1, float* x2, float* y2, float* conf) {
+    float* va = vs;
+    float* vb = vs + stride;
+    float* vv = vs + 2 * stride;
+    {
+        const auto two = V::set(2.0f), four = V::set(4.0f);
+        auto col = [&]<class T>(T, int x) {
+            const auto t2 = T::set(2.0f), t4 = T::set(4.0f);
+            T::store(va + x, T::add(T::add(T::load(a[0] + x), T::mul(t2, T::load(a[1] + x))), T::load(a[2] + x)));
+            T::store(vb + x, T::add(T::add(T::load(b[0] + x), T::mul(t2, T::load(b[1] + x))), T::load(b[2] + x)));
+            T::store(vv + x, T::add(T::add(T::load(nv[0] + x), T::mul(t4, T::load(nv[1] + x))), T::load(nv[2] + x)));
+        };
+        (void)two, (void)four;
+        int x = 0;
+        for (; x + V::kLanes <= w; x += V::kLanes) col(V{}, x);
+        if (x < w && w >= V::kLanes) col(V{}, w - V::kLanes);
+        else
+            for (; x < w; ++x) col(simd::Scalar{}, x);
+    }
     auto block = [&]<class T>(T, int x, bool border) {
         using F = typename T::F;
         auto load = [&](const float* r, int xx) {
             if (border) return T::set(r[std::clamp(xx, 0, w - 1)]);
             return T::load(r + xx);
         };
-        auto sum = [&](const float* const p[3], float mid) {
-            const F m = T::set(mid);
-            auto col = [&](int xx) { return T::add(T::add(load(p[0], xx), T::mul(m, load(p[1], xx))), load(p[2], xx)); };
-            return T::add(T::add(col(x - 1), T::mul(m, col(x))), col(x + 1));
+        auto sum = [&](const float* p, float mid) {
+            return T::add(T::add(load(p, x - 1), T::mul(T::set(mid), load(p, x))), load(p, x + 1));
         };
-        const F sa = sum(a, 2.0f), sb = sum(b, 2.0f), snv = sum(nv, 4.0f);
+        const F sa = sum(va, 2.0f), sb = sum(vb, 2.0f), snv = sum(vv, 4.0f);
         const F ea = T::mul(sa, T::set(1.0f / 16.0f)), eb = T::mul(sb, T::set(1.0f / 16.0f));
         const F v = T::mul(snv, T::set(1.0f / 256.0f));
         const F e = T::sub(T::add(T::mul(ea, ea), T::mul(eb, eb)), T::mul(T::set(cfg.na.sig2), v));

@@ -64,13 +64,36 @@ std::string check_against_truth(VirtualCalibrationRig& rig, std::size_t min_leve
     return table;
 }
 
+/// A camera whose trigger refuses exposures shorter than its flash delay (the MCU's SET_TIMING).
+class MinExposureRig final : public CalibrationRig {
+public:
+    MinExposureRig(VirtualCalibrationRig& inner, double min_ms) : inner_(inner), min_ms_(min_ms) {}
+    Rig rig() const override { return inner_.rig(); }
+    double nominal_exposure_ms() const override { return inner_.nominal_exposure_ms(); }
+    std::string describe() const override { return inner_.describe(); }
+    CameraTone tone_curve() const override { return inner_.tone_curve(); }
+    double analog_gain() const override { return inner_.analog_gain(); }
+    std::string capture(const std::vector<double>& duty, double exposure_ms, ColorImage& out) override {
+        if (exposure_ms < min_ms_) {
+            ++refused;
+            return "SET_TIMING refused exposure " + std::to_string(exposure_ms) + " ms";
+        }
+        return inner_.capture(duty, exposure_ms, out);
+    }
+    int refused = 0;
+
+private:
+    VirtualCalibrationRig& inner_;
+    double min_ms_;
+};
+
 } // namespace
 
 TEST_CASE("noise curve: measured on the white target within 10% of the default sensor's truth (gain 1)") {
     VirtualCalibrationRig rig;
     REQUIRE(rig.setup(sim::RingModel::regular(8)).empty());
     REQUIRE(rig.virtual_rig().analog_gain() == doctest::Approx(1.0));
-    MESSAGE("default sensor, " << check_against_truth(rig, 8));
+    MESSAGE("default sensor (auto exposure): " << check_against_truth(rig, 8));
 }
 
 TEST_CASE("noise curve: within 10% at analog gain 4 (auto exposure off)") {
@@ -84,7 +107,32 @@ TEST_CASE("noise curve: within 10% at analog gain 4 (auto exposure off)") {
     VirtualCalibrationRig rig;
     REQUIRE(rig.setup(sim::RingModel::regular(8), {}, {}, sensor).empty());
     REQUIRE(rig.virtual_rig().analog_gain() == doctest::Approx(4.0));
-    MESSAGE("gain 4, " << check_against_truth(rig, 6));
+    MESSAGE("auto exposure off: " << check_against_truth(rig, 6));
+}
+
+TEST_CASE("noise curve: exposures the camera refuses are lengthened, the LEDs dimmed to keep the level") {
+    VirtualCalibrationRig inner;
+    REQUIRE(inner.setup(sim::RingModel::regular(8)).empty());
+    MinExposureRig rig(inner, 0.3); // the appliance's 300 us flash delay
+    CalibrationResult res;
+    std::vector<std::string> lines;
+    REQUIRE(run_calibration(rig, quick(), [&](const std::string& l) { lines.push_back(l); }, res) == "");
+    CHECK(rig.refused > 0);
+    const NoiseCurve& n = res.data.noise;
+    REQUIRE(n.validate() == "");
+    CHECK(n.level.size() == 10); // every level, the low ones at 0.3 ms and more
+    CHECK(n.level.front() == doctest::Approx(16.0).epsilon(0.1));
+    for (double e : res.noise_exposure_ms) CHECK(e >= 0.3);
+    const sim::SensorModel& sensor = inner.virtual_rig().sensor();
+    for (std::size_t i = 0; i < n.level.size(); ++i)
+        for (std::size_t c = 0; c < 3; ++c) {
+            CAPTURE(n.level[i]);
+            CHECK(n.sigma[c][i] == doctest::Approx(sensor.noise_sigma(n.level[i], 1.0, res.noise_exposure_ms[i])).epsilon(0.10));
+        }
+    CHECK(lines.back().find("exposures lengthened after a refusal") == std::string::npos); // that is the "noise:" line's
+    bool noted = false;
+    for (const std::string& l : lines) noted |= l.rfind("noise: 10 levels", 0) == 0 && l.find("exposures lengthened") != std::string::npos;
+    CHECK(noted);
 }
 
 TEST_CASE("noise curve: a spread ring (unequal white) still gives one level per pair, sorted") {
