@@ -105,3 +105,29 @@ TEST_CASE("calibrate runs in the background, writes the file and uploads the pat
     CHECK(h.run("status\n").find("cancelled: nothing written") != std::string::npos);
     CHECK_FALSE(std::filesystem::exists(h.dir + "/calibration.toml"));
 }
+
+TEST_CASE("help calibrate lists tone= and noise=; the rig reports the virtual rig's tone curve and gain") {
+    Harness h;
+    const std::string r = h.run("help calibrate\n");
+    CHECK(r.find("tone=auto|srgb|linear|gamma|gamma:G") != std::string::npos);
+    CHECK(r.find("noise=on|off") != std::string::npos);
+
+    // A dim card: auto exposure runs out of exposure and raises the gain, so
+    // a rig that did not forward analog_gain() would read the default 1.0.
+    const std::string dir = test::temp_dir("session-gain");
+    SimConsoleBackend::Options o = test::backend_options(dir);
+    o.target.albedo = 0.002f;
+    SimConsoleBackend backend(o);
+    REQUIRE(backend.init() == "");
+    calib::VirtualCalibrationRig direct;
+    REQUIRE(direct.setup(o.ring, o.target) == "");
+    REQUIRE(direct.analog_gain() > 1.0);
+    calib::CalibrationRig* rig = nullptr;
+    REQUIRE(backend.acquire_calibration_rig(rig) == "");
+    REQUIRE(rig != nullptr);
+    CHECK(rig->analog_gain() == doctest::Approx(direct.analog_gain()));
+    CHECK(rig->tone_curve().name() == direct.tone_curve().name());
+    CHECK(rig->tone_curve().black_level_dn == direct.tone_curve().black_level_dn);
+    backend.release_calibration_rig();
+    std::filesystem::remove_all(dir);
+}
