@@ -308,7 +308,7 @@ template <class T>
 /// n = (1, 0), axis 1 the diagonal n = (c, c), axis 2 n = (0, 1), axis 3
 /// n = (-c, c); every NMS sample and color-check pixel is one of the 8
 /// neighbours, so nothing is interpolated and nothing is outside the image.
-template <class V, bool Thin, bool Aligned, int P>
+template <class V, bool Thin, bool Aligned, int P, bool OneChroma = false>
 void ring8_impl(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t* labels, float* strength,
                 Candidates& out) {
     using F = typename V::F;
@@ -372,14 +372,20 @@ void ring8_impl(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t*
     // the sign of their exact sum, so this is the reference's test exactly.
     // With aligned hues, directions 0, 2, 4, 6 have the hue vectors (1, 0),
     // (0, 1), (-1, 0), (0, -1): the products are a component and a signed
-    // zero, so the test is that component's sign.
+    // zero, so the test is that component's sign. OneChroma (Method::TwoShot):
+    // M2's chroma is M1's negated, exactly, so its test is M1's and is skipped.
     auto color = [&](M m, int d, int x, int dx, int dy) __attribute__((always_inline)) {
         const int q = x + dx;
         if constexpr (Aligned) {
             if (d % 2 == 0) {
                 const Plane& p1 = d % 4 == 0 ? a1 : b1; // d = 0, 4: a; d = 2, 6: b
                 const Plane& p2 = d % 4 == 0 ? a2 : b2;
-                const F c1 = V::load(p1.at(dy, q)), c2 = V::load(p2.at(dy, q));
+                const F c1 = V::load(p1.at(dy, q));
+                if constexpr (OneChroma) {
+                    if (d < 4) return V::gt_and(m, c1, zero);
+                    return V::lt_and(m, c1, zero);
+                }
+                const F c2 = V::load(p2.at(dy, q));
                 if (d < 4) return V::lt_and(V::gt_and(m, c1, zero), c2, zero);
                 return V::gt_and(V::lt_and(m, c1, zero), c2, zero);
             }
@@ -387,6 +393,7 @@ void ring8_impl(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t*
         const DirSpec& s = cfg.dirs[static_cast<std::size_t>(d)];
         const F hx = V::set(s.hx), nhy = V::set(s.nhy);
         const M in1 = V::gt_and(m, V::mul(V::load(a1.at(dy, q)), hx), V::mul(V::load(b1.at(dy, q)), nhy));
+        if constexpr (OneChroma) return in1;
         return V::lt_and(in1, V::mul(V::load(a2.at(dy, q)), hx), V::mul(V::load(b2.at(dy, q)), nhy));
     };
     auto diag = [&](F cx, F cy, const float* gxr, const float* gyr, int q) __attribute__((always_inline)) {
@@ -598,6 +605,10 @@ void ring8_row(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t* 
                Candidates& out) {
     if (w < V::kLanes + 2) return axis_row<V>(cfg, rs, y, w, labels, strength, out);
     auto with_stride = [&]<int P>() {
+        if (cfg.noise_aware && cfg.thin) {
+            if (cfg.aligned_hues) return ring8_impl<V, true, true, P, true>(cfg, rs, y, w, labels, strength, out);
+            return ring8_impl<V, true, false, P, true>(cfg, rs, y, w, labels, strength, out);
+        }
         if (cfg.aligned_hues) {
             if (cfg.thin) return ring8_impl<V, true, true, P>(cfg, rs, y, w, labels, strength, out);
             return ring8_impl<V, false, true, P>(cfg, rs, y, w, labels, strength, out);
