@@ -5,7 +5,10 @@
 #include "rfcam/pipeline/extractor.hpp"
 
 #include <doctest/doctest.h>
+#include <algorithm>
+#include <cmath>
 #include <map>
+#include <random>
 
 using namespace rfcam;
 using rfcam::test::ExpectedEdges;
@@ -354,4 +357,54 @@ TEST_CASE("two-shot normalize: shadows on saturated surfaces keep their hue") {
     CHECK(pb.precision >= 0.95);
     CHECK(pb.label_accuracy >= 0.95);
     CHECK(pb.recall > pa.recall + 0.1);
+}
+
+TEST_CASE("two-shot (noise-aware): sensor noise on a dark background gives no edges, Equation 1 gives many") {
+    // A gray square in front of a black background (albedo 0.03: codes of
+    // about 7), both frames with independent noise of sigma 2 codes, and a
+    // noise curve that says so.
+    const Rig rig = Rig::regular(8);
+    SceneSpec s = square_scene(0.0, 8);
+    s.background_albedo = 0.03;
+    ColorImage m1 = test::render(s, rig, 0.0), m2 = test::render(s, rig, 180.0);
+    std::mt19937 rng(7);
+    std::normal_distribution<double> n(0.0, 2.0);
+    for (ColorImage* im : {&m1, &m2})
+        for (std::uint8_t& v : im->pixels) v = static_cast<std::uint8_t>(std::clamp(std::lround(v + n(rng)), 0L, 255L));
+    Frames f;
+    f.m1 = m1.view();
+    f.m2 = m2.view();
+    NoiseCurve curve;
+    curve.level = {0.0f, 255.0f};
+    for (auto& sg : curve.sigma) sg = {2.0f, 2.0f};
+    ExtractorParams p;
+    p.two_shot.noise = NoiseModel::fit(curve);
+    auto far_from_square = [&](const EdgeMap& e) {
+        int count = 0;
+        for (int y = 0; y < s.height; ++y)
+            for (int x = 0; x < s.width; ++x) {
+                if (!e.labels.at(x, y)) continue;
+                bool near = false;
+                for (int dy = -8; dy <= 8 && !near; ++dy)
+                    for (int dx = -8; dx <= 8 && !near; ++dx)
+                        near = s.occluder.contains(x + dx, y + dy) != s.occluder.contains(x, y);
+                count += !near;
+            }
+        return count;
+    };
+    std::string err;
+    auto na = make_reference_extractor(Method::TwoShot, rig, p, err);
+    auto paper = make_reference_extractor(Method::TwoShotPaper, rig, p, err);
+    EdgeMap ea, ep;
+    REQUIRE(na->extract(f, ea).empty());
+    REQUIRE(paper->extract(f, ep).empty());
+    const int fa = far_from_square(ea), fp = far_from_square(ep);
+    MESSAGE("edge pixels away from the square: noise-aware ", fa, ", Equation 1 ", fp);
+    CHECK(fa <= 5);
+    CHECK(fp > 100 * std::max(fa, 1));
+    // Where the confidence is not significant it is exactly 0.
+    int zero = 0;
+    for (int y = 0; y < s.height; ++y)
+        for (int x = 0; x < s.width; ++x) zero += ea.confidence.at(x, y) == 0.0f;
+    CHECK(zero > s.width * s.height / 2);
 }
