@@ -17,14 +17,14 @@ namespace rfcam::cli {
 namespace {
 
 struct SimOptions {
-    std::string scene, size, out, from, rig_file, data_dir;
+    std::string scene, size, out, from, rig_file, data_dir, tone;
     std::uint64_t seed = 1;
     int leds = 8;
-    double radius_mm = 30.0, led_spread = 0.0, ambient = 1.0, gamma = 1.0, exposure_ms = 0.0;
+    double radius_mm = 30.0, led_spread = 0.0, ambient = 1.0, gamma = 2.2, exposure_ms = 0.0, low_light = 1.0;
     bool no_noise = false;
     // Which flags were given (CLI11 counts), filled in before run_render.
     bool has_scene = false, has_seed = false, has_size = false, has_leds = false, has_rig_file = false,
-         has_radius = false;
+         has_radius = false, has_gamma = false;
 };
 
 int fail(const std::string& message, int code = kBadInput) {
@@ -82,6 +82,13 @@ int run_render(const SimOptions& o) {
         if (!(o.exposure_ms >= 0.0 && o.exposure_ms <= 1e5)) return fail("--exposure-ms: must be 0 .. 100000");
         cfg.led_spread = o.led_spread;
         for (double& a : cfg.light.ambient_per_ms) a *= o.ambient;
+        if (!(o.low_light >= 1.0 && o.low_light <= 1000.0)) return fail("--low-light: must be 1 .. 1000");
+        cfg.low_light_gain = o.low_light;
+        if (!o.tone.empty()) {
+            if (!sim::parse_tone_curve(o.tone, cfg.sensor.tone)) return fail("--tone: must be srgb, gamma or linear");
+        } else if (o.has_gamma) {
+            cfg.sensor.tone = o.gamma == 1.0 ? sim::ToneCurve::Linear : sim::ToneCurve::Gamma;
+        }
         cfg.sensor.gamma = o.gamma;
         cfg.sensor.noise = !o.no_noise;
         if (o.exposure_ms > 0.0) cfg.sensor.auto_exposure = false, cfg.sensor.exposure_ms = o.exposure_ms;
@@ -134,15 +141,19 @@ void register_sim(CLI::App& app, int& exit_code) {
     auto* radius = render->add_option("--radius-mm", opts->radius_mm, "Ring radius in mm (default 30)");
     render->add_option("--led-spread", opts->led_spread, "Non-ideal LED responses: gain spread, e.g. 0.1 (default 0)");
     render->add_option("--ambient", opts->ambient, "Ambient light, times the default (default 1; 0 for none)");
-    render->add_option("--gamma", opts->gamma, "Sensor output gamma (default 1: linear)");
+    render->add_option("--tone", opts->tone, "The camera's tone curve: srgb (default), gamma or linear");
+    auto* gamma = render->add_option("--gamma", opts->gamma, "Output gamma: implies --tone gamma (1: linear)");
+    render->add_option("--low-light", opts->low_light,
+                       "Low-light variant: 1/G of the light, so auto exposure raises the gain by G (default 1)");
     render->add_option("--exposure-ms", opts->exposure_ms, "Fixed exposure in ms (default: auto exposure)");
     render->add_flag("--no-noise", opts->no_noise, "Render without sensor noise");
     render->add_option("--data-dir", opts->data_dir,
                        "Folder holding Middlebury cones/ and teddy/ (default: $RFCAM_MIDDLEBURY_DIR or ../shared/data/middlebury)");
     render->add_option("--from", opts->from, "Re-render from a scene.toml written by an earlier render");
     render->add_option("--out", opts->out, "Output folder (created if missing)")->required();
-    render->callback([opts, scene, seed, size, leds, rig, radius, &exit_code] {
+    render->callback([opts, scene, seed, size, leds, rig, radius, gamma, &exit_code] {
         opts->has_scene = scene->count() > 0;
+        opts->has_gamma = gamma->count() > 0;
         opts->has_seed = seed->count() > 0;
         opts->has_size = size->count() > 0;
         opts->has_leds = leds->count() > 0;
