@@ -23,6 +23,16 @@ if(RFCAM_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
 endif()
+# libFuzzer targets (tests/fuzz/, clang only): every library instrumented for
+# coverage and the sanitizers; the targets link libFuzzer's main.
+option(RFCAM_FUZZ "Build the libFuzzer targets (clang)" OFF)
+if(RFCAM_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "RFCAM_FUZZ needs clang (the fuzz preset sets it)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 if(RFCAM_BUILD_TESTS)
   enable_testing()

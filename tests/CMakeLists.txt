@@ -6,7 +6,7 @@ function(rfcam_add_test_suite name)
   doctest_discover_tests(${name})
 endfunction()
 
-foreach(area pipeline appliance rig mcu daemon calibration console)
+foreach(area pipeline appliance rig mcu daemon calibration console fuzz)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
     if(RFCAM_PIPELINE_ONLY AND NOT area STREQUAL "pipeline")
       continue()

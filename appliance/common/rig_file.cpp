@@ -371,7 +371,7 @@ std::string parse_rig_toml(std::string_view text, const std::string& source_name
         if (!have_leds) throw ParseError{"no [[led]] tables: a rig needs at least 2 LEDs"};
         if (auto err = r.rig.validate(); !err.empty()) throw ParseError{err};
     } catch (const ParseError& e) {
-        return source_name + ": " + e.message;
+        return source_name + ": " + printable(e.message);
     }
     out = std::move(r);
     return {};

@@ -12,11 +12,28 @@ std::string parse_toml_text(std::string_view text, const std::string& source_nam
     try {
         out = toml::parse(text, source_name);
     } catch (const toml::parse_error& e) {
+        // The parser quotes what it saw, which may hold a line end or other
+        // control bytes: escaped, so the error stays one printable line.
         std::ostringstream os;
-        os << source_name << ": line " << e.source().begin.line << ": " << e.description();
+        os << source_name << ": line " << e.source().begin.line << ": " << printable(e.description());
         return os.str();
     }
     return {};
+}
+
+std::string printable(std::string_view text) {
+    std::string out;
+    out.reserve(text.size());
+    for (unsigned char c : text) {
+        if (c >= 0x20 && c < 0x7f) {
+            out += static_cast<char>(c);
+        } else {
+            char hex[8];
+            std::snprintf(hex, sizeof hex, "\\x%02x", c);
+            out += hex;
+        }
+    }
+    return out;
 }
 
 std::string toml_float(double v) {

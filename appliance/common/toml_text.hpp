@@ -13,6 +13,10 @@ std::string parse_toml_text(std::string_view text, const std::string& source_nam
 
 /// The shortest decimal text that reads back to exactly `v`, always with a
 /// '.' or an exponent so that TOML keeps it a float.
+/// `text` with every byte outside printable ASCII as \xHH: user text
+/// quoted in a one-line error stays one printable line.
+std::string printable(std::string_view text);
+
 std::string toml_float(double v);
 
 /// A TOML basic string: quotes and backslashes escaped, control characters dropped.

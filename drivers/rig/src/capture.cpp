@@ -243,7 +243,7 @@ public:
         };
     }
     void fail(const std::string& key, const std::string& what) {
-        if (error.empty()) error = src_ + ": " + key + ": " + what;
+        if (error.empty()) error = src_ + ": " + printable(key) + ": " + printable(what);
     }
 
 private:
@@ -357,7 +357,7 @@ std::string parse_config_toml(std::string_view text, const std::string& source_n
     if (c.ring.rig.leds.empty()) c.ring.rig = Rig::regular(8);
     if (any_response) c.ring.response = responses;
     if (auto e = c.ring.validate(); !e.empty()) return source_name + ": [ring]: " + e;
-    if (!is_scene_name(c.scene.name)) return source_name + ": scene.name: unknown scene '" + c.scene.name + "'";
+    if (!is_scene_name(c.scene.name)) return source_name + ": scene.name: unknown scene '" + printable(c.scene.name) + "'";
     c.scene.seed = static_cast<std::uint64_t>(seed);
     c.scene.width = static_cast<int>(width);
     c.scene.height = static_cast<int>(height);
