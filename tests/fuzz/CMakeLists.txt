@@ -16,6 +16,7 @@ function(rfcam_add_fuzz_target name)
 endfunction()
 
 rfcam_add_fuzz_target(mcu_framing rfcam_mcu_protocol)
+rfcam_add_fuzz_target(mcu_core rfcam_mcu_core_host)
 rfcam_add_fuzz_target(rig_file rfcam_common)
 rfcam_add_fuzz_target(scene_toml rfcam_rig)
 rfcam_add_fuzz_target(console_line rfcam_console)
