@@ -17,6 +17,7 @@ endfunction()
 
 rfcam_add_fuzz_target(mcu_framing rfcam_mcu_protocol)
 rfcam_add_fuzz_target(mcu_core rfcam_mcu_core_host)
+rfcam_add_fuzz_target(mcu_link rfcam_mculink)
 rfcam_add_fuzz_target(rig_file rfcam_common)
 rfcam_add_fuzz_target(scene_toml rfcam_rig)
 rfcam_add_fuzz_target(console_line rfcam_console)
