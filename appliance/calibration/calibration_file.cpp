@@ -300,6 +300,19 @@ std::string parse_calibration_toml(std::string_view text_in, const std::string& 
                                 [&](const toml::node& m, const std::string& kk) { l.hbar_saturation = number(m, kk, 0.0, 1.0); }}},
                               {"index", "angle_deg", "hue_deg", "a", "dead_zone", "residual", "h_duty", "hbar_duty"},
                               " in [[led]] " + std::to_string(i) + " (" + where(t) + ")");
+                        // The measured hue and saturation of H and H-bar are written as a
+                        // group of four (or not at all): refuse part of the group, which
+                        // would be written back as out-of-range placeholders.
+                        static const char* kMeasured[4] = {"h_hue_deg", "h_saturation", "hbar_hue_deg", "hbar_saturation"};
+                        std::string present, missing;
+                        for (const char* m : kMeasured) {
+                            std::string& list = t.contains(m) ? present : missing;
+                            list += (list.empty() ? "" : ", ") + p + m;
+                        }
+                        if (!present.empty() && !missing.empty())
+                            throw ParseError{"missing key '" + missing.substr(0, missing.find(',')) + "': " + present +
+                                             " given without " + missing +
+                                             " (the measured hue and saturation of H and H-bar come together) (" + where(t) + ")"};
                         d.leds.push_back(l);
                     }
                 }},

@@ -4,12 +4,15 @@
 
 #include <cstring>
 #include <fstream>
+#include <iostream>
 #include <iterator>
+#include <mutex>
 #include <opencv2/core.hpp>
 #include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <png.h>
+#include <sstream>
 #include <vector>
 
 namespace rfcam {
@@ -56,13 +59,7 @@ std::string decode(const std::string& path, cv::Mat& out) {
     if (auto err = read_file(path, bytes); !err.empty()) return err;
     if (bytes.empty()) return path + ": empty file";
     if (bytes.size() >= 8 && std::memcmp(bytes.data(), kPngSignature, 8) == 0) return decode_png(path, bytes, out);
-    cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
-    cv::Mat m;
-    try {
-        m = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
-    } catch (const cv::Exception&) {
-        m.release();
-    }
+    cv::Mat m = quiet_imdecode(bytes, cv::IMREAD_UNCHANGED);
     if (m.empty()) return path + ": not a PNG (or other readable image)";
     if (m.depth() == CV_16U) m.convertTo(m, CV_8U, 1.0 / 257.0);
     if (m.depth() != CV_8U) return path + ": unsupported pixel depth (need 8 or 16 bits)";
@@ -90,6 +87,27 @@ std::string encode(const std::string& path, const cv::Mat& m) {
 }
 
 } // namespace
+
+// Nothing else in rfcam writes to std::cerr (the tools and the daemon log
+// with fprintf), so swapping its buffer, under a lock, loses nothing.
+cv::Mat quiet_imdecode(std::span<const unsigned char> bytes, int flags) {
+    if (bytes.empty()) return {}; // cv::imdecode asserts on an empty buffer
+    static std::mutex mutex;
+    std::lock_guard lock(mutex);
+    cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
+    std::ostringstream sink;
+    std::streambuf* const saved = std::cerr.rdbuf(sink.rdbuf());
+    cv::Mat m;
+    try {
+        const cv::Mat buf(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<unsigned char*>(bytes.data()));
+        m = cv::imdecode(buf, flags);
+    } catch (...) {
+        m.release();
+    }
+    std::cerr.rdbuf(saved);
+    return m;
+}
+
 
 std::string load_color_image(const std::string& path, ColorImage& out) {
     cv::Mat m;

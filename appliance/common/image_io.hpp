@@ -4,9 +4,21 @@
 
 #include "rfcam/pipeline/image.hpp"
 
+#include <span>
 #include <string>
 
+namespace cv {
+class Mat;
+}
+
 namespace rfcam {
+
+/// cv::imdecode(bytes, flags) without OpenCV's own lines on stderr: its
+/// logger is silenced, and what its decoders print to std::cerr themselves
+/// (OpenCV 4.x writes "imdecode_(''): can't read header: ..." there for a
+/// corrupt BMP) is dropped, so the caller's one error line is the only one.
+/// Exceptions (an empty or corrupt buffer) come back as an empty Mat.
+cv::Mat quiet_imdecode(std::span<const unsigned char> bytes, int flags);
 
 /// Reads an 8- or 16-bit color or gray image into RGB (gray is replicated,
 /// 16-bit scaled to 8). Returns empty on success, else "PATH: problem".

@@ -119,7 +119,8 @@ void ConsoleSession::on_line(const LineReader::Line& line) {
         counters_.non_printable_bytes += static_cast<std::uint64_t>(line.non_printable);
         if (line.overlong) ++counters_.overlong;
     }
-    if (line.interrupted) return reply({});
+    // Abandoned: "^C" and a fresh prompt on a new line, as a terminal shows it.
+    if (line.interrupted) return write("^C\r\n" + options_.prompt);
     if (line.overlong)
         return reply({"line too long (more than " + std::to_string(options_.max_line) + " bytes), discarded"}, true);
     const std::vector<std::string> words = split_words(line.text);

@@ -108,28 +108,19 @@ void register_client(CLI::App& app, int& exit_code) {
             exit_code = fail("get", proto::StreamClient::describe_error(m));
             return;
         }
-        proto::FrameMeta meta;
-        std::vector<proto::Section> sections;
-        if (auto e = proto::parse_edge_frame(m.payload, meta, sections); !e.empty()) {
-            exit_code = fail("get", e);
+        if (m.header.type != proto::EDGE_FRAME) {
+            exit_code = fail("get", "unexpected reply type " + std::to_string(m.header.type) + " to GET_FRAME", kBadInput);
             return;
         }
-        Plane<std::uint8_t> labels;
-        ColorImage m1;
-        for (const auto& s : sections) {
-            if (s.kind == proto::SEC_LABELS) {
-                if (auto e = proto::decode_labels(meta, s, labels); !e.empty()) {
-                    exit_code = fail("get", e);
-                    return;
-                }
-            } else if (s.kind == proto::SEC_M1 && s.encoding == proto::ENC_PNG) {
-                proto::png_decode_rgb(s.data, m1);
-            }
-        }
-        if (labels.width() == 0) {
-            exit_code = fail("get", "the frame had no label section");
+        // A malformed frame (sizes, sections, undecodable PNG) is one line and exit 2.
+        proto::DecodedFrame frame;
+        if (auto e = proto::decode_edge_frame(m.payload, frame); !e.empty()) {
+            exit_code = fail("get", "bad EDGE_FRAME from the server: " + e, kBadInput);
             return;
         }
+        const proto::FrameMeta& meta = frame.meta;
+        const Plane<std::uint8_t>& labels = frame.labels;
+        ColorImage& m1 = frame.m1;
         if (auto e = save_gray_png(out, labels.view()); !e.empty()) {
             exit_code = fail("get", e, kBadInput);
             return;
@@ -191,7 +182,7 @@ void register_client(CLI::App& app, int& exit_code) {
             proto::FrameMeta meta;
             std::vector<proto::Section> sections;
             if (auto e = proto::parse_edge_frame(m.payload, meta, sections); !e.empty()) {
-                exit_code = fail("stream", e);
+                exit_code = fail("stream", "bad EDGE_FRAME from the server: " + e, kBadInput);
                 return;
             }
             // Same host only: published_ns is the server's CLOCK_BOOTTIME.

@@ -2,7 +2,7 @@
 # rfcamd: the appliance daemon (library for tests + executable), and the protocol codec the clients share.
 add_library(rfcam_protocol STATIC protocol.cpp stream_client.cpp)
 target_include_directories(rfcam_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(rfcam_protocol PUBLIC rfcam_pipeline PRIVATE OpenCV::imgcodecs OpenCV::imgproc rfcam_warnings)
+target_link_libraries(rfcam_protocol PUBLIC rfcam_pipeline PRIVATE rfcam_common OpenCV::imgcodecs OpenCV::imgproc rfcam_warnings)
 
 add_library(rfcamd_core STATIC
   log.cpp config.cpp pairing.cpp led_controller.cpp stream_server.cpp daemon_console.cpp daemon.cpp)

@@ -5,17 +5,26 @@
 #include "log.hpp"
 
 #include "calibration_file.hpp"
+#include "rfcam/camera/replay_camera.hpp"
+#include "rfcam/camera/virtual_rig_camera.hpp"
+#include "rfcam/pipeline/fast.hpp"
+#include "rfcam/rig/scene.hpp"
 #include "toml_text.hpp"
+
+#include <core/rfc_core.h>
 
 #include <toml++/toml.h>
 
 #include <arpa/inet.h>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <set>
 #include <sstream>
+#include <unistd.h>
 
 namespace rfcam::daemon {
 
@@ -137,7 +146,8 @@ std::string parse_daemon_config(std::string_view text, const std::string& source
         s.str("id", c.camera.id);
         s.integer("width", c.camera.width, 16, 4096);
         s.integer("height", c.camera.height, 16, 4096);
-        s.number("fps", c.camera.fps, 0.0, 120.0, true);
+        // 0.1 fps: the MCU's longest frame period (10 s, SET_TIMING); the daemon derives periods from it.
+        s.number("fps", c.camera.fps, 0.1, 120.0);
         s.integer("exposure_us", c.camera.exposure_us, 0, 1'000'000);
         s.number("analogue_gain", c.camera.analogue_gain, 1.0, 64.0);
         s.str("pixel_format", c.camera.pixel_format, {"RGB888", "XRGB8888"});
@@ -160,6 +170,12 @@ std::string parse_daemon_config(std::string_view text, const std::string& source
     {
         Section s(top.table("virtual_rig"), "virtual_rig", err);
         s.str("scene", c.virtual_rig.scene);
+        if (err.empty() && !sim::is_scene_name(c.virtual_rig.scene)) {
+            sim::Scene unused;
+            sim::SceneRequest req;
+            req.name = c.virtual_rig.scene;
+            s.fail("scene", sim::make_scene(req, unused)); // "unknown scene 'x' (bin, ...)"
+        }
         s.integer("seed", c.virtual_rig.seed, 0, INT64_MAX);
         s.boolean("noise", c.virtual_rig.noise);
         s.str("truth_log", c.virtual_rig.truth_log);
@@ -240,6 +256,7 @@ std::string parse_daemon_config(std::string_view text, const std::string& source
     {
         Section s(top.table("health"), "health", err);
         s.integer("log_interval_s", c.health.log_interval_s, 0, 86400);
+        s.integer("stall_frames", c.health.stall_frames, 0, 1'000'000); // docs/daemon.md, "Recovery"
         s.finish();
     }
     {
@@ -305,6 +322,92 @@ std::string load_daemon_config(const std::string& path, DaemonConfig& out) {
     if (auto e = load_rig_file(rig_path, out.rig); !e.empty()) return path + ": rig.file: " + e;
     out.rig_file = rig_path;
     return select_noise_curve(out);
+}
+
+std::string check_startup(DaemonConfig& c) {
+    const std::string& src = c.source;
+    if (c.noise.empty())
+        if (auto e = select_noise_curve(c); !e.empty()) return e;
+    // The extractor, as Daemon::start makes it.
+    {
+        ExtractorParams params = c.rig.params;
+        params.two_shot.noise = NoiseModel::fit(c.noise);
+        params.two_shot_paper.hs_plane = HsPlane::Hexagon;
+        FastOptions fo;
+        fo.threads = c.pipeline.threads;
+        fo.confidence = c.pipeline.confidence;
+        fo.isa = c.pipeline.isa;
+        std::string err;
+        if (!make_fast_extractor(Method::TwoShot, c.rig.rig, params, fo, err)) return src + ": pipeline: " + err;
+    }
+    // The camera backend, as Daemon::start opens it (no device: libcamera's is opened at start only).
+    std::int64_t exposure_us = c.camera.exposure_us;
+    if (c.camera.backend == "virtual-rig") {
+        camera::VirtualRigConfig vc;
+        vc.sim = sim::default_config(c.virtual_rig.scene, c.virtual_rig.seed, c.rig.rig.size());
+        vc.sim.ring.rig = c.rig.rig;
+        if (c.rig.radius_mm) vc.sim.ring.radius_mm = *c.rig.radius_mm;
+        vc.sim.scene.width = c.camera.width;
+        vc.sim.scene.height = c.camera.height;
+        vc.sim.scene.size_given = true;
+        vc.sim.sensor.noise = c.virtual_rig.noise;
+        vc.faults = c.virtual_rig.faults;
+        vc.buffers = c.camera.buffers; // no truth_log: --check writes nothing
+        std::string err;
+        auto cam = camera::VirtualRigCamera::create(std::move(vc), err);
+        if (!cam) return src + ": virtual_rig: " + err;
+        if (const std::string& log = c.virtual_rig.truth_log; !log.empty()) {
+            // Opened (truncated) at start; here only its folder is checked, so --check writes nothing.
+            const auto slash = log.rfind('/');
+            const std::string folder = slash == std::string::npos ? "." : slash == 0 ? "/" : log.substr(0, slash);
+            if (::access(folder.c_str(), W_OK) != 0)
+                return src + ": virtual_rig.truth_log: cannot write " + log + " (" + folder + ": " + std::strerror(errno) + ")";
+        }
+        if (exposure_us == 0) exposure_us = cam->auto_exposure_us();
+        if (static_cast<double>(exposure_us) * c.camera.fps >= 0.9e6)
+            return src + ": camera.fps: " + std::to_string(c.camera.fps) + " fps leaves no room for the " +
+                   std::to_string(exposure_us) + " us exposure";
+    } else if (c.camera.backend == "replay") {
+        std::string err;
+        if (!camera::ReplayCamera::open(c.camera.replay_dir, err)) return src + ": camera.replay_dir: " + err;
+    }
+    // The LED controller's SET_TIMING (LedController::start), within the MCU's ranges (docs/mcu-protocol.md).
+    if (c.led.link == "virtual" || c.led.link == "serial") {
+        const double period = std::round(1e6 / c.camera.fps);
+        if (!(period >= RFC_FRAME_PERIOD_MIN_US && period <= RFC_FRAME_PERIOD_MAX_US))
+            return src + ": camera.fps: a frame period of " + std::to_string(period) + " us is outside the MCU's " +
+                   std::to_string(RFC_FRAME_PERIOD_MIN_US) + ".." + std::to_string(RFC_FRAME_PERIOD_MAX_US) + " us";
+        const auto p = static_cast<std::int64_t>(period);
+        if (exposure_us < 1 || exposure_us > p - static_cast<std::int64_t>(RFC_FRAME_GAP_MIN_US))
+            return src + ": camera.exposure_us: " + std::to_string(exposure_us) + " us does not fit the " + std::to_string(p) +
+                   " us frame period at camera.fps (at most the period - " + std::to_string(RFC_FRAME_GAP_MIN_US) + " us)";
+        const std::int64_t d = c.led.flash_delay_us;
+        if (d > exposure_us)
+            return src + ": led.flash_delay_us: " + std::to_string(d) + " us is longer than the " + std::to_string(exposure_us) +
+                   " us exposure";
+        const std::int64_t w = c.led.flash_window_us ? static_cast<std::int64_t>(c.led.flash_window_us)
+                                                     : (exposure_us > 2 * d ? exposure_us - 2 * d : 1);
+        const std::string which = c.led.flash_window_us ? "led.flash_window_us: " : "led.flash_window_us: 0 (exposure - 2 x delay) gives ";
+        if (w > exposure_us - d)
+            return src + ": " + which + std::to_string(w) + " us, more than the exposure (" + std::to_string(exposure_us) +
+                   " us) less led.flash_delay_us (" + std::to_string(d) + " us)";
+        if (w > static_cast<std::int64_t>(RFC_FLASH_WINDOW_MAX_US) || w < static_cast<std::int64_t>(RFC_PWM_PERIOD_MIN_US))
+            return src + ": " + which + std::to_string(w) + " us, outside the MCU's " + std::to_string(RFC_PWM_PERIOD_MIN_US) +
+                   ".." + std::to_string(RFC_FLASH_WINDOW_MAX_US) + " us";
+        // The calibration's duties, uploaded at start (Daemon::load_calibration).
+        const std::string& cal = c.calibration.file;
+        std::error_code ec;
+        if (!cal.empty() && std::filesystem::exists(cal, ec)) {
+            calib::CalibrationData data;
+            calib::McuDutyTable table{};
+            std::string e = calib::load_calibration_file(cal, data);
+            if (e.empty() && data.leds.size() != static_cast<std::size_t>(c.rig.rig.size()))
+                e = cal + ": " + std::to_string(data.leds.size()) + " LEDs, the rig has " + std::to_string(c.rig.rig.size());
+            if (e.empty()) e = calib::mcu_duty_table(data, table);
+            if (!e.empty()) return src + ": calibration.file: " + e;
+        }
+    }
+    return {};
 }
 
 std::string select_noise_curve(DaemonConfig& c) {

@@ -78,6 +78,9 @@ struct ServerSettings {
 
 struct HealthSettings {
     int log_interval_s = 30; // 0: never log the counters
+    // Unhealthy (exit for a restart) after this many frame periods of running time with
+    // nothing published, recovery attempts or not; 0: never (docs/daemon.md, "Recovery").
+    int stall_frames = 90;
 };
 
 struct ConsoleSettings {
@@ -129,5 +132,14 @@ std::string load_daemon_config(const std::string& path, DaemonConfig& out);
 /// strictly increase (line 90)"), else from the rig file's [noise], else the
 /// default sensor's. Empty on success.
 std::string select_noise_curve(DaemonConfig& config);
+/// Every check Daemon::start makes that depends on the configuration and its
+/// files alone, without opening a device: the extractor, the virtual rig
+/// (scene, auto exposure against camera.fps) or the replay manifest and its
+/// frames, the LED controller's timing against the MCU's SET_TIMING ranges,
+/// and the calibration file's MCU duty table. `rfcamd --check` and rfcamd's
+/// start run it after load_daemon_config(); an error is one line naming the
+/// file and the key ("CONFIG: camera.replay_dir: DIR/manifest.toml: fps:
+/// ..."), and rfcamd exits 2. Empty on success.
+std::string check_startup(DaemonConfig& config);
 
 } // namespace rfcam::daemon

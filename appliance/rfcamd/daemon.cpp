@@ -100,9 +100,10 @@ struct Daemon::Impl {
     std::vector<std::shared_ptr<EdgeFrame>> published;
     std::uint64_t next_frame_id = 1;
 
-    std::thread capture_thread, extract_thread, tag_thread, gpio_thread;
+    std::thread capture_thread, extract_thread, tag_thread, gpio_thread, stall_thread;
     std::atomic<bool> stop{false};
     std::atomic<bool> capture_ok{true};
+    std::atomic<bool> stalled{false}; // nothing published for health.stall_frames periods (docs/daemon.md, "Recovery")
     bool started = false;
 
     // The serial console (docs/daemon.md, "Serial console").
@@ -158,6 +159,12 @@ struct Daemon::Impl {
     void capture_loop();
     void extract_loop();
     void replay_tag_loop();
+    void stall_loop();
+    [[nodiscard]] std::uint64_t stall_limit_ns() const {
+        return config.health.stall_frames > 0 && leds
+                   ? static_cast<std::uint64_t>(static_cast<double>(config.health.stall_frames) * 1e9 / config.camera.fps)
+                   : 0;
+    }
     std::string info_json() const;
     std::string status_json() const;
 };
@@ -433,6 +440,8 @@ int Daemon::start() {
     s.capture_thread = std::thread([&s] { s.capture_loop(); });
     s.extract_thread = std::thread([&s] { s.extract_loop(); });
     if (s.replay_camera) s.tag_thread = std::thread([&s] { s.replay_tag_loop(); });
+    s.stalled = false;
+    s.stall_thread = std::thread([&s] { s.stall_loop(); });
     if (s.gpio && s.config.gpio.strobe_line >= 0)
         s.gpio_thread = std::thread([&s] {
             gpio::GpioEvent ev;
@@ -467,6 +476,7 @@ void Daemon::stop() {
     s.extract_thread.join();
     if (s.tag_thread.joinable()) s.tag_thread.join();
     if (s.gpio_thread.joinable()) s.gpio_thread.join();
+    if (s.stall_thread.joinable()) s.stall_thread.join();
     s.camera->stop();
     s.server->stop();
     {
@@ -475,6 +485,39 @@ void Daemon::stop() {
     }
     s.started = false;
     RFCAM_LOG(Daemon, Info) << "stopped";
+}
+
+void Daemon::Impl::stall_loop() {
+    // Counts running time with nothing published: a turn later than kMaxTurn
+    // (the daemon was stopped or starved) adds kMaxTurn only, so SIGSTOP time
+    // is not held against the pipeline; a held stream (LED test, calibration)
+    // is not a stall.
+    constexpr std::uint64_t kTurn = 100'000'000ull, kMaxTurn = 250'000'000ull;
+    const std::uint64_t limit = stall_limit_ns();
+    std::uint64_t last = camera::boottime_ns(), seen = health.frames_published, live = 0;
+    while (!stop) {
+        std::this_thread::sleep_for(std::chrono::nanoseconds(kTurn));
+        const std::uint64_t now = camera::boottime_ns();
+        const std::uint64_t dt = std::min(now - last, kMaxTurn);
+        last = now;
+        const std::uint64_t count = health.frames_published;
+        if (count != seen || hold_until_ns.load() > now) {
+            seen = count;
+            live = 0;
+        } else {
+            live += dt;
+        }
+        health.stall_ns = live;
+        const bool was = stalled;
+        stalled = limit && live > limit;
+        if (stalled && !was) {
+            RFCAM_LOG(Health, Error) << "nothing published for " << live / 1'000'000 << " ms of running time ("
+                                     << config.health.stall_frames << " frame periods) despite "
+                                     << health.mcu_recoveries_total() << " MCU recoveries and "
+                                     << health.mcu_recovery_failures << " failed attempts (mcu fault "
+                                     << mcu_fault_name(health.mcu_fault) << "): unhealthy";
+        }
+    }
 }
 
 void Daemon::Impl::replay_tag_loop() {
@@ -711,6 +754,7 @@ void Daemon::Impl::extract_loop() {
             newest = out;
         }
         server->publish(out);
+        health.last_published_ns = m.published_ns;
         ++health.frames_published;
     }
     std::lock_guard lock(job_mutex);
@@ -736,9 +780,16 @@ std::string Daemon::Impl::info_json() const {
 std::string Daemon::Impl::status_json() const {
     const Health& h = health;
     std::ostringstream o;
-    const double uptime = static_cast<double>(camera::boottime_ns() - h.started_ns) / 1e9;
+    const std::uint64_t now = camera::boottime_ns();
+    const double uptime = static_cast<double>(now - h.started_ns) / 1e9;
     const std::uint64_t pub = h.frames_published;
-    o << "{\"uptime_s\": " << uptime << ", \"frames_captured\": " << h.frames_captured
+    const std::uint64_t last_pub = h.last_published_ns;
+    o << "{\"uptime_s\": " << uptime << ", \"healthy\": " << (capture_ok && !stalled ? "true" : "false")
+      << ", \"last_frame_age_ms\": ";
+    if (last_pub) o << (now > last_pub ? (now - last_pub) / 1'000'000 : 0);
+    else o << "null";
+    o << ", \"stall_ms\": " << h.stall_ns / 1'000'000 << ", \"stall_limit_ms\": " << stall_limit_ns() / 1'000'000
+      << ", \"frames_captured\": " << h.frames_captured
       << ", \"frames_tagged\": " << h.frames_tagged << ", \"dropped_total\": " << h.dropped_total() << ", \"dropped\": {";
     for (int i = 0; i < static_cast<int>(DropReason::Count); ++i)
         o << (i ? ", " : "") << "\"" << drop_reason_name(static_cast<DropReason>(i)) << "\": " << h.dropped[static_cast<std::size_t>(i)];
@@ -754,12 +805,19 @@ std::string Daemon::Impl::status_json() const {
       << ", \"closed_idle\": " << h.clients_closed_idle << ", \"request_errors\": " << h.request_errors
       << ", \"frames_sent\": " << h.frames_sent << ", \"frames_skipped\": " << h.frames_skipped_clients
       << "}, \"mcu\": {\"link\": \"" << (leds ? (h.mcu_state == 1 ? "up" : h.mcu_state == 2 ? "reconnecting" : "down") : "none")
-      << "\", \"reports\": " << h.mcu_reports << ", \"resets\": " << h.mcu_resets << ", \"events_lost\": "
-      << h.mcu_events_lost << "}, \"gpio\": {\"strobe_events\": " << h.strobe_events << "}}";
+      << "\", \"fault\": \"" << (leds ? mcu_fault_name(h.mcu_fault) : "none") << "\", \"armed\": "
+      << (leds && h.mcu_armed ? "true" : "false") << ", \"recoveries\": " << h.mcu_recoveries_total()
+      << ", \"recoveries_by_cause\": {";
+    for (int i = 0; i < static_cast<int>(RecoveryCause::Count); ++i)
+        o << (i ? ", " : "") << "\"" << recovery_cause_name(static_cast<RecoveryCause>(i)) << "\": "
+          << h.mcu_recoveries[static_cast<std::size_t>(i)];
+    o << "}, \"recovery_failures\": " << h.mcu_recovery_failures << ", \"reports\": " << h.mcu_reports
+      << ", \"resets\": " << h.mcu_resets << ", \"events_lost\": " << h.mcu_events_lost
+      << "}, \"gpio\": {\"strobe_events\": " << h.strobe_events << "}}";
     return o.str();
 }
 
-bool Daemon::healthy() const { return impl_->capture_ok; }
+bool Daemon::healthy() const { return impl_->capture_ok && !impl_->stalled; }
 const std::string& Daemon::error() const { return impl_->error; }
 int Daemon::port() const { return impl_->server ? impl_->server->port() : 0; }
 const Health& Daemon::health() const { return impl_->health; }
@@ -771,7 +829,8 @@ void Daemon::log_health() const {
     RFCAM_LOG(Health, Info) << "captured " << h.frames_captured << ", dropped " << h.dropped_total() << ", pairs "
                             << h.pairs << ", published " << h.frames_published << ", extraction last "
                             << h.extraction_us_last << " us, clients " << h.clients_connected << ", mcu "
-                            << (h.mcu_state == 1 ? "up" : "down");
+                            << (h.mcu_state == 1 ? "up" : "down") << " (fault " << mcu_fault_name(h.mcu_fault)
+                            << ", recoveries " << h.mcu_recoveries_total() << ")";
 }
 
 } // namespace rfcam::daemon

@@ -137,7 +137,9 @@ std::vector<std::string> DaemonConsoleBackend::status() {
     std::string mcu = "mcu: none";
     if (hooks_.leds) {
         const int st = h.mcu_state.load();
-        mcu = "mcu: link " + std::string(st == 1 ? "up" : st == 2 ? "reconnecting" : "down") + ", " + hooks_.leds->identity();
+        mcu = "mcu: link " + std::string(st == 1 ? "up" : st == 2 ? "reconnecting" : "down") + ", fault " +
+              mcu_fault_name(h.mcu_fault) + ", recoveries " + std::to_string(h.mcu_recoveries_total()) + ", " +
+              hooks_.leds->identity();
     }
     lines.push_back(mcu);
     lines.push_back("led test: " + led_state_);
@@ -165,7 +167,9 @@ std::vector<std::pair<std::string, std::uint64_t>> DaemonConsoleBackend::health(
                        {"clients.frames_sent", h.frames_sent},
                        {"mcu.reports", h.mcu_reports},
                        {"mcu.resets", h.mcu_resets},
-                       {"mcu.events_lost", h.mcu_events_lost}});
+                       {"mcu.events_lost", h.mcu_events_lost},
+                       {"mcu.recoveries", h.mcu_recoveries_total()},
+                       {"mcu.recovery_failures", h.mcu_recovery_failures}});
     if (hooks_.leds) {
         const mculink::LinkStats s = hooks_.leds->link_stats();
         v.insert(v.end(), {{"mcu.frames_ok", s.frames_ok}, {"mcu.crc_errors", s.crc_errors}, {"mcu.timeouts", s.timeouts}});

@@ -16,6 +16,31 @@ namespace rfcam::daemon {
 
 namespace {
 constexpr std::uint32_t kFlashWindowMaxUs = 20000; // SET_TIMING's range (docs/mcu-protocol.md)
+// Recovery (docs/daemon.md, "Recovery").
+constexpr std::uint64_t kBackoffMinNs = 100'000'000ull;   // first retry after a failed re-arm
+constexpr std::uint64_t kBackoffMaxNs = 5'000'000'000ull;  // the backoff doubles up to this
+constexpr std::uint64_t kQuietNs = 10'000'000'000ull;      // trouble this long after a recovery: at once again
+constexpr std::uint64_t kCheckNs = 1'000'000'000ull;       // GET_STATUS check of the MCU's mode and fault
+} // namespace
+
+const char* recovery_cause_name(RecoveryCause c) {
+    switch (c) {
+    case RecoveryCause::HostSilence: return "host_silence";
+    case RecoveryCause::McuReset: return "mcu_reset";
+    case RecoveryCause::LinkError: return "link_error";
+    case RecoveryCause::Other:
+    case RecoveryCause::Count: break;
+    }
+    return "other";
+}
+
+const char* mcu_fault_name(int fault) {
+    switch (fault) {
+    case RFC_FAULT_NONE: return "none";
+    case RFC_FAULT_HOST_SILENT: return "host_silence";
+    case RFC_FAULT_PATTERN_INVALID: return "pattern_invalid";
+    default: return "other";
+    }
 }
 
 LedController::LedController(std::unique_ptr<mculink::Transport> transport, const LedSettings& settings,
@@ -82,6 +107,8 @@ int LedController::start(double fps, std::uint32_t exposure_us, gpio::GpioChip* 
     if (int r = link_->set_mode(mculink::TriggerMode::Master, select, 0); r < 0) return fail(r, "set_mode refused");
     exposure_us_ = exposure_us;
     health_.mcu_state = 1;
+    health_.mcu_fault = 0;
+    health_.mcu_armed = true;
     RFCAM_LOG(Mcu, Info) << "LED controller " << identity_ << ": master mode, " << t.frame_period_us << " us period, "
                          << t.exposure_us << " us exposure, " << t.flash_window_us << " us flash window";
     stop_ = false;
@@ -206,17 +233,92 @@ void LedController::stop() {
     std::lock_guard lock(link_mutex_);
     link_->stop(); // LEDs off, trigger idle
     health_.mcu_state = 0;
+    health_.mcu_armed = false;
+}
+
+void LedController::request_recovery(RecoveryCause cause, std::uint64_t now) {
+    health_.mcu_armed = false;
+    if (recovery_pending_) return; // one chain of attempts at a time, named by its first cause
+    recovery_pending_ = true;
+    recovery_cause_ = cause;
+    if (last_recovery_ns_ == 0 || now - last_recovery_ns_ > kQuietNs) {
+        recovery_backoff_ns_ = kBackoffMinNs;
+        recovery_due_ns_ = now;
+    } else {
+        // Trouble again soon after a recovery: wait, and longer each time.
+        recovery_due_ns_ = now + recovery_backoff_ns_;
+        recovery_backoff_ns_ = std::min(2 * recovery_backoff_ns_, kBackoffMaxNs);
+    }
+}
+
+int LedController::rearm(bool& changed) {
+    changed = false;
+    mculink::Status st;
+    int r = recovery_cause_ == RecoveryCause::LinkError ? -ETIMEDOUT : link_->get_status(&st);
+    if (r == -ETIMEDOUT || r == -EIO) {
+        health_.mcu_state = 2;
+        changed = true;
+        r = link_->reconnect(); // identify and restore; a latched fault refuses its SET_MODE (-EPERM): cleared below
+        if (r < 0 && r != -EPERM) return r;
+        r = link_->get_status(&st);
+    }
+    if (r < 0) return r;
+    health_.mcu_state = 1;
+    health_.mcu_fault = st.fault;
+    armed_at_ticks_ = st.now_ticks;
+    if (st.fault == RFC_FAULT_NONE && st.trigger_mode == RFC_TRIG_MASTER) return 0; // e.g. restored after a reset
+    changed = true;
+    if (st.fault != RFC_FAULT_NONE)
+        if (r = link_->clear_fault(); r < 0) return r;
+    if (r = link_->restore(); r < 0) return r; // safety, timing, patterns as last sent, then the mode
+    if (r = link_->get_status(&st); r < 0) return r;
+    if (st.trigger_mode != RFC_TRIG_MASTER) {
+        const auto select = settings_.select == "gpio" ? mculink::SelectMode::Gpio : mculink::SelectMode::Alternate;
+        if (r = link_->set_mode(mculink::TriggerMode::Master, select, 0); r < 0) return r;
+        if (r = link_->get_status(&st); r < 0) return r;
+    }
+    health_.mcu_fault = st.fault;
+    armed_at_ticks_ = st.now_ticks;
+    return st.fault == RFC_FAULT_NONE && st.trigger_mode == RFC_TRIG_MASTER ? 0 : -EAGAIN;
+}
+
+void LedController::check_armed(std::uint64_t now) {
+    mculink::Status st;
+    if (link_->get_status(&st) < 0) return; // an unanswered link: the ping finds it
+    health_.mcu_fault = st.fault;
+    if (st.fault != RFC_FAULT_NONE && !recovery_pending_) {
+        RFCAM_LOG(Mcu, Error) << "MCU fault " << int(st.fault) << " (" << mcu_fault_name(st.fault)
+                              << ") latched (GET_STATUS), LEDs off: re-arming";
+    } else if (st.trigger_mode != RFC_TRIG_MASTER && !recovery_pending_) {
+        RFCAM_LOG(Mcu, Error) << "MCU not in master mode (GET_STATUS: mode " << int(st.trigger_mode) << "): re-arming";
+    }
+    if (st.fault != RFC_FAULT_NONE)
+        request_recovery(st.fault == RFC_FAULT_HOST_SILENT ? RecoveryCause::HostSilence : RecoveryCause::Other, now);
+    else if (st.trigger_mode != RFC_TRIG_MASTER)
+        request_recovery(RecoveryCause::Other, now); // idle without a FAULT event we saw (lost, or a failed command)
+    else if (!recovery_pending_)
+        health_.mcu_armed = true;
 }
 
 void LedController::loop() {
     std::uint64_t last_ping = camera::boottime_ns();
-    std::uint64_t last_sync = last_ping;
+    std::uint64_t last_sync = last_ping, last_check = last_ping, last_turn = last_ping;
     const std::uint64_t ping_ns = static_cast<std::uint64_t>(settings_.host_timeout_ms) * 1'000'000u / 4;
     while (!stop_) {
         if (link_waiters_ > 0) std::this_thread::sleep_for(std::chrono::milliseconds(1)); // let a waiter take the link
         std::lock_guard turn(link_mutex_);
         auto ev = link_->next_event(20);
         const std::uint64_t now = camera::boottime_ns();
+        // A turn this late after the previous one ended: the daemon itself stalled (stopped,
+        // starved) or a console command held the link; the MCU may have given up on us.
+        const std::uint64_t gap = now - last_turn;
+        if (gap > ping_ns) {
+            if (gap > static_cast<std::uint64_t>(settings_.host_timeout_ms) * 1'000'000u) {
+                RFCAM_LOG(Mcu, Warn) << "LED controller loop stalled " << gap / 1'000'000
+                                     << " ms (longer than the MCU's host timeout): checking the MCU";
+            }
+            last_check = 0; // check now
+        }
         if (ev) {
             if (ev->type == mculink::Event::Type::Flash) {
                 FlashReport r;
@@ -232,35 +334,73 @@ void LedController::loop() {
                     select_chip_->set_value(static_cast<unsigned>(select_line_), r.slot == 0);
             } else if (ev->type == mculink::Event::Type::Boot && health_.mcu_reports > 0) {
                 // The link restores configuration and mode by itself; counters restart.
+                // The recovery below checks that the MCU runs again (and re-arms it if not).
                 ++epoch_;
                 ++health_.mcu_resets;
+                armed_at_ticks_ = 0; // a new boot: its ticks start again
                 RFCAM_LOG(Mcu, Warn) << "MCU reset (cause " << int(ev->reset_cause) << "): configuration restored";
                 sync_clock();
                 last_sync = camera::boottime_ns();
+                request_recovery(RecoveryCause::McuReset, now);
+            } else if (ev->type == mculink::Event::Type::Fault && ev->at_ticks < armed_at_ticks_) {
+                // Queued before a re-arm that already cleared it (a GET_STATUS check found it first).
+                RFCAM_LOG(Mcu, Info) << "MCU fault " << int(ev->fault) << " (" << mcu_fault_name(ev->fault)
+                                     << ") detail " << ev->detail << ": already re-armed";
             } else if (ev->type == mculink::Event::Type::Fault) {
-                RFCAM_LOG(Mcu, Error) << "MCU fault " << int(ev->fault) << " detail " << ev->detail
-                                      << (ev->leds_off ? ", LEDs off" : "");
+                health_.mcu_fault = ev->fault;
+                RFCAM_LOG(Mcu, Error) << "MCU fault " << int(ev->fault) << " (" << mcu_fault_name(ev->fault) << ") detail "
+                                      << ev->detail << (ev->leds_off ? ", LEDs off" : "") << ": re-arming";
+                request_recovery(ev->fault == RFC_FAULT_HOST_SILENT ? RecoveryCause::HostSilence : RecoveryCause::Other,
+                                 now);
             }
             if (ev->events_lost_before) health_.mcu_events_lost += ev->events_lost_before;
         }
-        if (now - last_ping > ping_ns) {
+        if (!recovery_pending_ && now - last_ping > ping_ns) {
             last_ping = now;
             if (link_->ping() < 0) {
                 health_.mcu_state = 2;
                 RFCAM_LOG(Mcu, Warn) << "link silent: reconnecting (" << link_->error() << ")";
-                if (link_->reconnect() == 0) {
-                    health_.mcu_state = 1;
-                    ++epoch_;
-                    sync_clock();
-                }
+                request_recovery(RecoveryCause::LinkError, now);
             } else {
                 health_.mcu_state = 1;
+            }
+        }
+        if (!recovery_pending_ && now - last_check > kCheckNs) {
+            last_check = now;
+            check_armed(now);
+        }
+        if (recovery_pending_ && now >= recovery_due_ns_) {
+            bool changed = false;
+            const int r = rearm(changed);
+            const std::uint64_t done = camera::boottime_ns();
+            last_ping = last_check = done;
+            if (r == 0) {
+                recovery_pending_ = false;
+                last_recovery_ns_ = done;
+                if (changed) ++epoch_; // a new segment: the tagger does not compare counters across it
+                sync_clock();
+                last_sync = camera::boottime_ns();
+                health_.mcu_state = 1;
+                health_.mcu_fault = 0;
+                health_.mcu_armed = true;
+                health_.count_recovery(recovery_cause_);
+                RFCAM_LOG(Mcu, Warn) << "MCU re-armed after " << recovery_cause_name(recovery_cause_) << " ("
+                                     << (changed ? "configuration and master mode sent again" : "already running")
+                                     << ", " << (done - now) / 1'000'000 << " ms)";
+            } else {
+                ++health_.mcu_recovery_failures;
+                recovery_due_ns_ = done + recovery_backoff_ns_;
+                RFCAM_LOG(Mcu, Warn) << "MCU re-arm after " << recovery_cause_name(recovery_cause_) << " failed ("
+                                     << std::strerror(-r) << (link_->error().empty() ? "" : ", " + link_->error())
+                                     << "): next try in " << recovery_backoff_ns_ / 1'000'000 << " ms";
+                recovery_backoff_ns_ = std::min(2 * recovery_backoff_ns_, kBackoffMaxNs);
             }
         }
         if (now - last_sync > 5'000'000'000ull) {
             last_sync = now;
             sync_clock();
         }
+        last_turn = camera::boottime_ns();
     }
 }
 

@@ -8,6 +8,13 @@
 // become CLOCK_BOOTTIME by a clock map measured from GET_STATUS round trips
 // (the sample with the shortest round trip wins), refreshed every few
 // seconds and after every MCU reset.
+//
+// Recovery (docs/daemon.md, "Recovery"): a FAULT event (host silence after a
+// daemon stall, or any other), a BOOT after first contact, a failed ping, or
+// a periodic GET_STATUS that finds the MCU faulted or idle makes the loop
+// re-arm the MCU (CLEAR_FAULT, the cached configuration, master mode) and
+// check that it runs; a failed attempt is retried with backoff (100 ms
+// doubling to 5 s). Each success is counted by cause in Health.
 #pragma once
 
 #include "config.hpp"
@@ -72,6 +79,14 @@ public:
 private:
     void loop();
     int sync_clock();
+    /// Asks for a re-arm (from the loop): the first request after a quiet
+    /// period is tried at once, repeated trouble waits for the backoff.
+    void request_recovery(RecoveryCause cause, std::uint64_t now);
+    /// One re-arm attempt: status, reconnect if unanswered, clear the fault,
+    /// restore, master mode, verify. 0 or a negative errno.
+    int rearm(bool& changed);
+    /// GET_STATUS: a request when the MCU is faulted or not in master mode.
+    void check_armed(std::uint64_t now);
     [[nodiscard]] mculink::Timing timing_for(std::uint32_t exposure_us) const;
     int fail(int err, const std::string& what);
 
@@ -96,6 +111,13 @@ private:
     std::uint32_t tick_hz_ = 1;
     std::int64_t offset_ns_ = 0; // host ns of MCU tick 0
     std::uint32_t epoch_ = 0;
+    // Recovery state (the loop's thread only).
+    bool recovery_pending_ = false;
+    RecoveryCause recovery_cause_ = RecoveryCause::Other;
+    std::uint64_t recovery_due_ns_ = 0;     // next attempt
+    std::uint64_t recovery_backoff_ns_ = 0; // wait after the next failure
+    std::uint64_t last_recovery_ns_ = 0;    // last success (0: none)
+    std::uint64_t armed_at_ticks_ = 0;      // MCU time of the last verified re-arm (this boot): older FAULTs are done
     std::string identity_;
     std::string error_;
 };

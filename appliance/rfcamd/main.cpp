@@ -80,8 +80,13 @@ int main(int argc, char** argv) {
     }
     if (config_path.empty()) return usage(argv[0], 2);
 
+    // --check and the start run the same validation: the file, then everything the
+    // start derives from it (docs/daemon.md, "Configuration keys"). A bad
+    // configuration is one line naming the file and the key, and exit status 2.
     DaemonConfig config;
-    if (std::string err = load_daemon_config(config_path, config); !err.empty()) {
+    std::string err = load_daemon_config(config_path, config);
+    if (err.empty()) err = check_startup(config);
+    if (!err.empty()) {
         RFCAM_LOG(Config, Error) << err;
         return 2;
     }
@@ -110,8 +115,9 @@ int main(int argc, char** argv) {
     }
     notify("READY=1\nSTATUS=serving edge frames");
     const std::uint64_t wd_usec = watchdog_usec();
-    // Ping at a third of the watchdog interval, and only while the capture loop is alive:
-    // a wedged pipeline then gets restarted by systemd.
+    // Ping at a third of the watchdog interval, and only while healthy (the capture loop is
+    // alive and frames are published, docs/daemon.md "Recovery"): a wedged pipeline then gets
+    // restarted by systemd.
     const long tick_ms = wd_usec ? static_cast<long>(std::max<std::uint64_t>(wd_usec / 3000, 50)) : 1000;
     int exit_code = 0;
     std::time_t last_health = std::time(nullptr);
@@ -124,7 +130,8 @@ int main(int argc, char** argv) {
         }
         if (sig == SIGHUP) daemon.log_health();
         if (!daemon.healthy()) {
-            RFCAM_LOG(Daemon, Error) << "capture loop stopped: exiting for a restart";
+            RFCAM_LOG(Daemon, Error) << "unhealthy (capture loop stopped, or nothing published for health.stall_frames "
+                                        "frame periods): exiting for a restart";
             exit_code = 1;
             break;
         }

@@ -2,6 +2,8 @@
 // The rfcamd stream protocol: message header, requests, edge-frame payloads, codecs.
 #include "protocol.hpp"
 
+#include "image_io.hpp"
+
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -195,26 +197,40 @@ std::string png_encode_rgb(const ColorImage& image, std::vector<std::uint8_t>& o
 }
 
 std::string png_decode_gray(std::span<const std::uint8_t> in, Plane<std::uint8_t>& out) {
-    const cv::Mat buf(1, static_cast<int>(in.size()), CV_8UC1, const_cast<std::uint8_t*>(in.data()));
-    cv::Mat m = cv::imdecode(buf, cv::IMREAD_GRAYSCALE);
-    if (m.empty() || m.type() != CV_8UC1) return "png: cannot decode";
+    if (in.empty()) return "png: empty section";
+    const cv::Mat m = quiet_imdecode(in, cv::IMREAD_GRAYSCALE);
+    if (m.empty() || m.type() != CV_8UC1) return "png: cannot decode (" + std::to_string(in.size()) + " bytes)";
     out.resize(m.cols, m.rows);
     for (int y = 0; y < m.rows; ++y) std::memcpy(out.data() + static_cast<std::size_t>(y) * m.cols, m.ptr(y), m.cols);
     return {};
 }
 
 std::string png_decode_rgb(std::span<const std::uint8_t> in, ColorImage& out) {
-    const cv::Mat buf(1, static_cast<int>(in.size()), CV_8UC1, const_cast<std::uint8_t*>(in.data()));
-    cv::Mat m = cv::imdecode(buf, cv::IMREAD_COLOR);
-    if (m.empty()) return "png: cannot decode";
+    if (in.empty()) return "png: empty section";
+    const cv::Mat m = quiet_imdecode(in, cv::IMREAD_COLOR);
+    if (m.empty() || m.type() != CV_8UC3) return "png: cannot decode (" + std::to_string(in.size()) + " bytes)";
     cv::Mat rgb;
-    cv::cvtColor(m, rgb, cv::COLOR_BGR2RGB);
+    try {
+        cv::cvtColor(m, rgb, cv::COLOR_BGR2RGB);
+    } catch (const cv::Exception&) {
+        return "png: cannot decode (" + std::to_string(in.size()) + " bytes)";
+    }
     out = ColorImage(rgb.cols, rgb.rows);
     for (int y = 0; y < rgb.rows; ++y) std::memcpy(out.at(0, y), rgb.ptr(y), static_cast<std::size_t>(rgb.cols) * 3);
     return {};
 }
 
+namespace {
+std::string check_size(const FrameMeta& meta) {
+    if (meta.width == 0 || meta.height == 0)
+        return "frame size " + std::to_string(meta.width) + "x" + std::to_string(meta.height) +
+               " in the metadata (width and height must be at least 1)";
+    return {};
+}
+} // namespace
+
 std::string decode_labels(const FrameMeta& meta, const Section& s, Plane<std::uint8_t>& out) {
+    if (auto e = check_size(meta); !e.empty()) return "labels: " + e;
     const std::size_t n = static_cast<std::size_t>(meta.width) * meta.height;
     if (s.encoding == ENC_RAW) {
         if (s.data.size() != n) return "labels: " + std::to_string(s.data.size()) + " bytes, expected " + std::to_string(n);
@@ -230,11 +246,55 @@ std::string decode_labels(const FrameMeta& meta, const Section& s, Plane<std::ui
         return {};
     }
     if (s.encoding == ENC_PNG) {
-        if (auto e = png_decode_gray(s.data, out); !e.empty()) return "labels: " + e;
-        if (out.width() != meta.width || out.height() != meta.height) return "labels: PNG size differs from the metadata";
+        Plane<std::uint8_t> p;
+        if (auto e = png_decode_gray(s.data, p); !e.empty()) return "labels: " + e;
+        if (p.width() != meta.width || p.height() != meta.height)
+            return "labels: PNG is " + std::to_string(p.width()) + "x" + std::to_string(p.height()) + ", the metadata says " +
+                   std::to_string(meta.width) + "x" + std::to_string(meta.height);
+        out = std::move(p);
         return {};
     }
     return "labels: unknown encoding " + std::to_string(s.encoding);
+}
+
+std::string decode_m1(const FrameMeta& meta, const Section& s, ColorImage& out) {
+    if (auto e = check_size(meta); !e.empty()) return "m1: " + e;
+    ColorImage m;
+    if (s.encoding == ENC_RAW) {
+        const std::size_t n = static_cast<std::size_t>(meta.width) * meta.height * 3;
+        if (s.data.size() != n) return "m1: " + std::to_string(s.data.size()) + " bytes, expected " + std::to_string(n);
+        m = ColorImage(meta.width, meta.height);
+        std::memcpy(m.pixels.data(), s.data.data(), n);
+    } else if (s.encoding == ENC_PNG) {
+        if (auto e = png_decode_rgb(s.data, m); !e.empty()) return "m1: " + e;
+        if (m.width != meta.width || m.height != meta.height)
+            return "m1: PNG is " + std::to_string(m.width) + "x" + std::to_string(m.height) + ", the metadata says " +
+                   std::to_string(meta.width) + "x" + std::to_string(meta.height);
+    } else {
+        return "m1: unknown encoding " + std::to_string(s.encoding);
+    }
+    out = std::move(m);
+    return {};
+}
+
+std::string decode_edge_frame(std::span<const std::uint8_t> payload, DecodedFrame& out) {
+    DecodedFrame d;
+    std::vector<Section> sections;
+    if (auto e = parse_edge_frame(payload, d.meta, sections); !e.empty()) return e;
+    if (auto e = check_size(d.meta); !e.empty()) return e;
+    bool have_labels = false;
+    for (const Section& s : sections) {
+        if (s.kind == SEC_LABELS) {
+            if (have_labels) return "labels: two label sections";
+            if (auto e = decode_labels(d.meta, s, d.labels); !e.empty()) return e;
+            have_labels = true;
+        } else if (s.kind == SEC_M1) {
+            if (auto e = decode_m1(d.meta, s, d.m1); !e.empty()) return e;
+        }
+    }
+    if (!have_labels) return "the frame had no label section";
+    out = std::move(d);
+    return {};
 }
 
 void put_error(std::vector<std::uint8_t>& out, std::uint32_t request_id, std::uint16_t code, std::string_view message) {

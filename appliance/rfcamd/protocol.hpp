@@ -111,8 +111,23 @@ std::string png_encode_rgb(const ColorImage& image, std::vector<std::uint8_t>& o
 std::string png_decode_gray(std::span<const std::uint8_t> in, Plane<std::uint8_t>& out);
 std::string png_decode_rgb(std::span<const std::uint8_t> in, ColorImage& out);
 
-/// Decodes the label section into a plane of meta.width x meta.height.
+/// Decodes the label section into a plane of meta.width x meta.height (both
+/// at least 1; a PNG of another size is an error). Error text or empty.
 std::string decode_labels(const FrameMeta& meta, const Section& s, Plane<std::uint8_t>& out);
+/// Decodes an M1 section (raw RGB or PNG) of meta.width x meta.height. Error text or empty.
+std::string decode_m1(const FrameMeta& meta, const Section& s, ColorImage& out);
+
+/// An EDGE_FRAME as a client uses it.
+struct DecodedFrame {
+    FrameMeta meta;
+    Plane<std::uint8_t> labels; // always present after a successful decode
+    ColorImage m1;              // empty unless the frame had an M1 section
+};
+/// Parses an EDGE_FRAME payload and decodes its label map and M1 image,
+/// checking every size (what `rfcam get` does with a frame). Whatever the
+/// bytes, it returns one line of error text (empty on success) and never
+/// throws or prints.
+std::string decode_edge_frame(std::span<const std::uint8_t> payload, DecodedFrame& out);
 
 /// The ERROR payload.
 void put_error(std::vector<std::uint8_t>& out, std::uint32_t request_id, std::uint16_t code, std::string_view message);

@@ -3,6 +3,7 @@
 #include "mcu_link.hpp"
 
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 
 namespace rfcam::mculink {
@@ -21,6 +22,12 @@ int status_to_errno(uint8_t status) {
 }
 
 } // namespace
+
+std::string hex_byte(uint8_t v) {
+    char b[8];
+    std::snprintf(b, sizeof b, "0x%02X", static_cast<unsigned>(v));
+    return b;
+}
 
 McuLink::McuLink(std::unique_ptr<Transport> transport) : McuLink(std::move(transport), Options{}) {}
 
@@ -155,7 +162,7 @@ int McuLink::transact(uint8_t type, const uint8_t* payload, size_t len, uint8_t 
     awaiting_ = false;
     if (!got_reply_) {
         stats_.timeouts++;
-        error_ = "no reply to command 0x" + std::to_string(type) + " after " +
+        error_ = "no reply to command " + hex_byte(type) + " after " +
                  std::to_string(options_.retries + 1) + " tries";
         return -ETIMEDOUT;
     }
@@ -165,12 +172,12 @@ int McuLink::transact(uint8_t type, const uint8_t* payload, size_t len, uint8_t 
         if (st != RFC_OK || reply_type != RFC_MSG_ACK) {
             refusal_ = {type, st, reply_.len >= RFC_ACK_LEN ? rfc_get_u16(reply_.payload + 2)
                                                            : uint16_t{0}};
-            error_ = "MCU refused command " + std::to_string(type) + ": status " +
+            error_ = "MCU refused command " + hex_byte(type) + ": status " +
                      std::to_string(st) + " detail " + std::to_string(refusal_.detail);
             return st != RFC_OK ? status_to_errno(st) : -EPROTO;
         }
     } else if (reply_.type != reply_type) {
-        error_ = "unexpected reply type " + std::to_string(reply_.type);
+        error_ = "unexpected reply type " + hex_byte(reply_.type);
         return -EPROTO;
     }
     if (reply) *reply = reply_;

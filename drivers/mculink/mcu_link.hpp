@@ -99,6 +99,9 @@ struct Refusal {
     uint16_t detail = 0;
 };
 
+/// "0x05": a command or message type as the protocol spec (rfc_proto.h) writes it.
+std::string hex_byte(uint8_t v);
+
 class McuLink {
 public:
     struct Options {

@@ -177,3 +177,32 @@ TEST_CASE("bad input: one line naming the file and the problem, exit code 2") {
         CHECK(r.output.find('\n') == r.output.size() - 1); // one line
     }
 }
+
+TEST_CASE("a corrupt BMP: one line from rfcam, none from OpenCV, exit code 2") {
+    TempDir d;
+    write_scene(d, Rig::regular(8));
+    // A BMP header promising 64x64 at 24 bits with the pixel data cut off, and a
+    // "BM" followed by garbage (OpenCV's BMP reader fails on its header).
+    std::string truncated = "BM";
+    auto u32 = [&](std::uint32_t v) {
+        for (int i = 0; i < 4; ++i) truncated += static_cast<char>((v >> (8 * i)) & 0xFF);
+    };
+    auto u16 = [&](std::uint16_t v) {
+        truncated += static_cast<char>(v & 0xFF);
+        truncated += static_cast<char>(v >> 8);
+    };
+    u32(54 + 64 * 64 * 3), u32(0), u32(54);           // file size, reserved, pixel offset
+    u32(40), u32(64), u32(64), u16(1), u16(24), u32(0); // BITMAPINFOHEADER: 64x64, 24 bits, BI_RGB
+    u32(0), u32(0), u32(0), u32(0), u32(0);
+    truncated += std::string(10, '\0');
+    write_text(d / "truncated.bmp", truncated);
+    write_text(d / "garbage.bmp", "BM" + std::string(60, '\xff'));
+    for (const char* name : {"truncated.bmp", "garbage.bmp"}) {
+        CAPTURE(name);
+        const ToolResult r = run_tool("extract --rig " + kRig8 + " --method two-shot --m1 " + (d / name) + " --m2 " +
+                                      (d / "m2.png") + " --out " + (d / "l.png"));
+        CHECK(r.exit_code == 2);
+        CHECK(r.output == "rfcam extract: " + (d / name) + ": not a PNG (or other readable image)\n");
+        CHECK(r.output.find("imdecode") == std::string::npos);
+    }
+}

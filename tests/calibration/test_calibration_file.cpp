@@ -219,3 +219,49 @@ TEST_CASE("config/calibration-sample.toml parses and matches the ideal virtual r
     McuDutyTable t{};
     CHECK(mcu_duty_table(sample, t) == "");
 }
+
+namespace {
+/// `text` without the first line that starts with `key =`.
+std::string drop_line(std::string text, const std::string& key) {
+    const auto p = text.find("\n" + key + " =");
+    REQUIRE(p != std::string::npos);
+    return text.erase(p, text.find('\n', p + 1) - p);
+}
+} // namespace
+
+TEST_CASE("calibration: h_saturation without hbar_* is refused at load, so every loaded file round-trips") {
+    const std::string good = to_toml(ideal_calibration());
+    CalibrationData out;
+    // Part of the measured group: refused with the key that is missing, not written back as -1.
+    std::string part = drop_line(drop_line(good, "hbar_hue_deg"), "hbar_saturation");
+    std::string e = parse_calibration_toml(part, "cal.toml", out);
+    CHECK(e.find("cal.toml: missing key 'led[0].hbar_hue_deg': led[0].h_hue_deg, led[0].h_saturation given without "
+                 "led[0].hbar_hue_deg, led[0].hbar_saturation") == 0);
+    CHECK(e.find('\n') == std::string::npos);
+    e = parse_calibration_toml(drop_line(good, "h_hue_deg"), "cal.toml", out);
+    CHECK(e.find("cal.toml: missing key 'led[0].h_hue_deg'") == 0);
+    // None of the group: loads, and what is written parses again to the same text.
+    std::string none = drop_line(drop_line(part, "h_hue_deg"), "h_saturation");
+    REQUIRE(parse_calibration_toml(none, "cal.toml", out) == "");
+    CHECK(out.leds[0].h_saturation < 0.0);
+    const std::string written = to_toml(out);
+    CHECK(written.find("hbar_saturation = -1") == std::string::npos);
+    CalibrationData again;
+    REQUIRE(parse_calibration_toml(written, "cal.toml", again) == "");
+    CHECK(to_toml(again) == written);
+    // The whole group round-trips too.
+    REQUIRE(parse_calibration_toml(good, "cal.toml", out) == "");
+    CHECK(to_toml(out) == good);
+}
+
+TEST_CASE("calibration: nan and inf are refused with the key") {
+    const std::string good = to_toml(ideal_calibration());
+    CalibrationData out;
+    for (const char* bad : {"nan", "inf", "-inf"}) {
+        CAPTURE(bad);
+        std::string e = parse_calibration_toml(replace_once(good, "\nvalue = ", std::string("\nvalue = ") + bad + " #"), "cal.toml", out);
+        CHECK(e.find("cal.toml: calibration.value: ") == 0);
+        e = parse_calibration_toml(replace_once(good, "h_duty = [", std::string("h_duty = [") + bad + ", "), "cal.toml", out);
+        CHECK(e.find("cal.toml: led[0].h_duty") == 0);
+    }
+}

@@ -2,12 +2,16 @@
 // rfcamd's configuration: the shipped files load, every kind of bad input is an error naming the key.
 #include "config.hpp"
 #include "daemon.hpp"
+#include "image_io.hpp"
 
 #include <doctest/doctest.h>
 
+#include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <sys/wait.h>
 #include <unistd.h>
 
 using namespace rfcam::daemon;
@@ -192,4 +196,136 @@ TEST_CASE("config: a bad noise curve is a startup error naming the file") {
     Daemon d(parsed);
     CHECK(d.start() < 0);
     CHECK(d.error().find(f.config + ": calibration.file: " + f.calibration + ": noise.level") == 0);
+}
+
+namespace {
+
+struct RunResult {
+    int exit_code = -1;
+    std::string output;
+};
+
+/// Runs rfcamd with `args` (a bad configuration must stop it before it serves: `timeout` guards the test).
+RunResult run_rfcamd(const std::string& args) {
+    RunResult r;
+    const std::string cmd = "timeout 20 " + std::string(RFCAMD_PATH) + " " + args + " 2>&1";
+    FILE* p = popen(cmd.c_str(), "r");
+    REQUIRE(p);
+    char buf[4096];
+    std::size_t n;
+    while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
+    const int status = pclose(p);
+    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    return r;
+}
+
+/// A folder with a rig file, one 32x24 replay frame and the configurations the test writes.
+struct CheckFiles {
+    std::string dir;
+    CheckFiles() {
+        dir = (std::filesystem::temp_directory_path() / ("rfcam-check-" + std::to_string(::getpid()))).string();
+        std::filesystem::create_directories(dir + "/replay");
+        spit(dir + "/rig.toml", slurp(RFCAM_SOURCE_DIR "/config/rig-8.toml"));
+        rfcam::ColorImage img(32, 24);
+        REQUIRE(rfcam::save_color_png(dir + "/replay/f0.png", img) == "");
+    }
+    ~CheckFiles() { std::filesystem::remove_all(dir); }
+    std::string config(const std::string& name, const std::string& text) const {
+        const std::string path = dir + "/" + name;
+        spit(path, "[rig]\nfile = \"rig.toml\"\n[server]\nport = 0\n" + text);
+        return path;
+    }
+    void manifest(const std::string& text) const { spit(dir + "/replay/manifest.toml", text); }
+};
+
+const std::string kReplay = "[camera]\nbackend = \"replay\"\nreplay_dir = \"replay\"\n[led]\nlink = \"replay\"\n";
+const std::string kFrame = "[[frame]]\nfile = \"f0.png\"\nslot = 0\n";
+
+} // namespace
+
+TEST_CASE("rfcamd --check runs every validation of the start - both exit 2 with one line naming the file and key") {
+    CheckFiles f;
+    f.manifest("fps = 10\n" + kFrame);
+    const std::string m = "camera.replay_dir: " + f.dir + "/replay/manifest.toml: ";
+    struct Case {
+        std::string name, config, manifest, expect;
+    } cases[] = {
+        // Passed --check before, then failed at start (or was undefined behaviour in the frame period).
+        {"tiny-fps.toml", "[camera]\nfps = 1e-300\n", "", "camera.fps: must be in [0.1, 120] (got 1e-300)"},
+        {"slow-fps.toml", "[camera]\nfps = 0.05\n", "", "camera.fps: must be in [0.1, 120] (got 0.05)"},
+        {"nan-fps.toml", "[camera]\nfps = nan\n", "", "camera.fps: must be in [0.1, 120] (got nan)"},
+        {"scene.toml", "[virtual_rig]\nscene = \"nope\"\n", "", "virtual_rig.scene: unknown scene 'nope' ("},
+        {"exposure.toml", "[camera]\nfps = 15.0\nexposure_us = 60000\n", "",
+         "camera.fps: 15.000000 fps leaves no room for the 60000 us exposure"},
+        {"delay.toml", "[camera]\nexposure_us = 200\n[led]\nflash_delay_us = 300\n", "",
+         "led.flash_delay_us: 300 us is longer than the 200 us exposure"},
+        {"window.toml", "[camera]\nexposure_us = 40000\n[led]\nflash_window_us = 30000\n", "",
+         "led.flash_window_us: 30000 us, outside the MCU's 100..20000 us"},
+        {"truth-log.toml", "[virtual_rig]\ntruth_log = \"nowhere/truth.txt\"\n", "",
+         "virtual_rig.truth_log: cannot write " + f.dir + "/nowhere/truth.txt (" + f.dir + "/nowhere: No such file or directory)"},
+        {"short-window.toml", "[camera]\nexposure_us = 650\n", "",
+         "led.flash_window_us: 0 (exposure - 2 x delay) gives 50 us, outside the MCU's 100..20000 us"},
+        // Every replay-manifest error, with the manifest's own key.
+        {"replay-nan.toml", kReplay, "fps = nan\n" + kFrame, m + "fps: must be a number in (0, 1000] (got nan)"},
+        {"replay-key.toml", kReplay, "fps = 10\nbogus = 1\n" + kFrame, m + "bogus: unknown key"},
+        {"replay-slot.toml", kReplay, "fps = 10\n[[frame]]\nfile = \"f0.png\"\nslot = 5\n",
+         m + "frame[0].slot: must be 0 (H) or 1 (H-bar)"},
+        {"replay-file.toml", kReplay, "fps = 10\n[[frame]]\nfile = \"missing.png\"\nslot = 0\n", m + "frame[0].file: "},
+        {"replay-none.toml", kReplay, "fps = 10\n", m + "frame: at least one [[frame]] is needed"},
+        {"replay-syntax.toml", kReplay, "fps = = 10\n", m},
+    };
+    for (const Case& c : cases) {
+        CAPTURE(c.name);
+        const std::string path = f.config(c.name, c.config);
+        f.manifest(c.manifest.empty() ? "fps = 10\n" + kFrame : c.manifest);
+        for (const char* mode : {" --check", ""}) {
+            CAPTURE(mode);
+            const RunResult r = run_rfcamd("--config " + path + mode);
+            CHECK(r.exit_code == 2);
+            CHECK(r.output.find(path + ": " + c.expect) != std::string::npos);
+            CHECK(std::count(r.output.begin(), r.output.end(), '\n') == 1);
+        }
+    }
+    // What passes --check starts: a good replay and a good virtual rig.
+    f.manifest("fps = 10\n" + kFrame);
+    const RunResult ok = run_rfcamd("--config " + f.config("replay.toml", kReplay) + " --check");
+    CHECK(ok.exit_code == 0);
+    CHECK(ok.output == f.dir + "/replay.toml: ok\n");
+    CHECK(run_rfcamd("--config " + f.config("virtual.toml", "") + " --check").exit_code == 0);
+}
+
+TEST_CASE("config: check_startup refuses what the start would, without a device") {
+    CheckFiles f;
+    DaemonConfig c;
+    REQUIRE(load_daemon_config(f.config("ok.toml", ""), c) == "");
+    CHECK(check_startup(c) == "");
+    // The libcamera backend: no camera is opened, the LED timing is still checked.
+    REQUIRE(load_daemon_config(f.config("hw.toml", "[camera]\nbackend = \"libcamera\"\nexposure_us = 66600\nfps = 15\n[led]\nlink = \"serial\"\n"), c) == "");
+    CHECK(check_startup(c) == f.dir + "/hw.toml: camera.exposure_us: 66600 us does not fit the 66667 us frame period at "
+                                      "camera.fps (at most the period - 100 us)");
+    REQUIRE(load_daemon_config(f.config("hw2.toml", "[camera]\nbackend = \"libcamera\"\nexposure_us = 5000\n[led]\nlink = \"serial\"\n"), c) == "");
+    CHECK(check_startup(c) == "");
+    // A calibration file for another number of LEDs.
+    spit(f.dir + "/calibration.toml", slurp(RFCAM_SOURCE_DIR "/config/calibration-sample.toml"));
+    std::string rig3 = "[[led]]\nangle_deg = 0\nhue_deg = 0\n[[led]]\nangle_deg = 120\nhue_deg = 120\n[[led]]\nangle_deg = 240\nhue_deg = 240\n";
+    spit(f.dir + "/rig3.toml", rig3);
+    spit(f.dir + "/cal.toml", "[rig]\nfile = \"rig3.toml\"\n[calibration]\nfile = \"calibration.toml\"\n");
+    REQUIRE(load_daemon_config(f.dir + "/cal.toml", c) == "");
+    CHECK(check_startup(c) == f.dir + "/cal.toml: calibration.file: " + f.dir + "/calibration.toml: 8 LEDs, the rig has 3");
+}
+
+TEST_CASE("config: nan and inf are refused with the file and key") {
+    for (const char* v : {"nan", "+nan", "-nan", "inf", "-inf"}) {
+        CAPTURE(v);
+        CHECK(parse(std::string("[camera]\nfps = ") + v + "\n").find("t.toml: camera.fps: must be in [0.1, 120] (got ") == 0);
+        CHECK(parse(std::string("[camera]\nanalogue_gain = ") + v + "\n").find("t.toml: camera.analogue_gain: must be in") == 0);
+        CHECK(parse(std::string("[pairing]\nmax_gap_frames = ") + v + "\n").find("t.toml: pairing.max_gap_frames: must be in") == 0);
+        CHECK(parse(std::string("[camera]\nwidth = ") + v + "\n") == "t.toml: camera.width: must be an integer");
+        CHECK(parse(std::string("[virtual_rig.faults]\nmcu_reset_at = [") + v + "]\n")
+                  .find("t.toml: virtual_rig.faults.mcu_reset_at: element 0 must be an integer") == 0);
+        rfcam::RigFile rig;
+        CHECK(rfcam::parse_rig_toml(std::string("[[led]]\nangle_deg = ") + v + "\nhue_deg = 0\n[[led]]\nangle_deg = 180\nhue_deg = 180\n",
+                                    "r.toml", rig)
+                  .find("r.toml: led[0].angle_deg: must be a finite number") == 0);
+    }
 }

@@ -90,3 +90,35 @@ TEST_CASE("replay: a bad manifest or frame is refused naming the file and key") 
     CHECK_FALSE(ReplayCamera::open(d.path.string(), err));
     CHECK(err.find("bogus") != std::string::npos);
 }
+
+TEST_CASE("replay: nan, inf and non-integer numbers in the manifest are refused naming the key") {
+    Dir d;
+    write_frames(d, 1);
+    const std::string frame = "[[frame]]\nfile = \"f0.png\"\nslot = 0\n";
+    struct Case {
+        std::string manifest, expect;
+    } cases[] = {
+        // fps = nan passed (nan <= 0 and nan > 1000 are both false): 1e9 / nan in loop() was undefined behaviour.
+        {"fps = nan\n" + frame, "manifest.toml: fps: must be a number in (0, 1000]"},
+        {"fps = -nan\n" + frame, "manifest.toml: fps: must be a number in (0, 1000]"},
+        {"fps = inf\n" + frame, "manifest.toml: fps: must be a number in (0, 1000]"},
+        {"fps = \"10\"\n" + frame, "manifest.toml: fps: must be a number in (0, 1000]"},
+        {"fps = 10\n" + frame + "counter = nan\n", "manifest.toml: frame[0].counter: must be an integer"},
+        {"fps = 10\n" + frame + "counter = 2.5\n", "manifest.toml: frame[0].counter: must be an integer"},
+        {"fps = 10\n" + frame + "counter = -1\n", "manifest.toml: frame[0].counter: must be an integer"},
+        {"fps = 10\n[[frame]]\nfile = \"f0.png\"\nslot = nan\n", "manifest.toml: frame[0].slot: must be 0 (H) or 1 (H-bar)"},
+        {"fps = 10\n[[frame]]\nfile = \"f0.png\"\nslot = 1.0\n", "manifest.toml: frame[0].slot: must be 0 (H) or 1 (H-bar)"},
+        {"fps = 10\n" + frame + "slott = 1\n", "manifest.toml: frame[0].slott: unknown key"},
+    };
+    for (const Case& c : cases) {
+        CAPTURE(c.manifest);
+        d.write("manifest.toml", c.manifest);
+        std::string err;
+        CHECK_FALSE(ReplayCamera::open(d.path.string(), err));
+        CHECK(err.find(c.expect) != std::string::npos);
+        CHECK(err.find('\n') == std::string::npos);
+    }
+    d.write("manifest.toml", "fps = 10\n" + frame + "counter = 4294967295\n");
+    std::string err;
+    CHECK(ReplayCamera::open(d.path.string(), err));
+}

@@ -221,3 +221,92 @@ TEST_CASE("codec: RLE round trip and bad RLE rejected") {
     std::vector<std::uint8_t> bad{1, 0x80};
     CHECK(proto::rle_decode(bad, 10, dec) != "");
 }
+
+namespace {
+
+/// An EDGE_FRAME payload of w x h with a label section and, when given, an M1 section.
+std::vector<std::uint8_t> crafted_frame(std::uint16_t w, std::uint16_t h, std::uint8_t label_enc,
+                                        const std::vector<std::uint8_t>& labels, int m1_enc = -1,
+                                        const std::vector<std::uint8_t>& m1 = {}) {
+    proto::FrameMeta meta;
+    meta.frame_id = 7;
+    meta.width = w;
+    meta.height = h;
+    std::vector<std::uint8_t> p;
+    proto::put_frame_meta(p, meta, m1_enc < 0 ? 1 : 2);
+    proto::put_section(p, proto::SEC_LABELS, label_enc, labels);
+    if (m1_enc >= 0) proto::put_section(p, proto::SEC_M1, static_cast<std::uint8_t>(m1_enc), m1);
+    return p;
+}
+
+} // namespace
+
+TEST_CASE("codec: crafted EDGE_FRAMEs (empty PNG, size 0, wrong sizes) are one-line errors, never a crash") {
+    proto::DecodedFrame f;
+    // A good frame decodes, with every encoding.
+    std::vector<std::uint8_t> px(4 * 3, 0);
+    px[5] = 2;
+    REQUIRE(proto::decode_edge_frame(crafted_frame(4, 3, proto::ENC_RAW, px), f) == "");
+    CHECK(f.labels.width() == 4);
+    CHECK(f.labels.height() == 3);
+    CHECK(f.labels.at(1, 1) == 2);
+    CHECK(f.m1.width == 0);
+    std::vector<std::uint8_t> png;
+    Plane<std::uint8_t> plane(4, 3);
+    std::copy(px.begin(), px.end(), plane.data());
+    REQUIRE(proto::png_encode_gray(plane.view(), png) == "");
+    ColorImage rgb(4, 3);
+    rgb.at(2, 1)[0] = 200;
+    std::vector<std::uint8_t> rgb_png;
+    REQUIRE(proto::png_encode_rgb(rgb, rgb_png) == "");
+    REQUIRE(proto::decode_edge_frame(crafted_frame(4, 3, proto::ENC_PNG, png, proto::ENC_PNG, rgb_png), f) == "");
+    CHECK(f.labels.at(1, 1) == 2);
+    REQUIRE(f.m1.width == 4);
+    CHECK(f.m1.at(2, 1)[0] == 200);
+
+    struct Case {
+        std::vector<std::uint8_t> payload;
+        std::string expect;
+    } cases[] = {
+        // An empty PNG section: cv::imdecode threw (uncaught) before.
+        {crafted_frame(4, 3, proto::ENC_PNG, {}), "labels: png: empty section"},
+        {crafted_frame(4, 3, proto::ENC_RAW, px, proto::ENC_PNG, {}), "m1: png: empty section"},
+        {crafted_frame(4, 3, proto::ENC_PNG, {1, 2, 3, 4, 5}), "labels: png: cannot decode (5 bytes)"},
+        {crafted_frame(4, 3, proto::ENC_RAW, px, proto::ENC_PNG, {0x89, 'P', 'N', 'G'}), "m1: png: cannot decode (4 bytes)"},
+        // Width or height 0: memcpy(nullptr, ..., 0) before.
+        {crafted_frame(0, 3, proto::ENC_RAW, {}), "frame size 0x3 in the metadata"},
+        {crafted_frame(4, 0, proto::ENC_RLE, {}), "frame size 4x0 in the metadata"},
+        {crafted_frame(0, 0, proto::ENC_PNG, png), "frame size 0x0 in the metadata"},
+        // Sizes that disagree with the metadata.
+        {crafted_frame(5, 3, proto::ENC_PNG, png), "labels: PNG is 4x3, the metadata says 5x3"},
+        {crafted_frame(4, 3, proto::ENC_RAW, px, proto::ENC_PNG, [] {
+             ColorImage big(8, 8);
+             std::vector<std::uint8_t> b;
+             REQUIRE(proto::png_encode_rgb(big, b) == "");
+             return b;
+         }()),
+         "m1: PNG is 8x8, the metadata says 4x3"},
+        {crafted_frame(4, 3, proto::ENC_RAW, px, proto::ENC_RAW, std::vector<std::uint8_t>(5)), "m1: 5 bytes, expected 36"},
+        {crafted_frame(4, 3, proto::ENC_RAW, std::vector<std::uint8_t>(11)), "labels: 11 bytes, expected 12"},
+        {crafted_frame(4, 3, 9, px), "labels: unknown encoding 9"},
+        {std::vector<std::uint8_t>{1, 2}, "edge frame shorter than its meta_bytes field"},
+    };
+    for (const Case& c : cases) {
+        CAPTURE(c.expect);
+        const std::string e = proto::decode_edge_frame(c.payload, f);
+        CHECK(e.find(c.expect) == 0);
+        CHECK(e.find('\n') == std::string::npos);
+    }
+    // No label section at all.
+    proto::FrameMeta meta;
+    meta.width = 4;
+    meta.height = 3;
+    std::vector<std::uint8_t> none;
+    proto::put_frame_meta(none, meta, 0);
+    CHECK(proto::decode_edge_frame(none, f) == "the frame had no label section");
+    // The plain decoders refuse too.
+    Plane<std::uint8_t> labels;
+    CHECK(proto::png_decode_gray({}, labels) == "png: empty section");
+    ColorImage m1;
+    CHECK(proto::png_decode_rgb({}, m1) == "png: empty section");
+}

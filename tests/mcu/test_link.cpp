@@ -444,3 +444,35 @@ TEST_CASE("serial port: a missing path is a clear error, a pty carries bytes bot
     port.close();
     ::close(master);
 }
+
+namespace {
+
+// A transport nobody answers on: writes vanish, reads time out (on a virtual clock).
+class SilentTransport final : public mculink::Transport {
+public:
+    int write(std::span<const uint8_t>) override { return 0; }
+    int read(std::span<uint8_t>, int timeout_ms) override {
+        now_ += static_cast<uint64_t>(timeout_ms > 0 ? timeout_ms : 1) * 1'000'000u;
+        return 0;
+    }
+    int reopen() override { return 0; }
+    uint64_t now_ns() const override { return now_; }
+
+private:
+    uint64_t now_ = 1'000'000'000u;
+};
+
+} // namespace
+
+TEST_CASE("link: a command with no reply names its type in hex (0x0B, not 0x11)") {
+    CHECK(mculink::hex_byte(RFC_CMD_STOP) == "0x0B");
+    CHECK(mculink::hex_byte(0x80) == "0x80");
+    mculink::McuLink::Options o;
+    o.retries = 1;
+    o.reply_timeout_ms = 5;
+    mculink::McuLink link(std::make_unique<SilentTransport>(), o);
+    CHECK(link.stop() == -ETIMEDOUT);
+    CHECK(link.error() == "no reply to command 0x0B after 2 tries");
+    CHECK(link.set_safety(1000) == -ETIMEDOUT);
+    CHECK(link.error() == "no reply to command 0x09 after 2 tries");
+}

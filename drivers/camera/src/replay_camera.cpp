@@ -9,6 +9,8 @@
 
 #include <cerrno>
 #include <chrono>
+#include <cmath>
+#include <cstdint>
 
 namespace rfcam::camera {
 
@@ -31,9 +33,10 @@ std::unique_ptr<ReplayCamera> ReplayCamera::open(const std::string& dir, std::st
         }
     }
     if (auto v = t["fps"]; v) {
+        // toml++ reads nan and inf as floats: refuse them (1e9 / fps paces the loop).
         auto d = v.value<double>();
-        if (!d || *d <= 0.0 || *d > 1000.0) {
-            error = path + ": fps: must be a number in (0, 1000]";
+        if (!v.is_number() || !d || !std::isfinite(*d) || *d <= 0.0 || *d > 1000.0) {
+            error = path + ": fps: must be a number in (0, 1000]" + (d ? " (got " + std::to_string(*d) + ")" : "");
             return nullptr;
         }
         cam->fps_ = *d;
@@ -58,8 +61,15 @@ std::unique_ptr<ReplayCamera> ReplayCamera::open(const std::string& dir, std::st
             return nullptr;
         }
         Entry e;
+        for (auto&& [k, v] : *f) {
+            const std::string key(k.str());
+            if (key != "file" && key != "slot" && key != "counter") {
+                error = where + "." + key + ": unknown key";
+                return nullptr;
+            }
+        }
         auto file = (*f)["file"].value<std::string>();
-        auto slot = (*f)["slot"].value<std::int64_t>();
+        auto slot = (*f)["slot"].is_integer() ? (*f)["slot"].value<std::int64_t>() : std::nullopt;
         if (!file) {
             error = where + ".file: missing";
             return nullptr;
@@ -69,7 +79,16 @@ std::unique_ptr<ReplayCamera> ReplayCamera::open(const std::string& dir, std::st
             return nullptr;
         }
         e.slot = static_cast<std::uint8_t>(*slot);
-        e.counter = static_cast<std::uint32_t>((*f)["counter"].value<std::int64_t>().value_or(static_cast<std::int64_t>(i)));
+        std::int64_t counter = static_cast<std::int64_t>(i);
+        if (auto c = (*f)["counter"]; c) {
+            auto v = c.is_integer() ? c.value<std::int64_t>() : std::nullopt;
+            if (!v || *v < 0 || *v > static_cast<std::int64_t>(UINT32_MAX)) {
+                error = where + ".counter: must be an integer in 0..4294967295 (the MCU frame counter)";
+                return nullptr;
+            }
+            counter = *v;
+        }
+        e.counter = static_cast<std::uint32_t>(counter);
         if (auto err = load_color_image(dir + "/" + *file, e.image); !err.empty()) {
             error = where + ".file: " + err;
             return nullptr;

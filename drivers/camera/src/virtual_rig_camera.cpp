@@ -60,6 +60,7 @@ struct VirtualRigCamera::Impl {
 
     std::thread mcu_thread, sensor_thread;
     std::atomic<bool> stop{false};
+    std::atomic<bool> wire_cut{false}; // cut_mcu_wire()
     bool running = false;
 
     // MCU thread -> sensor thread.
@@ -148,6 +149,8 @@ std::vector<FrameTruth> VirtualRigCamera::truth() const {
     std::lock_guard lock(impl_->frame_mutex);
     return {impl_->truth.begin(), impl_->truth.end()};
 }
+
+void VirtualRigCamera::cut_mcu_wire(bool cut) { impl_->wire_cut = cut; }
 
 TruthPattern VirtualRigCamera::classify(const std::vector<float>& duty, const std::vector<float>& m1,
                                         const std::vector<float>& m2) {
@@ -249,12 +252,14 @@ void VirtualRigCamera::Impl::mcu_loop() {
                 scanned = 0;
             }
         }
+        if (wire_cut) in.clear(); // an unplugged cable: the host's bytes are lost
         // Bytes from the host arrive now, after the clock caught up: replies carry the current time.
         if (!in.empty()) {
             mcu.host_write(in);
             in.clear();
         }
         std::vector<std::uint8_t> out = mcu.host_read();
+        if (wire_cut) out.clear(); // and the MCU's
         if (!out.empty()) {
             {
                 std::lock_guard lock(wire->mutex);

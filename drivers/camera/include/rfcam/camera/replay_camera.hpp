@@ -8,7 +8,8 @@
 //   file = "m1_0000.png"      # relative to DIR
 //   slot = 0                  # the pattern the LED controller reported (0 = H, 1 = H-bar)
 //   # optional: counter = 17  (MCU frame counter; default: the frame's index)
-// Each frame is loaded once, at open. The replay stands in for the camera
+// Unknown keys, non-finite numbers (nan, inf) and non-integer slots or
+// counters are errors naming the key. Each frame is loaded once, at open. The replay stands in for the camera
 // and for the LED controller's reports (tags()), with exact timestamps.
 #pragma once
 

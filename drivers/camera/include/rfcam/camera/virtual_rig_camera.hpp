@@ -73,6 +73,9 @@ public:
     [[nodiscard]] const sim::GroundTruth& ground_truth() const;
     /// Truth of the most recent sensor frames (up to 4096).
     [[nodiscard]] std::vector<FrameTruth> truth() const;
+    /// Cuts the serial wire to the MCU (true) or mends it (false): while cut, bytes either
+    /// way are lost, as with an unplugged cable (tests: a link error). The MCU keeps running.
+    void cut_mcu_wire(bool cut);
 
     int start() override;
     void stop() override;
