@@ -533,13 +533,16 @@ static int handle(rfc_core* c, const rfc_frame* f, uint64_t now) {
         return ack(c, f, RFC_OK, 0);
     }
     case RFC_CMD_CLEAR_FAULT:
+        if (f->len != 0) return ack(c, f, RFC_E_LENGTH, 0); // the fault stays latched
         c->fault = RFC_FAULT_NONE;
         return ack(c, f, RFC_OK, 0);
     case RFC_CMD_STOP: {
+        // Stopping is always safe: the outputs stop whatever the payload,
+        // and a wrong length is still reported.
         uint32_t irq = rfc_hal_irq_save();
         stop_outputs(c, now);
         rfc_hal_irq_restore(irq);
-        return ack(c, f, RFC_OK, 0);
+        return ack(c, f, f->len == 0 ? RFC_OK : RFC_E_LENGTH, 0);
     }
     default:
         c->unknown_cmds++;

@@ -2,6 +2,7 @@
 // Framing tests: CRC, COBS, and the decoder against corrupted, truncated and random bytes.
 #include <doctest/doctest.h>
 #include <rfc_frame.h>
+#include <host/rfc_sim.hpp>
 
 #include <array>
 #include <random>
@@ -149,4 +150,31 @@ TEST_CASE("a length field that disagrees with the frame size is a length error")
 TEST_CASE("the protocol hash is stable within a build and nonzero") {
     CHECK(rfc_proto_hash() == rfc_proto_hash());
     CHECK(rfc_proto_hash() != 0);
+}
+
+TEST_CASE("STOP and CLEAR_FAULT check their length: STOP stops anyway, CLEAR_FAULT keeps the fault") {
+    rfcam::mcu::SimMcu mcu;
+    rfc_decoder host;
+    rfc_decoder_init(&host);
+    auto send = [&](std::uint8_t type, std::uint8_t seq, std::vector<std::uint8_t> payload) {
+        std::uint8_t wire[RFC_WIRE_MAX];
+        const std::size_t n = rfc_frame_encode(type, seq, payload.data(), payload.size(), wire, sizeof wire);
+        REQUIRE(n > 0);
+        mcu.host_write({wire, n});
+        mcu.advance_us(10);
+        rfc_frame f{};
+        std::uint8_t status = 0xFF;
+        for (std::uint8_t b : mcu.host_read())
+            if (rfc_decoder_feed(&host, b, &f) && f.type == RFC_MSG_ACK && f.seq == seq) status = f.payload[0];
+        return status;
+    };
+    // A fault latched by the core (as the host-silence safety would).
+    mcu.core().fault = RFC_FAULT_HOST_SILENT;
+    CHECK(send(RFC_CMD_CLEAR_FAULT, 1, {0x00}) == RFC_E_LENGTH);
+    CHECK(mcu.core().fault == RFC_FAULT_HOST_SILENT);
+    CHECK(send(RFC_CMD_CLEAR_FAULT, 2, {}) == RFC_OK);
+    CHECK(mcu.core().fault == RFC_FAULT_NONE);
+    CHECK(send(RFC_CMD_STOP, 3, {0x01, 0x02}) == RFC_E_LENGTH);
+    CHECK(mcu.lit_mask() == 0);
+    CHECK(send(RFC_CMD_STOP, 4, {}) == RFC_OK);
 }
