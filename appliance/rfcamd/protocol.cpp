@@ -318,6 +318,7 @@ std::string_view error_name(std::uint16_t code) {
     case E_UNAUTHORIZED: return "unauthorized";
     case E_BUSY: return "busy";
     case E_NOT_READY: return "not_ready";
+    case E_TIMEOUT: return "timeout";
     default: return "unknown";
     }
 }

@@ -45,7 +45,8 @@ enum ErrorCode : std::uint16_t {
     E_BAD_PAYLOAD = 5,
     E_UNAUTHORIZED = 6, // fatal
     E_BUSY = 7,         // fatal: too many clients
-    E_NOT_READY = 8,
+    E_NOT_READY = 8,    // reserved: this version never sends it (a GET_FRAME before the first frame waits for it)
+    E_TIMEOUT = 9,      // fatal: idle, or not reading (no send progress), the connection closes
 };
 
 enum Encoding : std::uint8_t { ENC_RAW = 0, ENC_RLE = 1, ENC_PNG = 2 };

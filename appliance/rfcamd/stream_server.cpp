@@ -387,16 +387,26 @@ void StreamServer::loop() {
         for (auto it = clients.begin(); it != clients.end();) {
             Client& c = *it;
             bool drop = false;
+            // Closing for a timeout: an ERROR after what is queued (whole
+            // messages), nothing more, then the connection closes once that is
+            // flushed or after 1 s more without progress.
+            auto close_with = [&](const std::string& why) {
+                proto::put_error(c.out, 0, proto::E_TIMEOUT, why);
+                c.closing = true;
+                c.subscribed = c.pending_get = false;
+                c.last_progress_ns = later;
+            };
             if (c.closing && c.pending() == 0) drop = true;
-            else if (c.pending() > 0 && older_than(c.last_progress_ns, settings_.send_timeout_ms)) {
+            else if (!c.closing && c.pending() > 0 && older_than(c.last_progress_ns, settings_.send_timeout_ms)) {
                 ++health_.clients_closed_slow;
                 RFCAM_LOG(Server, Info) << c.peer << ": closed, no send progress for " << settings_.send_timeout_ms << " ms";
-                drop = true;
-            } else if (!c.subscribed && !c.pending_get && c.pending() == 0 &&
+                close_with("closed: no send progress for " + std::to_string(settings_.send_timeout_ms) +
+                           " ms (the client does not read)");
+            } else if (!c.closing && !c.subscribed && !c.pending_get && c.pending() == 0 &&
                        older_than(c.last_request_ns, settings_.idle_timeout_ms)) {
                 ++health_.clients_closed_idle;
                 RFCAM_LOG(Server, Debug) << c.peer << ": closed, idle";
-                drop = true;
+                close_with("closed: no request for " + std::to_string(settings_.idle_timeout_ms) + " ms");
             } else if (c.closing && older_than(c.last_progress_ns, 1000)) {
                 drop = true; // a fatal error reply the peer does not read
             }

@@ -133,13 +133,14 @@ TEST_CASE("server: malformed - oversized - truncated and unknown requests - the 
         CHECK(error_code(reply_of(dtest::read_until_close(fd))) == proto::E_BAD_VERSION);
         ::close(fd);
     }
-    SUBCASE("truncated: half a header - then silence: closed by the idle limit") {
+    SUBCASE("truncated: half a header - then silence: an ERROR timeout - closed by the idle limit") {
         const int fd = dtest::raw_connect(port);
         auto h = dtest::header_bytes(proto::kMagic, 1, proto::GET_STATUS, 1, 10);
         ::send(fd, h.data(), 9, 0);
         const auto t0 = std::chrono::steady_clock::now();
-        auto rest = dtest::read_until_close(fd);
-        CHECK(rest.empty());
+        auto m = reply_of(dtest::read_until_close(fd));
+        CHECK(m.header.type == proto::ERROR);
+        CHECK(error_code(m) == proto::E_TIMEOUT);
         CHECK(std::chrono::steady_clock::now() - t0 < std::chrono::seconds(3));
         ::close(fd);
     }
