@@ -2,6 +2,8 @@
 // The TCP stream server: many clients on one poll() thread, newest frame only, slow clients skip.
 #include "stream_server.hpp"
 
+#include <algorithm>
+
 #include "log.hpp"
 #include "rfcam/camera/clock.hpp"
 
@@ -41,6 +43,7 @@ struct StreamServer::Client {
     std::uint64_t last_request_ns = 0;
     std::uint64_t last_progress_ns = 0;
     bool closing = false; // close once `out` is flushed
+    bool admin = false;   // the slot above max_clients: HELLO, GET_INFO, GET_STATUS and PING only
     [[nodiscard]] std::size_t pending() const { return out.size() - out_off; }
 };
 
@@ -166,6 +169,12 @@ bool StreamServer::handle(Client& c, const proto::Header& h, std::span<const std
     };
     if (!settings_.token.empty() && !c.authed && h.type != proto::HELLO)
         return error(proto::E_UNAUTHORIZED, "send HELLO with the token first", true);
+    if (c.admin && h.type != proto::HELLO && h.type != proto::GET_INFO && h.type != proto::GET_STATUS &&
+        h.type != proto::PING)
+        return error(proto::E_BUSY,
+                     "too many clients (limit " + std::to_string(settings_.max_clients) +
+                         "): this connection may ask for INFO, STATUS and PING only",
+                     true);
     switch (h.type) {
     case proto::HELLO: {
         if (payload.size() < 4) return error(proto::E_BAD_PAYLOAD, "HELLO needs u16 version, u16 token_len", false);
@@ -322,7 +331,13 @@ void StreamServer::loop() {
                 char ip[INET_ADDRSTRLEN] = "?";
                 inet_ntop(AF_INET, &a.sin_addr, ip, sizeof ip);
                 const std::string peer = std::string(ip) + ":" + std::to_string(ntohs(a.sin_port));
-                if (clients.size() >= static_cast<std::size_t>(settings_.max_clients)) {
+                // One slot above the limit, for seeing why the sensor is full:
+                // HELLO, GET_INFO, GET_STATUS and PING only.
+                const bool admin_free =
+                    std::none_of(clients.begin(), clients.end(), [](const Client& k) { return k.admin; });
+                const auto regular = std::count_if(clients.begin(), clients.end(), [](const Client& k) { return !k.admin; });
+                const bool full = regular >= settings_.max_clients;
+                if (full && !admin_free) {
                     std::vector<std::uint8_t> msg;
                     proto::put_error(msg, 0, proto::E_BUSY,
                                      "too many clients (limit " + std::to_string(settings_.max_clients) + ")");
@@ -335,6 +350,7 @@ void StreamServer::loop() {
                 int one = 1;
                 setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
                 Client& c = clients.emplace_back();
+                c.admin = full;
                 c.fd = fd;
                 c.peer = peer;
                 c.authed = settings_.token.empty();

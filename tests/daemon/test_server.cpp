@@ -44,14 +44,25 @@ TEST_CASE("server: 50 clients - one reading nothing - the others keep the full r
         readers.push_back(std::make_unique<proto::StreamClient>());
         REQUIRE(readers.back()->connect("127.0.0.1", port) == "");
     }
-    // One more fits (51), the next is turned away with BUSY.
-    proto::StreamClient extra, refused;
+    // One more fits (51); the next takes the slot above the limit, where
+    // STATUS and PING are answered (to see why the sensor is full) and
+    // anything else is BUSY; the one after that is turned away with BUSY.
+    proto::StreamClient extra, admin, refused;
     REQUIRE(extra.connect("127.0.0.1", port) == "");
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    REQUIRE(admin.connect("127.0.0.1", port) == "");
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
     REQUIRE(refused.connect("127.0.0.1", port) == "");
     proto::Message busy;
     REQUIRE(refused.read(busy, 3000) == "");
     CHECK(busy.header.type == proto::ERROR);
+    CHECK(error_code(busy) == proto::E_BUSY);
+    proto::Message st;
+    admin.send(proto::GET_STATUS);
+    REQUIRE(admin.read(st, 3000) == "");
+    CHECK(st.header.type == proto::STATUS);
+    admin.send(proto::SUBSCRIBE, big);
+    REQUIRE(admin.read(busy, 3000) == "");
     CHECK(error_code(busy) == proto::E_BUSY);
     extra.close();
 
