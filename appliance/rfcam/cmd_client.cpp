@@ -164,7 +164,7 @@ void register_client(CLI::App& app, int& exit_code) {
         std::vector<std::uint8_t> p;
         proto::put_frame_options(p, o);
         client.send(proto::SUBSCRIBE, p);
-        std::vector<double> latency_ms;
+        std::vector<double> latency_ms, from_exposure_ms;
         std::uint64_t first_ns = 0, last_ns = 0, skipped = 0, dropped = 0, first_id = 0, last_id = 0;
         int got = 0;
         while (got < count) {
@@ -187,6 +187,9 @@ void register_client(CLI::App& app, int& exit_code) {
             }
             // Same host only: published_ns is the server's CLOCK_BOOTTIME.
             latency_ms.push_back(static_cast<double>(now - std::min(now, meta.published_ns)) / 1e6);
+            // From the start of the newer frame's exposure (the sensor's timestamp, same clock).
+            const std::uint64_t exposed = std::max(meta.m1_timestamp_ns, meta.m2_timestamp_ns);
+            if (exposed > 0) from_exposure_ms.push_back(static_cast<double>(now - std::min(now, exposed)) / 1e6);
             if (!got) first_ns = now, first_id = meta.frame_id;
             last_ns = now;
             last_id = meta.frame_id;
@@ -195,11 +198,17 @@ void register_client(CLI::App& app, int& exit_code) {
             ++got;
         }
         std::sort(latency_ms.begin(), latency_ms.end());
+        std::sort(from_exposure_ms.begin(), from_exposure_ms.end());
+        auto pct = [](const std::vector<double>& v, std::size_t num) {
+            return v.empty() ? 0.0 : v[std::min(v.size() - 1, v.size() * num / 100)];
+        };
         const double secs = static_cast<double>(last_ns - first_ns) / 1e9;
         std::printf("{\"frames\": %d, \"fps\": %.2f, \"latency_ms\": {\"median\": %.3f, \"p99\": %.3f}, "
+                    "\"latency_from_exposure_ms\": {\"median\": %.3f, \"p99\": %.3f}, "
                     "\"skipped\": %llu, \"frame_ids\": [%llu, %llu], \"dropped_by_daemon\": %llu}\n",
                     got, got > 1 && secs > 0 ? (got - 1) / secs : 0.0, latency_ms[latency_ms.size() / 2],
-                    latency_ms[std::min(latency_ms.size() - 1, latency_ms.size() * 99 / 100)],
+                    latency_ms[std::min(latency_ms.size() - 1, latency_ms.size() * 99 / 100)], pct(from_exposure_ms, 50),
+                    pct(from_exposure_ms, 99),
                     static_cast<unsigned long long>(skipped), static_cast<unsigned long long>(first_id),
                     static_cast<unsigned long long>(last_id), static_cast<unsigned long long>(dropped));
         exit_code = kOk;
