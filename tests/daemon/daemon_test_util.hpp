@@ -8,12 +8,39 @@
 #include <doctest/doctest.h>
 
 #include <arpa/inet.h>
+#include <fcntl.h>
+#include <fstream>
+#include <sstream>
 #include <netinet/in.h>
 #include <string>
 #include <sys/socket.h>
 #include <unistd.h>
 
 namespace rfcam::dtest {
+
+/// The whole file as a string ("" when it cannot be read).
+inline std::string slurp(const std::string& path) {
+    std::ifstream in(path);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+}
+
+#ifdef RFCAMD_PATH
+/// Starts the built rfcamd with `config` as a child process, its stdout and
+/// stderr into `log`. Returns the child's pid (or -1).
+inline pid_t spawn_rfcamd(const std::string& config, const std::string& log) {
+    const pid_t pid = fork();
+    if (pid == 0) {
+        const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        dup2(fd, 2);
+        dup2(fd, 1);
+        execl(RFCAMD_PATH, "rfcamd", "--config", config.c_str(), static_cast<char*>(nullptr));
+        _exit(127);
+    }
+    return pid;
+}
+#endif
 
 inline std::string sim_config(int width, int height, double fps, int port, const std::string& extra = "") {
     return "[camera]\nbackend = \"virtual-rig\"\nwidth = " + std::to_string(width) + "\nheight = " + std::to_string(height) +

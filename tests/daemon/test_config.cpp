@@ -2,6 +2,7 @@
 // rfcamd's configuration: the shipped files load, every kind of bad input is an error naming the key.
 #include "config.hpp"
 #include "daemon.hpp"
+#include "daemon_test_util.hpp"
 #include "image_io.hpp"
 
 #include <doctest/doctest.h>
@@ -15,6 +16,7 @@
 #include <unistd.h>
 
 using namespace rfcam::daemon;
+namespace dtest = rfcam::dtest;
 
 namespace {
 std::string parse(const std::string& text) {
@@ -83,13 +85,6 @@ TEST_CASE("config: a missing file or rig file is a clear error") {
 
 namespace {
 
-std::string slurp(const std::string& path) {
-    std::ifstream in(path);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
-
 void spit(const std::string& path, const std::string& text) {
     std::ofstream out(path, std::ios::trunc);
     out << text;
@@ -105,12 +100,12 @@ struct NoiseFiles {
         rig = dir + "/rig.toml";
         calibration = dir + "/calibration.toml";
         spit(config, "[camera]\nbackend = \"virtual-rig\"\n[rig]\nfile = \"rig.toml\"\n[calibration]\nfile = \"calibration.toml\"\n");
-        spit(rig, slurp(RFCAM_SOURCE_DIR "/config/rig-8.toml"));
+        spit(rig, dtest::slurp(RFCAM_SOURCE_DIR "/config/rig-8.toml"));
     }
     ~NoiseFiles() { std::filesystem::remove_all(dir); }
     /// The sample calibration with its [noise] table replaced (empty: none).
     void write_calibration(const std::string& noise) {
-        std::string text = slurp(RFCAM_SOURCE_DIR "/config/calibration-sample.toml");
+        std::string text = dtest::slurp(RFCAM_SOURCE_DIR "/config/calibration-sample.toml");
         const auto p = text.find("\n# The camera's temporal noise");
         REQUIRE(p != std::string::npos);
         spit(calibration, text.substr(0, p + 1) + noise);
@@ -131,7 +126,7 @@ TEST_CASE("config: the noise curve comes from the calibration file, else the rig
     CHECK(c.noise_warning.empty());
 
     // The rig file's [noise].
-    spit(f.rig, slurp(f.rig) + kRigNoise);
+    spit(f.rig, dtest::slurp(f.rig) + kRigNoise);
     REQUIRE(load_daemon_config(f.config, c) == "");
     CHECK(c.noise.level == std::vector<float>{20.0f, 120.0f, 220.0f});
     CHECK(c.noise.analog_gain == 2.0);
@@ -155,7 +150,7 @@ TEST_CASE("config: the noise curve comes from the calibration file, else the rig
     CHECK(c.noise_warning.find("rig file") != std::string::npos);
     CHECK(c.noise_warning.find('\n') == std::string::npos);
     // ... and without the rig's either: the default sensor's, with a warning.
-    spit(f.rig, slurp(RFCAM_SOURCE_DIR "/config/rig-8.toml"));
+    spit(f.rig, dtest::slurp(RFCAM_SOURCE_DIR "/config/rig-8.toml"));
     REQUIRE(load_daemon_config(f.config, c) == "");
     CHECK(c.noise.level == rfcam::NoiseCurve::default_sensor().level);
     CHECK(c.noise_warning.find("default sensor") != std::string::npos);
@@ -182,12 +177,12 @@ TEST_CASE("config: a bad noise curve is a startup error naming the file") {
     }
     // The rig file's [noise] likewise.
     f.write_calibration("");
-    spit(f.rig, slurp(f.rig) + "\n[noise]\nlevel = [16, 64]\nsigma = [2.0, 0.0]\n");
+    spit(f.rig, dtest::slurp(f.rig) + "\n[noise]\nlevel = [16, 64]\nsigma = [2.0, 0.0]\n");
     const std::string e = load_daemon_config(f.config, c);
     CHECK(e.find(f.config + ": rig.file: " + f.rig + ": noise.sigma: noise curve: sigma 0") == 0);
 
     // A daemon given a parsed configuration (no load_daemon_config) selects at start, and refuses the same.
-    spit(f.rig, slurp(RFCAM_SOURCE_DIR "/config/rig-8.toml"));
+    spit(f.rig, dtest::slurp(RFCAM_SOURCE_DIR "/config/rig-8.toml"));
     f.write_calibration("[noise]\nlevel = [16, 16]\nsigma = [2.0, 1.5]\n");
     DaemonConfig parsed;
     REQUIRE(parse_daemon_config("[camera]\nbackend = \"virtual-rig\"\n[calibration]\nfile = \"calibration.toml\"\n",
@@ -225,7 +220,7 @@ struct CheckFiles {
     CheckFiles() {
         dir = (std::filesystem::temp_directory_path() / ("rfcam-check-" + std::to_string(::getpid()))).string();
         std::filesystem::create_directories(dir + "/replay");
-        spit(dir + "/rig.toml", slurp(RFCAM_SOURCE_DIR "/config/rig-8.toml"));
+        spit(dir + "/rig.toml", dtest::slurp(RFCAM_SOURCE_DIR "/config/rig-8.toml"));
         rfcam::ColorImage img(32, 24);
         REQUIRE(rfcam::save_color_png(dir + "/replay/f0.png", img) == "");
     }
@@ -306,7 +301,7 @@ TEST_CASE("config: check_startup refuses what the start would, without a device"
     REQUIRE(load_daemon_config(f.config("hw2.toml", "[camera]\nbackend = \"libcamera\"\nexposure_us = 5000\n[led]\nlink = \"serial\"\n"), c) == "");
     CHECK(check_startup(c) == "");
     // A calibration file for another number of LEDs.
-    spit(f.dir + "/calibration.toml", slurp(RFCAM_SOURCE_DIR "/config/calibration-sample.toml"));
+    spit(f.dir + "/calibration.toml", dtest::slurp(RFCAM_SOURCE_DIR "/config/calibration-sample.toml"));
     std::string rig3 = "[[led]]\nangle_deg = 0\nhue_deg = 0\n[[led]]\nangle_deg = 120\nhue_deg = 120\n[[led]]\nangle_deg = 240\nhue_deg = 240\n";
     spit(f.dir + "/rig3.toml", rig3);
     spit(f.dir + "/cal.toml", "[rig]\nfile = \"rig3.toml\"\n[calibration]\nfile = \"calibration.toml\"\n");

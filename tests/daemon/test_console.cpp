@@ -32,13 +32,6 @@ constexpr int kWaitMs = 240000; // sanitizers: the renderer is ~20x slower
 // The scene in view when `calibrate` runs: the virtual rig's white card.
 constexpr const char* kCalibrationScene = "card";
 
-std::string slurp(const std::string& path) {
-    std::ifstream in(path);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
-
 /// The technician's end of a pty; rfcamd gets the slave path as console.device.
 struct Terminal : rfcam::test_support::PtyTerminal {
     Terminal() : PtyTerminal(kWaitMs) {}
@@ -57,14 +50,7 @@ TEST_CASE("console: rfcamd's serial console on a pty, while a client keeps recei
                                                 "/calibration.toml\"\n[pipeline]\nthreads = 1\n[virtual_rig]\nscene = \"" +
                                                 kCalibrationScene + "\"\ntruth_log = \"" + dir + "/truth.txt\"\n");
     const std::string log = dir + "/log.txt";
-    const pid_t pid = fork();
-    if (pid == 0) {
-        const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        dup2(fd, 2);
-        dup2(fd, 1);
-        execl(RFCAMD_PATH, "rfcamd", "--config", cfg.c_str(), static_cast<char*>(nullptr));
-        _exit(127);
-    }
+    const pid_t pid = dtest::spawn_rfcamd(cfg, log);
     REQUIRE(pid > 0);
     term.until("rfcam> ", 0); // the greeting: the daemon is up
 
@@ -75,7 +61,7 @@ TEST_CASE("console: rfcamd's serial console on a pty, while a client keeps recei
         err = client.connect("127.0.0.1", port, 500);
         if (!err.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(100));
     }
-    REQUIRE_MESSAGE(err == "", slurp(log));
+    REQUIRE_MESSAGE(err == "", dtest::slurp(log));
     std::vector<std::uint8_t> opts;
     proto::put_frame_options(opts, {proto::ENC_RLE, 0, proto::ENC_RAW});
     client.send(proto::SUBSCRIBE, opts);
@@ -182,7 +168,7 @@ TEST_CASE("console: rfcamd's serial console on a pty, while a client keeps recei
     const std::string progress = term.until("rfcam> ", from, 3 * kWaitMs); // the summary line ends with a prompt
     MESSAGE("calibrate took " << std::chrono::duration<double>(std::chrono::steady_clock::now() - t_calibrate).count()
                               << " s");
-    REQUIRE_MESSAGE(progress.find("[calibrate] done") != std::string::npos, progress << slurp(log));
+    REQUIRE_MESSAGE(progress.find("[calibrate] done") != std::string::npos, progress << dtest::slurp(log));
     CHECK(progress.find("[calibrate] sweep R, all LEDs") != std::string::npos);
     CHECK(progress.find("[calibrate] uploaded: patterns H and H-bar") != std::string::npos);
     // Every LED within 3 degrees, as the routine measured it.
@@ -205,7 +191,7 @@ TEST_CASE("console: rfcamd's serial console on a pty, while a client keeps recei
     CHECK(r.find("console.uploads 1") != std::string::npos);
 
     // Streaming went on through all of it (and after the upload).
-    CHECK_MESSAGE(frames_by(before_calibration + 3, kWaitMs), slurp(log));
+    CHECK_MESSAGE(frames_by(before_calibration + 3, kWaitMs), dtest::slurp(log));
     CHECK(::kill(pid, 0) == 0);
 
     done = true;
@@ -217,7 +203,7 @@ TEST_CASE("console: rfcamd's serial console on a pty, while a client keeps recei
     CHECK(WIFEXITED(status));
     CHECK(WEXITSTATUS(status) == 0);
     // The log names the console it served.
-    const std::string text = slurp(log);
+    const std::string text = dtest::slurp(log);
     CHECK(text.find("serial console on " + term.slave) != std::string::npos);
 
     // No frame lit by the calibration's duties was published: the sensor
@@ -233,7 +219,7 @@ TEST_CASE("console: rfcamd's serial console on a pty, while a client keeps recei
                         last = std::stoull(range.substr(range.find("..") + 2));
     CHECK(last > first);
     std::map<std::uint64_t, std::string> truth;
-    std::istringstream tl(slurp(dir + "/truth.txt"));
+    std::istringstream tl(dtest::slurp(dir + "/truth.txt"));
     for (std::string line; std::getline(tl, line);) {
         std::istringstream ls(line);
         std::uint64_t seq;
@@ -272,7 +258,7 @@ TEST_CASE("console: a configured console that does not open is a startup error n
     const std::string cmd = std::string(RFCAMD_PATH) + " --config " + cfg + " > " + log + " 2>&1";
     const int rc = std::system(cmd.c_str());
     CHECK(WEXITSTATUS(rc) == 1);
-    CHECK_MESSAGE(slurp(log).find("console.device: ") != std::string::npos, slurp(log));
-    CHECK(slurp(log).find("/dev/nonexistent-ttyGS9") != std::string::npos);
+    CHECK_MESSAGE(dtest::slurp(log).find("console.device: ") != std::string::npos, dtest::slurp(log));
+    CHECK(dtest::slurp(log).find("/dev/nonexistent-ttyGS9") != std::string::npos);
     std::system(("rm -rf " + dir).c_str());
 }

@@ -28,25 +28,6 @@ constexpr double kFps = 4.0;
 constexpr int kReadMs = 20000;
 #endif
 
-pid_t spawn(const std::string& config, const std::string& log) {
-    const pid_t pid = fork();
-    if (pid == 0) {
-        const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        dup2(fd, 2);
-        dup2(fd, 1);
-        execl(RFCAMD_PATH, "rfcamd", "--config", config.c_str(), static_cast<char*>(nullptr));
-        _exit(127);
-    }
-    return pid;
-}
-
-std::string slurp(const std::string& path) {
-    std::ifstream in(path);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
-
 } // namespace
 
 TEST_CASE("e2e: rfcamd on the virtual rig under faults serves only verified pairs that match the truth") {
@@ -60,7 +41,7 @@ TEST_CASE("e2e: rfcamd on the virtual rig under faults serves only verified pair
                                                 "/truth.txt\"\n[virtual_rig.faults]\ndrop_every = 11\n"
                                                 "wrong_pattern_every = 23\njitter_every = 29\njitter_us = 15000\n"
                                                 "[pipeline]\nthreads = 2\n");
-    const pid_t pid = spawn(cfg, dir + "/log.txt");
+    const pid_t pid = dtest::spawn_rfcamd(cfg, dir + "/log.txt");
     REQUIRE(pid > 0);
 
     proto::StreamClient client;
@@ -69,7 +50,7 @@ TEST_CASE("e2e: rfcamd on the virtual rig under faults serves only verified pair
         std::this_thread::sleep_for(std::chrono::milliseconds(100));
         err = client.connect("127.0.0.1", port, 500);
     }
-    REQUIRE_MESSAGE(err == "", slurp(dir + "/log.txt"));
+    REQUIRE_MESSAGE(err == "", dtest::slurp(dir + "/log.txt"));
     std::vector<std::uint8_t> opts;
     proto::put_frame_options(opts, {proto::ENC_RLE, 0, proto::ENC_RAW});
     client.send(proto::SUBSCRIBE, opts);
@@ -93,7 +74,7 @@ TEST_CASE("e2e: rfcamd on the virtual rig under faults serves only verified pair
     int consecutive = 0, best_run = 0;
     for (int n = 0; n < 400 && best_run < kFrames; ++n) {
         proto::Message m;
-        REQUIRE_MESSAGE(client.read(m, kReadMs) == "", slurp(dir + "/log.txt"));
+        REQUIRE_MESSAGE(client.read(m, kReadMs) == "", dtest::slurp(dir + "/log.txt"));
         if (m.header.type != proto::EDGE_FRAME) continue;
         proto::FrameMeta meta;
         std::vector<proto::Section> sections;
@@ -130,7 +111,7 @@ TEST_CASE("e2e: rfcamd on the virtual rig under faults serves only verified pair
     std::map<std::uint64_t, std::string> truth;
     int lost = 0, repeats = 0;
     std::string prev;
-    std::istringstream tl(slurp(dir + "/truth.txt"));
+    std::istringstream tl(dtest::slurp(dir + "/truth.txt"));
     for (std::string line; std::getline(tl, line);) {
         std::istringstream ls(line);
         std::uint64_t seq;

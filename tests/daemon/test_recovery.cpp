@@ -32,25 +32,6 @@ constexpr int kStartupMs = 120000;
 #endif
 constexpr std::uint64_t kRecoveryLimitNs = 2'000'000'000ull; // frames again within 2 s
 
-pid_t spawn(const std::string& config, const std::string& log) {
-    const pid_t pid = fork();
-    if (pid == 0) {
-        const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        dup2(fd, 2);
-        dup2(fd, 1);
-        execl(RFCAMD_PATH, "rfcamd", "--config", config.c_str(), static_cast<char*>(nullptr));
-        _exit(127);
-    }
-    return pid;
-}
-
-std::string slurp(const std::string& path) {
-    std::ifstream in(path);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
-
 /// A string value of a flat JSON document ("key": "value"), or "".
 std::string json_string(const std::string& json, const std::string& key) {
     const std::string k = "\"" + key + "\": \"";
@@ -80,7 +61,7 @@ public:
         const std::string health = "[health]\n";
         text.insert(text.find(health) + health.size(), "stall_frames = " + std::to_string(stall_frames) + "\n");
         std::ofstream(cfg) << text;
-        pid_ = spawn(cfg, log_path());
+        pid_ = dtest::spawn_rfcamd(cfg, log_path());
     }
     ~DaemonChild() {
         if (pid_ > 0) {
@@ -91,7 +72,7 @@ public:
         std::system(("rm -rf " + dir_).c_str());
     }
     [[nodiscard]] std::string log_path() const { return dir_ + "/log.txt"; }
-    [[nodiscard]] std::string log() const { return slurp(log_path()); }
+    [[nodiscard]] std::string log() const { return dtest::slurp(log_path()); }
     [[nodiscard]] pid_t pid() const { return pid_; }
 
     /// Connects (retrying while the daemon starts) and subscribes. Empty on success.
@@ -168,7 +149,7 @@ public:
     /// Frames whose M1 or M2 sensor frame did not hold that pattern's light (the rig's truth).
     [[nodiscard]] int mispaired() const {
         std::map<std::uint64_t, std::string> truth;
-        std::istringstream tl(slurp(dir_ + "/truth.txt"));
+        std::istringstream tl(dtest::slurp(dir_ + "/truth.txt"));
         for (std::string line; std::getline(tl, line);) {
             std::istringstream ls(line);
             std::uint64_t seq;
