@@ -508,6 +508,60 @@ void scene_objects(Builder& b, Rng& rng, std::initializer_list<Shape> shapes, in
 }
 
 /// Bin picking: a plastic bin seen from above, semi-specular parts piled in it.
+/// Axis-aligned half extents of a box of half sizes `half` rotated by r.
+Vec3 box_extent(const Mat3& r, Vec3 half) {
+    return {std::abs(r.c0.x) * half.x + std::abs(r.c1.x) * half.y + std::abs(r.c2.x) * half.z,
+            std::abs(r.c0.y) * half.x + std::abs(r.c1.y) * half.y + std::abs(r.c2.y) * half.z,
+            std::abs(r.c0.z) * half.x + std::abs(r.c1.z) * half.y + std::abs(r.c2.z) * half.z};
+}
+
+/// Axis-aligned half extents of a cylinder of radius rr and half length hl along the unit axis a.
+Vec3 cylinder_extent(double rr, double hl, Vec3 a) {
+    return {std::abs(a.x) * hl + rr * std::sqrt(std::max(0.0, 1 - a.x * a.x)),
+            std::abs(a.y) * hl + rr * std::sqrt(std::max(0.0, 1 - a.y * a.y)),
+            std::abs(a.z) * hl + rr * std::sqrt(std::max(0.0, 1 - a.z * a.z))};
+}
+
+/// The height of a pile of parts in a tray of half size bx x by, on a 4 mm
+/// grid starting at 4 mm (the tray's floor), for resting parts on others.
+class PileHeights {
+public:
+    PileHeights(double bx, double by)
+        : bx_(bx), by_(by), w_(static_cast<int>(2 * bx / kCell) + 1), h_(static_cast<int>(2 * by / kCell) + 1),
+          height_(static_cast<std::size_t>(w_) * h_, 4.0) {}
+    /// The highest point under the footprint c +- shrink * e.
+    [[nodiscard]] double highest(Vec3 c, Vec3 e, double shrink) const {
+        int i0, j0, i1, j1;
+        cell(c.x - e.x * shrink, c.y - e.y * shrink, i0, j0);
+        cell(c.x + e.x * shrink, c.y + e.y * shrink, i1, j1);
+        double z = 0.0;
+        for (int j = j0; j <= j1; ++j)
+            for (int i = i0; i <= i1; ++i) z = std::max(z, height_[static_cast<std::size_t>(j) * w_ + i]);
+        return z;
+    }
+    /// Raises the pile under the footprint c +- shrink * e to `top`.
+    void raise(Vec3 c, Vec3 e, double shrink, double top) {
+        int i0, j0, i1, j1;
+        cell(c.x - e.x * shrink, c.y - e.y * shrink, i0, j0);
+        cell(c.x + e.x * shrink, c.y + e.y * shrink, i1, j1);
+        for (int j = j0; j <= j1; ++j)
+            for (int i = i0; i <= i1; ++i) {
+                double& hv = height_[static_cast<std::size_t>(j) * w_ + i];
+                hv = std::max(hv, top);
+            }
+    }
+
+private:
+    static constexpr double kCell = 4.0;
+    void cell(double x, double y, int& i, int& j) const {
+        i = std::clamp(static_cast<int>((x + bx_) / kCell), 0, w_ - 1);
+        j = std::clamp(static_cast<int>((y + by_) / kCell), 0, h_ - 1);
+    }
+    double bx_, by_;
+    int w_, h_;
+    std::vector<double> height_;
+};
+
 void scene_bin(const Camera& cam, Rng& rng, Scene& out) {
     Builder b(cam, {rng.range(-5, 5), rng.range(-5, 5), rng.range(500, 530)}, {0, 0, 0});
     Material floor;
@@ -539,14 +593,7 @@ void scene_bin(const Camera& cam, Rng& rng, Scene& out) {
     metal.shininess = 25;
     const int mm = b.material(metal);
     const double shaft_r = 11, shaft_hl = 34, flange_h = 19, flange_t = 4.5;
-    // Height field of the pile on a 4 mm grid, for resting parts on others.
-    constexpr double kCell = 4.0;
-    const int gw = static_cast<int>(2 * bx / kCell) + 1, gh = static_cast<int>(2 * by / kCell) + 1;
-    std::vector<double> height(static_cast<std::size_t>(gw) * gh, 4.0);
-    auto cell = [&](double x, double y, int& i, int& j) {
-        i = std::clamp(static_cast<int>((x + bx) / kCell), 0, gw - 1);
-        j = std::clamp(static_cast<int>((y + by) / kCell), 0, gh - 1);
-    };
+    PileHeights pile(bx, by);
     const int parts = 14 + rng.below(6);
     const double max_top = wall_h - 10.0; // the pile stays below the rim
     for (int k = 0, tries = 0; k < parts && tries < 200; ++tries) {
@@ -554,47 +601,21 @@ void scene_bin(const Camera& cam, Rng& rng, Scene& out) {
         const Mat3 r = rot_x(rng.range(-0.35, 0.35) + kPi / 2).then(rot_y(rng.range(-0.45, 0.45))).then(rot_z(rng.range(0, 2 * kPi)));
         const Vec3 axis = r.c2;
         // Component extents (axis-aligned) relative to the part's center.
-        const auto cyl_ext = [&](double rr, double hl, Vec3 a) {
-            return Vec3{std::abs(a.x) * hl + rr * std::sqrt(std::max(0.0, 1 - a.x * a.x)),
-                        std::abs(a.y) * hl + rr * std::sqrt(std::max(0.0, 1 - a.y * a.y)),
-                        std::abs(a.z) * hl + rr * std::sqrt(std::max(0.0, 1 - a.z * a.z))};
-        };
         const Vec3 flange_off = axis * (shaft_hl + flange_t);
         const Vec3 flange_half{flange_h, flange_h, flange_t};
-        const Vec3 fe{std::abs(r.c0.x) * flange_half.x + std::abs(r.c1.x) * flange_half.y + std::abs(r.c2.x) * flange_half.z,
-                      std::abs(r.c0.y) * flange_half.x + std::abs(r.c1.y) * flange_half.y + std::abs(r.c2.y) * flange_half.z,
-                      std::abs(r.c0.z) * flange_half.x + std::abs(r.c1.z) * flange_half.y + std::abs(r.c2.z) * flange_half.z};
-        const Vec3 se = cyl_ext(shaft_r, shaft_hl, axis);
+        const Vec3 fe = box_extent(r, flange_half);
+        const Vec3 se = cylinder_extent(shaft_r, shaft_hl, axis);
         const double ex = std::max(se.x, std::abs(flange_off.x) + fe.x), ey = std::max(se.y, std::abs(flange_off.y) + fe.y);
         const double cx = rng.range(-bx + ex, bx - ex), cy = rng.range(-by + ey, by - ey);
         // Rest on the highest point of the pile under each component (the
         // footprints are shrunk: bounding boxes overstate round parts).
-        double z = 0.0;
-        auto support = [&](Vec3 c, Vec3 e, double low) {
-            int i0, j0, i1, j1;
-            cell(c.x - e.x * 0.7, c.y - e.y * 0.7, i0, j0);
-            cell(c.x + e.x * 0.7, c.y + e.y * 0.7, i1, j1);
-            for (int j = j0; j <= j1; ++j)
-                for (int i = i0; i <= i1; ++i) z = std::max(z, height[static_cast<std::size_t>(j) * gw + i] - low);
-        };
         const Vec3 c0{cx, cy, 0}, c1{cx + flange_off.x, cy + flange_off.y, 0};
-        support(c0, se, -se.z);
-        support(c1, fe, flange_off.z - fe.z);
+        double z = std::max({0.0, pile.highest(c0, se, 0.7) + se.z, pile.highest(c1, fe, 0.7) - (flange_off.z - fe.z)});
         z -= 3.0; // settle a little into the pile (contact, no floating)
         if (z + std::max(se.z, flange_off.z + fe.z) > max_top) continue; // would stick out: try elsewhere
         ++k;
-        auto raise = [&](Vec3 c, Vec3 e, double top) {
-            int i0, j0, i1, j1;
-            cell(c.x - e.x * 0.6, c.y - e.y * 0.6, i0, j0);
-            cell(c.x + e.x * 0.6, c.y + e.y * 0.6, i1, j1);
-            for (int j = j0; j <= j1; ++j)
-                for (int i = i0; i <= i1; ++i) {
-                    double& hv = height[static_cast<std::size_t>(j) * gw + i];
-                    hv = std::max(hv, top);
-                }
-        };
-        raise(c0, se, z + se.z);
-        raise(c1, fe, z + flange_off.z + fe.z);
+        pile.raise(c0, se, 0.6, z + se.z);
+        pile.raise(c1, fe, 0.6, z + flange_off.z + fe.z);
         const Vec3 center{cx, cy, z};
         b.add(Prim::Kind::Cylinder, center, r, {shaft_r, 0, shaft_hl}, mm);
         b.add(Prim::Kind::Box, center + flange_off, r, flange_half, mm);
@@ -776,14 +797,7 @@ void scene_plastic(const Camera& cam, Rng& rng, Scene& out) {
     b.box({0, -by - t / 2, wall_h / 2}, {bx, t / 2, wall_h / 2}, 0, mt);
 
     const int colors[] = {0, 1, 2, 3, 6}; // red, green, blue, yellow, orange
-    // Height field of the pile on a 4 mm grid, as in the bin.
-    constexpr double kCell = 4.0;
-    const int gw = static_cast<int>(2 * bx / kCell) + 1, gh = static_cast<int>(2 * by / kCell) + 1;
-    std::vector<double> height(static_cast<std::size_t>(gw) * gh, 4.0);
-    auto cell = [&](double x, double y, int& i, int& j) {
-        i = std::clamp(static_cast<int>((x + bx) / kCell), 0, gw - 1);
-        j = std::clamp(static_cast<int>((y + by) / kCell), 0, gh - 1);
-    };
+    PileHeights pile(bx, by); // as in the bin
     const int parts = 18 + rng.below(6);
     const double max_top = 62.0;
     for (int k = 0, tries = 0; k < parts && tries < 300; ++tries) {
@@ -793,39 +807,24 @@ void scene_plastic(const Camera& cam, Rng& rng, Scene& out) {
         if (kind == 0) {
             half = {rng.range(12, 30), rng.range(8, 20), rng.range(5, 14)};
             r = rot_x(rng.range(-0.15, 0.15)).then(rot_y(rng.range(-0.15, 0.15))).then(rot_z(rng.range(0, kPi)));
-            e = {std::abs(r.c0.x) * half.x + std::abs(r.c1.x) * half.y + std::abs(r.c2.x) * half.z,
-                 std::abs(r.c0.y) * half.x + std::abs(r.c1.y) * half.y + std::abs(r.c2.y) * half.z,
-                 std::abs(r.c0.z) * half.x + std::abs(r.c1.z) * half.y + std::abs(r.c2.z) * half.z};
+            e = box_extent(r, half);
         } else {
             half = kind == 1 ? Vec3{rng.range(7, 14), 0, rng.range(18, 40)} : Vec3{rng.range(9, 17), 0, rng.range(5, 14)};
             const double tilt = rng.range(-0.18, 0.18);
             r = (kind == 1 ? rot_x(kPi / 2 + tilt) : rot_x(tilt)).then(rot_z(rng.range(0, 2 * kPi)));
-            const Vec3 a = r.c2;
-            e = {std::abs(a.x) * half.z + half.x * std::sqrt(std::max(0.0, 1 - a.x * a.x)),
-                 std::abs(a.y) * half.z + half.x * std::sqrt(std::max(0.0, 1 - a.y * a.y)),
-                 std::abs(a.z) * half.z + half.x * std::sqrt(std::max(0.0, 1 - a.z * a.z))};
+            e = cylinder_extent(half.x, half.z, r.c2);
         }
         // Toward the middle (the mean of two uniforms): parts pile up there.
         const double cx = 0.5 * (rng.range(-bx + e.x, bx - e.x) + rng.range(-bx + e.x, bx - e.x));
         const double cy = 0.5 * (rng.range(-by + e.y, by - e.y) + rng.range(-by + e.y, by - e.y));
         const Vec3 color = kSaturated[colors[rng.below(5)]] * rng.range(0.9, 1.05);
         const double ks = rng.range(0.05, 0.15), shininess = rng.range(15, 40);
-        int i0, j0, i1, j1;
-        cell(cx - e.x * 0.7, cy - e.y * 0.7, i0, j0);
-        cell(cx + e.x * 0.7, cy + e.y * 0.7, i1, j1);
-        double z = 0.0;
-        for (int j = j0; j <= j1; ++j)
-            for (int i = i0; i <= i1; ++i) z = std::max(z, height[static_cast<std::size_t>(j) * gw + i]);
+        const Vec3 c{cx, cy, 0};
+        double z = pile.highest(c, e, 0.7);
         z += e.z - 1.5; // resting on the highest point under it, settled a little
         if (z + e.z > max_top) continue; // would stick out of the pile: try elsewhere
         ++k;
-        cell(cx - e.x * 0.6, cy - e.y * 0.6, i0, j0);
-        cell(cx + e.x * 0.6, cy + e.y * 0.6, i1, j1);
-        for (int j = j0; j <= j1; ++j)
-            for (int i = i0; i <= i1; ++i) {
-                double& hv = height[static_cast<std::size_t>(j) * gw + i];
-                hv = std::max(hv, z + e.z);
-            }
+        pile.raise(c, e, 0.6, z + e.z);
         b.add(kind == 0 ? Prim::Kind::Box : Prim::Kind::Cylinder, {cx, cy, z}, r, half,
               b.material(solid(color, ks, shininess)));
     }
