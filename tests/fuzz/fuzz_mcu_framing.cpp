@@ -9,6 +9,19 @@
 #include <cstdint>
 #include <cstring>
 
+namespace {
+
+/// Feeds a wire form to a fresh decoder; the frames it completed (the last in `out`).
+int decode_alone(const std::uint8_t* wire, std::size_t n, rfc_frame& out) {
+    rfc_decoder d;
+    rfc_decoder_init(&d);
+    int got = 0;
+    for (std::size_t k = 0; k < n; ++k) got += rfc_decoder_feed(&d, wire[k], &out);
+    return got;
+}
+
+} // namespace
+
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     rfc_decoder d;
     rfc_decoder_init(&d);
@@ -21,12 +34,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         FUZZ_CHECK(f.len <= RFC_MAX_PAYLOAD);
         const std::size_t n = rfc_frame_encode(f.type, f.seq, f.payload, f.len, wire, sizeof wire);
         FUZZ_CHECK(n > 0);
-        rfc_decoder again;
-        rfc_decoder_init(&again);
         rfc_frame g;
-        int got = 0;
-        for (std::size_t k = 0; k < n; ++k) got += rfc_decoder_feed(&again, wire[k], &g);
-        FUZZ_CHECK(got == 1);
+        FUZZ_CHECK(decode_alone(wire, n, g) == 1);
         FUZZ_CHECK(g.type == f.type && g.seq == f.seq && g.len == f.len);
         FUZZ_CHECK(std::memcmp(g.payload, f.payload, f.len) == 0);
     }
@@ -39,12 +48,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         FUZZ_CHECK(n > 0);
         FUZZ_CHECK(wire[0] == 0 && wire[n - 1] == 0);
         for (std::size_t k = 1; k + 1 < n; ++k) FUZZ_CHECK(wire[k] != 0); // COBS: no delimiter inside
-        rfc_decoder e;
-        rfc_decoder_init(&e);
         rfc_frame g;
-        int got = 0;
-        for (std::size_t k = 0; k < n; ++k) got += rfc_decoder_feed(&e, wire[k], &g);
-        FUZZ_CHECK(got == 1);
+        FUZZ_CHECK(decode_alone(wire, n, g) == 1);
         FUZZ_CHECK(g.type == data[0] && g.seq == data[1] && g.len == len);
         FUZZ_CHECK(std::memcmp(g.payload, data + 2, len) == 0);
     }

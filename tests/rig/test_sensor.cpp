@@ -37,6 +37,17 @@ Stats temporal(const ColorImage& a, const ColorImage& b, int c) {
     return {s / (2.0 * n), std::sqrt((d2 / n - md * md) / 2.0)};
 }
 
+/// Two all-white frames of the rig, with different noise draws.
+void white_pair(VirtualRig& rig, const RingModel& ring, ColorImage& a, ColorImage& b) {
+    const auto duty = duty_white(ring.rig);
+    FrameRequest r;
+    r.duty = duty;
+    r.noise_seed = 11;
+    REQUIRE(rig.render(r, a).empty());
+    r.noise_seed = 12;
+    REQUIRE(rig.render(r, b).empty());
+}
+
 } // namespace
 
 TEST_CASE("tone curves: encode and decode invert each other; sRGB is the default") {
@@ -104,14 +115,8 @@ TEST_CASE("temporal noise of rendered frames matches the sensor's noise curve wi
             light.ambient_per_ms = {0.0, 0.0, 0.0};
             VirtualRig rig;
             REQUIRE(rig.setup(flat(160, 120, albedo), ring, light, sensor).empty());
-            const auto duty = duty_white(ring.rig);
-            FrameRequest r;
-            r.duty = duty;
             ColorImage a, b;
-            r.noise_seed = 11;
-            REQUIRE(rig.render(r, a).empty());
-            r.noise_seed = 12;
-            REQUIRE(rig.render(r, b).empty());
+            white_pair(rig, ring, a, b);
             for (int c = 0; c < 3; ++c) {
                 const Stats st = temporal(a, b, c);
                 if (st.mean < 12.0 || st.mean > 245.0) continue; // clipped at 0 or 255
@@ -123,7 +128,7 @@ TEST_CASE("temporal noise of rendered frames matches the sensor's noise curve wi
     }
 }
 
-TEST_CASE("PRNU is a fixed pattern: the same in every frame, and it leaves the temporal noise alone") {
+TEST_CASE("PRNU is a fixed pattern: the same in every frame, different from pixel to pixel") {
     SensorModel sensor;
     sensor.prnu = 0.05;
     sensor.blur_sigma_px = 0.0;
@@ -131,14 +136,8 @@ TEST_CASE("PRNU is a fixed pattern: the same in every frame, and it leaves the t
     const RingModel ring = RingModel::regular(8);
     VirtualRig rig;
     REQUIRE(rig.setup(flat(64, 48, 0.4f), ring, LightModel{}, sensor).empty());
-    const auto duty = duty_white(ring.rig);
-    FrameRequest r;
-    r.duty = duty;
     ColorImage a, b;
-    r.noise_seed = 1;
-    REQUIRE(rig.render(r, a).empty());
-    r.noise_seed = 2;
-    REQUIRE(rig.render(r, b).empty());
+    white_pair(rig, ring, a, b);
     CHECK(a.pixels == b.pixels);
     int distinct = 0;
     for (std::size_t i = 3; i < a.pixels.size(); i += 3) distinct += a.pixels[i] != a.pixels[0];
