@@ -242,7 +242,6 @@ private:
                                                        sum3(rnv_, x, y, 4.0f), k);
                 m1_.x.at(x, y) = e.a, m1_.y.at(x, y) = e.b;
                 m2_.x.at(x, y) = -e.a, m2_.y.at(x, y) = -e.b;
-                m1_.s.at(x, y) = m2_.s.at(x, y) = e.confidence;
                 conf.at(x, y) = e.confidence;
             }
     }

@@ -116,14 +116,12 @@ void light_row(const Config& cfg, const float* const a[3], const float* const b[
     float* vb = vs + stride;
     float* vv = vs + 2 * stride;
     {
-        const auto two = V::set(2.0f), four = V::set(4.0f);
         auto col = [&]<class T>(T, int x) {
             const auto t2 = T::set(2.0f), t4 = T::set(4.0f);
             T::store(va + x, T::add(T::add(T::load(a[0] + x), T::mul(t2, T::load(a[1] + x))), T::load(a[2] + x)));
             T::store(vb + x, T::add(T::add(T::load(b[0] + x), T::mul(t2, T::load(b[1] + x))), T::load(b[2] + x)));
             T::store(vv + x, T::add(T::add(T::load(nv[0] + x), T::mul(t4, T::load(nv[1] + x))), T::load(nv[2] + x)));
         };
-        (void)two, (void)four;
         int x = 0;
         for (; x + V::kLanes <= w; x += V::kLanes) col(V{}, x);
         if (x < w && w >= V::kLanes) col(V{}, w - V::kLanes);
