@@ -20,6 +20,19 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   set_source_files_properties(src/fast_kernels_avx512.cpp PROPERTIES
     COMPILE_OPTIONS "-mavx512f;-mavx512bw;-mavx512dq;-mavx512vl;-mavx512vbmi;-Wno-maybe-uninitialized;-Wno-uninitialized")
   target_compile_definitions(rfcam_pipeline PRIVATE RFCAM_HAVE_AVX2_KERNELS RFCAM_HAVE_AVX512_KERNELS)
+  # The NEON kernels through SIMDe (libsimde-dev), 128-bit SSE4.1 without AVX:
+  # `--isa neon-simde`, the board's kernels timed at their own width here.
+  find_path(RFCAM_SIMDE_INCLUDE_DIR simde/arm/neon.h)
+  if(RFCAM_SIMDE_INCLUDE_DIR)
+    target_sources(rfcam_pipeline PRIVATE src/fast_kernels_neon_simde.cpp)
+    set_source_files_properties(src/fast_kernels_neon_simde.cpp PROPERTIES
+      COMPILE_OPTIONS "-msse4.1;-mno-avx;-mno-avx2;-mno-fma"
+      COMPILE_DEFINITIONS "RFCAM_NEON_SIMDE"
+      INCLUDE_DIRECTORIES "${RFCAM_SIMDE_INCLUDE_DIR}")
+    target_compile_definitions(rfcam_pipeline PRIVATE RFCAM_HAVE_NEON_SIMDE_KERNELS)
+  else()
+    message(STATUS "SIMDe not found (libsimde-dev): no neon-simde kernels")
+  endif()
 elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "aarch64|arm64")
   target_sources(rfcam_pipeline PRIVATE src/fast_kernels_neon.cpp)
 endif()

@@ -111,6 +111,44 @@ std::string make_frames(int w, int h, const std::string& scene, Input& in) {
     return {};
 }
 
+/// --repeat: n frames of one extractor on one thread (the noise-aware two-shot,
+/// or OpenCV's Canny on the gray M1), for counting instructions from outside.
+int repeat(const std::string& kernel, int n, const Rig& rig, const Frames& f, Input& in) {
+    if (n < 1) {
+        std::fprintf(stderr, "rfcam-bench: --repeat needs a frame count >= 1\n");
+        return 2;
+    }
+    if (kernel == "canny") {
+#if defined(RFCAM_BENCH_HAVE_OPENCV)
+        cv::setNumThreads(1);
+        const cv::Mat rgb(in.m1.height, in.m1.width, CV_8UC3, in.m1.pixels.data());
+        cv::Mat gray, edges;
+        cv::cvtColor(rgb, gray, cv::COLOR_RGB2GRAY);
+        for (int i = 0; i < n; ++i) cv::Canny(gray, edges, 50, 150, 3);
+        return 0;
+#else
+        std::fprintf(stderr, "rfcam-bench: this build has no OpenCV\n");
+        return 1;
+#endif
+    }
+    ExtractorParams hex;
+    FastOptions o;
+    o.isa = kernel;
+    std::string err;
+    auto ex = make_fast_extractor(Method::TwoShot, rig, hex, o, err);
+    if (!ex) {
+        std::fprintf(stderr, "rfcam-bench: %s\n", err.c_str());
+        return 1;
+    }
+    EdgeMap out;
+    for (int i = 0; i < n; ++i)
+        if (auto x = ex->extract(f, out); !x.empty()) {
+            std::fprintf(stderr, "rfcam-bench: %s\n", x.c_str());
+            return 1;
+        }
+    return 0;
+}
+
 } // namespace
 
 int main(int argc, char** argv) {
@@ -118,6 +156,10 @@ int main(int argc, char** argv) {
     int w = 1024, h = 768;
     std::string isa = "auto";
     std::string scene = "bin"; // a virtual-rig scene (host build)
+    // --repeat KERNEL N: only N frames of one extractor ("neon-simde", "avx2",
+    // ..., or "canny"), nothing printed: for `perf stat` instruction counts.
+    std::string repeat_kernel;
+    int repeat_n = 0;
     for (int i = 1; i < argc; ++i) {
         if (!std::strcmp(argv[i], "--quick")) {
             quick = true;
@@ -127,8 +169,11 @@ int main(int argc, char** argv) {
             isa = argv[++i];
         } else if (!std::strcmp(argv[i], "--scene") && i + 1 < argc) {
             scene = argv[++i];
+        } else if (!std::strcmp(argv[i], "--repeat") && i + 2 < argc) {
+            repeat_kernel = argv[++i];
+            repeat_n = std::atoi(argv[++i]);
         } else {
-            std::fprintf(stderr, "usage: rfcam-bench [--quick] [--size WxH] [--isa auto|avx512|avx2|neon|scalar] [--scene NAME]\n");
+            std::fprintf(stderr, "usage: rfcam-bench [--quick] [--size WxH] [--isa auto|avx512|avx2|neon|neon-simde|scalar] [--scene NAME] [--repeat KERNEL|canny N]\n");
             return 2;
         }
     }
@@ -145,6 +190,7 @@ int main(int argc, char** argv) {
     Frames f;
     f.m1 = in.m1.view();
     f.m2 = in.m2.view();
+    if (!repeat_kernel.empty()) return repeat(repeat_kernel, repeat_n, rig, f, in);
     const int ref_runs = quick ? 3 : 9, fast_runs = quick ? 21 : 101;
     const int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 
@@ -167,6 +213,16 @@ int main(int argc, char** argv) {
     auto fastn = make_fast_extractor(Method::TwoShot, rig, hex, all, err);
     auto fast_ss = make_fast_extractor(Method::SingleShot, rig, hex, one, err);
     auto fast_paper = make_fast_extractor(Method::TwoShotPaper, rig, hex, one, err);
+    // The board's NEON kernels at their own width: on aarch64 the real ones, on
+    // x86-64 the same source through SIMDe (SSE4.1, 128 bits); null if absent.
+    FastOptions neon_opt = one;
+#if defined(__aarch64__)
+    neon_opt.isa = "neon";
+#else
+    neon_opt.isa = "neon-simde";
+#endif
+    std::string neon_err;
+    auto fast_neon = make_fast_extractor(Method::TwoShot, rig, hex, neon_opt, neon_err);
     if (!ref_na || !ref_hsv || !ref_hex || !fast1 || !fastn || !fast_ss || !fast_paper) {
         std::fprintf(stderr, "rfcam-bench: %s\n", err.c_str());
         return 1;
@@ -204,6 +260,9 @@ int main(int argc, char** argv) {
     constexpr int kBatch = 5;
     auto batch_ms = [&](const std::function<void()>& fn) { return median_ms(kBatch, fn); };
     std::vector<double> s_fast1, s_fastn, s_fast_ss, s_paper, s_canny, r_canny, r_paper_canny, r_threads;
+    std::vector<double> s_neon, r_neon_canny;
+    std::function<void()> fneon;
+    if (fast_neon) fneon = run(*fast_neon);
     const auto f1 = run(*fast1), fn = run(*fastn), fss = run(*fast_ss), fp = run(*fast_paper);
     const int rounds = std::max(3, fast_runs / kBatch);
     for (int i = 0; i < rounds; ++i) {
@@ -212,8 +271,10 @@ int main(int argc, char** argv) {
         s_fast_ss.push_back(batch_ms(fss));
         s_paper.push_back(batch_ms(fp));
         r_threads.push_back(s_fast1.back() / s_fastn.back());
+        if (fneon) s_neon.push_back(batch_ms(fneon));
         if (canny) {
             s_canny.push_back(batch_ms(canny));
+            if (fneon) r_neon_canny.push_back(s_neon.back() / s_canny.back());
             r_canny.push_back(s_fast1.back() / s_canny.back());
             r_paper_canny.push_back(s_paper.back() / s_canny.back());
         }
@@ -226,13 +287,19 @@ int main(int argc, char** argv) {
     // The fast path against the reference computing the same formulation.
     EdgeMap ref_out;
     if (auto x = ref_na->extract(f, ref_out); !x.empty()) std::fprintf(stderr, "rfcam-bench: %s\n", x.c_str());
-    int edge_pixels = 0, differing = 0;
+    int edge_pixels = 0, differing = 0, neon_differing = -1;
     run(*fast1)();
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
             edge_pixels += out.labels.at(x, y) != 0;
             differing += out.labels.at(x, y) != ref_out.labels.at(x, y);
         }
+    if (fneon) {
+        fneon();
+        neon_differing = 0;
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) neon_differing += out.labels.at(x, y) != ref_out.labels.at(x, y);
+    }
 
     std::printf("{\n");
     std::printf("  \"frames\": \"%s\", \"width\": %d, \"height\": %d, \"edge_pixels\": %d,\n", in.source.c_str(), w, h,
@@ -253,6 +320,17 @@ int main(int argc, char** argv) {
         std::printf("  \"fast_paper_vs_canny\": %.3f,\n", median(r_paper_canny));
     } else {
         std::printf("  \"canny_1thread_ms\": null,\n  \"fast_vs_canny\": null,\n  \"fast_paper_vs_canny\": null,\n");
+    }
+    // neon_vs_canny: the NEON kernels on one thread / cv::Canny on one thread.
+    if (fneon) {
+        std::printf("  \"neon_implementation\": \"%s\",\n", fast_neon->implementation().c_str());
+        std::printf("  \"neon_two_shot_1thread_ms\": %.3f,\n", median(s_neon));
+        std::printf("  \"neon_label_pixels_differing_from_reference\": %d,\n", neon_differing);
+        if (!r_neon_canny.empty()) std::printf("  \"neon_vs_canny\": %.3f,\n", median(r_neon_canny));
+        else std::printf("  \"neon_vs_canny\": null,\n");
+    } else {
+        std::printf("  \"neon_implementation\": null, \"neon_two_shot_1thread_ms\": null,\n");
+        std::printf("  \"neon_label_pixels_differing_from_reference\": null, \"neon_vs_canny\": null,\n");
     }
     std::printf("  \"fast_vs_reference\": %.4f,\n", t_fast1 / t_ref_na);
     std::printf("  \"fast_vs_reference_hsv\": %.4f,\n", t_fast1 / t_ref_hsv);

@@ -509,6 +509,8 @@ std::unique_ptr<Extractor> make_fast_extractor(Method m, const Rig& rig, const E
         k = fast::avx2_kernels();
     } else if (options.isa == "neon") {
         k = fast::neon_kernels();
+    } else if (options.isa == "neon-simde") {
+        k = fast::neon_simde_kernels();
     } else if (options.isa == "scalar") {
         k = &fast::scalar_kernels();
     }

@@ -21,5 +21,8 @@ const Kernels* avx2_kernels() { return nullptr; }
 #if !defined(__aarch64__)
 const Kernels* neon_kernels() { return nullptr; }
 #endif
+#if !defined(RFCAM_HAVE_NEON_SIMDE_KERNELS)
+const Kernels* neon_simde_kernels() { return nullptr; }
+#endif
 
 } // namespace rfcam::fast

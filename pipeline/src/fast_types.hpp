@@ -134,5 +134,6 @@ const Kernels& scalar_kernels();
 const Kernels* avx512_kernels(); // null when not built or the CPU lacks AVX-512 F/BW/DQ/VL/VBMI
 const Kernels* avx2_kernels(); // null when not built or the CPU lacks AVX2
 const Kernels* neon_kernels(); // null when not built
+const Kernels* neon_simde_kernels(); // the NEON kernels through SIMDe on x86-64 (SSE4.1); null when not built
 
 } // namespace rfcam::fast

@@ -11,6 +11,15 @@
 
 #if defined(__aarch64__)
 #include <arm_neon.h>
+#elif defined(RFCAM_NEON_SIMDE)
+// The NEON source built on x86-64 through SIMDe (128-bit SSE4.1): the
+// board's kernels timed at their own width on a machine without NEON.
+// The kernels never see NaN and convert only values in range (0..255), so
+// SIMDe may map vmaxq/vcvtq to the single SSE instruction, as on the board.
+#define SIMDE_ENABLE_NATIVE_ALIASES
+#define SIMDE_FAST_NANS
+#define SIMDE_FAST_CONVERSION_RANGE
+#include <simde/arm/neon.h>
 #endif
 #if defined(__AVX2__) || defined(__AVX512F__)
 #include <immintrin.h>
@@ -272,7 +281,18 @@ struct Avx512 {
 };
 #endif
 
-#if defined(__aarch64__)
+#if defined(RFCAM_NEON_SIMDE) && !defined(__aarch64__)
+// A64's vector divide and square root, absent from SIMDe 0.7: the SSE
+// instructions (IEEE, as on the board).
+inline float32x4_t vdivq_f32(float32x4_t a, float32x4_t b) {
+    return simde_float32x4_from_m128(_mm_div_ps(simde_float32x4_to_m128(a), simde_float32x4_to_m128(b)));
+}
+inline float32x4_t vsqrtq_f32(float32x4_t a) {
+    return simde_float32x4_from_m128(_mm_sqrt_ps(simde_float32x4_to_m128(a)));
+}
+#endif
+
+#if defined(__aarch64__) || defined(RFCAM_NEON_SIMDE)
 /// NEON: eight floats as two float32x4_t.
 struct Neon {
     static constexpr int kLanes = 8;

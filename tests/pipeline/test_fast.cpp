@@ -27,7 +27,7 @@ ExtractorParams hexagon_params(bool thin = true, bool normalize = false) {
 std::vector<std::string> available_isas() {
     std::vector<std::string> isas{"scalar"};
     std::string err;
-    for (const char* isa : {"avx2", "avx512", "neon"}) {
+    for (const char* isa : {"avx2", "avx512", "neon", "neon-simde"}) {
         FastOptions o;
         o.isa = isa;
         if (make_fast_extractor(Method::TwoShot, Rig::regular(8), hexagon_params(), o, err)) isas.push_back(isa);
