@@ -332,6 +332,15 @@ void LedController::loop() {
                 ++health_.mcu_reports;
                 if (select_chip_ && select_line_ >= 0)
                     select_chip_->set_value(static_cast<unsigned>(select_line_), r.slot == 0);
+            } else if (ev->type == mculink::Event::Type::Unreported) {
+                // A timing stall longer than RFC_MAX_SKIP_EVENTS frames: these frames had no
+                // trigger and no light. No report is added for them, so no camera frame can be
+                // tagged with one; the tagger's counter check drops the first frame after the
+                // jump (the sensor saw no trigger for them) and re-anchors.
+                frames_unreported_ += ev->frames_unreported;
+                RFCAM_LOG(Mcu, Warn) << "MCU frames " << ev->frame_counter << ".."
+                                     << ev->frame_counter + (ev->frames_unreported - 1u)
+                                     << " not reported (timing stall): no trigger, no light, counted lost";
             } else if (ev->type == mculink::Event::Type::Boot && health_.mcu_reports > 0) {
                 // The link restores configuration and mode by itself; counters restart.
                 // The recovery below checks that the MCU runs again (and re-arms it if not).

@@ -70,8 +70,11 @@ public:
     std::array<mculink::Duties, 2> patterns();
     /// GET_STATUS, for the console. 0 or a negative errno.
     int status(mculink::Status& out);
-    /// The link's counters (frames, CRC errors, timeouts).
+    /// The link's counters (frames, CRC errors, timeouts, frames_unreported).
     mculink::LinkStats link_stats();
+    /// Frames the MCU ran without trigger or light in a stall and named in UNREPORTED events
+    /// (docs/mcu-protocol.md): lost, never tagged. Any thread, lock-free.
+    [[nodiscard]] std::uint64_t frames_unreported() const { return frames_unreported_.load(); }
 
     /// The MCU's duty table of a pattern (exposed for tests).
     static mculink::Duties duties(const std::vector<float>& duty);
@@ -105,6 +108,7 @@ private:
     std::uint32_t frame_period_us_ = 0;
     std::uint32_t start_exposure_us_ = 0;   // the exposure start() was given (the flash window's reference)
     std::atomic<std::uint32_t> exposure_us_{0};
+    std::atomic<std::uint64_t> frames_unreported_{0};
     std::thread thread_;
     std::atomic<bool> stop_{false};
     bool running_ = false;

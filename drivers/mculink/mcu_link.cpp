@@ -80,12 +80,17 @@ void McuLink::on_frame(const rfc_frame& f) {
         e.flash_offset_ticks = rfc_get_u32(p + 14);
         e.flash_lit_ticks = rfc_get_u32(p + 18);
         e.late_ticks = rfc_get_u32(p + 22);
-        if (have_frame_counter_ && e.frame_counter != last_frame_counter_ + 1u) {
-            e.frames_missing_before = e.frame_counter - last_frame_counter_ - 1u;
-            stats_.frames_missing += e.frames_missing_before;
-        }
-        have_frame_counter_ = true;
-        last_frame_counter_ = e.frame_counter;
+        note_frames(e, 1);
+        break;
+    case RFC_EVT_UNREPORTED:
+        if (f.len < RFC_UNREPORTED_LEN) return;
+        e.type = Event::Type::Unreported;
+        e.frame_counter = rfc_get_u32(p);
+        e.frames_unreported = rfc_get_u32(p + 4);
+        e.at_ticks = rfc_get_u64(p + 8);
+        if (e.frames_unreported == 0) break; // names no frame: its seq counts, nothing else
+        stats_.frames_unreported += e.frames_unreported;
+        note_frames(e, e.frames_unreported);
         break;
     case RFC_EVT_FAULT:
         if (f.len < RFC_FAULT_LEN) return;
@@ -104,11 +109,23 @@ void McuLink::on_frame(const rfc_frame& f) {
     }
     have_event_seq_ = true;
     next_event_seq_ = static_cast<uint8_t>(f.seq + 1u);
+    if (e.type == Event::Type::Unreported && e.frames_unreported == 0) return;
     if (events_.size() >= options_.max_queued_events) {
         events_.pop_front(); // the consumer is not keeping up: oldest first
         stats_.events_lost++;
     }
     events_.push_back(e);
+}
+
+// Frame-counter continuity over FLASH and UNREPORTED events: e covers `count` frames from
+// e.frame_counter on; anything between the previous event's frames and these is missing.
+void McuLink::note_frames(Event& e, uint32_t count) {
+    if (have_frame_counter_ && e.frame_counter != last_frame_counter_ + 1u) {
+        e.frames_missing_before = e.frame_counter - last_frame_counter_ - 1u;
+        stats_.frames_missing += e.frames_missing_before;
+    }
+    have_frame_counter_ = true;
+    last_frame_counter_ = e.frame_counter + (count - 1u);
 }
 
 // Reads for up to timeout_ms, decoding frames; returns early once the awaited reply is in.

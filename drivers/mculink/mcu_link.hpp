@@ -63,12 +63,16 @@ struct Status {
 };
 
 struct Event {
-    enum class Type : uint8_t { Boot, Flash, Fault } type = Type::Flash;
+    // Unreported: frames frame_counter .. frame_counter + frames_unreported - 1 ran without
+    // trigger or light during a stall (after the first RFC_MAX_SKIP_EVENTS skipped ones) and
+    // have no Flash event of their own; at_ticks is the first one's slot on the frame grid.
+    enum class Type : uint8_t { Boot, Flash, Fault, Unreported } type = Type::Flash;
     uint8_t seq = 0;
     uint32_t events_lost_before = 0; // gap in the event sequence just before this event
-    // Flash
+    // Flash (and Unreported: the first frame of the range)
     uint32_t frame_counter = 0;
-    uint32_t frames_missing_before = 0; // frame counters skipped since the previous flash event
+    uint32_t frames_missing_before = 0; // frame counters neither reported nor named unreported since the previous one
+    uint32_t frames_unreported = 0;     // Unreported: how many frames the range holds
     uint8_t slot = 0;
     uint8_t flags = 0; // RFC_FLASH_*
     uint64_t exposure_start_ticks = 0;
@@ -87,7 +91,8 @@ struct LinkStats {
     uint32_t timeouts = 0;          // commands that never got a reply
     uint32_t stray_replies = 0;     // replies to no outstanding command (late duplicates)
     uint32_t events_lost = 0;       // gaps in the MCU event sequence
-    uint32_t frames_missing = 0;    // gaps in the flash frame counters
+    uint32_t frames_missing = 0;    // gaps in the flash frame counters (lost FLASH/UNREPORTED events)
+    uint32_t frames_unreported = 0; // frames the MCU named in UNREPORTED events (stalls): no light
     uint32_t resets_seen = 0;       // BOOT events after the first contact
     uint32_t restores = 0;
 };
@@ -152,6 +157,7 @@ private:
     int command(uint8_t type, const uint8_t* payload, size_t len);
     int pump(int timeout_ms);
     void on_frame(const rfc_frame& f);
+    void note_frames(Event& e, uint32_t count);
     void after_call();
     void sync_stats();
 

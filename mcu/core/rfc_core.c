@@ -39,6 +39,17 @@ static void report_flash(rfc_core* c, uint8_t extra_flags, uint32_t lit_ticks) {
     c->flash_active = false;
 }
 
+// Frames first..first+count-1 ran without trigger or light and get no FLASH event of their own.
+static void report_unreported(rfc_core* c, uint32_t first, uint32_t count, uint64_t first_ticks) {
+    rfc_event e;
+    memset(&e, 0, sizeof e);
+    e.type = RFC_EVT_UNREPORTED;
+    e.frame_counter = first;
+    e.detail = count;
+    e.at_ticks = first_ticks;
+    push_event(c, &e);
+}
+
 // ---------------------------------------------------------------------------------------------
 // Outputs
 
@@ -218,20 +229,28 @@ static void master_frame_due(rfc_core* c, uint64_t now) {
     uint64_t t0 = c->next_frame_ticks;
     advance_frame(c);
     if (c->trigger_mode == RFC_TRIG_MASTER) {
-        // Whole frames missed (a stall): each is reported as skipped, so the host can see that
-        // these frame counters carry no light; a long stall jumps the counter instead.
+        // Whole frames missed (a stall): no trigger, no light. The first RFC_MAX_SKIP_EVENTS are
+        // reported one by one as skipped; the rest of a long stall as one UNREPORTED range, so
+        // every frame counter is accounted for with a bounded number of events.
         unsigned reported = 0;
+        uint32_t unreported = 0, first_unreported = 0;
+        uint64_t first_unreported_ticks = 0;
         while (c->next_frame_ticks <= now) {
             if (reported < RFC_MAX_SKIP_EVENTS) {
                 skipped_frame(c, t0, RFC_FLASH_LATE);
                 ++reported;
             } else {
+                if (unreported++ == 0) {
+                    first_unreported = c->frame_counter;
+                    first_unreported_ticks = t0;
+                }
                 c->frame_counter++;
                 if (c->select_mode == RFC_SEL_ALTERNATE) c->alt_next ^= 1u;
             }
             t0 = c->next_frame_ticks;
             advance_frame(c);
         }
+        if (unreported) report_unreported(c, first_unreported, unreported, first_unreported_ticks);
     } else {
         while (c->next_frame_ticks <= now) {
             t0 = c->next_frame_ticks;
@@ -610,6 +629,12 @@ static size_t encode_event(const rfc_core* c, const rfc_event* e, uint8_t* out) 
         rfc_put_u32(p + 18, e->lit_ticks);
         rfc_put_u32(p + 22, e->late_ticks);
         n = RFC_FLASH_LEN;
+        break;
+    case RFC_EVT_UNREPORTED:
+        rfc_put_u32(p, e->frame_counter);
+        rfc_put_u32(p + 4, e->detail);
+        rfc_put_u64(p + 8, e->at_ticks);
+        n = RFC_UNREPORTED_LEN;
         break;
     default:
         p[0] = e->code;

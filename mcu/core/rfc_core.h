@@ -19,7 +19,9 @@ extern "C" {
 #define RFC_HOST_TIMEOUT_MIN_MS 10u
 #define RFC_HOST_TIMEOUT_MAX_MS 60000u
 #define RFC_HOST_TIMEOUT_DEFAULT_MS 500u
-#define RFC_MAX_SKIP_EVENTS 8u // missed frames reported one by one; beyond, the counter jumps
+// Missed frames reported one by one (FLASH, SKIPPED | LATE); the rest of a longer stall is
+// reported as one UNREPORTED event naming the range of frame counters.
+#define RFC_MAX_SKIP_EVENTS 8u
 // A frame start or edge later than this is flagged RFC_FLASH_LATE; a frame start that late
 // moves the whole frame (trigger and flash) to the moment it actually ran.
 #define RFC_LATE_TOLERANCE_US 20u

@@ -12,7 +12,7 @@ extern "C" {
 // Bump RFC_PROTO_VERSION and RFC_PROTO_SPEC together whenever a layout changes; the hash of
 // RFC_PROTO_SPEC is what identify compares, so a host and a firmware built from different
 // headers refuse to talk instead of misreading each other's bytes.
-#define RFC_PROTO_VERSION 1u
+#define RFC_PROTO_VERSION 2u
 
 #define RFC_CHANNELS 24u       // 8 RGB LEDs x 3 sub-LEDs
 #define RFC_PATTERN_SLOTS 2u   // slot 0 = H, slot 1 = H-bar
@@ -50,6 +50,7 @@ enum rfc_msg {
     RFC_EVT_BOOT = 0xC0,           // u8 reset_cause, u32 proto_hash, u8 fw_major, fw_minor, fw_patch
     RFC_EVT_FLASH = 0xC1,
     RFC_EVT_FAULT = 0xC2,          // u8 fault, u8 leds_off, u64 at_ticks, u32 detail
+    RFC_EVT_UNREPORTED = 0xC3,     // u32 first_frame_counter, u32 count, u64 first_start_ticks
 };
 
 #define RFC_ACK_LEN 4u
@@ -58,6 +59,7 @@ enum rfc_msg {
 #define RFC_BOOT_LEN 8u
 #define RFC_FLASH_LEN 26u
 #define RFC_FAULT_LEN 14u
+#define RFC_UNREPORTED_LEN 16u
 #define RFC_SET_PATTERN_LEN (1u + 2u * RFC_CHANNELS)
 #define RFC_SET_LIMITS_LEN 6u
 #define RFC_SET_TIMING_LEN 20u
@@ -117,7 +119,7 @@ enum rfc_fault {
 
 // Every payload layout, in wire order. Its FNV-1a hash is the protocol hash.
 #define RFC_PROTO_SPEC                                                                            \
-    "rfcam-mcu/1;frame=len:u8,seq:u8,type:u8,payload,crc16ccitt:u16le;cobs;"                    \
+    "rfcam-mcu/2;frame=len:u8,seq:u8,type:u8,payload,crc16ccitt:u16le;cobs;"                    \
     "01 IDENTIFY;81 IDENTIFY_REPLY=proto_version:u16,proto_hash:u32,fw:u8x3,board_flags:u8,"   \
     "tick_hz:u32,channels:u8,slots:u8,duty_max:u16,reset_cause:u8,board:c12;"                  \
     "02 PING;03 SET_PATTERN=slot:u8,duty:u16x24;"                                              \
@@ -133,7 +135,8 @@ enum rfc_fault {
     "C0 BOOT=reset_cause:u8,proto_hash:u32,fw:u8x3;"                                           \
     "C1 FLASH=frame_counter:u32,slot:u8,flags:u8,exposure_start_ticks:u64,"                    \
     "flash_offset_ticks:u32,flash_lit_ticks:u32,late_ticks:u32;"                               \
-    "C2 FAULT=fault:u8,leds_off:u8,at_ticks:u64,detail:u32"
+    "C2 FAULT=fault:u8,leds_off:u8,at_ticks:u64,detail:u32;"                                  \
+    "C3 UNREPORTED=first_frame_counter:u32,count:u32,first_start_ticks:u64"
 
 // FNV-1a (32-bit) of RFC_PROTO_SPEC.
 uint32_t rfc_proto_hash(void);

@@ -20,7 +20,7 @@ TEST_CASE("docs/mcu-protocol.md states the current protocol hash and every messa
     CHECK(doc.find(hash) != std::string::npos);
     CHECK(doc.find("RFC_PROTO_VERSION = " + std::to_string(RFC_PROTO_VERSION)) != std::string::npos);
     for (const char* id : {"0x01", "0x02", "0x03", "0x04", "0x05", "0x06", "0x07", "0x08", "0x09",
-                           "0x0A", "0x0B", "0x80", "0x81", "0x82", "0xC0", "0xC1", "0xC2"}) {
+                           "0x0A", "0x0B", "0x80", "0x81", "0x82", "0xC0", "0xC1", "0xC2", "0xC3"}) {
         INFO(id);
         CHECK(doc.find(std::string("| ") + id) != std::string::npos);
     }

@@ -100,6 +100,170 @@ TEST_CASE("a stall: missed frames are reported skipped, a late frame moves, the 
     CHECK(rig.link->stats().frames_missing == 0); // skipped frames are reported, not lost
 }
 
+TEST_CASE("a long stall: 8 frames reported skipped, the rest as one UNREPORTED range, every counter accounted") {
+    SimRig rig;
+    rig.configure(fps30());
+    REQUIRE(rig.link->set_mode(TriggerMode::Master, SelectMode::Alternate, 0) == 0);
+    auto before = rig.collect(Event::Type::Flash, 2, 200);
+    REQUIRE(before.size() == 2);
+    const uint32_t k = before[0].frame_counter;
+    const uint64_t slot0 = before[0].exposure_start_ticks + 2u * 33333u; // frame k + 2
+    rig.mcu.advance_to(slot0 - 100);
+    rig.mcu.clear_log();
+    // Slots k+2 .. k+21 missed (20 frames), the frame of slot k+22 starts 300 us late.
+    rig.mcu.stall_until(slot0 + 20u * 33333u + 300u);
+    std::vector<Event> ev;
+    for (int i = 0; i < 200 && ev.size() < 12; ++i)
+        if (auto e = rig.link->next_event(10); e && e->type != Event::Type::Boot) ev.push_back(*e);
+    REQUIRE(ev.size() == 12);
+    for (size_t i = 0; i < 8; ++i) {
+        CHECK(ev[i].type == Event::Type::Flash);
+        CHECK(ev[i].frame_counter == k + 2 + i);
+        CHECK(ev[i].flags == (RFC_FLASH_SKIPPED | RFC_FLASH_LATE));
+        CHECK(ev[i].exposure_start_ticks == slot0 + i * 33333u);
+    }
+    REQUIRE(ev[8].type == Event::Type::Unreported);
+    CHECK(ev[8].frame_counter == k + 10);
+    CHECK(ev[8].frames_unreported == 12);
+    CHECK(ev[8].at_ticks == slot0 + 8u * 33333u); // the first unreported frame's grid slot
+    CHECK(ev[8].frames_missing_before == 0);
+    CHECK(ev[9].type == Event::Type::Flash);
+    CHECK(ev[9].frame_counter == k + 22);
+    CHECK(ev[9].flags == RFC_FLASH_LATE);
+    CHECK(ev[9].late_ticks == 300);
+    CHECK(ev[9].frames_missing_before == 0);
+    CHECK(ev[9].slot == (before[0].slot + 20u) % 2); // alternation counts the unreported frames
+    CHECK(ev[10].frame_counter == k + 23);
+    CHECK(ev[10].flags == 0);
+    CHECK(ev[10].exposure_start_ticks == slot0 + 21u * 33333u); // back on the grid
+    // The frames in the range really had no trigger and no light.
+    for (const auto& ch : rig.mcu.log()) {
+        if (ch.at_ticks >= slot0 + 20u * 33333u) break;
+        CHECK_FALSE(ch.trigger);
+        CHECK(ch.lit_mask == 0);
+    }
+    CHECK(rig.link->stats().frames_unreported == 12);
+    CHECK(rig.link->stats().frames_missing == 0); // before the fix: 12, with no event naming them
+    CHECK(rig.link->stats().events_lost == 0);
+}
+
+TEST_CASE("a stall of exactly RFC_MAX_SKIP_EVENTS + 1 frames: one frame unreported, a stall of 8: none") {
+    for (uint32_t missed : {8u, 9u}) {
+        CAPTURE(missed);
+        SimRig rig;
+        rig.configure(fps30());
+        REQUIRE(rig.link->set_mode(TriggerMode::Master, SelectMode::Alternate, 0) == 0);
+        auto before = rig.collect(Event::Type::Flash, 1, 200);
+        REQUIRE(before.size() == 1);
+        const uint64_t slot0 = before[0].exposure_start_ticks + 33333u;
+        rig.mcu.advance_to(slot0 - 100);
+        rig.mcu.stall_until(slot0 + missed * 33333u + 10u);
+        (void)rig.collect(Event::Type::Flash, missed + 3, 500);
+        CHECK(rig.link->stats().frames_unreported == missed - 8u);
+        CHECK(rig.link->stats().frames_missing == 0);
+    }
+}
+
+TEST_CASE("link: UNREPORTED ranges keep frame-counter continuity, a lost one is a gap, an empty one is ignored") {
+    // The MCU's side scripted: events as the firmware frames them.
+    std::vector<uint8_t> wire;
+    uint8_t seq = 0;
+    auto put = [&](uint8_t type, const std::vector<uint8_t>& p) {
+        uint8_t w[RFC_WIRE_MAX];
+        size_t n = rfc_frame_encode(type, seq++, p.data(), p.size(), w, sizeof w);
+        REQUIRE(n > 0);
+        wire.insert(wire.end(), w, w + n);
+    };
+    auto flash = [&](uint32_t fc) {
+        std::vector<uint8_t> p(RFC_FLASH_LEN, 0);
+        rfc_put_u32(p.data(), fc);
+        put(RFC_EVT_FLASH, p);
+    };
+    auto unreported = [&](uint32_t first, uint32_t count, uint64_t t) {
+        std::vector<uint8_t> p(RFC_UNREPORTED_LEN, 0);
+        rfc_put_u32(p.data(), first);
+        rfc_put_u32(p.data() + 4, count);
+        rfc_put_u64(p.data() + 8, t);
+        put(RFC_EVT_UNREPORTED, p);
+    };
+    flash(100);
+    unreported(101, 5, 123456789012ull); // 101..105
+    flash(106);
+    unreported(107, 0, 0);               // names nothing: ignored, not a gap either
+    flash(107);
+    unreported(110, 3, 0);               // 108, 109 missing before it
+    flash(113);
+    seq++;                               // an event lost here (an UNREPORTED for 114..119, say)
+    flash(120);
+
+    class Script final : public mculink::Transport {
+    public:
+        explicit Script(std::vector<uint8_t> b) : b_(std::move(b)) {}
+        int write(std::span<const uint8_t>) override { return 0; }
+        int read(std::span<uint8_t> buf, int timeout_ms) override {
+            now_ += static_cast<uint64_t>(timeout_ms > 0 ? timeout_ms : 1) * 1'000'000u;
+            size_t n = std::min(buf.size(), b_.size() - pos_);
+            std::copy_n(b_.begin() + static_cast<std::ptrdiff_t>(pos_), n, buf.begin());
+            pos_ += n;
+            return static_cast<int>(n);
+        }
+        int reopen() override { return 0; }
+        uint64_t now_ns() const override { return now_; }
+
+    private:
+        std::vector<uint8_t> b_;
+        size_t pos_ = 0;
+        uint64_t now_ = 0;
+    };
+    mculink::McuLink link(std::make_unique<Script>(wire));
+    std::vector<Event> ev;
+    while (auto e = link.next_event(10)) ev.push_back(*e);
+    REQUIRE(ev.size() == 7);
+    CHECK(ev[1].type == Event::Type::Unreported);
+    CHECK(ev[1].frame_counter == 101);
+    CHECK(ev[1].frames_unreported == 5);
+    CHECK(ev[1].at_ticks == 123456789012ull);
+    CHECK(ev[2].frames_missing_before == 0);
+    CHECK(ev[3].frames_missing_before == 0);
+    CHECK(ev[4].type == Event::Type::Unreported);
+    CHECK(ev[4].frames_missing_before == 2);
+    CHECK(ev[5].frames_missing_before == 0);
+    CHECK(ev[6].frames_missing_before == 6);
+    CHECK(ev[6].events_lost_before == 1);
+    const auto& st = link.stats();
+    CHECK(st.frames_unreported == 8);
+    CHECK(st.frames_missing == 8);
+    CHECK(st.events_lost == 1);
+}
+
+TEST_CASE("STOP with a payload while running: outputs stop, ACK LENGTH, CLEAR_FAULT with one keeps the fault") {
+    SimRig rig;
+    rig.configure(fps30(), 200);
+    REQUIRE(rig.link->set_mode(TriggerMode::Master, SelectMode::Alternate, 0) == 0);
+    REQUIRE(rig.collect(Event::Type::Flash, 2, 200).size() == 2);
+    auto raw = [&](uint8_t type, uint8_t seq, std::vector<uint8_t> payload) {
+        uint8_t w[RFC_WIRE_MAX];
+        const size_t n = rfc_frame_encode(type, seq, payload.data(), payload.size(), w, sizeof w);
+        rig.mcu.host_write({w, n});
+        rfc_decoder d;
+        rfc_decoder_init(&d);
+        rfc_frame f{};
+        uint8_t status = 0xFF;
+        for (uint8_t b : rig.mcu.host_read())
+            if (rfc_decoder_feed(&d, b, &f) && f.type == RFC_MSG_ACK && f.seq == seq) status = f.payload[0];
+        return status;
+    };
+    rig.mcu.advance_us(33333 + 1000 + 100); // inside a flash window
+    CHECK(rig.mcu.core().trigger_mode == RFC_TRIG_MASTER);
+    CHECK(raw(RFC_CMD_STOP, 200, {0x00}) == RFC_E_LENGTH);
+    CHECK(rig.mcu.core().trigger_mode == RFC_TRIG_IDLE);
+    CHECK(rig.mcu.lit_mask() == 0);
+    CHECK_FALSE(rig.mcu.trigger());
+    rig.mcu.core().fault = RFC_FAULT_HOST_SILENT;
+    CHECK(raw(RFC_CMD_CLEAR_FAULT, 201, {0x01, 0x02}) == RFC_E_LENGTH);
+    CHECK(rig.mcu.core().fault == RFC_FAULT_HOST_SILENT);
+}
+
 TEST_CASE("outputs: each frame lights each channel for duty x window, inside the exposure") {
     SimRig rig(10'000'000); // 100 ns ticks
     rig.configure(fps30());
@@ -178,7 +342,7 @@ TEST_CASE("safety: keepalives hold the link open past the timeout") {
     CHECK(flashes >= 29);
 }
 
-TEST_CASE("follower mode: strobe starts the flash; an early strobe clips it") {
+TEST_CASE("follower mode: strobe starts the flash, an early strobe clips it") {
     SimRig rig;
     auto t = fps30();
     t.flash_delay_us = 0;

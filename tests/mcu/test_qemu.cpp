@@ -83,6 +83,12 @@ private:
     std::string pty_;
 };
 
+// RFCAM_MCU_ELF=path runs another firmware build.
+std::string elf_path() {
+    const char* e = std::getenv("RFCAM_MCU_ELF");
+    return e && *e ? e : RFCAM_MCU_FIRMWARE_ELF;
+}
+
 double seconds_since(Clock::time_point t) {
     return std::chrono::duration<double>(Clock::now() - t).count();
 }
@@ -90,7 +96,7 @@ double seconds_since(Clock::time_point t) {
 } // namespace
 
 TEST_CASE("firmware under QEMU: identify, 30 fps trigger master, flash reports, LEDs off on silence") {
-    Qemu qemu(RFCAM_QEMU_SYSTEM_ARM, RFCAM_MCU_FIRMWARE_ELF);
+    Qemu qemu(RFCAM_QEMU_SYSTEM_ARM, elf_path());
     auto port = std::make_unique<mculink::SerialPort>();
     REQUIRE_MESSAGE(port->open(qemu.pty(), 115200) == 0, port->error());
     mculink::McuLink::Options opt;
@@ -221,7 +227,7 @@ TEST_CASE("firmware under QEMU: identify, 30 fps trigger master, flash reports, 
 }
 
 int main(int argc, char** argv) {
-    const std::string qemu = RFCAM_QEMU_SYSTEM_ARM, elf = RFCAM_MCU_FIRMWARE_ELF;
+    const std::string qemu = RFCAM_QEMU_SYSTEM_ARM, elf = elf_path();
     if (qemu.empty() || ::access(qemu.c_str(), X_OK) != 0) {
         std::printf("SKIPPED: qemu-system-arm not found (apt-get install qemu-system-arm)\n");
         return 77;

@@ -9,7 +9,25 @@ static rfc_core core;
 static board_clocks clocks;
 static uint32_t cycles_per_tick_q16; // SysTick cycles per timebase tick, 16.16 fixed point
 static uint32_t spin_ticks;          // wake this early, then spin to the exact tick
+static uint32_t budget_ticks;        // longest run of deadlines one interrupt chains
+static uint32_t main_slot_ticks;     // after such a run, the main loop's guaranteed turn
 static uint32_t housekeeping_ticks;  // longest sleep: safety checks and timebase extension
+
+// The timing interrupt wakes RFC_SPIN_US before a deadline and spins on TIM5 to its exact tick;
+// a following deadline within RFC_SPIN_US is chained the same way, one further away is left to
+// the next alarm, so the main loop (UART, events, watchdog) runs between any two deadlines
+// more than RFC_SPIN_US apart. Deadlines closer than that for more than RFC_ISR_BUDGET_US in a
+// row (a pathological pattern) end the chain anyway: the main loop then gets RFC_MAIN_SLOT_US
+// and the deadlines inside that slot run up to that much late (below RFC_LATE_TOLERANCE_US).
+#ifndef RFC_SPIN_US
+#define RFC_SPIN_US 5u
+#endif
+#ifndef RFC_ISR_BUDGET_US
+#define RFC_ISR_BUDGET_US 60u
+#endif
+#ifndef RFC_MAIN_SLOT_US
+#define RFC_MAIN_SLOT_US 10u
+#endif
 
 // ---- HAL for the core
 void rfc_hal_outputs(void* user, uint32_t set_mask, uint32_t clear_mask) {
@@ -38,32 +56,48 @@ uint32_t rfc_hal_irq_save(void) {
 void rfc_hal_irq_restore(uint32_t state) { __asm volatile("msr primask, %0" ::"r"(state) : "memory"); }
 
 // ---- Timing context
-static void alarm_program(uint64_t now) {
+// Arms SysTick for the next deadline (or the housekeeping tick), spin_ticks early; never
+// sooner than min_delay ticks from now.
+static void alarm_program(uint64_t now, uint32_t min_delay) {
     uint64_t wake = now + housekeeping_ticks;
     uint64_t d = rfc_core_next_deadline(&core);
     if (d < wake) wake = d;
     uint64_t fire = wake > now + spin_ticks ? wake - spin_ticks : now;
+    if (fire < now + min_delay) fire = now + min_delay;
     uint32_t cycles = (uint32_t)(((fire - now) * (uint64_t)cycles_per_tick_q16) >> 16);
     if (cycles < 64u) cycles = 64u; // enough to leave the handler before it fires again
     SYST_CSR = 0;
+    // A SysTick that expired while this handler ran (it is periodic, and a run of deadlines
+    // can outlast its reload) is pending again: drop it, or the handler would re-enter at once
+    // and the main loop would never run.
+    SCB_ICSR = SCB_ICSR_PENDSTCLR;
     SYST_RVR = cycles - 1u;
     SYST_CVR = 0;
     SYST_CSR = SYST_CSR_ENABLE | SYST_CSR_TICKINT | SYST_CSR_CLKSOURCE;
 }
 
-// Runs every core deadline that falls within the spin window, each at its exact tick.
+// Runs every core deadline that falls within the spin window, each at its exact tick, and
+// returns as soon as the next one is further away than that.
 static void dispatch(void) {
-    uint64_t now = board_now();
-    for (unsigned guard = 0; guard < 64u; ++guard) {
+    const uint64_t start = board_now();
+    uint64_t now = start;
+    uint32_t min_delay = 0;
+    for (;;) {
         uint64_t d = rfc_core_next_deadline(&core);
-        if (d > now + spin_ticks) break;
+        if (d > now + spin_ticks) break; // far enough: back to the main loop until the alarm
+        if (now - start > budget_ticks) {
+            min_delay = main_slot_ticks; // chained long enough: the main loop's turn first
+            break;
+        }
         // Bounded: a timebase that stopped counting must not wedge the timing context.
         for (uint32_t i = 0; i < 100000u && now < d; ++i) now = board_now();
         rfc_core_run_due(&core, now);
         now = board_now();
     }
     rfc_core_run_due(&core, now); // safety check on every housekeeping tick
-    alarm_program(now);
+    // From the time now, not the loop's: catching up after a stall can take a while, and the
+    // main loop's slot must start when the handler really ends.
+    alarm_program(board_now(), min_delay);
 }
 
 void SysTick_Handler(void) { dispatch(); }
@@ -72,18 +106,20 @@ void EXTI0_IRQHandler(void) {
     uint64_t edge = board_now();
     EXTI_PR = 1u;
     rfc_core_on_strobe(&core, edge, edge);
-    alarm_program(board_now());
+    alarm_program(board_now(), 0);
 }
 
-void board_alarm_start(void) { alarm_program(board_now()); }
+void board_alarm_start(void) { alarm_program(board_now(), 0); }
 
 int main(void) {
     board_init(&clocks);
     cycles_per_tick_q16 = (uint32_t)(((uint64_t)clocks.sysclk_hz << 16) / clocks.tick_hz);
-    // Wake early and spin to the exact tick: 5 us covers interrupt entry on silicon; QEMU
-    // delivers timer interrupts up to ~150 us late (host timer slack), so it gets 500 us.
-    spin_ticks = (clocks.flags & RFC_BOARD_EMULATED) ? clocks.tick_hz / 2000u
-                                                     : clocks.tick_hz / 200000u;
+    // The same bounds on silicon and under QEMU. Under QEMU without -icount the timer
+    // interrupts arrive late by the host's timer slack (tens of us, at times ms), so edges
+    // there run late and are reported LATE; with -icount they are on time, as on silicon.
+    spin_ticks = (uint32_t)((uint64_t)clocks.tick_hz * RFC_SPIN_US / 1000000u);
+    budget_ticks = (uint32_t)((uint64_t)clocks.tick_hz * RFC_ISR_BUDGET_US / 1000000u);
+    main_slot_ticks = (uint32_t)((uint64_t)clocks.tick_hz * RFC_MAIN_SLOT_US / 1000000u);
     housekeeping_ticks = clocks.tick_hz / 1000u; // 1 ms
 
     rfc_board_info info = {

@@ -103,6 +103,8 @@
 #define SYST_CSR_CLKSOURCE 4u
 #define NVIC_ISER(n) REG32(0xE000E100u + 4u * (n))
 #define NVIC_IPR8(irq) (*(volatile uint8_t*)(uintptr_t)(0xE000E400u + (irq)))
+#define SCB_ICSR REG32(0xE000ED04u)
+#define SCB_ICSR_PENDSTCLR (1u << 25)
 #define SCB_SHPR3 REG32(0xE000ED20u)
 #define SCB_CPACR REG32(0xE000ED88u)
 #define SCB_AIRCR REG32(0xE000ED0Cu)
