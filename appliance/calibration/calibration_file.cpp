@@ -63,6 +63,10 @@ Vec3d triple(const toml::node& n, const std::string& key, double lo, double hi) 
 std::string text(const toml::node& n, const std::string& key) {
     auto v = n.value<std::string>();
     if (!v) throw ParseError{key + ": expected a string (" + where(n) + ")"};
+    // The writer (toml_string) cannot write control characters back: a file
+    // holding one (escaped, "\t" or "\u0001") would not read back the same.
+    for (unsigned char c : *v)
+        if (c < 0x20 || c == 0x7f) throw ParseError{key + ": control characters are not allowed (" + where(n) + ")"};
     return *v;
 }
 
@@ -289,7 +293,9 @@ std::string parse_calibration_toml(std::string_view text_in, const std::string& 
                                         l.model.a[r] = triple(*rows->get(r), kk + "[" + std::to_string(r) + "]", -100.0, 100.0);
                                 }},
                                {"dead_zone", [&](const toml::node& m, const std::string& kk) { l.model.dead_zone = triple(m, kk, 0.0, 1.0); }},
-                               {"b", [&](const toml::node& m, const std::string& kk) { (void)triple(m, kk, -100.0, 100.0); }},
+                               // b = -a * dead_zone is written for the reader's sake (recomputed, not
+                               // read): up to 3 x 100 x 1 in size with a and dead_zone in range.
+                               {"b", [&](const toml::node& m, const std::string& kk) { (void)triple(m, kk, -300.0, 300.0); }},
                                {"residual", [&](const toml::node& m, const std::string& kk) { l.model.residual = number(m, kk, 0.0, 100.0); }},
                                {"h_duty", [&](const toml::node& m, const std::string& kk) { l.h_duty = triple(m, kk, 0.0, 1.0); }},
                                {"hbar_duty", [&](const toml::node& m, const std::string& kk) { l.hbar_duty = triple(m, kk, 0.0, 1.0); }},
@@ -329,7 +335,8 @@ std::string parse_calibration_toml(std::string_view text_in, const std::string& 
                 if (l.h_duty[k] > d.max_duty + 1e-9 || l.hbar_duty[k] > d.max_duty + 1e-9)
                     throw ParseError{"a duty exceeds calibration.max_duty (" + toml_float(d.max_duty) + ")"};
     } catch (const ParseError& e) {
-        return source_name + ": " + e.message;
+        // Keys are quoted as written: escaped, so the error stays one printable line.
+        return source_name + ": " + printable(e.message);
     }
     out = std::move(d);
     return {};

@@ -37,8 +37,10 @@ public:
 
     bool ok() const { return error_.empty(); }
     std::string key(std::string_view k) const { return name_.empty() ? std::string(k) : name_ + "." + std::string(k); }
+    // What the file says (a key, a string value) is quoted in errors: escaped,
+    // so the error stays one printable line whatever the bytes.
     void fail(std::string_view k, const std::string& problem) {
-        if (error_.empty()) error_ = key(k) + ": " + problem;
+        if (error_.empty()) error_ = printable(key(k) + ": " + problem);
     }
     const toml::node* get(std::string_view k) {
         used_.insert(std::string(k));
@@ -103,7 +105,7 @@ public:
         if (!t_ || !error_.empty()) return;
         for (auto&& [k, v] : *t_)
             if (!used_.count(std::string(k.str()))) {
-                error_ = key(k.str()) + ": unknown key";
+                error_ = printable(key(k.str()) + ": unknown key");
                 return;
             }
     }

@@ -5,6 +5,15 @@
 #include "run_tool.hpp"
 
 #include <doctest/doctest.h>
+#include <opencv2/core.hpp>
+
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <span>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 using namespace rfcam;
 using namespace rfcam::test;
@@ -204,5 +213,136 @@ TEST_CASE("a corrupt BMP: one line from rfcam, none from OpenCV, exit code 2") {
         CHECK(r.exit_code == 2);
         CHECK(r.output == "rfcam extract: " + (d / name) + ": not a PNG (or other readable image)\n");
         CHECK(r.output.find("imdecode") == std::string::npos);
+    }
+}
+
+namespace {
+
+std::uint32_t crc32(const std::string& bytes) {
+    std::uint32_t c = 0xFFFFFFFFu;
+    for (unsigned char b : bytes) {
+        c ^= b;
+        for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
+    }
+    return ~c;
+}
+
+std::string be32(std::uint32_t v) {
+    return {static_cast<char>(v >> 24), static_cast<char>(v >> 16), static_cast<char>(v >> 8), static_cast<char>(v)};
+}
+
+std::string png_chunk(const std::string& type, const std::string& data) {
+    return be32(static_cast<std::uint32_t>(data.size())) + type + data + be32(crc32(type + data));
+}
+
+/// A PNG of a few dozen bytes whose IHDR claims `w` x `h` (8-bit RGB) and
+/// whose IDAT holds one byte (a stored zlib block): a reader that trusts
+/// the header allocates w * h * 3 bytes before finding the data short.
+std::string png_claiming(std::uint32_t w, std::uint32_t h) {
+    const std::string ihdr = be32(w) + be32(h) + std::string("\x08\x02\x00\x00\x00", 5);
+    const std::string zlib = std::string("\x78\x01\x01\x01\x00\xfe\xff\x00", 8) + be32(0x00010001u); // one 0 byte, adler32
+    return std::string("\x89PNG\r\n\x1a\n", 8) + png_chunk("IHDR", ihdr) + png_chunk("IDAT", zlib) + png_chunk("IEND", "");
+}
+
+const std::string kOverLimit = "is over the limit (8192 on a side, 16777216 pixels)";
+
+} // namespace
+
+TEST_CASE("an image whose header claims more than the limit is refused before any pixel is allocated") {
+    TempDir d;
+    // The case: a 16384x16384 PNG cost 3.9 GB in rfcam extract (805 MB per copy).
+    const std::string big = d / "big.png";
+    write_text(big, png_claiming(16384, 16384));
+    ColorImage c;
+    Plane<std::uint8_t> g;
+    CHECK(load_color_image(big, c) == big + ": image size 16384x16384 " + kOverLimit);
+    CHECK(load_gray_image(big, g) == big + ": image size 16384x16384 " + kOverLimit);
+    CHECK(c.width == 0);
+    // Each side within 8192 but more pixels than the camera's largest frame; one side too long.
+    write_text(d / "square.png", png_claiming(8192, 8192));
+    CHECK(load_color_image(d / "square.png", c) == (d / "square.png") + ": image size 8192x8192 " + kOverLimit);
+    write_text(d / "long.png", png_claiming(8193, 16));
+    CHECK(load_color_image(d / "long.png", c) == (d / "long.png") + ": image size 8193x16 " + kOverLimit);
+    // At the limit the header passes and the short data is what is refused.
+    write_text(d / "max.png", png_claiming(4096, 4096));
+    CHECK(load_color_image(d / "max.png", c).find((d / "max.png") + ": corrupt or truncated PNG") == 0);
+    // The same limit for the EDGE_FRAME PNG sections (quiet_imdecode) and in memory.
+    const std::string bytes = png_claiming(16384, 16384);
+    const std::span<const unsigned char> span(reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size());
+    CHECK(quiet_imdecode(span, 1).empty());
+    CHECK(decode_color_image(span, "mem.png", c) == "mem.png: image size 16384x16384 " + kOverLimit);
+    std::int64_t w = 0, h = 0;
+    CHECK(image_header_size(span, w, h));
+    CHECK((w == 16384 && h == 16384));
+}
+
+TEST_CASE("the 16384x16384 PNG header is refused within a 256 MiB address-space budget") {
+#if defined(__SANITIZE_ADDRESS__)
+    // ASan reserves terabytes of shadow memory: an address-space limit cannot be set under it.
+    MESSAGE("skipped under AddressSanitizer");
+#else
+    TempDir d;
+    const std::string big = d / "big.png";
+    write_text(big, png_claiming(16384, 16384));
+    const pid_t pid = fork();
+    REQUIRE(pid >= 0);
+    if (pid == 0) {
+        // The child: what it has mapped now, plus 256 MiB. The 805 MB pixel buffer the
+        // reader allocated before the limit fails here (cv::Mat throws, uncaught: abort).
+        long pages = 0;
+        if (FILE* f = std::fopen("/proc/self/statm", "r")) {
+            if (std::fscanf(f, "%ld", &pages) != 1) pages = 0;
+            std::fclose(f);
+        }
+        const rlim_t budget = static_cast<rlim_t>(pages) * static_cast<rlim_t>(sysconf(_SC_PAGESIZE)) + (rlim_t{256} << 20);
+        const rlimit lim{budget, budget};
+        if (pages == 0 || setrlimit(RLIMIT_AS, &lim) != 0) _exit(3);
+        ColorImage c;
+        const auto t0 = std::chrono::steady_clock::now();
+        const std::string e = load_color_image(big, c);
+        const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        _exit(e == big + ": image size 16384x16384 " + kOverLimit && s < 0.5 ? 0 : 4);
+    }
+    int status = 0;
+    REQUIRE(waitpid(pid, &status, 0) == pid);
+    CHECK(WIFEXITED(status));
+    CHECK(WEXITSTATUS(status) == 0);
+#endif
+}
+
+TEST_CASE("rfcam extract: an image over the limit (PNG, BMP, JPEG header) or an oversized file is one line, exit 2") {
+    TempDir d;
+    write_scene(d, Rig::regular(8));
+    write_text(d / "big.png", png_claiming(16384, 16384));
+    // BMP: BITMAPINFOHEADER 20000 x -20000 (top-down); JPEG: SOF0 of 65535 x 65535.
+    std::string bmp = "BM";
+    auto le32 = [&](std::uint32_t v) {
+        for (int i = 0; i < 4; ++i) bmp += static_cast<char>((v >> (8 * i)) & 0xFF);
+    };
+    le32(54), le32(0), le32(54), le32(40), le32(20000), le32(static_cast<std::uint32_t>(-20000)), le32(0x00180001u);
+    bmp += std::string(24, '\0');
+    write_text(d / "big.bmp", bmp);
+    const std::string jpeg = std::string("\xff\xd8\xff\xc0\x00\x11\x08\xff\xff\xff\xff\x03\x01\x22\x00\x02\x11\x01\x03\x11\x01"
+                                         "\xff\xd9", 23);
+    write_text(d / "big.jpg", jpeg);
+    // A file over 64 MiB (sparse): refused after reading at most the limit and one byte more.
+    {
+        write_text(d / "huge.png", png_claiming(16, 16));
+        REQUIRE(truncate((d / "huge.png").c_str(), static_cast<off_t>(kMaxImageFileBytes) + 1) == 0);
+    }
+    struct Case {
+        std::string file, expect;
+    } cases[] = {
+        {"big.png", "image size 16384x16384 " + kOverLimit},
+        {"big.bmp", "image size 20000x20000 " + kOverLimit},
+        {"big.jpg", "image size 65535x65535 " + kOverLimit},
+        {"huge.png", "more than 67108864 bytes, the most an image file may have"},
+    };
+    for (const Case& c : cases) {
+        CAPTURE(c.file);
+        const ToolResult r = run_tool("extract --rig " + kRig8 + " --method two-shot --m1 " + (d / c.file) + " --m2 " +
+                                      (d / "m2.png") + " --out " + (d / "l.png"));
+        CHECK(r.exit_code == 2);
+        CHECK(r.output == "rfcam extract: " + (d / c.file) + ": " + c.expect + "\n");
     }
 }

@@ -265,3 +265,31 @@ TEST_CASE("calibration: nan and inf are refused with the key") {
         CHECK(e.find("cal.toml: led[0].h_duty") == 0);
     }
 }
+
+TEST_CASE("calibration: what the fuzz target found (tests/fuzz/corpus/calibration/crash-*) stays fixed") {
+    const std::string good = to_toml(ideal_calibration());
+    CalibrationData out;
+    // a and dead_zone at their limits make b = -a * dead_zone = -300: it was written, then refused
+    // on reading ("b[0]: -300.0 is out of range [-100, 100]"), so the file did not read back.
+    {
+        CalibrationData d = ideal_calibration();
+        for (auto& row : d.leds[0].model.a) row = {100.0, 100.0, 100.0};
+        d.leds[0].model.dead_zone = {1.0, 1.0, 1.0};
+        d.leds[0].h_duty = d.leds[0].hbar_duty = {1.0, 1.0, 1.0};
+        const std::string written = to_toml(d);
+        CHECK(written.find("b = [-300.0, -300.0, -300.0]") != std::string::npos);
+        REQUIRE(parse_calibration_toml(written, "cal.toml", out) == "");
+        CHECK(out.leds[0].model.a == d.leds[0].model.a);
+        CHECK(to_toml(out) == written);
+    }
+    // A control character in a string (here a tab, escaped) was read, then dropped by the
+    // writer: the file read back as another value. It is refused on reading.
+    std::string e = parse_calibration_toml(replace_once(good, "\nsource = \"", "\nsource = \"a\\tb"), "cal.toml", out);
+    CHECK(e.find("cal.toml: calibration.source: control characters are not allowed (line ") == 0);
+    e = parse_calibration_toml(replace_once(good, "\nsource = \"", "\nsource = \"\\u007f"), "cal.toml", out);
+    CHECK(e.find("cal.toml: calibration.source: control characters are not allowed") == 0);
+    // A key holding a line end was quoted as is: a two-line error. Now escaped.
+    e = parse_calibration_toml(replace_once(good, "[calibration]\n", "[calibration]\n\"bad\\nkey\" = 1\n"), "cal.toml", out);
+    CHECK(e.find("cal.toml: unknown key 'calibration.bad\\x0akey'") == 0);
+    CHECK(e.find('\n') == std::string::npos);
+}

@@ -4,92 +4,106 @@
 
 #include "image_io.hpp"
 #include "rfcam/camera/clock.hpp"
+#include "toml_text.hpp"
 
 #include <toml++/toml.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
+#include <fstream>
+#include <sstream>
 
 namespace rfcam::camera {
 
-std::unique_ptr<ReplayCamera> ReplayCamera::open(const std::string& dir, std::string& error) {
-    const std::string path = dir + "/manifest.toml";
+std::string parse_replay_manifest(std::string_view text, const std::string& path, ReplayManifest& out) {
     toml::table t;
-    try {
-        t = toml::parse_file(path);
-    } catch (const toml::parse_error& e) {
-        error = path + ": " + std::string(e.description());
-        return nullptr;
-    }
-    std::unique_ptr<ReplayCamera> cam(new ReplayCamera());
-    cam->dir_ = dir;
+    if (auto err = parse_toml_text(text, path, t); !err.empty()) return err;
+    // Keys are quoted as written: escaped, so every error stays one printable line.
     for (auto&& [k, v] : t) {
         const std::string key(k.str());
-        if (key != "fps" && key != "loop" && key != "frame") {
-            error = path + ": " + key + ": unknown key";
-            return nullptr;
-        }
+        if (key != "fps" && key != "loop" && key != "frame") return path + ": " + printable(key) + ": unknown key";
     }
+    ReplayManifest m;
     if (auto v = t["fps"]; v) {
         // toml++ reads nan and inf as floats: refuse them (1e9 / fps paces the loop).
         auto d = v.value<double>();
-        if (!v.is_number() || !d || !std::isfinite(*d) || *d <= 0.0 || *d > 1000.0) {
-            error = path + ": fps: must be a number in (0, 1000]" + (d ? " (got " + std::to_string(*d) + ")" : "");
-            return nullptr;
-        }
-        cam->fps_ = *d;
+        if (!v.is_number() || !d || !std::isfinite(*d) || *d <= 0.0 || *d > kReplayMaxFps)
+            return path + ": fps: must be a number in (0, 1000]" + (d ? " (got " + toml_float(*d) + ")" : "");
+        // 1e-300 passed: 1e9 / fps, the frame period in ns, overflowed the int64 it is cast to.
+        if (*d < kReplayMinFps)
+            return path + ": fps: must be at least 0.001 (a frame every 1000 s; got " + toml_float(*d) + ")";
+        m.fps = *d;
     }
     if (auto v = t["loop"]; v) {
-        if (!v.is_boolean()) {
-            error = path + ": loop: must be true or false";
-            return nullptr;
-        }
-        cam->loop_ = v.as_boolean()->get();
+        if (!v.is_boolean()) return path + ": loop: must be true or false";
+        m.loop = v.as_boolean()->get();
     }
     const toml::array* frames = t["frame"].as_array();
-    if (!frames || frames->empty()) {
-        error = path + ": frame: at least one [[frame]] is needed";
-        return nullptr;
-    }
+    if (!frames || frames->empty()) return path + ": frame: at least one [[frame]] is needed";
     for (std::size_t i = 0; i < frames->size(); ++i) {
         const std::string where = path + ": frame[" + std::to_string(i) + "]";
         const toml::table* f = frames->get(i)->as_table();
-        if (!f) {
-            error = where + ": must be a table";
-            return nullptr;
-        }
-        Entry e;
+        if (!f) return where + ": must be a table";
+        ReplayManifest::Frame e;
         for (auto&& [k, v] : *f) {
             const std::string key(k.str());
-            if (key != "file" && key != "slot" && key != "counter") {
-                error = where + "." + key + ": unknown key";
-                return nullptr;
-            }
+            if (key != "file" && key != "slot" && key != "counter") return where + "." + printable(key) + ": unknown key";
         }
         auto file = (*f)["file"].value<std::string>();
         auto slot = (*f)["slot"].is_integer() ? (*f)["slot"].value<std::int64_t>() : std::nullopt;
-        if (!file) {
-            error = where + ".file: missing";
-            return nullptr;
-        }
-        if (!slot || (*slot != 0 && *slot != 1)) {
-            error = where + ".slot: must be 0 (H) or 1 (H-bar)";
-            return nullptr;
-        }
+        if (!file) return where + ".file: missing";
+        // A NUL would cut the path short, a line end would split the errors that name it.
+        const bool control = std::any_of(file->begin(), file->end(), [](char c) {
+            return static_cast<unsigned char>(c) < 0x20 || c == 0x7f;
+        });
+        if (file->empty() || control) return where + ".file: must be a file name (not empty, no control characters)";
+        if (!slot || (*slot != 0 && *slot != 1)) return where + ".slot: must be 0 (H) or 1 (H-bar)";
+        e.file = *file;
         e.slot = static_cast<std::uint8_t>(*slot);
         std::int64_t counter = static_cast<std::int64_t>(i);
         if (auto c = (*f)["counter"]; c) {
             auto v = c.is_integer() ? c.value<std::int64_t>() : std::nullopt;
-            if (!v || *v < 0 || *v > static_cast<std::int64_t>(UINT32_MAX)) {
-                error = where + ".counter: must be an integer in 0..4294967295 (the MCU frame counter)";
-                return nullptr;
-            }
+            if (!v || *v < 0 || *v > static_cast<std::int64_t>(UINT32_MAX))
+                return where + ".counter: must be an integer in 0..4294967295 (the MCU frame counter)";
             counter = *v;
         }
         e.counter = static_cast<std::uint32_t>(counter);
-        if (auto err = load_color_image(dir + "/" + *file, e.image); !err.empty()) {
+        m.frames.push_back(std::move(e));
+    }
+    out = std::move(m);
+    return {};
+}
+
+std::unique_ptr<ReplayCamera> ReplayCamera::open(const std::string& dir, std::string& error) {
+    const std::string path = dir + "/manifest.toml";
+    std::ifstream in(path, std::ios::binary);
+    if (!in) {
+        error = path + ": cannot open (" + std::strerror(errno) + ")";
+        return nullptr;
+    }
+    std::ostringstream text;
+    text << in.rdbuf();
+    ReplayManifest manifest;
+    if (auto err = parse_replay_manifest(text.str(), path, manifest); !err.empty()) {
+        error = err;
+        return nullptr;
+    }
+    std::unique_ptr<ReplayCamera> cam(new ReplayCamera());
+    cam->dir_ = dir;
+    cam->fps_ = manifest.fps;
+    cam->loop_ = manifest.loop;
+    for (std::size_t i = 0; i < manifest.frames.size(); ++i) {
+        const ReplayManifest::Frame& f = manifest.frames[i];
+        const std::string where = path + ": frame[" + std::to_string(i) + "]";
+        Entry e;
+        e.slot = f.slot;
+        e.counter = f.counter;
+        // Within the image limits of image_io.hpp (checked on the header, before decoding).
+        if (auto err = load_color_image(dir + "/" + f.file, e.image); !err.empty()) {
             error = where + ".file: " + err;
             return nullptr;
         }
@@ -97,7 +111,7 @@ std::unique_ptr<ReplayCamera> ReplayCamera::open(const std::string& dir, std::st
             cam->width_ = e.image.width;
             cam->height_ = e.image.height;
         } else if (e.image.width != cam->width_ || e.image.height != cam->height_) {
-            error = where + ".file: " + *file + " is " + std::to_string(e.image.width) + "x" +
+            error = where + ".file: " + printable(f.file) + " is " + std::to_string(e.image.width) + "x" +
                     std::to_string(e.image.height) + ", the first frame is " + std::to_string(cam->width_) + "x" +
                     std::to_string(cam->height_);
             return nullptr;

@@ -8,8 +8,9 @@
 //   file = "m1_0000.png"      # relative to DIR
 //   slot = 0                  # the pattern the LED controller reported (0 = H, 1 = H-bar)
 //   # optional: counter = 17  (MCU frame counter; default: the frame's index)
-// Unknown keys, non-finite numbers (nan, inf) and non-integer slots or
-// counters are errors naming the key. Each frame is loaded once, at open. The replay stands in for the camera
+// Unknown keys, non-finite numbers (nan, inf), fps outside 0.001..1000 and
+// non-integer slots or counters are errors naming the key (one line). Frames
+// are PNG (or JPEG, BMP) within the limits of image_io.hpp. Each frame is loaded once, at open. The replay stands in for the camera
 // and for the LED controller's reports (tags()), with exact timestamps.
 #pragma once
 
@@ -20,10 +21,29 @@
 #include <deque>
 #include <memory>
 #include <mutex>
+#include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
 namespace rfcam::camera {
+
+inline constexpr double kReplayMinFps = 0.001; // a frame every 1000 s: 1e9 / fps ns fits any clock
+inline constexpr double kReplayMaxFps = 1000.0;
+
+/// DIR/manifest.toml as read, before any frame is loaded.
+struct ReplayManifest {
+    double fps = 10.0;
+    bool loop = true;
+    struct Frame {
+        std::string file; // relative to DIR: not empty, no control characters
+        std::uint8_t slot = 0;
+        std::uint32_t counter = 0;
+    };
+    std::vector<Frame> frames; // at least one
+};
+/// Parses manifest text; empty on success, else one line "PATH: key: problem".
+std::string parse_replay_manifest(std::string_view text, const std::string& path, ReplayManifest& out);
 
 /// What the LED controller would have reported for one replayed frame.
 struct ReplayTag {

@@ -1,0 +1,79 @@
+// SPDX-License-Identifier: MIT
+// The image reader every product reader goes through (image_io: rfcam
+// extract, the rig's scene images, the replay camera's frames) and the
+// in-memory decoder of the EDGE_FRAME PNG sections (quiet_imdecode): any
+// bytes either get one printable line of error starting with the file's
+// name, or an image within the limits (kMaxImageSide, kMaxImagePixels) of
+// exactly the size its header declares, the same size in color and in gray;
+// a small accepted image written as PNG reads back to the same pixels.
+#include "fuzz_check.hpp"
+#include "image_io.hpp"
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace {
+
+bool one_printable_line(const std::string& s) {
+    for (unsigned char c : s)
+        if (c < 0x20 || c >= 0x7f) return false;
+    return !s.empty();
+}
+
+bool within_limits(std::int64_t w, std::int64_t h) {
+    return w >= 1 && h >= 1 && w <= rfcam::kMaxImageSide && h <= rfcam::kMaxImageSide && w * h <= rfcam::kMaxImagePixels;
+}
+
+} // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+    const std::span<const unsigned char> bytes(data, size);
+    rfcam::ColorImage color;
+    rfcam::Plane<std::uint8_t> gray;
+    const std::string err = rfcam::decode_color_image(bytes, "fuzz.png", color);
+    const std::string gray_err = rfcam::decode_gray_image(bytes, "fuzz.png", gray);
+    FUZZ_CHECK(err == gray_err); // one decoder, two conversions
+    std::int64_t hw = 0, hh = 0;
+    const bool header = rfcam::image_header_size(bytes, hw, hh);
+    if (!err.empty()) {
+        if (!one_printable_line(err)) std::fprintf(stderr, "error: %s\n", err.c_str());
+        FUZZ_CHECK(err.rfind("fuzz.png: ", 0) == 0);
+        FUZZ_CHECK(one_printable_line(err));
+    } else {
+        FUZZ_CHECK(header && hw == color.width && hh == color.height);
+        FUZZ_CHECK(color.width >= 3 && color.height >= 3 && within_limits(color.width, color.height));
+        FUZZ_CHECK(color.pixels.size() == static_cast<std::size_t>(color.width) * color.height * 3);
+        FUZZ_CHECK(gray.width() == color.width && gray.height() == color.height);
+        if (static_cast<std::int64_t>(color.width) * color.height <= 4096) {
+            // Written as an 8-bit RGB PNG (as save_color_png does), read back: the same pixels.
+            const cv::Mat rgb(color.height, color.width, CV_8UC3, color.pixels.data());
+            cv::Mat bgr(color.height, color.width, CV_8UC3);
+            for (int y = 0; y < color.height; ++y)
+                for (int x = 0; x < color.width; ++x) {
+                    const std::uint8_t* p = color.at(x, y);
+                    bgr.at<cv::Vec3b>(y, x) = cv::Vec3b(p[2], p[1], p[0]);
+                }
+            std::vector<unsigned char> png;
+            FUZZ_CHECK(cv::imencode(".png", bgr, png));
+            rfcam::ColorImage back;
+            FUZZ_CHECK(rfcam::decode_color_image(png, "written.png", back).empty());
+            FUZZ_CHECK(back.width == color.width && back.height == color.height && back.pixels == color.pixels);
+        }
+    }
+    // The EDGE_FRAME sections' decoder: nothing over the limits, nothing it refuses.
+    for (int flags : {cv::IMREAD_GRAYSCALE, cv::IMREAD_COLOR}) {
+        const cv::Mat m = rfcam::quiet_imdecode(bytes, flags);
+        if (m.empty()) continue;
+        FUZZ_CHECK(header && rfcam::image_size_problem(bytes).empty());
+        FUZZ_CHECK(within_limits(m.cols, m.rows));
+        FUZZ_CHECK(m.channels() == (flags == cv::IMREAD_GRAYSCALE ? 1 : 3));
+    }
+    return 0;
+}
