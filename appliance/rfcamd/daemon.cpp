@@ -393,6 +393,13 @@ int Daemon::start() {
 
     s.server = std::make_unique<StreamServer>(
         s.config.server, s.health, [&s] { return s.info_json(); }, [&s] { return s.status_json(); });
+    // GET_FRAME answers not_ready rather than an old frame when nothing was
+    // published for 10 frame periods (at least 2 s): capture stalled or held;
+    // before the first frame it waits up to the stall limit (at least that).
+    const auto stale_ns =
+        std::max<std::uint64_t>(2'000'000'000u, static_cast<std::uint64_t>(10.0 * 1e9 / s.config.camera.fps));
+    const auto stall_ns = static_cast<std::uint64_t>(std::max(0, s.config.health.stall_frames) * 1e9 / s.config.camera.fps);
+    s.server->set_stale_limit_ns(stale_ns, std::max(stale_ns, stall_ns));
     if (int r = s.server->start(); r < 0) {
         s.error = s.server->error();
         return r;

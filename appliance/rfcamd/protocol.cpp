@@ -141,21 +141,32 @@ std::string parse_edge_frame(std::span<const std::uint8_t> payload, FrameMeta& m
 }
 
 void rle_encode(std::span<const std::uint8_t> in, std::vector<std::uint8_t>& out) {
-    out.clear();
+    // Written through a pointer into a buffer of the worst-case size (every
+    // pixel its own run: value + a 1-byte run), then cut to what was written.
+    const std::size_t n = in.size();
+    out.resize(2 * n + 16);
+    std::uint8_t* o = out.data();
     std::size_t i = 0;
-    while (i < in.size()) {
+    while (i < n) {
         const std::uint8_t v = in[i];
         std::size_t j = i + 1;
-        while (j < in.size() && in[j] == v) ++j;
+        // Long runs (label maps are mostly 0) 8 bytes at a time, then byte by byte.
+        const std::uint64_t vv = 0x0101010101010101ull * v;
+        for (std::uint64_t w; j + 8 <= n; j += 8) {
+            std::memcpy(&w, in.data() + j, 8);
+            if (w != vv) break;
+        }
+        while (j < n && in[j] == v) ++j;
         std::uint64_t run = j - i;
-        out.push_back(v);
+        *o++ = v;
         do {
-            std::uint8_t b = run & 0x7f;
+            const auto b = static_cast<std::uint8_t>(run & 0x7f);
             run >>= 7;
-            out.push_back(static_cast<std::uint8_t>(b | (run ? 0x80 : 0)));
+            *o++ = static_cast<std::uint8_t>(b | (run ? 0x80 : 0));
         } while (run);
         i = j;
     }
+    out.resize(static_cast<std::size_t>(o - out.data()));
 }
 
 std::string rle_decode(std::span<const std::uint8_t> in, std::size_t expected, std::vector<std::uint8_t>& out) {

@@ -45,7 +45,7 @@ enum ErrorCode : std::uint16_t {
     E_BAD_PAYLOAD = 5,
     E_UNAUTHORIZED = 6, // fatal
     E_BUSY = 7,         // fatal: too many clients
-    E_NOT_READY = 8,    // reserved: this version never sends it (a GET_FRAME before the first frame waits for it)
+    E_NOT_READY = 8,    // GET_FRAME while capture is stalled, or no first frame in time (docs/protocol.md, "not_ready"); stays open
     E_TIMEOUT = 9,      // fatal: idle, or not reading (no send progress), the connection closes
 };
 
@@ -85,7 +85,7 @@ struct FrameMeta {
     std::uint32_t extraction_us = 0;
     std::uint64_t published_ns = 0;
     std::uint64_t dropped_frames = 0; // frames the daemon dropped since start, every reason
-    std::uint32_t skipped = 0;        // frames this client skipped since its previous one
+    std::uint32_t skipped = 0;        // subscription frames it will never get since its previous one (GET_FRAME: 0)
 };
 inline constexpr std::uint32_t kMetaBytes = 84;
 

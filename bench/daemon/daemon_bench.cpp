@@ -3,17 +3,35 @@
 // Prints one JSON object: fps served, latency from the second frame's completion (the camera
 // handing over the frame that completed the pair) to the last byte at the client, daemon RSS.
 // `--quick`: ~8 s of streaming (the whole run < 20 s).
+//
+// `--fairness` (issue 12, docs/performance.md): 640x480 at 15 fps, 100 RLE subscribers, 1
+// subscriber with M1 as PNG, 1 client that never reads and bursts pipelined GET_FRAMEs
+// (confidence + raw M1, 16 KiB at a time, reconnecting when the server closes it) and a
+// PING prober. Prints the healthy subscribers' publish-to-receive p50/p99, their skipped
+// frames, the RSS growth during the burst and the time stop() takes during the burst, each
+// next to its target. `--fairness --quick`: 10 s of burst (the whole run < 30 s).
 #include "daemon.hpp"
 #include "stream_client.hpp"
 
 #include <algorithm>
+#include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <ctime>
 #include <fstream>
 #include <string>
+#include <thread>
 #include <vector>
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <poll.h>
+#include <sys/epoll.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 using namespace rfcam;
 
@@ -29,20 +47,302 @@ long rss_kib() {
         if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
     return 0;
 }
+double percentile(std::vector<double> v, double p) {
+    if (v.empty()) return 0.0;
+    std::sort(v.begin(), v.end());
+    const auto i = static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5);
+    return v[std::min(i, v.size() - 1)];
+}
+
+/// Reads whole messages from a non-blocking socket into `buf`; calls `on` for each.
+template <class F>
+bool drain(int fd, std::vector<std::uint8_t>& buf, F&& on) {
+    std::uint8_t tmp[65536];
+    for (;;) {
+        const ssize_t n = ::recv(fd, tmp, sizeof tmp, MSG_DONTWAIT);
+        if (n == 0) return false;
+        if (n < 0) {
+            if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) break;
+            return false;
+        }
+        buf.insert(buf.end(), tmp, tmp + n);
+        if (static_cast<std::size_t>(n) < sizeof tmp) break;
+    }
+    const std::uint64_t now = boottime_ns();
+    std::size_t off = 0;
+    while (buf.size() - off >= proto::kHeaderBytes) {
+        const proto::Header h = proto::get_header(buf.data() + off);
+        if (buf.size() - off < proto::kHeaderBytes + h.payload_bytes) break;
+        on(h, std::span<const std::uint8_t>(buf.data() + off + proto::kHeaderBytes, h.payload_bytes), now);
+        off += proto::kHeaderBytes + h.payload_bytes;
+    }
+    buf.erase(buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(off));
+    return true;
+}
+
+int raw_connect(int port) {
+    const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<std::uint16_t>(port));
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) < 0) {
+        ::close(fd);
+        return -1;
+    }
+    return fd;
+}
+
+int fairness(bool quick, int kRle, bool with_png, bool with_burst) {
+    constexpr int kWidth = 640, kHeight = 480;
+    constexpr double kFps = 15.0;
+    const double burst_seconds = quick ? 10.0 : 60.0;
+    daemon::DaemonConfig c;
+    const std::string text = "[camera]\nbackend = \"virtual-rig\"\nwidth = " + std::to_string(kWidth) +
+                             "\nheight = " + std::to_string(kHeight) + "\nfps = " + std::to_string(kFps) +
+                             "\n[virtual_rig]\nscene = \"bin\"\n[pipeline]\nthreads = 2\n[health]\nlog_interval_s = 0\n"
+                             "[log]\nlevel = \"error\"\n[server]\nbind = \"127.0.0.1\"\nport = 0\nmax_clients = 128\n";
+    if (auto e = daemon::parse_daemon_config(text, "bench.toml", ".", c); !e.empty()) {
+        std::fprintf(stderr, "%s\n", e.c_str());
+        return 1;
+    }
+    if (auto e = load_rig_file(RFCAM_SOURCE_DIR "/config/rig-8.toml", c.rig); !e.empty()) {
+        std::fprintf(stderr, "%s\n", e.c_str());
+        return 1;
+    }
+    const long rss_before_start = rss_kib();
+    daemon::Daemon d(std::move(c));
+    if (d.start() < 0) {
+        std::fprintf(stderr, "rfcamd-bench: %s\n", d.error().c_str());
+        return 1;
+    }
+    const int port = d.port();
+    // Subscribers: 0..kRle-1 RLE labels, kRle: RLE labels + M1 as PNG.
+    std::vector<std::unique_ptr<proto::StreamClient>> subs;
+    for (int i = 0; i <= kRle; ++i) {
+        subs.push_back(std::make_unique<proto::StreamClient>());
+        if (i == kRle && !with_png) break; // connected, never subscribed
+        if (auto e = subs.back()->connect("127.0.0.1", port); !e.empty()) {
+            std::fprintf(stderr, "rfcamd-bench: %s\n", e.c_str());
+            return 1;
+        }
+        std::vector<std::uint8_t> opts;
+        proto::put_frame_options(opts, i < kRle ? proto::FrameOptions{proto::ENC_RLE, 0, proto::ENC_RAW}
+                                                : proto::FrameOptions{proto::ENC_RLE, proto::OPT_M1, proto::ENC_PNG});
+        subs.back()->send(proto::SUBSCRIBE, opts);
+    }
+    proto::StreamClient pinger;
+    if (auto e = pinger.connect("127.0.0.1", port); !e.empty()) {
+        std::fprintf(stderr, "rfcamd-bench: %s\n", e.c_str());
+        return 1;
+    }
+
+    std::atomic<bool> measuring{false}, bursting{false}, done{false};
+    std::atomic<std::uint64_t> stop_ns{0};
+    // Receiver: one poll() thread over every subscriber and the pinger.
+    struct Stats {
+        std::vector<double> healthy_ms, png_ms, ping_ms;
+        std::uint64_t healthy_bytes = 0;
+        std::uint64_t healthy_skipped = 0, healthy_gaps = 0, png_skipped = 0, png_frames = 0, after_stop = 0;
+        std::vector<int> frames;
+        std::vector<std::uint64_t> last_id;
+    } st;
+    st.frames.assign(kRle + 1, 0);
+    st.last_id.assign(kRle + 1, 0);
+    std::thread receiver([&] {
+        std::vector<std::vector<std::uint8_t>> bufs(kRle + 2);
+        std::vector<bool> open(kRle + 2, true);
+        // epoll: a wakeup costs O(ready sockets), so the receiver keeps up with the fan-out.
+        const int ep = epoll_create1(EPOLL_CLOEXEC);
+        std::vector<int> fd_of(kRle + 2, -1);
+        for (int i = 0; i <= kRle + 1; ++i) {
+            const int fd = i <= kRle ? subs[static_cast<std::size_t>(i)]->fd() : pinger.fd();
+            fd_of[static_cast<std::size_t>(i)] = fd;
+            if (fd < 0) continue;
+            epoll_event ev{};
+            ev.events = EPOLLIN;
+            ev.data.u32 = static_cast<std::uint32_t>(i);
+            epoll_ctl(ep, EPOLL_CTL_ADD, fd, &ev);
+        }
+        epoll_event events[128];
+        std::uint64_t next_ping = 0, ping_sent = 0;
+        std::uint32_t ping_id = 0;
+        while (!done) {
+            const int nev = epoll_wait(ep, events, 128, 20);
+            const std::uint64_t t = boottime_ns();
+            if (open[kRle + 1] && !ping_sent && t >= next_ping) {
+                ping_id = pinger.send(proto::PING, {1, 2, 3, 4});
+                ping_sent = t;
+            }
+            for (int e = 0; e < nev; ++e) {
+                const std::size_t i = events[e].data.u32;
+                if (!open[i]) continue;
+                const bool ok = drain(fd_of[i], bufs[i], [&](const proto::Header& h, std::span<const std::uint8_t> p, std::uint64_t now) {
+                    if (i == static_cast<std::size_t>(kRle + 1)) {
+                        if (h.type == proto::PONG && h.request_id == ping_id && ping_sent) {
+                            if (measuring) st.ping_ms.push_back(static_cast<double>(now - ping_sent) / 1e6);
+                            ping_sent = 0;
+                            next_ping = now + 100'000'000u;
+                        }
+                        return;
+                    }
+                    if (h.type != proto::EDGE_FRAME) return;
+                    proto::FrameMeta meta;
+                    std::vector<proto::Section> s;
+                    if (!proto::parse_edge_frame(p, meta, s).empty()) return;
+                    if (stop_ns && meta.published_ns >= stop_ns) ++st.after_stop;
+                    const double ms = static_cast<double>(now - std::min(now, meta.published_ns)) / 1e6;
+                    if (measuring) {
+                        ++st.frames[i];
+                        if (i < static_cast<std::size_t>(kRle)) {
+                            st.healthy_ms.push_back(ms);
+                            st.healthy_bytes += proto::kHeaderBytes + p.size();
+                            st.healthy_skipped += meta.skipped;
+                            if (st.last_id[i] && meta.frame_id > st.last_id[i] + 1) st.healthy_gaps += meta.frame_id - st.last_id[i] - 1;
+                        } else {
+                            st.png_ms.push_back(ms);
+                            st.png_skipped += meta.skipped;
+                            ++st.png_frames;
+                        }
+                    }
+                    st.last_id[i] = meta.frame_id;
+                });
+                if (!ok) {
+                    open[i] = false;
+                    epoll_ctl(ep, EPOLL_CTL_DEL, fd_of[i], nullptr);
+                }
+            }
+        }
+        ::close(ep);
+    });
+    // The bad client: never reads, sends pipelined GET_FRAMEs (confidence + raw M1), 16 KiB at a
+    // time, as fast as the socket takes them; reconnects when the server closes it.
+    std::atomic<std::uint64_t> burst_bytes{0}, burst_connections{0};
+    std::atomic<long> rss_peak{0};
+    std::thread burster([&] {
+        std::vector<std::uint8_t> burst;
+        std::vector<std::uint8_t> opts;
+        proto::put_frame_options(opts, {proto::ENC_RAW, proto::OPT_CONFIDENCE | proto::OPT_M1, proto::ENC_RAW});
+        for (std::uint32_t id = 1; burst.size() < 16384; ++id) {
+            proto::Header h;
+            h.type = proto::GET_FRAME;
+            h.request_id = id;
+            h.payload_bytes = 4;
+            proto::put_header(burst, h);
+            burst.insert(burst.end(), opts.begin(), opts.end());
+        }
+        int fd = -1;
+        std::size_t off = 0;
+        while (!done) {
+            if (!bursting || !with_burst) {
+                std::this_thread::sleep_for(std::chrono::milliseconds(5));
+                continue;
+            }
+            if (fd < 0) {
+                fd = raw_connect(port);
+                if (fd < 0) {
+                    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+                    continue;
+                }
+                ++burst_connections;
+            }
+            const ssize_t n = ::send(fd, burst.data() + off, burst.size() - off, MSG_NOSIGNAL | MSG_DONTWAIT);
+            if (n > 0) {
+                burst_bytes += static_cast<std::uint64_t>(n);
+                off = (off + static_cast<std::size_t>(n)) % burst.size();
+            } else if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)) {
+                std::this_thread::sleep_for(std::chrono::milliseconds(2));
+            } else {
+                ::close(fd); // closed by the server (ERROR timeout): again
+                fd = -1;
+                off = 0;
+            }
+        }
+        if (fd >= 0) ::close(fd);
+    });
+
+    // Warm up (subscriptions in place, first frames, encodings made once), then the burst.
+    std::this_thread::sleep_for(std::chrono::seconds(2));
+    const long rss0 = rss_kib();
+    const std::uint64_t published0 = d.health().frames_published;
+    const std::uint64_t skipped0 = d.health().frames_skipped_clients;
+    measuring = true;
+    bursting = true;
+    const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(static_cast<int>(burst_seconds * 1000));
+    bool aborted = false;
+    while (std::chrono::steady_clock::now() < end) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        const long r = rss_kib();
+        rss_peak = std::max(rss_peak.load(), r);
+        if (r - rss0 > 1024 * 1024) { // safety: more than 1 GiB of growth, end the run
+            aborted = true;
+            break;
+        }
+    }
+    measuring = false;
+    const std::uint64_t published = d.health().frames_published - published0;
+    const std::string status = d.status_json();
+    const std::uint64_t status_skipped = d.health().frames_skipped_clients - skipped0;
+    // stop() while the burst runs (what SIGTERM does in rfcamd).
+    stop_ns = boottime_ns();
+    const auto t0 = std::chrono::steady_clock::now();
+    d.stop();
+    const double stop_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    done = true;
+    receiver.join();
+    burster.join();
+    int min_frames = 1 << 30;
+    for (int i = 0; i < kRle; ++i) min_frames = std::min(min_frames, st.frames[static_cast<std::size_t>(i)]);
+    const double p50 = percentile(st.healthy_ms, 0.5), p99 = percentile(st.healthy_ms, 0.99);
+    const double growth = static_cast<double>(rss_peak - rss0) / 1024.0;
+    const bool ok_p99 = !st.healthy_ms.empty() && p99 <= 2.0, ok_skip = st.healthy_skipped == 0 && st.healthy_gaps == 0,
+               ok_rss = growth <= 16.0, ok_stop = stop_s <= 2.0;
+    std::printf("{\"benchmark\": \"rfcamd-fairness\", \"width\": %d, \"height\": %d, \"fps_configured\": %.1f, "
+                "\"rle_subscribers\": %d, \"png_m1_subscribers\": %d, \"bursting_clients\": %d, \"burst_seconds\": %.1f, "
+                "\"aborted_rss_over_1gib\": %s, \"frames_published\": %llu, \"min_frames_per_healthy_subscriber\": %d, "
+                "\"burst\": {\"bytes_sent\": %llu, \"connections\": %llu}, "
+                "\"healthy_frame_bytes_mean\": %.0f, \"healthy_publish_to_receive_ms\": {\"p50\": %.3f, \"p99\": %.3f, \"max\": %.3f, \"samples\": %zu, \"target_p99\": 2.0, \"ok\": %s}, "
+                "\"healthy_skipped\": {\"sum_of_skipped_fields\": %llu, \"frame_id_gaps\": %llu, \"target\": 0, \"ok\": %s}, "
+                "\"png_m1_subscriber\": {\"frames\": %llu, \"skipped\": %llu, \"publish_to_receive_p50_ms\": %.3f, \"p99_ms\": %.3f}, "
+                "\"status_frames_skipped_during_burst\": %llu, "
+                "\"ping_rtt_ms\": {\"p50\": %.3f, \"p99\": %.3f, \"max\": %.3f, \"samples\": %zu}, "
+                "\"rss_growth_mib\": {\"value\": %.1f, \"target\": 16.0, \"ok\": %s, \"at_burst_start_mib\": %.1f, \"before_daemon_start_mib\": %.1f}, "
+                "\"stop_during_burst_s\": {\"value\": %.3f, \"target\": 2.0, \"ok\": %s}, "
+                "\"all_ok\": %s, \"status\": %s}\n",
+                kWidth, kHeight, kFps, kRle, with_png ? 1 : 0, with_burst ? 1 : 0, burst_seconds, aborted ? "true" : "false",
+                static_cast<unsigned long long>(published), min_frames == (1 << 30) ? 0 : min_frames,
+                static_cast<unsigned long long>(burst_bytes.load()), static_cast<unsigned long long>(burst_connections.load()),
+                st.healthy_ms.empty() ? 0.0 : static_cast<double>(st.healthy_bytes) / static_cast<double>(st.healthy_ms.size()),
+                p50, p99, percentile(st.healthy_ms, 1.0), st.healthy_ms.size(), ok_p99 ? "true" : "false",
+                static_cast<unsigned long long>(st.healthy_skipped), static_cast<unsigned long long>(st.healthy_gaps),
+                ok_skip ? "true" : "false", static_cast<unsigned long long>(st.png_frames),
+                static_cast<unsigned long long>(st.png_skipped), percentile(st.png_ms, 0.5), percentile(st.png_ms, 0.99),
+                static_cast<unsigned long long>(status_skipped), percentile(st.ping_ms, 0.5), percentile(st.ping_ms, 0.99),
+                percentile(st.ping_ms, 1.0), st.ping_ms.size(), growth, ok_rss ? "true" : "false",
+                static_cast<double>(rss0) / 1024.0, static_cast<double>(rss_before_start) / 1024.0, stop_s,
+                ok_stop ? "true" : "false", ok_p99 && ok_skip && ok_rss && ok_stop ? "true" : "false", status.c_str());
+    return 0;
+}
 } // namespace
 
 int main(int argc, char** argv) {
-    bool quick = false;
+    bool quick = false, fair = false, png = true, burst = true;
+    int rle = 100;
     double fps = 30.0;
     int width = 1024, height = 768;
     for (int i = 1; i < argc; ++i) {
         if (!std::strcmp(argv[i], "--quick")) quick = true;
+        else if (!std::strcmp(argv[i], "--fairness")) fair = true;
+        else if (!std::strcmp(argv[i], "--no-png")) png = false; // --fairness without the PNG subscriber
+        else if (!std::strcmp(argv[i], "--no-burst")) burst = false; // --fairness without the bursting client
+        else if (!std::strcmp(argv[i], "--subscribers") && i + 1 < argc) rle = std::max(1, std::atoi(argv[++i]));
         else if (!std::strcmp(argv[i], "--fps") && i + 1 < argc) fps = std::atof(argv[++i]);
         else {
-            std::fprintf(stderr, "usage: rfcamd-bench [--quick] [--fps N]\n");
+            std::fprintf(stderr, "usage: rfcamd-bench [--quick] [--fps N] [--fairness [--subscribers N] [--no-png] [--no-burst]]\n");
             return 2;
         }
     }
+    if (fair) return fairness(quick, rle, png, burst);
     const double seconds = quick ? 8.0 : 30.0;
     daemon::DaemonConfig c;
     const std::string text = "[camera]\nbackend = \"virtual-rig\"\nwidth = " + std::to_string(width) + "\nheight = " +
