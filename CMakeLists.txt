@@ -16,6 +16,12 @@ option(RFCAM_BUILD_TESTS "Build the doctest suites" ON)
 # cross build and the fast-path benchmarks need.
 option(RFCAM_PIPELINE_ONLY "Build only the pipeline library and its tests" OFF)
 
+# No contraction of a * b + c into a fused multiply-add anywhere: aarch64 (and
+# x86 with AVX-512 or FMA) would otherwise round differently from x86-64's
+# default build, and the virtual rig's scenes, the eval figures and the
+# pipeline's exactness must be the same on the board as here.
+add_compile_options(-ffp-contract=off)
+
 add_library(rfcam_warnings INTERFACE)
 target_compile_options(rfcam_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
   -Wno-sign-conversion $<$<BOOL:${RFCAM_WERROR}>:-Werror>)

@@ -467,14 +467,18 @@ void put(Builder& b, Placer& pl, Rng& rng, Shape shape, int mat) {
 
 /// The top view of a table: objects from above at an angle.
 Builder tabletop(const Camera& cam, Rng& rng, const Material& table) {
-    Builder b = look_at(cam, {0, 0, 20}, rng.range(600, 640), rng.range(52, 60));
+    // Draws in named steps: the order of a call's arguments is unspecified
+    // (x86-64 and aarch64 compilers differ), so the scene would depend on it.
+    const double elevation = rng.range(52, 60), distance = rng.range(600, 640);
+    Builder b = look_at(cam, {0, 0, 20}, distance, elevation);
     b.rect({0, 0, 0}, {0, 0, 1}, 2000, 2000, b.material(table));
     return b;
 }
 
 /// The front view: objects on a table in front of a wall (posters, patterns).
 Builder front(const Camera& cam, Rng& rng, const Material& table, const Material& wall) {
-    Builder b = look_at(cam, {0, 0, 60}, rng.range(580, 620), rng.range(18, 24));
+    const double elevation = rng.range(18, 24), distance = rng.range(580, 620);
+    Builder b = look_at(cam, {0, 0, 60}, distance, elevation);
     b.rect({0, 0, 0}, {0, 0, 1}, 2000, 2000, b.material(table));
     b.rect({0, 130, 0}, {0, -1, 0}, 2000, 2000, b.material(wall));
     return b;
@@ -495,7 +499,9 @@ Material plain_wall() { return solid({0.72, 0.71, 0.68}); }
 
 void scene_box(Builder& b, Rng& rng) {
     const Vec3 half{rng.range(45, 60), rng.range(35, 45), rng.range(35, 45)};
-    b.box({rng.range(-20, 20), rng.range(-15, 15), half.z}, half, rng.range(-0.5, 0.5), b.material(solid(gray(0.7))));
+    const double yaw = rng.range(-0.5, 0.5);
+    const double x = rng.range(-20, 20), y = rng.range(-15, 15);
+    b.box({x, y, half.z}, half, yaw, b.material(solid(gray(0.7))));
 }
 
 void scene_objects(Builder& b, Rng& rng, std::initializer_list<Shape> shapes, int count,
@@ -744,8 +750,9 @@ void scene_black(const Camera& cam, Rng& rng, Scene& out) {
     Builder b = front(cam, rng, table, plain_wall());
     // The board: thin, upright, between the objects and the wall (40-60 mm in front of it).
     const Vec3 half{rng.range(60, 90), rng.range(3, 5), rng.range(55, 75)};
-    b.box({rng.range(-110, 110), rng.range(72, 88), half.z}, half, rng.range(-0.15, 0.15),
-          b.material(solid(gray(rng.range(0.04, 0.06)), 0.04, 10)));
+    const double albedo = rng.range(0.04, 0.06), yaw = rng.range(-0.15, 0.15);
+    const double x = rng.range(-110, 110), y = rng.range(72, 88);
+    b.box({x, y, half.z}, half, yaw, b.material(solid(gray(albedo), 0.04, 10)));
     auto black = [](Rng& r) {
         switch (r.below(3)) {
         case 0: return solid(gray(r.range(0.04, 0.07)), 0.04, 10); // black paint
@@ -817,7 +824,8 @@ void scene_plastic(const Camera& cam, Rng& rng, Scene& out) {
         // Toward the middle (the mean of two uniforms): parts pile up there.
         const double cx = 0.5 * (rng.range(-bx + e.x, bx - e.x) + rng.range(-bx + e.x, bx - e.x));
         const double cy = 0.5 * (rng.range(-by + e.y, by - e.y) + rng.range(-by + e.y, by - e.y));
-        const Vec3 color = kSaturated[colors[rng.below(5)]] * rng.range(0.9, 1.05);
+        const double shade = rng.range(0.9, 1.05);
+        const Vec3 color = kSaturated[colors[rng.below(5)]] * shade;
         const double ks = rng.range(0.05, 0.15), shininess = rng.range(15, 40);
         const Vec3 c{cx, cy, 0};
         double z = pile.highest(c, e, 0.7);
@@ -874,7 +882,9 @@ std::string make_procedural_scene(const SceneRequest& req, Scene& out) {
                 const double yaw = rng.range(0, kPi);
                 b.box({x, y, base.z}, base, yaw, b.material(plain(rng)));
                 const Vec3 top{base.x * 0.55, base.y * 0.6, rng.range(15, 30)};
-                b.box({x, y, 2 * base.z + top.z}, top, yaw + rng.range(-0.4, 0.4), b.material(plain(rng)));
+                const int mat = b.material(plain(rng));
+                const double twist = rng.range(-0.4, 0.4);
+                b.box({x, y, 2 * base.z + top.z}, top, yaw + twist, mat);
             }
             const int count = 3 + rng.below(3);
             for (int i = 0; i < count; ++i) put(b, pl, rng, Shape::Box, b.material(plain(rng)));
