@@ -820,6 +820,7 @@ std::string Daemon::Impl::status_json() const {
           << h.mcu_recoveries[static_cast<std::size_t>(i)];
     o << "}, \"recovery_failures\": " << h.mcu_recovery_failures << ", \"reports\": " << h.mcu_reports
       << ", \"resets\": " << h.mcu_resets << ", \"events_lost\": " << h.mcu_events_lost
+      << ", \"frames_unreported\": " << (leds ? leds->frames_unreported() : 0)
       << "}, \"gpio\": {\"strobe_events\": " << h.strobe_events << "}}";
     return o.str();
 }

@@ -236,6 +236,11 @@ std::string check_size(const FrameMeta& meta) {
     if (meta.width == 0 || meta.height == 0)
         return "frame size " + std::to_string(meta.width) + "x" + std::to_string(meta.height) +
                " in the metadata (width and height must be at least 1)";
+    // Checked before any decoding: 100 bytes claiming 65535x65535 would
+    // otherwise reserve 4 GiB of labels.
+    if (static_cast<std::int64_t>(meta.width) * meta.height > kMaxImagePixels)
+        return "frame size " + std::to_string(meta.width) + "x" + std::to_string(meta.height) +
+               " in the metadata is over the limit (" + std::to_string(kMaxImagePixels) + " pixels)";
     return {};
 }
 } // namespace

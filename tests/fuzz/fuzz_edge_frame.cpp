@@ -86,11 +86,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
             FUZZ_CHECK(s.data.data() + s.data.size() <= data + size);
             next = s.data.data() + s.data.size();
         }
-        // Until protocol.cpp refuses a metadata size over rfcam::kMaxImagePixels (see
-        // docs/testing.md, "Findings so far"): 6 bytes of RLE make 65535 x 65535 labels
-        // (4 GiB), and rle_decode reserves that much before reading a run.
-        // corpus/edge_frame/oom-rle-* are those inputs: remove this line with the fix.
-        if (static_cast<std::int64_t>(meta.width) * meta.height > rfcam::kMaxImagePixels) return 0;
     }
     proto::DecodedFrame f;
     const std::string err = proto::decode_edge_frame(payload, f);

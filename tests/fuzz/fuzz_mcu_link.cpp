@@ -73,7 +73,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         default: break;
         }
         while (auto e = link.next_event(0)) {
-            FUZZ_CHECK(e->type == Event::Type::Boot || e->type == Event::Type::Flash || e->type == Event::Type::Fault);
+            FUZZ_CHECK(e->type == Event::Type::Boot || e->type == Event::Type::Flash || e->type == Event::Type::Fault ||
+                       e->type == Event::Type::Unreported);
         }
     }
     const LinkStats& st = link.stats();
