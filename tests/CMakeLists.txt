@@ -6,7 +6,15 @@ function(rfcam_add_test_suite name)
   doctest_discover_tests(${name})
 endfunction()
 
-foreach(area pipeline appliance rig mcu daemon calibration console fuzz)
+# Tests that run the built tools as child processes run them through the
+# cross build's emulator (qemu-aarch64 -L SYSROOT), as CTest runs the suites.
+set(RFCAM_TEST_EXEC_PREFIX "")
+if(CMAKE_CROSSCOMPILING_EMULATOR)
+  list(JOIN CMAKE_CROSSCOMPILING_EMULATOR " " _rfcam_emulator)
+  set(RFCAM_TEST_EXEC_PREFIX "${_rfcam_emulator} ")
+endif()
+
+foreach(area pipeline appliance rig mcu daemon calibration console fuzz board)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
     if(RFCAM_PIPELINE_ONLY AND NOT area STREQUAL "pipeline")
       continue()

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// `rfcam get`, `rfcam stream`, `rfcam status`: clients of rfcamd's stream protocol (docs/protocol.md).
+// `rfcam get`, `rfcam stream`, `rfcam status`, `rfcam info`: clients of rfcamd's stream protocol (docs/protocol.md).
 #include "commands.hpp"
 #include "edge_vis.hpp"
 #include "image_io.hpp"
@@ -214,22 +214,29 @@ void register_client(CLI::App& app, int& exit_code) {
         exit_code = kOk;
     });
 
-    CLI::App* status = app.add_subcommand("status", "Print rfcamd's health counters (JSON)");
-    add_connection(status, tc);
-    status->callback([&exit_code] {
-        proto::StreamClient client;
-        std::string json;
-        if (auto e = open(client, tc); !e.empty()) {
-            exit_code = fail("status", e);
-            return;
-        }
-        if (auto e = client.request_json(proto::GET_STATUS, json); !e.empty()) {
-            exit_code = fail("status", e);
-            return;
-        }
-        std::printf("%s\n", json.c_str());
-        exit_code = kOk;
-    });
+    // `status` (GET_STATUS: health counters) and `info` (GET_INFO: what the
+    // daemon is: size, fps, camera, extractor kernels, MCU, rig): one JSON line.
+    auto json_command = [&app, &exit_code](const char* name, const char* help, std::uint16_t request) {
+        CLI::App* cmd = app.add_subcommand(name, help);
+        add_connection(cmd, tc);
+        cmd->callback([&exit_code, name, request] {
+            proto::StreamClient client;
+            std::string json;
+            if (auto e = open(client, tc); !e.empty()) {
+                exit_code = fail(name, e);
+                return;
+            }
+            if (auto e = client.request_json(request, json); !e.empty()) {
+                exit_code = fail(name, e);
+                return;
+            }
+            std::printf("%s\n", json.c_str());
+            exit_code = kOk;
+        });
+    };
+    json_command("status", "Print rfcamd's health counters (JSON)", proto::GET_STATUS);
+    json_command("info", "Print what rfcamd is: frame size, fps, camera, extractor kernels, MCU, rig (JSON)",
+                 proto::GET_INFO);
 }
 
 } // namespace rfcam::cli

@@ -5,9 +5,10 @@ rfcam_add_test_suite(rfcam-test-daemon
   test_replay.cpp test_recovery.cpp test_fairness.cpp)
 target_link_libraries(rfcam-test-daemon PRIVATE rfcamd_core rfcam_rig rfcam_calibration)
 target_compile_definitions(rfcam-test-daemon PRIVATE
-  RFCAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" RFCAMD_PATH="$<TARGET_FILE:rfcamd>")
+  RFCAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" RFCAMD_PATH="$<TARGET_FILE:rfcamd>"
+  RFCAMD_CMD="${RFCAM_TEST_EXEC_PREFIX}$<TARGET_FILE:rfcamd>")
 add_dependencies(rfcam-test-daemon rfcamd)
 
 # cmake --install into a temporary prefix, checked file by file.
 add_test(NAME "install: binaries - unit - sysusers - tmpfiles - udev - config"
-         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR})
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR} ${CMAKE_CROSSCOMPILING_EMULATOR})

@@ -35,7 +35,10 @@ inline pid_t spawn_rfcamd(const std::string& config, const std::string& log) {
         const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
         dup2(fd, 2);
         dup2(fd, 1);
-        execl(RFCAMD_PATH, "rfcamd", "--config", config.c_str(), static_cast<char*>(nullptr));
+        // Through the shell so that RFCAMD_CMD may carry the cross build's
+        // emulator; `exec` keeps the child's pid the daemon's.
+        const std::string cmd = std::string("exec ") + RFCAMD_CMD + " --config '" + config + "'";
+        execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
         _exit(127);
     }
     return pid;

@@ -203,7 +203,7 @@ struct RunResult {
 /// Runs rfcamd with `args` (a bad configuration must stop it before it serves: `timeout` guards the test).
 RunResult run_rfcamd(const std::string& args) {
     RunResult r;
-    const std::string cmd = "timeout 20 " + std::string(RFCAMD_PATH) + " " + args + " 2>&1";
+    const std::string cmd = "timeout 20 " + std::string(RFCAMD_CMD) + " " + args + " 2>&1";
     FILE* p = popen(cmd.c_str(), "r");
     REQUIRE(p);
     char buf[4096];

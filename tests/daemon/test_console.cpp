@@ -255,7 +255,7 @@ TEST_CASE("console: a configured console that does not open is a startup error n
     const std::string cfg = dir + "/rfcamd.toml";
     std::ofstream(cfg) << dtest::sim_config(160, 120, 10.0, 0, "[console]\ndevice = \"/dev/nonexistent-ttyGS9\"\n");
     const std::string log = dir + "/log.txt";
-    const std::string cmd = std::string(RFCAMD_PATH) + " --config " + cfg + " > " + log + " 2>&1";
+    const std::string cmd = std::string(RFCAMD_CMD) + " --config " + cfg + " > " + log + " 2>&1";
     const int rc = std::system(cmd.c_str());
     CHECK(WEXITSTATUS(rc) == 1);
     CHECK_MESSAGE(dtest::slurp(log).find("console.device: ") != std::string::npos, dtest::slurp(log));

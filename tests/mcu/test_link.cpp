@@ -604,7 +604,14 @@ TEST_CASE("serial port: a missing path is a clear error, a pty carries bytes bot
     CHECK(in[2] == 0x7F);
     CHECK(port.read(in, 10) == 0); // timeout, nothing more
     // A rate without a B-constant goes through termios2; a pty accepts it.
-    CHECK(port.open(slave, 250000) == 0);
+    // qemu-aarch64 (the arm64 build's tests) does not emulate the termios2
+    // ioctls and answers ENOSYS, which the port reports as it is.
+    const int rc = port.open(slave, 250000);
+    if (rc == -ENOSYS) {
+        MESSAGE("termios2 (TCSETS2) is not implemented here (qemu-user): the custom rate is not checked");
+    } else {
+        CHECK(rc == 0);
+    }
     port.close();
     ::close(master);
 }

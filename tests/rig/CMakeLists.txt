@@ -9,5 +9,5 @@ rfcam_add_test_suite(test_rig
 )
 target_link_libraries(test_rig PRIVATE rfcam_rig)
 # The CLI tests run the built tool.
-target_compile_definitions(test_rig PRIVATE RFCAM_TOOL="$<TARGET_FILE:rfcam>")
+target_compile_definitions(test_rig PRIVATE RFCAM_TOOL="${RFCAM_TEST_EXEC_PREFIX}$<TARGET_FILE:rfcam>")
 add_dependencies(test_rig rfcam)
