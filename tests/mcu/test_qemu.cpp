@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // Integration: the real STM32F405 ELF under qemu-system-arm (netduinoplus2), driven over a pty.
 #define DOCTEST_CONFIG_IMPLEMENT
+#include "qemu_firmware.hpp"
 #include "mcu_test_util.hpp"
 
 #include <doctest/doctest.h>
@@ -83,12 +84,6 @@ private:
     std::string pty_;
 };
 
-// RFCAM_MCU_ELF=path runs another firmware build.
-std::string elf_path() {
-    const char* e = std::getenv("RFCAM_MCU_ELF");
-    return e && *e ? e : RFCAM_MCU_FIRMWARE_ELF;
-}
-
 double seconds_since(Clock::time_point t) {
     return std::chrono::duration<double>(Clock::now() - t).count();
 }
@@ -96,7 +91,7 @@ double seconds_since(Clock::time_point t) {
 } // namespace
 
 TEST_CASE("firmware under QEMU: identify, 30 fps trigger master, flash reports, LEDs off on silence") {
-    Qemu qemu(RFCAM_QEMU_SYSTEM_ARM, elf_path());
+    Qemu qemu(RFCAM_QEMU_SYSTEM_ARM, mcutest::elf_path());
     auto port = std::make_unique<mculink::SerialPort>();
     REQUIRE_MESSAGE(port->open(qemu.pty(), 115200) == 0, port->error());
     mculink::McuLink::Options opt;
@@ -226,16 +221,4 @@ TEST_CASE("firmware under QEMU: identify, 30 fps trigger master, flash reports, 
     CHECK(st.fault == RFC_FAULT_HOST_SILENT);
 }
 
-int main(int argc, char** argv) {
-    const std::string qemu = RFCAM_QEMU_SYSTEM_ARM, elf = elf_path();
-    if (qemu.empty() || ::access(qemu.c_str(), X_OK) != 0) {
-        std::printf("SKIPPED: qemu-system-arm not found (apt-get install qemu-system-arm)\n");
-        return 77;
-    }
-    if (elf.empty() || ::access(elf.c_str(), R_OK) != 0) {
-        std::printf("SKIPPED: firmware ELF %s not built (needs gcc-arm-none-eabi)\n", elf.c_str());
-        return 77;
-    }
-    doctest::Context ctx(argc, argv);
-    return ctx.run();
-}
+int main(int argc, char** argv) { return mcutest::qemu_test_main(argc, argv); }

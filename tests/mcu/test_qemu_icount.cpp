@@ -7,6 +7,7 @@
 //
 // RFCAM_MCU_ELF=path runs another firmware build (e.g. an older one, to see the faults).
 #define DOCTEST_CONFIG_IMPLEMENT
+#include "qemu_firmware.hpp"
 #include "mcu_test_util.hpp"
 
 #include <core/rfc_core.h>
@@ -41,11 +42,6 @@ namespace {
 // so the main loop's share measured here is a lower bound for silicon's.
 constexpr const char* kIcount = "shift=3";
 
-std::string elf_path() {
-    const char* e = std::getenv("RFCAM_MCU_ELF");
-    return e && *e ? e : RFCAM_MCU_FIRMWARE_ELF;
-}
-
 // The test listens; QEMU connects its first serial port (USART1) to it with TCP_NODELAY.
 class Qemu {
 public:
@@ -65,7 +61,7 @@ public:
         int log = ::mkstemp(log_name);
         REQUIRE(log >= 0);
         log_path_ = log_name;
-        const std::string qemu = RFCAM_QEMU_SYSTEM_ARM, elf = elf_path();
+        const std::string qemu = RFCAM_QEMU_SYSTEM_ARM, elf = mcutest::elf_path();
         pid_ = ::fork();
         REQUIRE(pid_ >= 0);
         if (pid_ == 0) {
@@ -183,6 +179,17 @@ struct Session {
     }
     uint64_t us(uint64_t v) const { return v * id.tick_hz / 1'000'000u; }
 
+    // A 2 s host-silence safety, the timing, pattern 0 (and pattern 1 when given)
+    // and the mode: the MCU running, as each case needs.
+    void start(const mculink::Timing& t, const mculink::Duties& h, const mculink::Duties* hbar,
+               mculink::TriggerMode trigger, mculink::SelectMode select) {
+        REQUIRE(link.set_safety(2000) == 0);
+        REQUIRE(link.set_timing(t) == 0);
+        REQUIRE(link.set_pattern(0, h) == 0);
+        if (hbar) REQUIRE(link.set_pattern(1, *hbar) == 0);
+        REQUIRE(link.set_mode(trigger, select, 0) == 0);
+    }
+
     // Pings back to back (about 2 ms apart) until mcu_ms of the MCU's time have passed; every
     // one must be answered on its first try (retransmits counts the misses). Events meanwhile
     // go to `events`. Guest time under -icount runs at whatever rate the host emulates, so the
@@ -249,11 +256,8 @@ TEST_CASE("QEMU -icount, MASTER at 1 ms: PING answered in time, exact period, no
     t.flash_delay_us = 100;
     t.flash_window_us = 500;
     t.pwm_period_us = RFC_PWM_PERIOD_MIN_US;
-    REQUIRE(s.link.set_safety(2000) == 0);
-    REQUIRE(s.link.set_timing(t) == 0);
-    REQUIRE(s.link.set_pattern(0, mcutest::pattern_h()) == 0);
-    REQUIRE(s.link.set_pattern(1, mcutest::pattern_hbar()) == 0);
-    REQUIRE(s.link.set_mode(mculink::TriggerMode::Master, mculink::SelectMode::Alternate, 0) == 0);
+    const mculink::Duties hbar = mcutest::pattern_hbar();
+    s.start(t, mcutest::pattern_h(), &hbar, mculink::TriggerMode::Master, mculink::SelectMode::Alternate);
 
     std::vector<Event> ev;
     uint32_t retx = 0;
@@ -318,11 +322,8 @@ TEST_CASE("QEMU -icount, CONTINUOUS at the shortest PWM period: PING answered in
     t.flash_delay_us = 1000;
     t.flash_window_us = 5000;
     t.pwm_period_us = RFC_PWM_PERIOD_MIN_US; // 100 us: 24 edges per period, some 2.8 us apart
-    REQUIRE(s.link.set_safety(2000) == 0);
-    REQUIRE(s.link.set_timing(t) == 0);
-    REQUIRE(s.link.set_pattern(0, mcutest::pattern_h()) == 0);
-    REQUIRE(s.link.set_pattern(1, mcutest::pattern_hbar()) == 0);
-    REQUIRE(s.link.set_mode(mculink::TriggerMode::Continuous, mculink::SelectMode::Command, 0) == 0);
+    const mculink::Duties hbar = mcutest::pattern_hbar();
+    s.start(t, mcutest::pattern_h(), &hbar, mculink::TriggerMode::Continuous, mculink::SelectMode::Command);
 
     std::vector<Event> ev;
     uint32_t retx = 0;
@@ -366,10 +367,7 @@ TEST_CASE("QEMU -icount, CONTINUOUS 100 us with an edge every 4 us all period lo
     t.flash_delay_us = 1000;
     t.flash_window_us = 5000;
     t.pwm_period_us = RFC_PWM_PERIOD_MIN_US;
-    REQUIRE(s.link.set_safety(2000) == 0);
-    REQUIRE(s.link.set_timing(t) == 0);
-    REQUIRE(s.link.set_pattern(0, comb) == 0);
-    REQUIRE(s.link.set_mode(mculink::TriggerMode::Continuous, mculink::SelectMode::Command, 0) == 0);
+    s.start(t, comb, nullptr, mculink::TriggerMode::Continuous, mculink::SelectMode::Command);
     std::vector<Event> ev;
     uint32_t retx = 0;
     // The main loop has about 10 us in 70 here (RFC_MAIN_SLOT_US after RFC_ISR_BUDGET_US): every
@@ -386,16 +384,4 @@ TEST_CASE("QEMU -icount, CONTINUOUS 100 us with an edge every 4 us all period lo
     REQUIRE(s.link.stop() == 0);
 }
 
-int main(int argc, char** argv) {
-    const std::string qemu = RFCAM_QEMU_SYSTEM_ARM, elf = elf_path();
-    if (qemu.empty() || ::access(qemu.c_str(), X_OK) != 0) {
-        std::printf("SKIPPED: qemu-system-arm not found (apt-get install qemu-system-arm)\n");
-        return 77;
-    }
-    if (elf.empty() || ::access(elf.c_str(), R_OK) != 0) {
-        std::printf("SKIPPED: firmware ELF %s not built (needs gcc-arm-none-eabi)\n", elf.c_str());
-        return 77;
-    }
-    doctest::Context ctx(argc, argv);
-    return ctx.run();
-}
+int main(int argc, char** argv) { return mcutest::qemu_test_main(argc, argv); }
