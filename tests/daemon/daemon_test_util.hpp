@@ -2,6 +2,7 @@
 // Helpers for the daemon tests: a config for the virtual rig, raw sockets on loopback, frame decoding.
 #pragma once
 
+#include "daemon.hpp"
 #include "protocol.hpp"
 #include "stream_client.hpp"
 
@@ -91,5 +92,18 @@ inline std::vector<std::uint8_t> header_bytes(std::uint32_t magic, std::uint16_t
     proto::put_header(v, h);
     return v;
 }
+
+#ifdef RFCAM_SOURCE_DIR
+/// rfcamd in-process on the virtual rig (320x240, 20 fps, the shipped 8-LED rig), started.
+inline std::unique_ptr<daemon::Daemon> start_daemon(const std::string& extra = "") {
+    daemon::DaemonConfig c;
+    REQUIRE(parse_daemon_config(dtest::sim_config(320, 240, 20.0, 0, extra), "test.toml", ".", c) == "");
+    REQUIRE(load_rig_file(RFCAM_SOURCE_DIR "/config/rig-8.toml", c.rig) == "");
+    c.log_level = "warn";
+    auto d = std::make_unique<daemon::Daemon>(std::move(c));
+    REQUIRE_MESSAGE(d->start() == 0, d->error());
+    return d;
+}
+#endif
 
 } // namespace rfcam::dtest

@@ -408,15 +408,7 @@ TEST_CASE("encodings: slower than the frame rate - a PNG subscriber still gets f
 
 namespace {
 
-std::unique_ptr<Daemon> start_daemon(const std::string& extra = "") {
-    DaemonConfig c;
-    REQUIRE(parse_daemon_config(dtest::sim_config(320, 240, 20.0, 0, extra), "test.toml", ".", c) == "");
-    REQUIRE(load_rig_file(RFCAM_SOURCE_DIR "/config/rig-8.toml", c.rig) == "");
-    c.log_level = "warn";
-    auto d = std::make_unique<Daemon>(std::move(c));
-    REQUIRE_MESSAGE(d->start() == 0, d->error());
-    return d;
-}
+using dtest::start_daemon;
 
 long rss_kib() {
     std::ifstream in("/proc/self/status");
