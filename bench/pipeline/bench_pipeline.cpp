@@ -287,19 +287,19 @@ int main(int argc, char** argv) {
     // The fast path against the reference computing the same formulation.
     EdgeMap ref_out;
     if (auto x = ref_na->extract(f, ref_out); !x.empty()) std::fprintf(stderr, "rfcam-bench: %s\n", x.c_str());
-    int edge_pixels = 0, differing = 0, neon_differing = -1;
-    run(*fast1)();
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            edge_pixels += out.labels.at(x, y) != 0;
-            differing += out.labels.at(x, y) != ref_out.labels.at(x, y);
-        }
-    if (fneon) {
-        fneon();
-        neon_differing = 0;
+    // Label pixels of `out` (after running `extract`) that differ from the reference's.
+    auto differing_after = [&](const std::function<void()>& extract) {
+        extract();
+        int n = 0;
         for (int y = 0; y < h; ++y)
-            for (int x = 0; x < w; ++x) neon_differing += out.labels.at(x, y) != ref_out.labels.at(x, y);
-    }
+            for (int x = 0; x < w; ++x) n += out.labels.at(x, y) != ref_out.labels.at(x, y);
+        return n;
+    };
+    const int differing = differing_after(run(*fast1));
+    int edge_pixels = 0;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) edge_pixels += out.labels.at(x, y) != 0;
+    const int neon_differing = fneon ? differing_after(fneon) : -1;
 
     std::printf("{\n");
     std::printf("  \"frames\": \"%s\", \"width\": %d, \"height\": %d, \"edge_pixels\": %d,\n", in.source.c_str(), w, h,
