@@ -1,28 +1,24 @@
 # SPDX-License-Identifier: MIT
-# The appliance: shared configuration/file code, the rfcam tool (and later rfcamd).
-add_library(rfcam_common
-  common/rig_file.cpp
-  common/image_io.cpp
+# The appliance: edge pictures and scoring shared by its programs, the rfcam tool (and later rfcamd).
+add_library(rfcam_appliance_common
   common/edge_vis.cpp
   common/edge_score.cpp
-  common/toml_text.cpp
 )
-target_include_directories(rfcam_common PUBLIC common)
-find_package(PNG REQUIRED)
-target_link_libraries(rfcam_common PUBLIC rfcam_pipeline OpenCV::imgcodecs tomlplusplus::tomlplusplus
-  PRIVATE PNG::PNG rfcam_warnings)
+target_include_directories(rfcam_appliance_common PUBLIC common)
+target_link_libraries(rfcam_appliance_common PUBLIC rfcam_pipeline rfcam_drivers_io
+  PRIVATE rfcam_warnings)
 
 # The evaluation harness (rfcam eval): virtual-rig suites scored against ground truth.
-add_library(rfcam_eval eval/eval.cpp)
-target_include_directories(rfcam_eval PUBLIC eval)
-target_link_libraries(rfcam_eval PUBLIC rfcam_common rfcam_rig rfcam_pipeline_cv PRIVATE rfcam_warnings)
+add_library(rfcam_appliance_eval eval/eval.cpp)
+target_include_directories(rfcam_appliance_eval PUBLIC eval)
+target_link_libraries(rfcam_appliance_eval PUBLIC rfcam_appliance_common rfcam_drivers_rig rfcam_pipeline_cv PRIVATE rfcam_warnings)
 
 # One source file per subcommand of `rfcam` (commands.hpp lists them).
 file(GLOB RFCAM_TOOL_SOURCES CONFIGURE_DEPENDS rfcam/*.cpp)
 add_executable(rfcam ${RFCAM_TOOL_SOURCES})
-target_link_libraries(rfcam PRIVATE rfcam_common rfcam_eval rfcam_pipeline_cv CLI11::CLI11 rfcam_warnings)
-if(TARGET rfcam_rig)
-  target_link_libraries(rfcam PRIVATE rfcam_rig)
+target_link_libraries(rfcam PRIVATE rfcam_appliance_common rfcam_appliance_eval rfcam_pipeline_cv CLI11::CLI11 rfcam_warnings)
+if(TARGET rfcam_drivers_rig)
+  target_link_libraries(rfcam PRIVATE rfcam_drivers_rig)
 endif()
 # The daemon and its serial console / calibration (each folder adds its targets).
 foreach(part rfcamd calibration console)

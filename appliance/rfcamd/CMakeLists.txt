@@ -1,19 +1,19 @@
 # SPDX-License-Identifier: MIT
 # rfcamd: the appliance daemon (library for tests + executable), and the protocol codec the clients share.
-add_library(rfcam_protocol STATIC protocol.cpp stream_client.cpp)
-target_include_directories(rfcam_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(rfcam_protocol PUBLIC rfcam_pipeline PRIVATE rfcam_common OpenCV::imgcodecs OpenCV::imgproc rfcam_warnings)
+add_library(rfcam_appliance_protocol STATIC protocol.cpp stream_client.cpp)
+target_include_directories(rfcam_appliance_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(rfcam_appliance_protocol PUBLIC rfcam_pipeline PRIVATE rfcam_appliance_common OpenCV::imgcodecs OpenCV::imgproc rfcam_warnings)
 
-add_library(rfcamd_core STATIC
+add_library(rfcam_appliance_daemon STATIC
   log.cpp config.cpp pairing.cpp led_controller.cpp stream_server.cpp daemon_console.cpp daemon.cpp)
-target_include_directories(rfcamd_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_compile_definitions(rfcamd_core PRIVATE RFCAM_VERSION="${PROJECT_VERSION}")
-target_link_libraries(rfcamd_core PUBLIC rfcam_protocol rfcam_camera rfcam_gpio rfcam_mculink rfcam_common rfcam_pipeline
-  rfcam_console rfcam_calibration tomlplusplus::tomlplusplus PRIVATE rfcam_warnings)
+target_include_directories(rfcam_appliance_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(rfcam_appliance_daemon PRIVATE RFCAM_VERSION="${PROJECT_VERSION}")
+target_link_libraries(rfcam_appliance_daemon PUBLIC rfcam_appliance_protocol rfcam_drivers_camera rfcam_drivers_gpio rfcam_drivers_mculink rfcam_appliance_common rfcam_pipeline
+  rfcam_appliance_console rfcam_appliance_calibration tomlplusplus::tomlplusplus PRIVATE rfcam_warnings)
 
 add_executable(rfcamd main.cpp)
 target_compile_definitions(rfcamd PRIVATE RFCAM_VERSION="${PROJECT_VERSION}")
-target_link_libraries(rfcamd PRIVATE rfcamd_core rfcam_warnings)
+target_link_libraries(rfcamd PRIVATE rfcam_appliance_daemon rfcam_warnings)
 find_package(PkgConfig)
 if(PkgConfig_FOUND)
   pkg_check_modules(LIBSYSTEMD IMPORTED_TARGET libsystemd)
@@ -24,7 +24,7 @@ if(LIBSYSTEMD_FOUND)
 endif()
 
 # The rfcam tool's client commands (get, stream, status) speak the same protocol.
-target_link_libraries(rfcam PRIVATE rfcam_protocol)
+target_link_libraries(rfcam PRIVATE rfcam_appliance_protocol)
 
 # Boot-and-run: binary, unit, sysusers/tmpfiles, udev rules, default configuration.
 include(GNUInstallDirs)

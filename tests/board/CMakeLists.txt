@@ -9,3 +9,7 @@ if(CMAKE_CROSSCOMPILING AND CMAKE_SYSTEM_PROCESSOR MATCHES "aarch64" AND RFCAM_A
                    ${RFCAM_HOST_BUILD_DIR} ${RFCAM_ARM64_SYSROOT} ${CMAKE_SOURCE_DIR})
   set_tests_properties(board.arm64_e2e PROPERTIES TIMEOUT 300 PASS_REGULAR_EXPRESSION "1 passed, 0 failed")
 endif()
+
+# The source tree's layering (pipeline < drivers < appliance), checked on every build.
+add_test(NAME board.layering COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/layering_test.sh ${CMAKE_SOURCE_DIR})
+set_tests_properties(board.layering PROPERTIES TIMEOUT 60)

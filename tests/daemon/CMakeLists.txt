@@ -3,7 +3,7 @@
 rfcam_add_test_suite(rfcam-test-daemon
   test_config.cpp test_pairing.cpp test_drivers.cpp test_server.cpp test_e2e.cpp test_systemd.cpp test_console.cpp
   test_replay.cpp test_recovery.cpp test_fairness.cpp)
-target_link_libraries(rfcam-test-daemon PRIVATE rfcamd_core rfcam_rig rfcam_calibration)
+target_link_libraries(rfcam-test-daemon PRIVATE rfcam_appliance_daemon rfcam_drivers_rig rfcam_appliance_calibration)
 target_compile_definitions(rfcam-test-daemon PRIVATE
   RFCAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" RFCAMD_PATH="$<TARGET_FILE:rfcamd>"
   RFCAMD_CMD="${RFCAM_TEST_EXEC_PREFIX}$<TARGET_FILE:rfcamd>")

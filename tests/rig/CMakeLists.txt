@@ -7,7 +7,7 @@ rfcam_add_test_suite(test_rig
   test_cli.cpp
   test_sensor.cpp
 )
-target_link_libraries(test_rig PRIVATE rfcam_rig)
+target_link_libraries(test_rig PRIVATE rfcam_drivers_rig)
 # The CLI tests run the built tool.
 target_compile_definitions(test_rig PRIVATE RFCAM_TOOL="${RFCAM_TEST_EXEC_PREFIX}$<TARGET_FILE:rfcam>")
 add_dependencies(test_rig rfcam)
