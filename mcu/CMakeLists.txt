@@ -47,16 +47,27 @@ set(RFCAM_MCU_TOOLCHAIN_FILE ${CMAKE_CURRENT_SOURCE_DIR}/../toolchains/arm-none-
 set(RFCAM_MCU_FIRMWARE_DIR ${CMAKE_CURRENT_BINARY_DIR}/firmware)
 set(RFCAM_MCU_FIRMWARE_ELF ${RFCAM_MCU_FIRMWARE_DIR}/boards/stm32f405/rfcam-mcu-stm32f405.elf
     CACHE INTERNAL "Firmware ELF for the QEMU integration test")
-if(RFCAM_ARM_GCC)
+option(RFCAM_MCU_FIRMWARE "Build the LED controller firmware when arm-none-eabi-gcc is present" ON)
+if(RFCAM_ARM_GCC AND RFCAM_MCU_FIRMWARE)
   include(ExternalProject)
   ExternalProject_Add(rfcam_mcu_firmware
     SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR}
     BINARY_DIR ${RFCAM_MCU_FIRMWARE_DIR}
+    # The host's CFLAGS/LDFLAGS (a package build's hardening flags) are not for
+    # the MCU: the firmware's own toolchain file sets its flags.
+    CMAKE_COMMAND ${CMAKE_COMMAND} -E env --unset=CFLAGS --unset=CXXFLAGS --unset=CPPFLAGS
+                  --unset=LDFLAGS --unset=ASFLAGS ${CMAKE_COMMAND}
     CMAKE_ARGS --toolchain ${RFCAM_MCU_TOOLCHAIN_FILE} -DCMAKE_BUILD_TYPE=MinSizeRel
     INSTALL_COMMAND ""
     BUILD_ALWAYS ON
     BUILD_BYPRODUCTS ${RFCAM_MCU_FIRMWARE_ELF})
   set(RFCAM_MCU_HAVE_FIRMWARE ON CACHE INTERNAL "")
+  # The firmware is data for the host: the ELF (OpenOCD, gdb) and the raw image.
+  install(FILES ${RFCAM_MCU_FIRMWARE_ELF} ${RFCAM_MCU_FIRMWARE_DIR}/boards/stm32f405/rfcam-mcu-stm32f405.bin
+          DESTINATION lib/rfcam/firmware)
+elseif(NOT RFCAM_MCU_FIRMWARE)
+  message(STATUS "rfcam mcu: firmware build off (RFCAM_MCU_FIRMWARE=OFF)")
+  set(RFCAM_MCU_HAVE_FIRMWARE OFF CACHE INTERNAL "")
 else()
   message(STATUS "rfcam mcu: arm-none-eabi-gcc not found, firmware not built "
                  "(scripts/install-deps installs gcc-arm-none-eabi)")

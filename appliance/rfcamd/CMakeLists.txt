@@ -38,8 +38,18 @@ string(REPLACE "/etc/rfcam/" "${CMAKE_INSTALL_FULL_SYSCONFDIR}/rfcam/" _unit "${
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/rfcamd.service "${_unit}")
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/systemd/rfcamd.service)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/rfcamd.service DESTINATION ${RFCAM_SYSTEMD_UNIT_DIR})
+set(RFCAM_UDEV_RULES_DIR "lib/udev/rules.d" CACHE STRING "Where the udev rules go (relative to the prefix)")
 install(FILES ${PROJECT_SOURCE_DIR}/systemd/rfcamd.sysusers DESTINATION lib/sysusers.d RENAME rfcamd.conf)
 install(FILES ${PROJECT_SOURCE_DIR}/systemd/rfcamd.tmpfiles DESTINATION lib/tmpfiles.d RENAME rfcamd.conf)
-install(FILES ${PROJECT_SOURCE_DIR}/systemd/99-rfcamd.rules DESTINATION lib/udev/rules.d)
+install(FILES ${PROJECT_SOURCE_DIR}/systemd/99-rfcamd.rules DESTINATION ${RFCAM_UDEV_RULES_DIR})
 install(FILES ${PROJECT_SOURCE_DIR}/config/rfcamd.toml ${PROJECT_SOURCE_DIR}/config/rig-8.toml
   DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/rfcam)
+# Examples beside the defaults: the virtual-rig configuration (rfcamd with no
+# hardware) and a calibration file; man pages; the documentation.
+install(FILES ${PROJECT_SOURCE_DIR}/config/sim.toml ${PROJECT_SOURCE_DIR}/config/rig-8.toml
+              ${PROJECT_SOURCE_DIR}/config/calibration-sample.toml
+  DESTINATION ${CMAKE_INSTALL_DATADIR}/rfcam/examples)
+install(FILES ${PROJECT_SOURCE_DIR}/docs/man/rfcam.1 DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)
+install(FILES ${PROJECT_SOURCE_DIR}/docs/man/rfcamd.8 DESTINATION ${CMAKE_INSTALL_MANDIR}/man8)
+file(GLOB _rfcam_docs ${PROJECT_SOURCE_DIR}/docs/*.md)
+install(FILES ${PROJECT_SOURCE_DIR}/README.md ${_rfcam_docs} DESTINATION ${CMAKE_INSTALL_DOCDIR})
