@@ -3,10 +3,12 @@
 #include "commands.hpp"
 #include "edge_vis.hpp"
 #include "image_io.hpp"
+#include "json_text.hpp"
 #include "stream_client.hpp"
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <thread>
 #include <cstdio>
 #include <ctime>
@@ -126,10 +128,24 @@ void register_client(CLI::App& app, int& exit_code) {
             return;
         }
         if (!vis.empty()) {
+            // The rig's LEDs from INFO (rig.leds[].angle_deg, hue_deg: docs/protocol.md).
             Rig rig;
-            const auto angles = proto::json_numbers(info, "angle_deg");
-            const auto hues = proto::json_numbers(info, "hue_deg");
-            for (std::size_t i = 0; i < angles.size() && i < hues.size(); ++i) rig.leds.push_back({angles[i], hues[i]});
+            const auto doc = nlohmann::json::parse(info, nullptr, false);
+            const nlohmann::json* leds = nullptr;
+            if (doc.is_object() && doc.contains("rig") && doc["rig"].is_object() && doc["rig"].contains("leds"))
+                leds = &doc["rig"]["leds"];
+            if (!leds || !leds->is_array()) {
+                exit_code = fail("get", "INFO from the server has no rig.leds list", kBadInput);
+                return;
+            }
+            for (const auto& led : *leds) {
+                if (!led.is_object() || !led.contains("angle_deg") || !led.contains("hue_deg") || !led["angle_deg"].is_number() ||
+                    !led["hue_deg"].is_number()) {
+                    exit_code = fail("get", "INFO from the server: an LED without numeric angle_deg and hue_deg", kBadInput);
+                    return;
+                }
+                rig.leds.push_back({led["angle_deg"].get<double>(), led["hue_deg"].get<double>()});
+            }
             if (m1.width == 0) m1 = ColorImage(labels.width(), labels.height());
             if (auto e = save_color_png(vis, render_edges(m1.view(), labels.view(), rig)); !e.empty()) {
                 exit_code = fail("get", e, kBadInput);
@@ -203,14 +219,23 @@ void register_client(CLI::App& app, int& exit_code) {
             return v.empty() ? 0.0 : v[std::min(v.size() - 1, v.size() * num / 100)];
         };
         const double secs = static_cast<double>(last_ns - first_ns) / 1e9;
-        std::printf("{\"frames\": %d, \"fps\": %.2f, \"latency_ms\": {\"median\": %.3f, \"p99\": %.3f}, "
-                    "\"latency_from_exposure_ms\": {\"median\": %.3f, \"p99\": %.3f}, "
-                    "\"skipped\": %llu, \"frame_ids\": [%llu, %llu], \"dropped_by_daemon\": %llu}\n",
-                    got, got > 1 && secs > 0 ? (got - 1) / secs : 0.0, latency_ms[latency_ms.size() / 2],
-                    latency_ms[std::min(latency_ms.size() - 1, latency_ms.size() * 99 / 100)], pct(from_exposure_ms, 50),
-                    pct(from_exposure_ms, 99),
-                    static_cast<unsigned long long>(skipped), static_cast<unsigned long long>(first_id),
-                    static_cast<unsigned long long>(last_id), static_cast<unsigned long long>(dropped));
+        const auto round_to = [](double v, int digits) {
+            const double k = std::pow(10.0, digits);
+            return std::round(v * k) / k;
+        };
+        const nlohmann::ordered_json report = {
+            {"frames", got},
+            {"fps", round_to(got > 1 && secs > 0 ? (got - 1) / secs : 0.0, 2)},
+            {"latency_ms",
+             {{"median", round_to(latency_ms[latency_ms.size() / 2], 3)},
+              {"p99", round_to(latency_ms[std::min(latency_ms.size() - 1, latency_ms.size() * 99 / 100)], 3)}}},
+            {"latency_from_exposure_ms",
+             {{"median", round_to(pct(from_exposure_ms, 50), 3)}, {"p99", round_to(pct(from_exposure_ms, 99), 3)}}},
+            {"skipped", skipped},
+            {"frame_ids", {first_id, last_id}},
+            {"dropped_by_daemon", dropped},
+        };
+        std::printf("%s\n", daemon::json_text(report).c_str());
         exit_code = kOk;
     });
 

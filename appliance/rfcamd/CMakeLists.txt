@@ -3,13 +3,21 @@
 add_library(rfcam_appliance_protocol STATIC protocol.cpp stream_client.cpp)
 target_include_directories(rfcam_appliance_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(rfcam_appliance_protocol PUBLIC rfcam_pipeline PRIVATE rfcam_appliance_common OpenCV::imgcodecs OpenCV::imgproc rfcam_warnings)
+find_package(nlohmann_json 3.11 REQUIRED) # INFO and STATUS (rfcamd), the client's reading of them
+target_link_libraries(rfcam_appliance_protocol PRIVATE nlohmann_json::nlohmann_json)
 
 add_library(rfcam_appliance_daemon STATIC
-  log.cpp config.cpp pairing.cpp led_controller.cpp stream_server.cpp daemon_console.cpp daemon.cpp)
+  log.cpp config.cpp pairing.cpp led_controller.cpp stream_server.cpp daemon_console.cpp daemon.cpp
+  http_server.cpp http_page.cpp http_render.cpp http_metrics.cpp)
 target_include_directories(rfcam_appliance_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(rfcam_appliance_daemon PRIVATE RFCAM_VERSION="${PROJECT_VERSION}")
 target_link_libraries(rfcam_appliance_daemon PUBLIC rfcam_appliance_protocol rfcam_drivers_camera rfcam_drivers_gpio rfcam_drivers_mculink rfcam_appliance_common rfcam_pipeline
   rfcam_appliance_console rfcam_appliance_calibration tomlplusplus::tomlplusplus PRIVATE rfcam_warnings)
+# The HTTP live view (docs/http.md): libmicrohttpd (libmicrohttpd-dev) and libjpeg (libjpeg62-turbo-dev).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBMICROHTTPD REQUIRED IMPORTED_TARGET libmicrohttpd)
+find_package(JPEG REQUIRED)
+target_link_libraries(rfcam_appliance_daemon PRIVATE PkgConfig::LIBMICROHTTPD JPEG::JPEG nlohmann_json::nlohmann_json)
 
 add_executable(rfcamd main.cpp)
 target_compile_definitions(rfcamd PRIVATE RFCAM_VERSION="${PROJECT_VERSION}")

@@ -256,6 +256,28 @@ std::string parse_daemon_config(std::string_view text, const std::string& source
             s.fail("bind", "must be an IPv4 address such as \"127.0.0.1\" or \"0.0.0.0\" (got \"" + c.server.bind + "\")");
     }
     {
+        const toml::table* t = top.table("http");
+        c.http.configured = t != nullptr;
+        Section s(t, "http", err);
+        s.boolean("enabled", c.http.enabled);
+        s.str("bind", c.http.bind);
+        s.integer("port", c.http.port, 0, 65535);
+        s.str("token", c.http.token);
+        s.integer("max_connections", c.http.max_connections, 1, 1024);
+        s.integer("max_header_bytes", c.http.max_header_bytes, 1024, 65536);
+        s.integer("timeout_s", c.http.timeout_s, 1, 600);
+        s.integer("jpeg_quality", c.http.jpeg_quality, 10, 100);
+        s.finish();
+        in_addr a{};
+        if (err.empty() && inet_pton(AF_INET, c.http.bind.c_str(), &a) != 1)
+            s.fail("bind", "must be an IPv4 address such as \"127.0.0.1\" or \"0.0.0.0\" (got \"" + c.http.bind + "\")");
+        if (err.empty() && c.http.enabled && c.http.port != 0 && c.http.port == c.server.port && c.http.bind == c.server.bind)
+            s.fail("port", "is server.port (" + std::to_string(c.server.port) + ") on the same address");
+        for (char ch : c.http.token)
+            if (err.empty() && (static_cast<unsigned char>(ch) <= 0x20 || static_cast<unsigned char>(ch) >= 0x7f))
+                s.fail("token", "must be printable ASCII without spaces");
+    }
+    {
         Section s(top.table("health"), "health", err);
         s.integer("log_interval_s", c.health.log_interval_s, 0, 86400);
         s.integer("stall_frames", c.health.stall_frames, 0, 1'000'000); // docs/daemon.md, "Recovery"

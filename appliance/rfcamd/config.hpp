@@ -76,6 +76,19 @@ struct ServerSettings {
     std::string token; // non-empty: HELLO with this token first
 };
 
+/// The HTTP live view and metrics (docs/http.md).
+struct HttpSettings {
+    bool enabled = true;
+    bool configured = false;           // the file has an [http] table (a port in use is then a start error)
+    std::string bind = "127.0.0.1";    // like server.bind: loopback unless set otherwise
+    int port = 8080;                   // 0: any free port
+    std::string token;                 // non-empty: "Authorization: Bearer TOKEN" or Basic with password TOKEN
+    int max_connections = 16;          // more are refused (closed at accept)
+    std::uint32_t max_header_bytes = 8192; // request line + headers; larger: 431, closed
+    int timeout_s = 10;                // no progress (request or send) for this long: closed
+    int jpeg_quality = 85;             // live view JPEG quality (4:4:4, so thin colored edges keep their hue)
+};
+
 struct HealthSettings {
     int log_interval_s = 30; // 0: never log the counters
     // Unhealthy (exit for a restart) after this many frame periods of running time with
@@ -105,6 +118,7 @@ struct DaemonConfig {
     PairingSettings pairing;
     PipelineSettings pipeline;
     ServerSettings server;
+    HttpSettings http;
     HealthSettings health;
     ConsoleSettings console;
     CalibrationSettings calibration;

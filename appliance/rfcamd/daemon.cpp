@@ -4,6 +4,7 @@
 
 #include "daemon_console.hpp"
 #include "edge_frame.hpp"
+#include "http_server.hpp"
 #include "led_controller.hpp"
 #include "log.hpp"
 #include "pairing.hpp"
@@ -12,6 +13,7 @@
 #include "rfcam/camera/virtual_rig_camera.hpp"
 #include "rfcam/pipeline/fast.hpp"
 #include "serial_console.hpp"
+#include "json_text.hpp"
 #include "stream_server.hpp"
 
 #ifdef RFCAM_HAVE_LIBCAMERA
@@ -55,16 +57,6 @@ void copy_rgb(const ColorView& v, ColorImage& out) {
     }
 }
 
-std::string json_escape(const std::string& s) {
-    std::string o;
-    for (char ch : s) {
-        if (ch == '"' || ch == '\\') o += '\\', o += ch;
-        else if (static_cast<unsigned char>(ch) < 0x20) o += ' ';
-        else o += ch;
-    }
-    return o;
-}
-
 } // namespace
 
 struct Daemon::Impl {
@@ -79,6 +71,7 @@ struct Daemon::Impl {
     ReportBook book;
     std::unique_ptr<LedController> leds;
     std::unique_ptr<StreamServer> server;
+    std::unique_ptr<HttpServer> http; // the live view and metrics (docs/http.md); null when off
     std::unique_ptr<Extractor> extractor;
     std::string extractor_impl;
     std::int64_t exposure_us = 0;
@@ -167,6 +160,7 @@ struct Daemon::Impl {
     }
     std::string info_json() const;
     std::string status_json() const;
+    int start_http();
 };
 
 Daemon::Daemon(DaemonConfig config) : impl_(std::make_unique<Impl>()) { impl_->config = std::move(config); }
@@ -404,8 +398,13 @@ int Daemon::start() {
         s.error = s.server->error();
         return r;
     }
+    if (int r = s.start_http(); r < 0) {
+        s.server->stop();
+        return r;
+    }
     if (int r = s.camera->start(); r < 0) {
         s.error = s.camera->error();
+        if (s.http) s.http->stop();
         s.server->stop();
         return r;
     }
@@ -485,6 +484,7 @@ void Daemon::stop() {
     if (s.gpio_thread.joinable()) s.gpio_thread.join();
     if (s.stall_thread.joinable()) s.stall_thread.join();
     s.camera->stop();
+    if (s.http) s.http->stop();
     s.server->stop();
     {
         std::lock_guard lock(s.newest_mutex);
@@ -761,6 +761,7 @@ void Daemon::Impl::extract_loop() {
             newest = out;
         }
         server->publish(out);
+        if (http) http->publish(out);
         health.last_published_ns = m.published_ns;
         ++health.frames_published;
     }
@@ -770,62 +771,117 @@ void Daemon::Impl::extract_loop() {
 }
 
 std::string Daemon::Impl::info_json() const {
-    std::ostringstream o;
-    o << "{\"protocol\": 1, \"daemon_version\": \"" << RFCAM_VERSION << "\", \"width\": " << config.camera.width
-      << ", \"height\": " << config.camera.height << ", \"fps\": " << config.camera.fps << ", \"camera\": \""
-      << json_escape(camera ? camera->describe() : "") << "\", \"extractor\": \"" << extractor_impl
-      << "\", \"mcu\": \"" << json_escape(leds ? leds->identity() : "") << "\", \"rig\": {\"name\": \""
-      << json_escape(config.rig.name) << "\", \"radius_mm\": " << config.rig.radius_mm.value_or(0.0) << ", \"leds\": [";
-    for (int i = 0; i < config.rig.rig.size(); ++i) {
-        const Led& l = config.rig.rig.leds[static_cast<std::size_t>(i)];
-        o << (i ? ", " : "") << "{\"angle_deg\": " << l.angle_deg << ", \"hue_deg\": " << l.hue_deg << "}";
-    }
-    o << "]}, \"labels\": \"0 none, k = LED k-1, the LED on the shadow side of the edge\"}";
-    return o.str();
+    nlohmann::ordered_json ring = nlohmann::ordered_json::array();
+    for (const Led& l : config.rig.rig.leds) ring.push_back({{"angle_deg", l.angle_deg}, {"hue_deg", l.hue_deg}});
+    const nlohmann::ordered_json j = {
+        {"protocol", 1},
+        {"daemon_version", RFCAM_VERSION},
+        {"width", config.camera.width},
+        {"height", config.camera.height},
+        {"fps", config.camera.fps},
+        {"camera", camera ? camera->describe() : ""},
+        {"extractor", extractor_impl},
+        {"mcu", leds ? leds->identity() : ""},
+        {"rig", {{"name", config.rig.name}, {"radius_mm", config.rig.radius_mm.value_or(0.0)}, {"leds", ring}}},
+        {"labels", "0 none, k = LED k-1, the LED on the shadow side of the edge"},
+    };
+    return json_text(j);
 }
 
 std::string Daemon::Impl::status_json() const {
+    using json = nlohmann::ordered_json;
     const Health& h = health;
-    std::ostringstream o;
     const std::uint64_t now = camera::boottime_ns();
-    const double uptime = static_cast<double>(now - h.started_ns) / 1e9;
     const std::uint64_t pub = h.frames_published;
     const std::uint64_t last_pub = h.last_published_ns;
-    o << "{\"uptime_s\": " << uptime << ", \"healthy\": " << (capture_ok && !stalled ? "true" : "false")
-      << ", \"last_frame_age_ms\": ";
-    if (last_pub) o << (now > last_pub ? (now - last_pub) / 1'000'000 : 0);
-    else o << "null";
-    o << ", \"stall_ms\": " << h.stall_ns / 1'000'000 << ", \"stall_limit_ms\": " << stall_limit_ns() / 1'000'000
-      << ", \"frames_captured\": " << h.frames_captured
-      << ", \"frames_tagged\": " << h.frames_tagged << ", \"dropped_total\": " << h.dropped_total() << ", \"dropped\": {";
+    json dropped = json::object();
     for (int i = 0; i < static_cast<int>(DropReason::Count); ++i)
-        o << (i ? ", " : "") << "\"" << drop_reason_name(static_cast<DropReason>(i)) << "\": " << h.dropped[static_cast<std::size_t>(i)];
-    const camera::CameraStats cs = camera ? camera->stats() : camera::CameraStats{};
-    o << "}, \"pairs\": " << h.pairs << ", \"pairs_stale\": " << h.pairs_stale << ", \"pattern_repeats\": "
-      << h.pattern_repeats << ", \"pairs_skipped_busy\": " << h.pairs_skipped_busy << ", \"frames_published\": " << pub
-      << ", \"extraction_ms\": {\"last\": " << static_cast<double>(h.extraction_us_last) / 1000.0
-      << ", \"mean\": " << (pub ? static_cast<double>(h.extraction_us_total) / 1000.0 / static_cast<double>(pub) : 0.0)
-      << ", \"max\": " << static_cast<double>(h.extraction_us_max) / 1000.0 << "}, \"camera\": {\"frames\": "
-      << cs.frames_completed << ", \"failed\": " << cs.frames_failed << ", \"overruns\": " << cs.overruns
-      << "}, \"clients\": {\"connected\": " << h.clients_connected << ", \"total\": " << h.clients_total
-      << ", \"rejected\": " << h.clients_rejected << ", \"closed_slow\": " << h.clients_closed_slow
-      << ", \"closed_idle\": " << h.clients_closed_idle << ", \"request_errors\": " << h.request_errors
-      << ", \"frames_sent\": " << h.frames_sent << ", \"frames_skipped\": " << h.frames_skipped_clients
-      << "}, \"mcu\": {\"link\": \"" << (leds ? (h.mcu_state == 1 ? "up" : h.mcu_state == 2 ? "reconnecting" : "down") : "none")
-      << "\", \"fault\": \"" << (leds ? mcu_fault_name(h.mcu_fault) : "none") << "\", \"armed\": "
-      << (leds && h.mcu_armed ? "true" : "false") << ", \"recoveries\": " << h.mcu_recoveries_total()
-      << ", \"recoveries_by_cause\": {";
+        dropped[std::string(drop_reason_name(static_cast<DropReason>(i)))] = h.dropped[static_cast<std::size_t>(i)].load();
+    json by_cause = json::object();
     for (int i = 0; i < static_cast<int>(RecoveryCause::Count); ++i)
-        o << (i ? ", " : "") << "\"" << recovery_cause_name(static_cast<RecoveryCause>(i)) << "\": "
-          << h.mcu_recoveries[static_cast<std::size_t>(i)];
-    o << "}, \"recovery_failures\": " << h.mcu_recovery_failures << ", \"reports\": " << h.mcu_reports
-      << ", \"resets\": " << h.mcu_resets << ", \"events_lost\": " << h.mcu_events_lost
-      << ", \"frames_unreported\": " << (leds ? leds->frames_unreported() : 0)
-      << "}, \"gpio\": {\"strobe_events\": " << h.strobe_events << "}}";
-    return o.str();
+        by_cause[recovery_cause_name(static_cast<RecoveryCause>(i))] = h.mcu_recoveries[static_cast<std::size_t>(i)].load();
+    const camera::CameraStats cs = camera ? camera->stats() : camera::CameraStats{};
+    const json j = {
+        {"uptime_s", static_cast<double>(now - h.started_ns) / 1e9},
+        {"healthy", capture_ok && !stalled},
+        {"last_frame_age_ms", last_pub ? json((now > last_pub ? now - last_pub : 0) / 1'000'000) : json(nullptr)},
+        {"stall_ms", h.stall_ns / 1'000'000},
+        {"stall_limit_ms", stall_limit_ns() / 1'000'000},
+        {"frames_captured", h.frames_captured.load()},
+        {"frames_tagged", h.frames_tagged.load()},
+        {"dropped_total", h.dropped_total()},
+        {"dropped", dropped},
+        {"pairs", h.pairs.load()},
+        {"pairs_stale", h.pairs_stale.load()},
+        {"pattern_repeats", h.pattern_repeats.load()},
+        {"pairs_skipped_busy", h.pairs_skipped_busy.load()},
+        {"frames_published", pub},
+        {"extraction_ms",
+         {{"last", static_cast<double>(h.extraction_us_last) / 1000.0},
+          {"mean", pub ? static_cast<double>(h.extraction_us_total) / 1000.0 / static_cast<double>(pub) : 0.0},
+          {"max", static_cast<double>(h.extraction_us_max) / 1000.0}}},
+        {"camera", {{"frames", cs.frames_completed}, {"failed", cs.frames_failed}, {"overruns", cs.overruns}}},
+        {"clients",
+         {{"connected", h.clients_connected.load()},
+          {"total", h.clients_total.load()},
+          {"rejected", h.clients_rejected.load()},
+          {"closed_slow", h.clients_closed_slow.load()},
+          {"closed_idle", h.clients_closed_idle.load()},
+          {"request_errors", h.request_errors.load()},
+          {"frames_sent", h.frames_sent.load()},
+          {"frames_skipped", h.frames_skipped_clients.load()}}},
+        {"mcu",
+         {{"link", leds ? (h.mcu_state == 1 ? "up" : h.mcu_state == 2 ? "reconnecting" : "down") : "none"},
+          {"fault", leds ? mcu_fault_name(h.mcu_fault) : "none"},
+          {"armed", leds && h.mcu_armed},
+          {"recoveries", h.mcu_recoveries_total()},
+          {"recoveries_by_cause", by_cause},
+          {"recovery_failures", h.mcu_recovery_failures.load()},
+          {"reports", h.mcu_reports.load()},
+          {"resets", h.mcu_resets.load()},
+          {"events_lost", h.mcu_events_lost.load()},
+          {"frames_unreported", leds ? leds->frames_unreported() : 0}}},
+        {"gpio", {{"strobe_events", h.strobe_events.load()}}},
+    };
+    return json_text(j);
+}
+
+int Daemon::Impl::start_http() {
+    if (!config.http.enabled) return 0;
+    HttpServer::Hooks hooks;
+    hooks.info = [this] { return info_json(); };
+    hooks.status = [this] { return status_json(); };
+    hooks.gauges = [this] {
+        DaemonGauges g;
+        g.healthy = capture_ok && !stalled;
+        g.uptime_s = static_cast<double>(camera::boottime_ns() - health.started_ns) / 1e9;
+        g.have_leds = leds != nullptr;
+        g.frames_unreported = leds ? leds->frames_unreported() : 0;
+        const camera::CameraStats cs = camera ? camera->stats() : camera::CameraStats{};
+        g.camera_frames = cs.frames_completed;
+        g.camera_failed = cs.frames_failed;
+        g.camera_overruns = cs.overruns;
+        return g;
+    };
+    http = std::make_unique<HttpServer>(config.http, config.rig.rig, health, std::move(hooks));
+    if (int r = http->start(); r < 0) {
+        // Without an [http] table the live view is a convenience on its default
+        // port: a port in use (another daemon, another service) leaves it off.
+        // Configured explicitly, it is a start failure like the TCP port.
+        if (!config.http.configured) {
+            RFCAM_LOG(Server, Warn) << http->error() << ": live view off (set [http] port, or enabled = false)";
+            http.reset();
+            return 0;
+        }
+        error = http->error();
+        http.reset();
+        return r;
+    }
+    return 0;
 }
 
 bool Daemon::healthy() const { return impl_->capture_ok && !impl_->stalled; }
+int Daemon::http_port() const { return impl_->http ? impl_->http->port() : 0; }
 const std::string& Daemon::error() const { return impl_->error; }
 int Daemon::port() const { return impl_->server ? impl_->server->port() : 0; }
 const Health& Daemon::health() const { return impl_->health; }

@@ -33,6 +33,8 @@ public:
     [[nodiscard]] bool healthy() const;
     [[nodiscard]] const std::string& error() const;
     [[nodiscard]] int port() const;
+    /// The HTTP server's port (docs/http.md); 0 when it is off.
+    [[nodiscard]] int http_port() const;
     [[nodiscard]] const Health& health() const;
     /// The status document (JSON) a STATUS reply carries.
     [[nodiscard]] std::string status_json() const;

@@ -2,6 +2,8 @@
 // A blocking client of the stream protocol.
 #include "stream_client.hpp"
 
+#include <nlohmann/json.hpp>
+
 #include <arpa/inet.h>
 #include <cerrno>
 #include <chrono>
@@ -146,19 +148,42 @@ std::string StreamClient::request_json(std::uint16_t type, std::string& json, in
     return error_ = "no reply";
 }
 
-double json_number(const std::string& json, const std::string& key, double fallback) {
-    const std::string k = "\"" + key + "\":";
-    const auto p = json.find(k);
-    if (p == std::string::npos) return fallback;
-    return std::strtod(json.c_str() + p + k.size(), nullptr);
+namespace {
+
+// Every number stored under `key`, at any depth, in document order (an array
+// under the key contributes its numbers).
+void collect_numbers(const nlohmann::ordered_json& j, const std::string& key, std::vector<double>& out, bool first_only) {
+    if (first_only && !out.empty()) return;
+    if (j.is_object()) {
+        for (const auto& [k, v] : j.items()) {
+            if (k == key) {
+                if (v.is_number()) out.push_back(v.get<double>());
+                else if (v.is_array())
+                    for (const auto& e : v)
+                        if (e.is_number()) out.push_back(e.get<double>());
+            }
+            if (first_only && !out.empty()) return;
+            collect_numbers(v, key, out, first_only);
+        }
+    } else if (j.is_array()) {
+        for (const auto& e : j) collect_numbers(e, key, out, first_only);
+    }
 }
 
-std::vector<double> json_numbers(const std::string& json, const std::string& key) {
+std::vector<double> numbers(const std::string& json, const std::string& key, bool first_only) {
     std::vector<double> v;
-    const std::string k = "\"" + key + "\":";
-    for (auto p = json.find(k); p != std::string::npos; p = json.find(k, p + 1))
-        v.push_back(std::strtod(json.c_str() + p + k.size(), nullptr));
+    const auto doc = nlohmann::ordered_json::parse(json, nullptr, false);
+    if (!doc.is_discarded()) collect_numbers(doc, key, v, first_only);
     return v;
 }
+
+} // namespace
+
+double json_number(const std::string& json, const std::string& key, double fallback) {
+    const std::vector<double> v = numbers(json, key, true);
+    return v.empty() ? fallback : v.front();
+}
+
+std::vector<double> json_numbers(const std::string& json, const std::string& key) { return numbers(json, key, false); }
 
 } // namespace rfcam::proto

@@ -45,9 +45,11 @@ private:
     std::string error_;
 };
 
-/// A number from a flat JSON document ("key": value), or `fallback`.
+/// The first number stored under "key" at any depth of a JSON document (parsed), or
+/// `fallback` (no such number, or not JSON).
 double json_number(const std::string& json, const std::string& key, double fallback = 0.0);
-/// Every value of "key" in document order (e.g. each LED's "hue_deg").
+/// Every number stored under "key" at any depth, in document order (e.g. each LED's
+/// "hue_deg" in INFO); empty when there is none or the text is not JSON.
 std::vector<double> json_numbers(const std::string& json, const std::string& key);
 
 } // namespace rfcam::proto

@@ -11,12 +11,14 @@
 // frames, the RSS growth during the burst and the time stop() takes during the burst, each
 // next to its target. `--fairness --quick`: 10 s of burst (the whole run < 30 s).
 #include "daemon.hpp"
+#include "json_text.hpp"
 #include "stream_client.hpp"
 
 #include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <ctime>
@@ -30,6 +32,7 @@
 #include <netinet/tcp.h>
 #include <poll.h>
 #include <sys/epoll.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -297,37 +300,213 @@ int fairness(bool quick, int kRle, bool with_png, bool with_burst) {
     const double growth = static_cast<double>(rss_peak - rss0) / 1024.0;
     const bool ok_p99 = !st.healthy_ms.empty() && p99 <= 2.0, ok_skip = st.healthy_skipped == 0 && st.healthy_gaps == 0,
                ok_rss = growth <= 16.0, ok_stop = stop_s <= 2.0;
-    std::printf("{\"benchmark\": \"rfcamd-fairness\", \"width\": %d, \"height\": %d, \"fps_configured\": %.1f, "
-                "\"rle_subscribers\": %d, \"png_m1_subscribers\": %d, \"bursting_clients\": %d, \"burst_seconds\": %.1f, "
-                "\"aborted_rss_over_1gib\": %s, \"frames_published\": %llu, \"min_frames_per_healthy_subscriber\": %d, "
-                "\"burst\": {\"bytes_sent\": %llu, \"connections\": %llu}, "
-                "\"healthy_frame_bytes_mean\": %.0f, \"healthy_publish_to_receive_ms\": {\"p50\": %.3f, \"p99\": %.3f, \"max\": %.3f, \"samples\": %zu, \"target_p99\": 2.0, \"ok\": %s}, "
-                "\"healthy_skipped\": {\"sum_of_skipped_fields\": %llu, \"frame_id_gaps\": %llu, \"target\": 0, \"ok\": %s}, "
-                "\"png_m1_subscriber\": {\"frames\": %llu, \"skipped\": %llu, \"publish_to_receive_p50_ms\": %.3f, \"p99_ms\": %.3f}, "
-                "\"status_frames_skipped_during_burst\": %llu, "
-                "\"ping_rtt_ms\": {\"p50\": %.3f, \"p99\": %.3f, \"max\": %.3f, \"samples\": %zu}, "
-                "\"rss_growth_mib\": {\"value\": %.1f, \"target\": 16.0, \"ok\": %s, \"at_burst_start_mib\": %.1f, \"before_daemon_start_mib\": %.1f}, "
-                "\"stop_during_burst_s\": {\"value\": %.3f, \"target\": 2.0, \"ok\": %s}, "
-                "\"all_ok\": %s, \"status\": %s}\n",
-                kWidth, kHeight, kFps, kRle, with_png ? 1 : 0, with_burst ? 1 : 0, burst_seconds, aborted ? "true" : "false",
-                static_cast<unsigned long long>(published), min_frames == (1 << 30) ? 0 : min_frames,
-                static_cast<unsigned long long>(burst_bytes.load()), static_cast<unsigned long long>(burst_connections.load()),
-                st.healthy_ms.empty() ? 0.0 : static_cast<double>(st.healthy_bytes) / static_cast<double>(st.healthy_ms.size()),
-                p50, p99, percentile(st.healthy_ms, 1.0), st.healthy_ms.size(), ok_p99 ? "true" : "false",
-                static_cast<unsigned long long>(st.healthy_skipped), static_cast<unsigned long long>(st.healthy_gaps),
-                ok_skip ? "true" : "false", static_cast<unsigned long long>(st.png_frames),
-                static_cast<unsigned long long>(st.png_skipped), percentile(st.png_ms, 0.5), percentile(st.png_ms, 0.99),
-                static_cast<unsigned long long>(status_skipped), percentile(st.ping_ms, 0.5), percentile(st.ping_ms, 0.99),
-                percentile(st.ping_ms, 1.0), st.ping_ms.size(), growth, ok_rss ? "true" : "false",
-                static_cast<double>(rss0) / 1024.0, static_cast<double>(rss_before_start) / 1024.0, stop_s,
-                ok_stop ? "true" : "false", ok_p99 && ok_skip && ok_rss && ok_stop ? "true" : "false", status.c_str());
+    using json = nlohmann::ordered_json;
+    const auto r = [](double v, int digits) {
+        const double k = std::pow(10.0, digits);
+        return std::round(v * k) / k;
+    };
+    const json report = {
+        {"benchmark", "rfcamd-fairness"},
+        {"width", kWidth},
+        {"height", kHeight},
+        {"fps_configured", kFps},
+        {"rle_subscribers", kRle},
+        {"png_m1_subscribers", with_png ? 1 : 0},
+        {"bursting_clients", with_burst ? 1 : 0},
+        {"burst_seconds", burst_seconds},
+        {"aborted_rss_over_1gib", aborted},
+        {"frames_published", published},
+        {"min_frames_per_healthy_subscriber", min_frames == (1 << 30) ? 0 : min_frames},
+        {"burst", {{"bytes_sent", burst_bytes.load()}, {"connections", burst_connections.load()}}},
+        {"healthy_frame_bytes_mean",
+         r(st.healthy_ms.empty() ? 0.0 : static_cast<double>(st.healthy_bytes) / static_cast<double>(st.healthy_ms.size()), 0)},
+        {"healthy_publish_to_receive_ms",
+         {{"p50", r(p50, 3)}, {"p99", r(p99, 3)}, {"max", r(percentile(st.healthy_ms, 1.0), 3)},
+          {"samples", st.healthy_ms.size()}, {"target_p99", 2.0}, {"ok", ok_p99}}},
+        {"healthy_skipped",
+         {{"sum_of_skipped_fields", st.healthy_skipped}, {"frame_id_gaps", st.healthy_gaps}, {"target", 0}, {"ok", ok_skip}}},
+        {"png_m1_subscriber",
+         {{"frames", st.png_frames}, {"skipped", st.png_skipped}, {"publish_to_receive_p50_ms", r(percentile(st.png_ms, 0.5), 3)},
+          {"p99_ms", r(percentile(st.png_ms, 0.99), 3)}}},
+        {"status_frames_skipped_during_burst", status_skipped},
+        {"ping_rtt_ms",
+         {{"p50", r(percentile(st.ping_ms, 0.5), 3)}, {"p99", r(percentile(st.ping_ms, 0.99), 3)},
+          {"max", r(percentile(st.ping_ms, 1.0), 3)}, {"samples", st.ping_ms.size()}}},
+        {"rss_growth_mib",
+         {{"value", r(growth, 1)}, {"target", 16.0}, {"ok", ok_rss}, {"at_burst_start_mib", r(static_cast<double>(rss0) / 1024.0, 1)},
+          {"before_daemon_start_mib", r(static_cast<double>(rss_before_start) / 1024.0, 1)}}},
+        {"stop_during_burst_s", {{"value", r(stop_s, 3)}, {"target", 2.0}, {"ok", ok_stop}}},
+        {"all_ok", ok_p99 && ok_skip && ok_rss && ok_stop},
+        {"status", json::parse(status, nullptr, false)},
+    };
+    std::printf("%s\n", daemon::json_text(report).c_str());
     return 0;
+}
+
+// `--browsers N` (issue 16, docs/http.md): 640x480 at 15 fps, `--subscribers` RLE subscribers
+// (default 50) throughout; N live views (HTTP /stream, read as fast as they come, plus /status
+// once a second, as the page does) on and off in alternating phases. Prints the subscribers'
+// publish-to-receive p50/p99 with and without the browsers and the difference, next to its
+// target (p99 within 1 ms).
+int browsers(bool quick, int n_subs, int n_browsers) {
+    const double phase_s = quick ? 4.0 : 10.0;
+    constexpr int kPhases = 4; // off, on, off, on
+    daemon::DaemonConfig c;
+    const std::string text = "[camera]\nbackend = \"virtual-rig\"\nwidth = 640\nheight = 480\nfps = 15.0\n"
+                             "[virtual_rig]\nscene = \"bin\"\n[pipeline]\nthreads = 2\n[health]\nlog_interval_s = 0\n"
+                             "[log]\nlevel = \"error\"\n[server]\nbind = \"127.0.0.1\"\nport = 0\nmax_clients = 128\n"
+                             "[http]\nport = 0\nmax_connections = 64\n";
+    if (auto e = daemon::parse_daemon_config(text, "bench.toml", ".", c); !e.empty()) {
+        std::fprintf(stderr, "%s\n", e.c_str());
+        return 1;
+    }
+    if (auto e = load_rig_file(RFCAM_SOURCE_DIR "/config/rig-8.toml", c.rig); !e.empty()) {
+        std::fprintf(stderr, "%s\n", e.c_str());
+        return 1;
+    }
+    daemon::Daemon d(std::move(c));
+    if (d.start() < 0) {
+        std::fprintf(stderr, "rfcamd-bench: %s\n", d.error().c_str());
+        return 1;
+    }
+    const int port = d.port(), http_port = d.http_port();
+    std::vector<std::unique_ptr<proto::StreamClient>> subs;
+    for (int i = 0; i < n_subs; ++i) {
+        subs.push_back(std::make_unique<proto::StreamClient>());
+        if (auto e = subs.back()->connect("127.0.0.1", port); !e.empty()) {
+            std::fprintf(stderr, "rfcamd-bench: %s\n", e.c_str());
+            return 1;
+        }
+        std::vector<std::uint8_t> opts;
+        proto::put_frame_options(opts, proto::FrameOptions{proto::ENC_RLE, 0, proto::ENC_RAW});
+        subs.back()->send(proto::SUBSCRIBE, opts);
+    }
+    std::atomic<int> phase{-1}; // measured phase: -1 none (warm-up, settling), 0..kPhases-1
+    std::atomic<bool> browsers_on{false}, done{false};
+    std::vector<double> ms[2]; // [0] without browsers, [1] with
+    std::thread receiver([&] {
+        std::vector<std::vector<std::uint8_t>> bufs(static_cast<std::size_t>(n_subs));
+        const int ep = epoll_create1(EPOLL_CLOEXEC);
+        for (int i = 0; i < n_subs; ++i) {
+            epoll_event ev{};
+            ev.events = EPOLLIN;
+            ev.data.u32 = static_cast<std::uint32_t>(i);
+            epoll_ctl(ep, EPOLL_CTL_ADD, subs[static_cast<std::size_t>(i)]->fd(), &ev);
+        }
+        epoll_event events[128];
+        while (!done) {
+            const int nev = epoll_wait(ep, events, 128, 20);
+            for (int e = 0; e < nev; ++e) {
+                const std::size_t i = events[e].data.u32;
+                const bool ok = drain(subs[i]->fd(), bufs[i], [&](const proto::Header& h, std::span<const std::uint8_t> p, std::uint64_t now) {
+                    if (h.type != proto::EDGE_FRAME) return;
+                    proto::FrameMeta meta;
+                    std::vector<proto::Section> sec;
+                    if (!proto::parse_edge_frame(p, meta, sec).empty()) return;
+                    const int ph = phase;
+                    if (ph >= 0)
+                        ms[ph % 2].push_back(static_cast<double>(now - std::min(now, meta.published_ns)) / 1e6);
+                });
+                if (!ok) epoll_ctl(ep, EPOLL_CTL_DEL, subs[i]->fd(), nullptr);
+            }
+        }
+        ::close(ep);
+    });
+    // The browsers: each reads /stream while its phase is on, and asks /status once a second.
+    std::atomic<std::uint64_t> stream_bytes{0}, status_ok{0};
+    std::vector<std::thread> views;
+    for (int b = 0; b < n_browsers; ++b)
+        views.emplace_back([&] {
+            // They stand for browsers on other machines: their own reading is not the
+            // daemon's cost, so it must not take the CPU from the subscribers' receiver.
+            [[maybe_unused]] const int r = setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), 19);
+            char buf[65536];
+            while (!done) {
+                if (!browsers_on) {
+                    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+                    continue;
+                }
+                const int fd = raw_connect(http_port);
+                if (fd < 0) {
+                    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+                    continue;
+                }
+                const std::string req = "GET /stream HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n";
+                [[maybe_unused]] auto w = ::send(fd, req.data(), req.size(), MSG_NOSIGNAL);
+                std::uint64_t next_status = boottime_ns() + 1'000'000'000u;
+                while (!done && browsers_on) {
+                    pollfd pf{fd, POLLIN, 0};
+                    if (::poll(&pf, 1, 20) > 0) {
+                        const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+                        if (n <= 0) break;
+                        stream_bytes += static_cast<std::uint64_t>(n);
+                    }
+                    if (boottime_ns() >= next_status) {
+                        next_status += 1'000'000'000u;
+                        const int sfd = raw_connect(http_port);
+                        const std::string sreq = "GET /status HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n";
+                        if (sfd >= 0 && ::send(sfd, sreq.data(), sreq.size(), MSG_NOSIGNAL) > 0) {
+                            timeval tv{2, 0};
+                            setsockopt(sfd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+                            const ssize_t n = ::recv(sfd, buf, sizeof buf, 0);
+                            if (n > 12 && std::strncmp(buf, "HTTP/1.1 200", 12) == 0) ++status_ok;
+                        }
+                        if (sfd >= 0) ::close(sfd);
+                    }
+                }
+                ::close(fd);
+            }
+        });
+    std::this_thread::sleep_for(std::chrono::seconds(2));
+    std::uint64_t encoded_on = 0;
+    for (int ph = 0; ph < kPhases; ++ph) {
+        // A second of settling (browsers connecting or gone), unmeasured, then the phase.
+        phase = -1;
+        browsers_on = ph % 2 == 1;
+        std::this_thread::sleep_for(std::chrono::seconds(1));
+        phase = ph;
+        std::this_thread::sleep_for(std::chrono::milliseconds(static_cast<int>(phase_s * 1000)));
+    }
+    phase = -1;
+    browsers_on = false;
+    const std::string status = d.status_json();
+    encoded_on = static_cast<std::uint64_t>(proto::json_number(status, "frames_published", 0));
+    done = true;
+    for (auto& v : views) v.join();
+    receiver.join();
+    d.stop();
+    const double p50_off = percentile(ms[0], 0.5), p99_off = percentile(ms[0], 0.99);
+    const double p50_on = percentile(ms[1], 0.5), p99_on = percentile(ms[1], 0.99);
+    const double diff = p99_on - p99_off;
+    const bool ok = !ms[0].empty() && !ms[1].empty() && diff <= 1.0 && stream_bytes > 0;
+    const auto r3 = [](double v) { return std::round(v * 1000.0) / 1000.0; };
+    const nlohmann::ordered_json report = {
+        {"benchmark", "rfcamd-browsers"},
+        {"width", 640},
+        {"height", 480},
+        {"fps_configured", 15.0},
+        {"rle_subscribers", n_subs},
+        {"browsers", n_browsers},
+        {"phase_seconds", phase_s},
+        {"phases", kPhases},
+        {"without_browsers_ms", {{"p50", r3(p50_off)}, {"p99", r3(p99_off)}, {"samples", ms[0].size()}}},
+        {"with_browsers_ms", {{"p50", r3(p50_on)}, {"p99", r3(p99_on)}, {"samples", ms[1].size()}}},
+        {"p99_difference_ms", r3(diff)},
+        {"target_difference_ms", 1.0},
+        {"browser_stream_mib", std::round(static_cast<double>(stream_bytes) / 1048576.0 * 10.0) / 10.0},
+        {"browser_status_replies", status_ok.load()},
+        {"frames_published", encoded_on},
+        {"ok", ok},
+    };
+    std::printf("%s\n", daemon::json_text(report).c_str());
+    return ok ? 0 : 1;
 }
 } // namespace
 
 int main(int argc, char** argv) {
     bool quick = false, fair = false, png = true, burst = true;
-    int rle = 100;
+    int rle = 100, n_browsers = 0;
+    bool rle_given = false;
     double fps = 30.0;
     int width = 1024, height = 768;
     for (int i = 1; i < argc; ++i) {
@@ -335,13 +514,16 @@ int main(int argc, char** argv) {
         else if (!std::strcmp(argv[i], "--fairness")) fair = true;
         else if (!std::strcmp(argv[i], "--no-png")) png = false; // --fairness without the PNG subscriber
         else if (!std::strcmp(argv[i], "--no-burst")) burst = false; // --fairness without the bursting client
-        else if (!std::strcmp(argv[i], "--subscribers") && i + 1 < argc) rle = std::max(1, std::atoi(argv[++i]));
+        else if (!std::strcmp(argv[i], "--subscribers") && i + 1 < argc) rle = std::max(1, std::atoi(argv[++i])), rle_given = true;
+        else if (!std::strcmp(argv[i], "--browsers") && i + 1 < argc) n_browsers = std::max(1, std::atoi(argv[++i]));
         else if (!std::strcmp(argv[i], "--fps") && i + 1 < argc) fps = std::atof(argv[++i]);
         else {
-            std::fprintf(stderr, "usage: rfcamd-bench [--quick] [--fps N] [--fairness [--subscribers N] [--no-png] [--no-burst]]\n");
+            std::fprintf(stderr, "usage: rfcamd-bench [--quick] [--fps N] [--fairness [--subscribers N] [--no-png] [--no-burst]]\n"
+                                 "       rfcamd-bench [--quick] --browsers N [--subscribers N]\n");
             return 2;
         }
     }
+    if (n_browsers) return browsers(quick, rle_given ? rle : 50, n_browsers);
     if (fair) return fairness(quick, rle, png, burst);
     const double seconds = quick ? 8.0 : 30.0;
     daemon::DaemonConfig c;
@@ -404,14 +586,28 @@ int main(int argc, char** argv) {
     std::sort(latency_ms.begin(), latency_ms.end());
     std::sort(publish_ms.begin(), publish_ms.end());
     const double secs = static_cast<double>(last - first) / 1e9;
-    std::printf("{\"benchmark\": \"rfcamd\", \"width\": %d, \"height\": %d, \"fps_configured\": %.1f, "
-                "\"fps_served\": %.2f, \"frames\": %d, "
-                "\"latency_ms\": {\"from\": \"second frame's exposure end\", \"median\": %.2f, \"p99\": %.2f}, "
-                "\"publish_to_client_ms\": {\"median\": %.3f, \"p99\": %.3f}, "
-                "\"rss_mib\": %.1f, \"rss_note\": \"benchmark process = daemon + one client\", \"status\": %s}\n",
-                width, height, fps, frames > 1 && secs > 0 ? (frames - 1) / secs : 0.0, frames,
-                latency_ms[latency_ms.size() / 2], latency_ms[std::min(latency_ms.size() - 1, latency_ms.size() * 99 / 100)],
-                publish_ms[publish_ms.size() / 2], publish_ms[std::min(publish_ms.size() - 1, publish_ms.size() * 99 / 100)],
-                static_cast<double>(rss) / 1024.0, status.c_str());
+    const auto r = [](double v, int digits) {
+        const double k = std::pow(10.0, digits);
+        return std::round(v * k) / k;
+    };
+    const nlohmann::ordered_json report = {
+        {"benchmark", "rfcamd"},
+        {"width", width},
+        {"height", height},
+        {"fps_configured", r(fps, 1)},
+        {"fps_served", r(frames > 1 && secs > 0 ? (frames - 1) / secs : 0.0, 2)},
+        {"frames", frames},
+        {"latency_ms",
+         {{"from", "second frame's exposure end"},
+          {"median", r(latency_ms[latency_ms.size() / 2], 2)},
+          {"p99", r(latency_ms[std::min(latency_ms.size() - 1, latency_ms.size() * 99 / 100)], 2)}}},
+        {"publish_to_client_ms",
+         {{"median", r(publish_ms[publish_ms.size() / 2], 3)},
+          {"p99", r(publish_ms[std::min(publish_ms.size() - 1, publish_ms.size() * 99 / 100)], 3)}}},
+        {"rss_mib", r(static_cast<double>(rss) / 1024.0, 1)},
+        {"rss_note", "benchmark process = daemon + one client"},
+        {"status", nlohmann::ordered_json::parse(status, nullptr, false)},
+    };
+    std::printf("%s\n", daemon::json_text(report).c_str());
     return 0;
 }

@@ -10,10 +10,13 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 namespace {
 
@@ -83,12 +86,26 @@ int main(int argc, char** argv) {
         flash_ms.push_back(ms_since(t0));
     }
     const double med = median(frame_ms);
-    std::printf("{\"bench\": \"rfcam-rig\", \"scene\": \"%s\", \"width\": %d, \"height\": %d, \"leds\": 8, "
-                "\"frames\": %d, \"frame_ms_median\": %.3f, \"frame_ms_min\": %.3f, \"fps_one_core\": %.1f, "
-                "\"single_led_frame_ms_median\": %.3f, \"setup_ms_median\": %.1f, \"scene_build_ms\": %.1f, "
-                "\"ground_truth_ms\": %.1f, \"quick\": %s}\n",
-                scene.c_str(), w, h, static_cast<int>(frame_ms.size()), med,
-                *std::min_element(frame_ms.begin(), frame_ms.end()), med > 0 ? 1000.0 / med : 0.0, median(flash_ms),
-                median(setup_ms), scene_ms, gt_ms, quick ? "true" : "false");
+    const auto round_to = [](double v, int digits) {
+        const double k = std::pow(10.0, digits);
+        return std::round(v * k) / k;
+    };
+    const nlohmann::ordered_json report = {
+        {"bench", "rfcam-rig"},
+        {"scene", scene},
+        {"width", w},
+        {"height", h},
+        {"leds", 8},
+        {"frames", static_cast<int>(frame_ms.size())},
+        {"frame_ms_median", round_to(med, 3)},
+        {"frame_ms_min", round_to(*std::min_element(frame_ms.begin(), frame_ms.end()), 3)},
+        {"fps_one_core", round_to(med > 0 ? 1000.0 / med : 0.0, 1)},
+        {"single_led_frame_ms_median", round_to(median(flash_ms), 3)},
+        {"setup_ms_median", round_to(median(setup_ms), 1)},
+        {"scene_build_ms", round_to(scene_ms, 1)},
+        {"ground_truth_ms", round_to(gt_ms, 1)},
+        {"quick", quick},
+    };
+    std::printf("%s\n", report.dump(-1, ' ', false, nlohmann::ordered_json::error_handler_t::replace).c_str());
     return 0;
 }

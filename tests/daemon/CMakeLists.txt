@@ -2,8 +2,10 @@
 # rfcamd: configuration, pairing, drivers, stream server, end to end on the virtual rig, systemd unit.
 rfcam_add_test_suite(rfcam-test-daemon
   test_config.cpp test_pairing.cpp test_drivers.cpp test_server.cpp test_e2e.cpp test_systemd.cpp test_console.cpp
-  test_replay.cpp test_recovery.cpp test_fairness.cpp)
-target_link_libraries(rfcam-test-daemon PRIVATE rfcam_appliance_daemon rfcam_drivers_rig rfcam_appliance_calibration)
+  test_replay.cpp test_recovery.cpp test_fairness.cpp test_http.cpp)
+find_package(nlohmann_json 3.11 REQUIRED) # test_http.cpp parses STATUS and INFO
+target_link_libraries(rfcam-test-daemon PRIVATE rfcam_appliance_daemon rfcam_drivers_rig rfcam_appliance_calibration
+  OpenCV::imgcodecs nlohmann_json::nlohmann_json)
 target_compile_definitions(rfcam-test-daemon PRIVATE
   RFCAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" RFCAMD_PATH="$<TARGET_FILE:rfcamd>"
   RFCAMD_CMD="${RFCAM_TEST_EXEC_PREFIX}$<TARGET_FILE:rfcamd>")
