@@ -9,14 +9,17 @@ target_link_libraries(rfcam_appliance_common PUBLIC rfcam_pipeline rfcam_drivers
   PRIVATE rfcam_warnings)
 
 # The evaluation harness (rfcam eval): virtual-rig suites scored against ground truth.
-add_library(rfcam_appliance_eval eval/eval.cpp)
+add_library(rfcam_appliance_eval eval/eval.cpp eval/picking_eval.cpp)
 target_include_directories(rfcam_appliance_eval PUBLIC eval)
-target_link_libraries(rfcam_appliance_eval PUBLIC rfcam_appliance_common rfcam_drivers_rig rfcam_pipeline_cv PRIVATE rfcam_warnings)
+find_package(nlohmann_json 3 REQUIRED)
+target_link_libraries(rfcam_appliance_eval PUBLIC rfcam_appliance_common rfcam_drivers_rig rfcam_pipeline_cv rfcam_pipeline_pose
+  PRIVATE nlohmann_json::nlohmann_json rfcam_warnings)
 
 # One source file per subcommand of `rfcam` (commands.hpp lists them).
 file(GLOB RFCAM_TOOL_SOURCES CONFIGURE_DEPENDS rfcam/*.cpp)
 add_executable(rfcam ${RFCAM_TOOL_SOURCES})
 target_link_libraries(rfcam PRIVATE rfcam_appliance_common rfcam_appliance_eval rfcam_pipeline_cv CLI11::CLI11 rfcam_warnings)
+target_link_libraries(rfcam PRIVATE nlohmann_json::nlohmann_json) # rfcam pick: poses.json
 if(TARGET rfcam_drivers_rig)
   target_link_libraries(rfcam PRIVATE rfcam_drivers_rig)
 endif()

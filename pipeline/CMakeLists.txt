@@ -48,3 +48,6 @@ if(NOT RFCAM_PIPELINE_ONLY)
   add_library(rfcam_pipeline_cv src/canny.cpp)
   target_link_libraries(rfcam_pipeline_cv PUBLIC rfcam_pipeline OpenCV::imgproc PRIVATE rfcam_warnings)
 endif()
+
+# Bin picking: part poses from oriented depth edges (pipeline/pose, plain C++).
+add_subdirectory(pose)

@@ -14,7 +14,7 @@ if(CMAKE_CROSSCOMPILING_EMULATOR)
   set(RFCAM_TEST_EXEC_PREFIX "${_rfcam_emulator} ")
 endif()
 
-foreach(area pipeline appliance rig mcu daemon calibration console fuzz board)
+foreach(area pipeline appliance rig mcu daemon calibration console fuzz board pose browser)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
     if(RFCAM_PIPELINE_ONLY AND NOT area STREQUAL "pipeline")
       continue()

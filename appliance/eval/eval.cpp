@@ -7,12 +7,15 @@
 #include "rfcam/pipeline/canny.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
+
+#include <nlohmann/json.hpp>
 
 namespace rfcam::eval {
 
@@ -228,29 +231,33 @@ std::string to_markdown(const Report& r) {
 }
 
 std::string to_json(const Report& r) {
-    std::ostringstream os;
-    os << "{\n  \"seconds\": " << fmt(r.seconds, 2) << ",\n  \"methods\": [";
-    for (std::size_t i = 0; i < r.methods.size(); ++i) os << (i ? ", " : "") << "\"" << r.methods[i] << "\"";
-    os << "],\n  \"scenes\": [\n";
-    for (std::size_t i = 0; i < r.scenes.size(); ++i) {
-        const auto& s = r.scenes[i];
-        os << "    {\"scene\": \"" << s.scene << "\", \"width\": " << s.width << ", \"height\": " << s.height
-           << ", \"leds\": " << s.leds << ", \"results\": [\n";
-        bool first = true;
+    using json = nlohmann::ordered_json;
+    // Rounded as the report has always written them (4 decimals for scores, 2 for times).
+    const auto round_to = [](double v, int digits) {
+        const double k = std::pow(10.0, digits);
+        return std::round(v * k) / k;
+    };
+    json scenes = json::array();
+    for (const auto& s : r.scenes) {
+        json results = json::array();
         for (const auto& res : s.results) {
             if (!res.ran) continue;
             const auto& e = res.score;
-            os << (first ? "" : ",\n") << "      {\"method\": \"" << res.method << "\", \"precision\": " << fmt(e.precision, 4)
-               << ", \"recall\": " << fmt(e.recall, 4) << ", \"f1\": " << fmt(e.f1, 4) << ", \"detected\": " << e.detected
-               << ", \"truth\": " << e.truth << ", \"matched\": " << e.matched << ", \"orientation_accuracy\": "
-               << (e.labelled ? fmt(e.orientation_accuracy, 4) : "null") << ", \"orientation_within_one\": "
-               << (e.labelled ? fmt(e.orientation_within_one, 4) : "null") << ", \"ms\": " << fmt(res.ms, 2) << "}";
-            first = false;
+            results.push_back({{"method", res.method},
+                               {"precision", round_to(e.precision, 4)},
+                               {"recall", round_to(e.recall, 4)},
+                               {"f1", round_to(e.f1, 4)},
+                               {"detected", e.detected},
+                               {"truth", e.truth},
+                               {"matched", e.matched},
+                               {"orientation_accuracy", e.labelled ? json(round_to(e.orientation_accuracy, 4)) : json(nullptr)},
+                               {"orientation_within_one", e.labelled ? json(round_to(e.orientation_within_one, 4)) : json(nullptr)},
+                               {"ms", round_to(res.ms, 2)}});
         }
-        os << "\n    ]}" << (i + 1 < r.scenes.size() ? "," : "") << "\n";
+        scenes.push_back({{"scene", s.scene}, {"width", s.width}, {"height", s.height}, {"leds", s.leds}, {"results", results}});
     }
-    os << "  ]\n}\n";
-    return os.str();
+    const json j = {{"seconds", round_to(r.seconds, 2)}, {"methods", r.methods}, {"scenes", scenes}};
+    return j.dump(2, ' ', false, json::error_handler_t::replace) + "\n";
 }
 
 } // namespace rfcam::eval

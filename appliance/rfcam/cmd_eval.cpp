@@ -2,6 +2,7 @@
 // `rfcam eval`: every method on a suite of virtual-rig scenes, scored against ground truth.
 #include "commands.hpp"
 #include "eval.hpp"
+#include "picking_eval.hpp"
 
 #include <cstdio>
 #include <fstream>
@@ -13,6 +14,9 @@ namespace {
 
 struct EvalOptions {
     std::string suite = "default", methods = "all", out;
+    bool picking = false; // rfcam eval --picking: bin picking (picking_eval.hpp)
+    int seeds = 20;
+    std::string picking_scene = "bin", size = "1024x768";
 };
 
 int run_eval(const EvalOptions& o) {
@@ -57,7 +61,14 @@ void register_eval(CLI::App& app, int& exit_code) {
                     "all, or a comma-separated list of two-shot, two-shot-hexagon, single-shot, conventional, feris, canny")
         ->capture_default_str();
     cmd->add_option("--out", opts->out, "Output folder (report.md, report.json, one montage per scene)")->required();
-    cmd->callback([opts, &exit_code] { exit_code = run_eval(*opts); });
+    cmd->add_flag("--picking", opts->picking, "Bin picking instead: part poses on seeded bins (picking.md, picking.json)");
+    cmd->add_option("--seeds", opts->seeds, "--picking: number of seeded bin scenes")->capture_default_str();
+    cmd->add_option("--scene", opts->picking_scene, "--picking: bin or bin-mixed")->capture_default_str();
+    cmd->add_option("--size", opts->size, "--picking: WxH")->capture_default_str();
+    cmd->callback([opts, &exit_code] {
+        exit_code = opts->picking ? eval::picking_command(opts->picking_scene, opts->seeds, opts->size, opts->out)
+                                  : run_eval(*opts);
+    });
 }
 
 } // namespace rfcam::cli

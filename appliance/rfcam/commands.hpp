@@ -16,5 +16,6 @@ void register_extract(CLI::App& app, int& exit_code);
 [[gnu::weak]] void register_sim(CLI::App& app, int& exit_code);
 [[gnu::weak]] void register_eval(CLI::App& app, int& exit_code);
 [[gnu::weak]] void register_client(CLI::App& app, int& exit_code); // get, stream, status
+[[gnu::weak]] void register_pick(CLI::App& app, int& exit_code);   // bin picking (cmd_pick.cpp)
 
 } // namespace rfcam::cli

@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
     if (rfcam::cli::register_sim) rfcam::cli::register_sim(app, exit_code);
     if (rfcam::cli::register_eval) rfcam::cli::register_eval(app, exit_code);
     if (rfcam::cli::register_client) rfcam::cli::register_client(app, exit_code);
+    if (rfcam::cli::register_pick) rfcam::cli::register_pick(app, exit_code);
     try {
         app.parse(argc, argv);
     } catch (const CLI::CallForHelp& e) {

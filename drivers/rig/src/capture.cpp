@@ -420,6 +420,7 @@ std::vector<SimConfig> default_suite() {
     std::vector<SimConfig> s;
     for (const SceneInfo& info : scene_catalog()) {
         if (info.from_files || info.name == "card") continue; // the card has no edges to score
+        if (info.name == "bin-mixed") continue;                 // a picking scene (rfcam eval --picking)
         s.push_back(default_config(info.name, 1));
         if (info.name == "bin") s.push_back(default_config(info.name, 2));
     }

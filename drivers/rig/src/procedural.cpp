@@ -10,6 +10,8 @@
 
 #include "sim_math.hpp"
 
+#include "rfcam/pose/model.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <functional>
@@ -303,9 +305,30 @@ public:
         add(Prim::Kind::Rect, c, Mat3{x, cross(z, x), z}, {hx, hy, 0}, mat);
     }
 
+    /// Parts (bin scenes): the primitives added between begin_part() and the
+    /// next begin_part() or render() belong to one part whose origin is
+    /// `center_w` and whose axes are `local_to_world`'s columns.
+    void begin_part(const std::string& model, Vec3 center_w, const Mat3& local_to_world) {
+        PartRec r;
+        r.model = model;
+        r.first = prims_.size();
+        r.center = to_cam_.apply(center_w - eye_);
+        r.rot = local_to_world.then(to_cam_);
+        parts_.push_back(r);
+    }
+
     void render(const std::string& name, Scene& out) const;
 
 private:
+    struct PartRec {
+        std::string model;
+        std::size_t first = 0; // its primitives: [first, next part's first or the end)
+        Vec3 center;           // camera frame
+        Mat3 rot;              // part -> camera
+    };
+    /// Fills out.parts from the id map (primitive index per pixel, -1 none).
+    void part_truth(const std::vector<int>& id, Scene& out) const;
+    std::vector<PartRec> parts_;
     Camera cam_;
     Vec3 eye_;
     Mat3 to_cam_;
@@ -387,6 +410,42 @@ void Builder::render(const std::string& name, Scene& out) const {
     if (!any_gloss) {
         out.specular = Plane<float>{};
         out.shininess = Plane<float>{};
+    }
+    part_truth(id, out);
+}
+
+void Builder::part_truth(const std::vector<int>& id, Scene& out) const {
+    const int w = cam_.width, h = cam_.height;
+    auto ray = [&](int x, int y) { return Vec3{(x - cam_.cx) / cam_.focal_px, (y - cam_.cy) / cam_.focal_px, 1.0}; };
+    for (std::size_t k = 0; k < parts_.size(); ++k) {
+        const PartRec& r = parts_[k];
+        const std::size_t last = k + 1 < parts_.size() ? parts_[k + 1].first : prims_.size();
+        PartTruth t;
+        t.model = r.model;
+        t.position_mm = r.center;
+        const Vec3 cols[3] = {r.rot.c0, r.rot.c1, r.rot.c2};
+        for (int j = 0; j < 3; ++j) t.rotation[0 * 3 + j] = cols[j].x, t.rotation[1 * 3 + j] = cols[j].y, t.rotation[2 * 3 + j] = cols[j].z;
+        for (int i : id) t.visible_px += i >= static_cast<int>(r.first) && i < static_cast<int>(last);
+        // Its area alone: every pixel where one of its primitives is hit.
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                const std::size_t i = static_cast<std::size_t>(y) * w + x;
+                bool hit = id[i] >= static_cast<int>(r.first) && id[i] < static_cast<int>(last);
+                for (std::size_t q = r.first; q < last && !hit; ++q) {
+                    const Prim& p = prims_[q];
+                    // Cheap reject: the bounding sphere's screen circle.
+                    const double rb = bounding_radius(p);
+                    const double u = cam_.cx + cam_.focal_px * p.center.x / p.center.z, v = cam_.cy + cam_.focal_px * p.center.y / p.center.z;
+                    const double span = cam_.focal_px * rb / std::max(1.0, p.center.z - rb) * 1.5 + 2;
+                    if (std::abs(x - u) > span || std::abs(y - v) > span) continue;
+                    double tt;
+                    Vec3 lp, ln;
+                    hit = intersect(p, ray(x, y), tt, lp, ln);
+                }
+                t.area_px += hit;
+            }
+        t.visible_fraction = t.area_px > 0 ? double(t.visible_px) / t.area_px : 0.0;
+        out.parts.push_back(t);
     }
 }
 
@@ -623,10 +682,91 @@ void scene_bin(const Camera& cam, Rng& rng, Scene& out) {
         pile.raise(c0, se, 0.6, z + se.z);
         pile.raise(c1, fe, 0.6, z + flange_off.z + fe.z);
         const Vec3 center{cx, cy, z};
+        b.begin_part("flange-shaft", center, r); // rfcam/pose/model.hpp's model of this part
         b.add(Prim::Kind::Cylinder, center, r, {shaft_r, 0, shaft_hl}, mm);
         b.add(Prim::Kind::Box, center + flange_off, r, flange_half, mm);
     }
     b.render("bin", out);
+}
+
+/// A bin of parts of the three built-in models (rfcam/pose/model.hpp):
+/// shafts with a flange lying on their side, L brackets and flat Ts resting
+/// on their base, each tilted by what lies under it.
+void scene_bin_mixed(const Camera& cam, Rng& rng, Scene& out) {
+    Builder b(cam, {rng.range(-5, 5), rng.range(-5, 5), rng.range(500, 530)}, {0, 0, 0});
+    Material floor;
+    floor.kind = Material::Kind::Noise;
+    floor.c0 = {0.26, 0.29, 0.34};
+    floor.c1 = {0.32, 0.35, 0.40};
+    floor.scale_mm = 25;
+    floor.mono = true;
+    floor.ks = 0.05;
+    floor.shininess = 8;
+    const int mf = b.material(floor);
+    b.rect({0, 0, -1}, {0, 0, 1}, 2000, 2000, b.material(solid({0.45, 0.44, 0.42})));
+    const double bx = 165, by = 125, wall_h = 85, t = 6;
+    b.box({0, 0, 2}, {bx + t, by + t, 2}, 0, mf);
+    b.box({bx + t / 2, 0, wall_h / 2}, {t / 2, by + t, wall_h / 2}, 0, mf);
+    b.box({-bx - t / 2, 0, wall_h / 2}, {t / 2, by + t, wall_h / 2}, 0, mf);
+    b.box({0, by + t / 2, wall_h / 2}, {bx, t / 2, wall_h / 2}, 0, mf);
+    b.box({0, -by - t / 2, wall_h / 2}, {bx, t / 2, wall_h / 2}, 0, mf);
+    auto metal = [&](Vec3 lo, Vec3 hi, std::uint64_t seed) {
+        Material m;
+        m.kind = Material::Kind::Noise;
+        m.c0 = lo, m.c1 = hi;
+        m.scale_mm = 6;
+        m.seed = seed;
+        m.mono = true;
+        m.ks = 0.3;
+        m.shininess = 25;
+        return b.material(m);
+    };
+    const int mats[3] = {metal({0.42, 0.43, 0.45}, {0.52, 0.53, 0.55}, 5), metal({0.50, 0.47, 0.40}, {0.60, 0.57, 0.50}, 6),
+                         metal({0.36, 0.38, 0.42}, {0.46, 0.48, 0.52}, 7)};
+    const auto& models = pose::builtin_models();
+    auto to_mat = [](const pose::M3& m) {
+        return Mat3{{m.m[0][0], m.m[1][0], m.m[2][0]}, {m.m[0][1], m.m[1][1], m.m[2][1]}, {m.m[0][2], m.m[1][2], m.m[2][2]}};
+    };
+    PileHeights pile(bx, by);
+    const int parts = 12 + rng.below(5);
+    const double max_top = wall_h - 10.0;
+    for (int k = 0, tries = 0; k < parts && tries < 200; ++tries) {
+        const int mi = rng.below(static_cast<int>(models.size()));
+        const pose::PartModel& model = models[static_cast<std::size_t>(mi)];
+        const double ta = rng.range(-1, 1) * model.tilt_a_deg * kDeg, tb = rng.range(-1, 1) * model.tilt_b_deg * kDeg;
+        const double yaw = rng.range(0, 2 * kPi);
+        const Mat3 r = to_mat(model.rest).then(rot_x(ta)).then(rot_y(tb)).then(rot_z(yaw));
+        // Each primitive's offset from the origin and axis-aligned extent.
+        std::vector<Vec3> off, ext;
+        double ex = 0, ey = 0;
+        for (const pose::Primitive& p : model.prims) {
+            const Mat3 pr = to_mat(p.rot).then(r);
+            off.push_back(r.apply({p.center.x, p.center.y, p.center.z}));
+            ext.push_back(p.kind == pose::Primitive::Kind::Box ? box_extent(pr, {p.half.x, p.half.y, p.half.z})
+                                                                : cylinder_extent(p.half.x, p.half.z, pr.c2));
+            ex = std::max(ex, std::abs(off.back().x) + ext.back().x);
+            ey = std::max(ey, std::abs(off.back().y) + ext.back().y);
+        }
+        if (ex >= bx || ey >= by) continue;
+        const double cx = rng.range(-bx + ex, bx - ex), cy = rng.range(-by + ey, by - ey);
+        double z = 0.0, top = -1e9;
+        for (std::size_t i = 0; i < off.size(); ++i) {
+            z = std::max(z, pile.highest({cx + off[i].x, cy + off[i].y, 0}, ext[i], 0.7) - (off[i].z - ext[i].z));
+            top = std::max(top, off[i].z + ext[i].z);
+        }
+        z -= 2.0; // settle a little into the pile
+        if (z + top > max_top) continue;
+        ++k;
+        const Vec3 center{cx, cy, z};
+        b.begin_part(model.name, center, r);
+        for (std::size_t i = 0; i < off.size(); ++i) {
+            const pose::Primitive& p = model.prims[i];
+            pile.raise({cx + off[i].x, cy + off[i].y, 0}, ext[i], 0.6, z + off[i].z + ext[i].z);
+            b.add(p.kind == pose::Primitive::Kind::Box ? Prim::Kind::Box : Prim::Kind::Cylinder, center + off[i],
+                  to_mat(p.rot).then(r), {p.half.x, p.half.y, p.half.z}, mats[mi]);
+        }
+    }
+    b.render("bin-mixed", out);
 }
 
 void scene_thin(Builder& b, Rng& rng) {
@@ -850,6 +990,10 @@ std::string make_procedural_scene(const SceneRequest& req, Scene& out) {
 
     if (n == "bin") {
         scene_bin(cam, rng, out);
+        return {};
+    }
+    if (n == "bin-mixed") {
+        scene_bin_mixed(cam, rng, out);
         return {};
     }
     if (n == "card") {

@@ -27,6 +27,7 @@ constexpr SceneInfo kCatalog[] = {
     {"noise", "objects and background in smooth color noise", false},
     {"print", "objects in front of a printed poster of colored shapes (paper Fig. 6-7)", false},
     {"bin", "a bin of randomly piled semi-specular parts seen from above (bin picking)", false},
+    {"bin-mixed", "a bin of three kinds of parts (flange shafts, L brackets, Ts) seen from above (bin picking)", false},
     {"thin", "thin rods, wires and a comb in front of a wall", false},
     {"colored", "saturated red, green, blue, yellow objects on a gray table", false},
     {"specular", "semi-specular and glossy objects (paper Fig. 9-10)", false},

@@ -16,6 +16,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace rfcam::sim {
 
@@ -38,6 +39,18 @@ struct Camera {
     static Camera for_size(int width, int height);
 };
 
+/// A part of a bin scene as placed: its model (a built-in model of
+/// rfcam/pose/model.hpp), its pose in the camera frame and how much of it the
+/// camera sees (visible_fraction 1: nothing lies on it).
+struct PartTruth {
+    std::string model;
+    Vec3 position_mm;               // the part's origin, camera frame (x right, y down, z forward)
+    std::array<double, 9> rotation{1, 0, 0, 0, 1, 0, 0, 0, 1}; // camera <- part, row-major
+    int visible_px = 0;             // pixels where the camera sees this part
+    int area_px = 0;                // pixels it covers alone (in the image)
+    double visible_fraction = 0.0;  // visible_px / area_px
+};
+
 struct Scene {
     std::string name;
     Camera camera;
@@ -51,6 +64,8 @@ struct Scene {
     /// Direction (camera axes) from which the ambient light mostly comes,
     /// e.g. the room's ceiling: surfaces facing it get more ambient light.
     Vec3 ambient_up{0.0, -1.0, 0.0};
+    /// Bin scenes: every part's model, pose and visibility (empty elsewhere).
+    std::vector<PartTruth> parts;
 
     [[nodiscard]] int width() const { return camera.width; }
     [[nodiscard]] int height() const { return camera.height; }

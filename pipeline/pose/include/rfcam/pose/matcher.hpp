@@ -1,0 +1,112 @@
+// SPDX-License-Identifier: MIT
+// Bin picking: part poses from oriented depth edges by directional chamfer matching.
+//
+// Templates are rendered from each part model over a grid of out-of-plane
+// tilts and depths, with the part on the optical axis, and fitted with line
+// segments. A hypothesis places a template's longest segment on an image
+// segment of the same orientation (directed by the label's LED when the
+// edges carry labels): that fixes the in-plane rotation, and the template
+// slides along the image segment over the positions where they overlap. Its
+// cost is the directional chamfer distance of all of its segments, read from
+// the integral images in O(segments), with early rejection. The best
+// hypotheses after non-maximum suppression become 6-DOF poses (perspective
+// taken into account) and are refined against the directional distance
+// transform at sub-pixel positions, the model re-rendered at each round.
+#pragma once
+
+#include "rfcam/pose/chamfer.hpp"
+#include "rfcam/pose/model.hpp"
+
+#include <string>
+#include <vector>
+
+namespace rfcam::pose {
+
+struct MatchParams {
+    ChamferParams chamfer;        // chamfer.directed: use the LED side of each edge (else plain FDCM)
+    LineFitParams lines;
+    std::vector<double> depths_mm{450.0, 475.0, 500.0}; // template depths (scale)
+    int tilt_steps = 5;           // per tilt axis, over +-tilt of the model
+    double ring_radius_mm = 30.0; // for the template's internal depth edges
+    int anchors = 3;              // longest template segments put on image segments
+    double slide_step_px = 3.0;
+    double piece_px = 16.0;       // template segments are cut into pieces of at most this length
+    double coarse_cost_px = 3.0;  // mean chamfer cost a hypothesis must reach
+    int max_candidates = 60;      // hypotheses refined (after suppression)
+    double nms_px = 18.0;         // hypotheses whose reference points are nearer are one site:
+    int per_site = 3;             //   at most this many per site, of different in-plane angles
+    int refine_rounds = 3;
+    double point_cap_px = 5.0;    // refinement and scoring: a model edge point costs at most this
+    double matched_px = 2.5;      // a model edge point (or segment) is matched below this cost
+    double accept_cost_px = 2.0;  // a detection's mean cost after refinement
+    double min_coverage = 0.7;    // fraction of its edge points matched
+    double nms_mm = 25.0;         // detections whose origins are nearer: the better one stays
+    int max_detections = 40;
+};
+
+struct Detection {
+    std::string model;
+    Pose pose;                        // camera <- part
+    double x_mm = 0, y_mm = 0, z_mm = 0;
+    double roll_deg = 0, pitch_deg = 0, yaw_deg = 0;
+    double cost_px = 0.0;             // mean directional chamfer cost of the model's edges
+    double coverage = 0.0;            // fraction of the model's edge pixels matched
+    double score = 0.0;               // coverage * (1 - cost / accept): higher is better
+    std::vector<Segment> matched;     // the model's edge segments at the pose that matched image edges
+};
+
+struct MatchStats {
+    int image_segments = 0;
+    long long hypotheses = 0;
+    int candidates = 0;
+    double ms_lines = 0, ms_transform = 0, ms_search = 0, ms_refine = 0;
+};
+
+class Matcher {
+public:
+    /// Renders the templates of a model (once). The camera and parameters of
+    /// the first model added apply to all. Returns empty, or what is wrong with the model.
+    std::string add_model(const PartModel& model, const Intrinsics& camera, const MatchParams& params);
+    [[nodiscard]] int templates() const { return static_cast<int>(views_.size()); }
+    [[nodiscard]] const std::vector<PartModel>& models() const { return models_; }
+
+    /// Detections in a label map (0 none, 1..N LED k-1, other values: edges
+    /// without a side), best first. The map's size must be the camera's.
+    std::string detect(ConstByteView labels, const Rig& rig, std::vector<Detection>& out, MatchStats* stats = nullptr);
+
+    /// The directional chamfer cost (mean, px) and coverage of a model at a pose (after detect()).
+    void evaluate(int model, const Pose& pose, double& cost_px, double& coverage) const;
+
+private:
+    struct Piece {
+        double x0, y0, x1, y1, normal_deg, len;
+    };
+    struct View {
+        int model = 0;
+        M3 R;
+        double depth = 0;
+        std::vector<Segment> segs; // relative to the projection of the part origin
+        std::vector<Piece> pieces; // longest first
+        std::vector<int> anchors;  // indices into segs
+        double total_len = 0;
+    };
+    struct Hyp {
+        double cost;
+        int view;
+        double psi_deg, px, py;
+    };
+    struct Probe {
+        V3 local, local_normal;
+    };
+    void probes(int model, const Pose& pose, std::vector<Probe>& out, bool coarse) const;
+    double probe_cost(const std::vector<Probe>& pr, const Pose& pose, double* coverage) const;
+    Pose refine(int model, Pose pose, int rounds) const;
+
+    std::vector<PartModel> models_;
+    std::vector<View> views_;
+    Intrinsics cam_;
+    MatchParams p_;
+    DirectionalChamfer dt_;
+};
+
+} // namespace rfcam::pose

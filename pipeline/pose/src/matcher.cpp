@@ -1,0 +1,331 @@
+// SPDX-License-Identifier: MIT
+// Template rendering, hypothesis search, suppression and pose refinement.
+#include "rfcam/pose/matcher.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+namespace rfcam::pose {
+
+namespace {
+
+double ms_since(std::chrono::steady_clock::time_point t) {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
+}
+
+double wrap360(double a) {
+    a = std::fmod(a, 360.0);
+    return a < 0 ? a + 360.0 : a;
+}
+
+/// Image segments of rendered model edge points: the points are drawn into a
+/// label map with the 8-LED ring's label nearest to their normal and fitted
+/// as the image's edges are.
+std::vector<Segment> model_segments(const std::vector<ModelEdgePoint>& pts, const Intrinsics& cam, const LineFitParams& lp,
+                                    Plane<std::uint8_t>& scratch) {
+    static const Rig ring = Rig::regular(8);
+    if (scratch.width() != cam.width || scratch.height() != cam.height) scratch.resize(cam.width, cam.height, 0);
+    for (const auto& e : pts)
+        scratch.at(static_cast<int>(e.x), static_cast<int>(e.y)) =
+            static_cast<std::uint8_t>(1 + ring.nearest_led(angle_of(Vec2{e.nx, e.ny})));
+    auto segs = fit_segments(scratch.view(), ring, lp);
+    for (const auto& e : pts) scratch.at(static_cast<int>(e.x), static_cast<int>(e.y)) = 0;
+    return segs;
+}
+
+} // namespace
+
+std::string Matcher::add_model(const PartModel& model, const Intrinsics& camera, const MatchParams& params) {
+    if (auto err = model.validate(); !err.empty()) return err;
+    if (!camera.valid()) return "invalid camera intrinsics";
+    if (params.depths_mm.empty() || params.tilt_steps < 1) return "no template depths or tilts";
+    if (models_.empty()) cam_ = camera, p_ = params;
+    const int mi = static_cast<int>(models_.size());
+    models_.push_back(model);
+    Plane<std::uint8_t> scratch;
+    std::vector<ModelEdgePoint> pts;
+    const int n = params.tilt_steps;
+    for (double depth : params.depths_mm)
+        for (int ia = 0; ia < n; ++ia)
+            for (int ib = 0; ib < n; ++ib) {
+                const double a = n == 1 ? 0.0 : model.tilt_a_deg * (2.0 * ia / (n - 1) - 1.0);
+                const double b = n == 1 ? 0.0 : model.tilt_b_deg * (2.0 * ib / (n - 1) - 1.0);
+                View v;
+                v.model = mi;
+                v.depth = depth;
+                // Camera looking down: camera = world rotated by 180 degrees about x.
+                v.R = rot_x(kPi) * rot_y(b / kDegPerRad) * rot_x(a / kDegPerRad) * model.rest;
+                Pose pose{v.R, {0.0, 0.0, depth}};
+                render_model_edges(model, pose, cam_, params.ring_radius_mm, pts);
+                auto segs = model_segments(pts, cam_, params.lines, scratch);
+                if (segs.empty()) continue;
+                for (Segment& s : segs) {
+                    s.x0 -= cam_.cx, s.x1 -= cam_.cx, s.y0 -= cam_.cy, s.y1 -= cam_.cy;
+                    v.total_len += s.length();
+                    const int k = std::max(1, static_cast<int>(std::ceil(s.length() / params.piece_px)));
+                    for (int i = 0; i < k; ++i) {
+                        const double f0 = double(i) / k, f1 = double(i + 1) / k;
+                        Piece pc{s.x0 + f0 * (s.x1 - s.x0), s.y0 + f0 * (s.y1 - s.y0), s.x0 + f1 * (s.x1 - s.x0),
+                                 s.y0 + f1 * (s.y1 - s.y0), s.normal_deg, s.length() / k};
+                        v.pieces.push_back(pc);
+                    }
+                }
+                std::sort(v.pieces.begin(), v.pieces.end(), [](const Piece& x, const Piece& y) { return x.len > y.len; });
+                v.segs = std::move(segs);
+                std::vector<int> order(v.segs.size());
+                for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+                std::sort(order.begin(), order.end(), [&](int x, int y) { return v.segs[static_cast<std::size_t>(x)].length() > v.segs[static_cast<std::size_t>(y)].length(); });
+                order.resize(std::min<std::size_t>(order.size(), static_cast<std::size_t>(std::max(1, params.anchors))));
+                v.anchors = order;
+                views_.push_back(std::move(v));
+            }
+    return {};
+}
+
+void Matcher::probes(int model, const Pose& pose, std::vector<Probe>& out, bool coarse) const {
+    // Coarse: rendered at half resolution (a quarter of the rays; its edge
+    // pixels lie up to 2 px inside the outline, good enough to converge from
+    // a template). Twice the ring radius keeps the internal edges' threshold f r.
+    Intrinsics cam = cam_;
+    if (coarse) {
+        cam.width = cam_.width / 2, cam.height = cam_.height / 2, cam.f = cam_.f / 2;
+        cam.cx = (cam_.cx - 0.5) / 2, cam.cy = (cam_.cy - 0.5) / 2;
+    }
+    std::vector<ModelEdgePoint> pts;
+    render_model_edges(models_[static_cast<std::size_t>(model)], pose, cam, (coarse ? 2 : 1) * p_.ring_radius_mm, pts);
+    out.clear();
+    const std::size_t stride = std::max<std::size_t>(1, pts.size() / 300);
+    for (std::size_t i = 0; i < pts.size(); i += stride) out.push_back({pts[i].local, pts[i].local_normal});
+}
+
+double Matcher::probe_cost(const std::vector<Probe>& pr, const Pose& pose, double* coverage) const {
+    if (pr.empty()) return p_.point_cap_px;
+    double sum = 0;
+    int good = 0;
+    for (const Probe& q : pr) {
+        const V3 X = pose.apply(q.local);
+        if (X.z <= 1.0) {
+            sum += p_.point_cap_px;
+            continue;
+        }
+        double u, v;
+        cam_.project(X, u, v);
+        const V3 n = pose.R.apply(q.local_normal);
+        const double nx = n.x - X.x / X.z * n.z, ny = n.y - X.y / X.z * n.z;
+        // Capped: an edge the camera did not see (no shadow under a pixel wide) costs the cap, not tau.
+        const double c = std::min(p_.point_cap_px, dt_.dt_at(dt_.channel_of(std::atan2(ny, nx) * kDegPerRad), u, v));
+        sum += c;
+        if (c < p_.matched_px) ++good;
+    }
+    if (coverage) *coverage = double(good) / static_cast<double>(pr.size());
+    return sum / static_cast<double>(pr.size());
+}
+
+Pose Matcher::refine(int model, Pose pose, int rounds) const {
+    std::vector<Probe> pr;
+    for (int round = 0; round < rounds; ++round) {
+        probes(model, pose, pr, false);
+        if (pr.empty()) return pose;
+        double best = probe_cost(pr, pose, nullptr);
+        if (round > 0 && best > 1.5 * p_.accept_cost_px) return pose; // hopeless: not worth more rounds
+        // Coordinate descent: translation x, y, z (mm) and a small rotation about the camera axes (deg).
+        // Rotations also about the part's own axes (k = 6..8): a spin about a
+        // long axis is one move there, three in camera axes.
+        double st[9] = {1.5, 1.5, 5.0, 3.0, 3.0, 2.0, 4.0, 4.0, 4.0};
+        const double stop[9] = {0.05, 0.05, 0.15, 0.05, 0.05, 0.05, 0.05, 0.05, 0.05};
+        for (int iter = 0; iter < 80; ++iter) {
+            bool improved = false;
+            for (int k = 0; k < 9; ++k)
+                for (double sgn : {1.0, -1.0}) {
+                    Pose c = pose;
+                    const double d = sgn * st[k];
+                    if (k == 0) c.t.x += d;
+                    else if (k == 1) c.t.y += d;
+                    else if (k == 2) c.t = c.t * ((c.t.z + d) / c.t.z); // along the ray: the image stays, the scale changes
+                    else if (k < 6) {
+                        V3 w;
+                        (k == 3 ? w.x : k == 4 ? w.y : w.z) = d / kDegPerRad;
+                        // About the part's origin, in camera axes.
+                        c.R = orthonormalized(rot_vec(w) * c.R);
+                    } else {
+                        V3 w;
+                        (k == 6 ? w.x : k == 7 ? w.y : w.z) = d / kDegPerRad;
+                        c.R = orthonormalized(c.R * rot_vec(w));
+                    }
+                    const double cost = probe_cost(pr, c, nullptr);
+                    if (cost < best - 1e-9) {
+                        best = cost, pose = c, improved = true;
+                        break;
+                    }
+                }
+            if (!improved) {
+                bool any = false;
+                for (int k = 0; k < 9; ++k) {
+                    st[k] *= 0.5;
+                    any = any || st[k] >= stop[k];
+                }
+                if (!any) break;
+            }
+        }
+    }
+    return pose;
+}
+
+void Matcher::evaluate(int model, const Pose& pose, double& cost_px, double& coverage) const {
+    std::vector<Probe> pr;
+    probes(model, pose, pr, false);
+    cost_px = probe_cost(pr, pose, &coverage);
+}
+
+std::string Matcher::detect(ConstByteView labels, const Rig& rig, std::vector<Detection>& out, MatchStats* stats) {
+    out.clear();
+    MatchStats st;
+    if (views_.empty()) return "no models";
+    if (labels.width != cam_.width || labels.height != cam_.height)
+        return "edge map is " + std::to_string(labels.width) + "x" + std::to_string(labels.height) + ", the camera " +
+               std::to_string(cam_.width) + "x" + std::to_string(cam_.height);
+    auto t0 = std::chrono::steady_clock::now();
+    const std::vector<Segment> segs = fit_segments(labels, rig, p_.lines);
+    st.image_segments = static_cast<int>(segs.size());
+    st.ms_lines = ms_since(t0);
+    if (stats) *stats = st;
+    if (segs.empty()) return {};
+    t0 = std::chrono::steady_clock::now();
+    dt_.build(segs, cam_.width, cam_.height, p_.chamfer);
+    st.ms_transform = ms_since(t0);
+
+    // Hypotheses: a template anchor segment on an image segment.
+    t0 = std::chrono::steady_clock::now();
+    const bool directed = p_.chamfer.directed;
+    std::vector<Hyp> hyps;
+    std::vector<Piece> rot;
+    std::vector<int> chan;
+    for (int vi = 0; vi < static_cast<int>(views_.size()); ++vi) {
+        const View& v = views_[static_cast<std::size_t>(vi)];
+        const double limit = p_.coarse_cost_px * v.total_len;
+        for (int ai : v.anchors) {
+            const Segment& a = v.segs[static_cast<std::size_t>(ai)];
+            const double la = a.length();
+            for (const Segment& g : segs) {
+                const double lg = g.length();
+                if (lg < 0.35 * la) continue;
+                double psis[2];
+                int np = 0;
+                if (directed && g.directed) psis[np++] = g.normal_deg - a.normal_deg;
+                else psis[np++] = g.normal_deg - a.normal_deg, psis[np++] = g.normal_deg - a.normal_deg + 180.0;
+                for (int ip = 0; ip < np; ++ip) {
+                    const double psi = wrap360(psis[ip]);
+                    const double cs = std::cos(psi / kDegPerRad), sn = std::sin(psi / kDegPerRad);
+                    rot.resize(v.pieces.size());
+                    for (std::size_t i = 0; i < v.pieces.size(); ++i) {
+                        const Piece& pc = v.pieces[i];
+                        rot[i] = {cs * pc.x0 - sn * pc.y0, sn * pc.x0 + cs * pc.y0, cs * pc.x1 - sn * pc.y1,
+                                  sn * pc.x1 + cs * pc.y1, wrap360(pc.normal_deg + psi), pc.len};
+                    }
+                    chan.resize(rot.size());
+                    const std::size_t np2 = rot.size();
+                    for (std::size_t i = 0; i < np2; ++i) chan[i] = dt_.channel_of(rot[i].normal_deg);
+                    // The anchor's midpoint, rotated; the image segment's midpoint and direction.
+                    const double amx = 0.5 * (a.x0 + a.x1), amy = 0.5 * (a.y0 + a.y1);
+                    const double mx = cs * amx - sn * amy, my = sn * amx + cs * amy;
+                    const double gx = 0.5 * (g.x0 + g.x1), gy = 0.5 * (g.y0 + g.y1);
+                    const double tx = (g.x1 - g.x0) / lg, ty = (g.y1 - g.y0) / lg;
+                    const double range = 0.5 * std::abs(lg - la);
+                    for (double s = -range; s <= range + 1e-9; s += p_.slide_step_px) {
+                        const double px = gx - mx + s * tx, py = gy - my + s * ty;
+                        ++st.hypotheses;
+                        double acc = 0;
+                        bool ok = true;
+                        for (std::size_t i = 0; i < np2 && ok; ++i) {
+                            const Piece& r = rot[i];
+                            double sum;
+                            int n;
+                            if (!dt_.line_sum(chan[i], r.x0 + px, r.y0 + py, r.x1 + px, r.y1 + py, sum, n)) ok = false;
+                            else acc += std::min(p_.point_cap_px, sum / n) * r.len; // a missing piece costs the cap
+                            if (acc > limit) ok = false;
+                        }
+                        if (ok) hyps.push_back({acc / v.total_len, vi, psi, px, py});
+                    }
+                }
+            }
+        }
+    }
+    std::sort(hyps.begin(), hyps.end(), [](const Hyp& x, const Hyp& y) { return x.cost < y.cost; });
+    // Suppression: near a better hypothesis, only those of another template
+    // view or in-plane angle survive, up to per_site of them.
+    std::vector<Hyp> kept;
+    for (const Hyp& h : hyps) {
+        int near = 0;
+        bool same = false;
+        for (const Hyp& k : kept)
+            if (std::hypot(k.px - h.px, k.py - h.py) < p_.nms_px) {
+                ++near;
+                const double dpsi = std::abs(std::remainder(k.psi_deg - h.psi_deg, 360.0));
+                if (dpsi < 10.0 && k.view == h.view) same = true;
+            }
+        if (near < p_.per_site && !same) kept.push_back(h);
+        if (static_cast<int>(kept.size()) >= p_.max_candidates) break;
+    }
+    st.candidates = static_cast<int>(kept.size());
+    st.ms_search = ms_since(t0);
+
+    // 6-DOF poses, refined.
+    t0 = std::chrono::steady_clock::now();
+    std::vector<Detection> found;
+    for (const Hyp& h : kept) {
+        const View& v = views_[static_cast<std::size_t>(h.view)];
+        const V3 ray = normalized(V3{(h.px - cam_.cx) / cam_.f, (h.py - cam_.cy) / cam_.f, 1.0});
+        const M3 toward = rot_between(V3{0, 0, 1}, ray);
+        Pose pose{toward * rot_z(h.psi_deg / kDegPerRad) * v.R, ray * v.depth};
+        // A first round for every candidate; the rest for the promising ones.
+        pose = refine(v.model, pose, 1);
+        double c0, cov0;
+        evaluate(v.model, pose, c0, cov0);
+        if (c0 > 1.5 * p_.accept_cost_px) continue;
+        pose = refine(v.model, pose, p_.refine_rounds - 1);
+        Detection d;
+        d.model = models_[static_cast<std::size_t>(v.model)].name;
+        d.pose = pose;
+        evaluate(v.model, pose, d.cost_px, d.coverage);
+        // Depth and tilt trade off in a silhouette: restart nearer and farther, keep the best.
+        if (d.cost_px <= p_.accept_cost_px)
+            for (double f : {0.97, 1.03}) {
+                Pose q = pose;
+                q.t = q.t * f;
+                q = refine(v.model, q, p_.refine_rounds);
+                double c, cov;
+                evaluate(v.model, q, c, cov);
+                if (c < d.cost_px) d.pose = q, d.cost_px = c, d.coverage = cov;
+            }
+        if (d.cost_px > p_.accept_cost_px || d.coverage < p_.min_coverage) continue;
+        d.score = d.coverage * (1.0 - d.cost_px / (2.0 * p_.accept_cost_px));
+        found.push_back(std::move(d));
+    }
+    std::sort(found.begin(), found.end(), [](const Detection& x, const Detection& y) { return x.score > y.score; });
+    for (Detection& d : found) {
+        bool near = false;
+        for (const Detection& k : out)
+            if (norm(k.pose.t - d.pose.t) < p_.nms_mm) near = true;
+        if (near) continue;
+        d.x_mm = d.pose.t.x, d.y_mm = d.pose.t.y, d.z_mm = d.pose.t.z;
+        to_rpy_deg(d.pose.R, d.roll_deg, d.pitch_deg, d.yaw_deg);
+        // The matched edges: the model's segments at the pose whose cost is low.
+        const int mi = static_cast<int>(std::find_if(models_.begin(), models_.end(), [&](const PartModel& m) { return m.name == d.model; }) - models_.begin());
+        std::vector<ModelEdgePoint> pts;
+        render_model_edges(models_[static_cast<std::size_t>(mi)], d.pose, cam_, p_.ring_radius_mm, pts);
+        Plane<std::uint8_t> scratch;
+        for (const Segment& s : model_segments(pts, cam_, p_.lines, scratch)) {
+            double sum;
+            int n;
+            if (dt_.line_sum(dt_.channel_of(s.normal_deg), s.x0, s.y0, s.x1, s.y1, sum, n) && sum / n < p_.matched_px) d.matched.push_back(s);
+        }
+        out.push_back(std::move(d));
+        if (static_cast<int>(out.size()) >= p_.max_detections) break;
+    }
+    st.ms_refine = ms_since(t0);
+    if (stats) *stats = st;
+    return {};
+}
+
+} // namespace rfcam::pose

@@ -1,0 +1,124 @@
+// SPDX-License-Identifier: MIT
+// `rfcam pick` end to end on a rendered bin, and every bad-input path (one line, exit 2).
+#include "appliance/run_tool.hpp"
+
+#include <doctest/doctest.h>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+using namespace rfcam::test;
+
+namespace {
+
+int lines(const std::string& s) {
+    int n = 0;
+    for (char c : s) n += c == '\n';
+    return n;
+}
+
+std::string pick_args(const TempDir& d, const std::string& model, const std::string& m1, const std::string& m2) {
+    return "pick --rig " + (d / "s/rig.toml") + " --model " + model + " --m1 " + m1 + " --m2 " + m2 + " --out " + (d / "poses.json");
+}
+
+} // namespace
+
+TEST_CASE("rfcam pick writes poses.json and the picture from a rendered bin, bad input is one line and exit 2") {
+    // One rendered bin for every subcase (doctest runs the body once per subcase).
+    static TempDir d;
+    static const int rendered = run_tool("sim render --scene bin --seed 5 --size 512x384 --out " + (d / "s")).exit_code;
+    REQUIRE(rendered == 0);
+    const std::string m1 = d / "s/m1.png", m2 = d / "s/m2.png";
+
+    SUBCASE("detections are written with their poses and drawn over M1") {
+        const ToolResult p = run_tool(pick_args(d, "flange-shaft", m1, m2) + " --vis " + (d / "vis.png"));
+        CHECK(p.exit_code == 0);
+        std::ifstream f(d / "poses.json");
+        const auto j = nlohmann::json::parse(f);
+        CHECK(j["width"] == 512);
+        REQUIRE(j["detections"].is_array());
+        CHECK(j["detections"].size() >= 2);
+        for (const auto& det : j["detections"]) {
+            CHECK(det["model"] == "flange-shaft");
+            // Parts lie in the bin, 420-530 mm from the camera.
+            CHECK(det["z_mm"].get<double>() > 420.0);
+            CHECK(det["z_mm"].get<double>() < 530.0);
+            CHECK(det["rotation"].size() == 3);
+            CHECK(det["coverage"].get<double>() >= 0.7);
+        }
+        CHECK(std::filesystem::file_size(d / "vis.png") > 1000);
+    }
+    SUBCASE("an empty edge map (M1 twice) gives an empty result") {
+        const ToolResult p = run_tool(pick_args(d, "t-bar", m1, m1));
+        CHECK(p.exit_code == 0);
+        std::ifstream f(d / "poses.json");
+        CHECK(nlohmann::json::parse(f)["detections"].empty());
+    }
+    SUBCASE("unknown model") {
+        const ToolResult p = run_tool(pick_args(d, "sprocket", m1, m2));
+        CHECK(p.exit_code == 2);
+        CHECK(lines(p.output) == 1);
+        CHECK(p.output.find("unknown model 'sprocket'") != std::string::npos);
+    }
+    SUBCASE("malformed model files") {
+        for (const std::string& text : {std::string("name = \"x\"\n[[box]]\ncenter = [0, 0]\nhalf = [1, 1, 1]\n"),
+                                        std::string("name = \"x\"\n[[cylinder]]\ncenter = [0, 0, 0]\nradius = -3\nhalf_length = 5\n"),
+                                        std::string("name = \"x\"\ncolour = 3\n"), std::string("name = \"x\"\n"),
+                                        std::string("this is [not toml")}) {
+            CAPTURE(text);
+            write_text(d / "m.toml", text);
+            const ToolResult p = run_tool(pick_args(d, d / "m.toml", m1, m2));
+            CHECK(p.exit_code == 2);
+            CHECK(lines(p.output) == 1);
+        }
+        const ToolResult p = run_tool(pick_args(d, d / "missing.toml", m1, m2));
+        CHECK(p.exit_code == 2);
+        CHECK(lines(p.output) == 1);
+    }
+    SUBCASE("a model file that is good is matched") {
+        write_text(d / "plate.toml", "name = \"plate\"\nrest_rpy_deg = [0, 0, 0]\ntilt_a_deg = 10\ntilt_b_deg = 10\n"
+                                     "symmetry_z = 2\n[[box]]\ncenter = [0, 0, 0]\nhalf = [30, 15, 4]\n");
+        const ToolResult p = run_tool(pick_args(d, d / "plate.toml", m1, m2));
+        CHECK(p.exit_code == 0);
+        CHECK(lines(p.output) == 1);
+    }
+    SUBCASE("unreadable images and mismatched sizes") {
+        write_text(d / "junk.png", "not a png");
+        for (const std::string& img : {d / "nothere.png", d / "junk.png"}) {
+            const ToolResult p = run_tool(pick_args(d, "flange-shaft", img, m2));
+            CHECK(p.exit_code == 2);
+            CHECK(lines(p.output) == 1);
+        }
+        REQUIRE(run_tool("sim render --scene bin --size 160x120 --out " + (d / "small")).exit_code == 0);
+        const ToolResult p = run_tool(pick_args(d, "flange-shaft", m1, d / "small/m2.png"));
+        CHECK(p.exit_code == 2);
+        CHECK(lines(p.output) == 1);
+    }
+    SUBCASE("--help names the model option") {
+        const ToolResult p = run_tool("pick --help");
+        CHECK(p.exit_code == 0);
+        CHECK(p.output.find("--model") != std::string::npos);
+    }
+}
+
+TEST_CASE("rfcam eval --picking on a small bin writes its table") {
+    TempDir d;
+    // 320x240 keeps it quick; the quality is measured at 1024x768 (docs/picking.md).
+    const ToolResult r = run_tool("eval --picking --seeds 1 --size 320x240 --out " + (d / "e"));
+    REQUIRE(r.exit_code == 0);
+    std::ifstream f(d / "e/picking.json");
+    const auto j = nlohmann::json::parse(f);
+    REQUIRE(j["rows"].size() == 4);
+    for (const auto& row : j["rows"]) {
+        CHECK(row["images"] == 1);
+        CHECK(row["topmost"].get<int>() >= 1);
+        CHECK(row["detection_rate"].get<double>() >= 0.0);
+        CHECK(row["detection_rate"].get<double>() <= 1.0);
+    }
+    CHECK(j["rows"][0]["edges"] == "two-shot");
+    CHECK(j["rows"][0]["matching"] == "directed");
+    CHECK(j["rows"][3]["edges"] == "canny");
+    CHECK(std::filesystem::exists(d / "e/picking.md"));
+    CHECK(std::filesystem::exists(d / "e/picking-bin-s1.png"));
+    CHECK(run_tool("eval --picking --seeds 0 --out " + (d / "e")).exit_code == 2);
+    CHECK(run_tool("eval --picking --size 12 --out " + (d / "e")).exit_code == 2);
+}

@@ -1,0 +1,183 @@
+// SPDX-License-Identifier: MIT
+// Models, geometry, and matching: a synthetic template at a known pose, a rendered bin's topmost parts.
+#include "rfcam/pose/matcher.hpp"
+#include "rfcam/pipeline/fast.hpp"
+#include "rfcam/rig/capture.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <doctest/doctest.h>
+
+using namespace rfcam;
+using namespace rfcam::pose;
+
+namespace {
+
+M3 from_row_major(const std::array<double, 9>& r) {
+    M3 m;
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) m.m[i][j] = r[static_cast<std::size_t>(i * 3 + j)];
+    return m;
+}
+
+/// The label map a perfect extractor would give for the part alone: its depth edges, labelled by the LED on the normal's side.
+Plane<std::uint8_t> synthetic_edges(const PartModel& m, const Pose& pose, const Intrinsics& cam) {
+    const Rig ring = Rig::regular(8);
+    Plane<std::uint8_t> lab(cam.width, cam.height, 0);
+    std::vector<ModelEdgePoint> pts;
+    render_model_edges(m, pose, cam, 30.0, pts);
+    for (const auto& e : pts)
+        lab.at(static_cast<int>(e.x), static_cast<int>(e.y)) = static_cast<std::uint8_t>(1 + ring.nearest_led(angle_of({e.nx, e.ny})));
+    return lab;
+}
+
+} // namespace
+
+TEST_CASE("roll, pitch, yaw round-trip and rotation errors respect symmetry") {
+    const M3 r = from_rpy_deg(12.0, -31.0, 147.0);
+    double a, b, c;
+    to_rpy_deg(r, a, b, c);
+    CHECK(a == doctest::Approx(12.0));
+    CHECK(b == doctest::Approx(-31.0));
+    CHECK(c == doctest::Approx(147.0));
+    CHECK(rotation_angle_deg(r, r * rot_x(0.1)) == doctest::Approx(0.1 * kDegPerRad));
+    const PartModel& shaft = *find_builtin_model("flange-shaft");
+    // A quarter turn about the shaft is the same shape (square flange); a half turn of the T about its stem too.
+    CHECK(rotation_error_deg(shaft, r * rot_z(kPi / 2), r) < 1e-6);
+    CHECK(rotation_error_deg(shaft, r * rot_x(kPi / 2), r) == doctest::Approx(90.0));
+    CHECK(rotation_error_deg(*find_builtin_model("t-bar"), r * rot_y(kPi), r) < 1e-6);
+    CHECK(find_builtin_model("nothing") == nullptr);
+    for (const auto& m : builtin_models()) CHECK(m.validate().empty());
+    PartModel bad = shaft;
+    bad.prims[0].half.x = -1;
+    CHECK_FALSE(bad.validate().empty());
+}
+
+TEST_CASE("rendered model edges: a box seen face-on has its outline with outward normals") {
+    PartModel m;
+    m.name = "plate";
+    m.prims = {{Primitive::Kind::Box, {0, 0, 0}, M3{}, {20, 10, 2}}};
+    m.symmetries = {M3{}};
+    const Intrinsics cam = Intrinsics::for_size(320, 240);
+    std::vector<ModelEdgePoint> pts;
+    const int area = render_model_edges(m, Pose{M3{}, {0, 0, 400}}, cam, 30.0, pts);
+    // 40 x 20 mm at 400 mm (front face at 398): f * 40 / 398 by f * 20 / 398 pixels.
+    const double wpx = cam.f * 40 / 398, hpx = cam.f * 20 / 398;
+    CHECK(area == doctest::Approx(wpx * hpx).epsilon(0.08));
+    REQUIRE(!pts.empty());
+    for (const auto& e : pts) {
+        const double dx = e.x - cam.cx, dy = e.y - cam.cy;
+        // The normal points away from the centre.
+        CHECK(e.nx * dx + e.ny * dy > 0);
+        CHECK(std::abs(e.local.z + 2.0) < 0.01); // on the front face (toward the camera is -z)
+    }
+}
+
+TEST_CASE("a synthetic part is found at its pose") {
+    const Intrinsics cam = Intrinsics::for_size(512, 384);
+    for (const char* name : {"flange-shaft", "t-bar"}) {
+        CAPTURE(std::string(name));
+        const PartModel& m = *find_builtin_model(name);
+        Matcher matcher;
+        REQUIRE(matcher.add_model(m, cam, MatchParams{}).empty());
+        // Off-axis, tilted, at a depth between the templates'.
+        Pose truth;
+        truth.R = rot_z(0.7) * rot_x(kPi) * rot_y(0.12) * rot_x(-0.1) * m.rest;
+        truth.t = {38.0, -21.0, 462.0};
+        const auto lab = synthetic_edges(m, truth, cam);
+        std::vector<Detection> det;
+        REQUIRE(matcher.detect(lab.view(), Rig::regular(8), det).empty());
+        REQUIRE(!det.empty());
+        const Detection& d = det.front();
+        CHECK(d.model == name);
+        CHECK(norm(d.pose.t - truth.t) < 2.0);
+        CHECK(rotation_error_deg(m, d.pose.R, truth.R) < 2.0);
+        CHECK(d.coverage > 0.9);
+        CHECK(!d.matched.empty());
+        CHECK(det.size() <= 2);
+    }
+}
+
+TEST_CASE("an empty edge map gives no detections, a wrong size is an error") {
+    const Intrinsics cam = Intrinsics::for_size(160, 120);
+    MatchParams mp;
+    mp.depths_mm = {480};
+    mp.tilt_steps = 1;
+    Matcher matcher;
+    REQUIRE(matcher.add_model(*find_builtin_model("l-bracket"), cam, mp).empty());
+    Plane<std::uint8_t> empty(160, 120, 0);
+    std::vector<Detection> det;
+    CHECK(matcher.detect(empty.view(), Rig::regular(8), det).empty());
+    CHECK(det.empty());
+    Plane<std::uint8_t> other(100, 100, 0);
+    CHECK_FALSE(matcher.detect(other.view(), Rig::regular(8), det).empty());
+}
+
+TEST_CASE("the bin scene's ground truth: every part's pose reproduces its silhouette") {
+    for (const char* scene : {"bin", "bin-mixed"}) {
+        CAPTURE(std::string(scene));
+        sim::SceneRequest req;
+        req.name = scene;
+        req.width = 320, req.height = 240;
+        req.seed = 3;
+        sim::Scene s;
+        REQUIRE(sim::make_scene(req, s).empty());
+        REQUIRE(s.parts.size() >= 8);
+        const Intrinsics cam{s.camera.width, s.camera.height, s.camera.focal_px, s.camera.cx, s.camera.cy};
+        int topmost = 0;
+        for (const auto& p : s.parts) {
+            const PartModel* m = find_builtin_model(p.model);
+            REQUIRE(m != nullptr);
+            CHECK(p.visible_px <= p.area_px);
+            topmost += p.visible_fraction > 0.98;
+            std::vector<ModelEdgePoint> pts;
+            const int area = render_model_edges(*m, Pose{from_row_major(p.rotation), {p.position_mm.x, p.position_mm.y, p.position_mm.z}}, cam, 30.0, pts);
+            CHECK(area == doctest::Approx(p.area_px).epsilon(0.01));
+        }
+        CHECK(topmost >= 2);
+    }
+}
+
+TEST_CASE("a rendered bin: the topmost parts are found from the two-shot edges") {
+    sim::SimConfig cfg = sim::default_config("bin", 4);
+    cfg.scene.width = 640, cfg.scene.height = 480, cfg.scene.size_given = true;
+    sim::CaptureOptions co;
+    co.flashes = co.white = co.ambient = false;
+    sim::CaptureSet cap;
+    REQUIRE(sim::render_capture_set(cfg, cap, co).empty());
+    ExtractorParams ep;
+    ep.two_shot.noise = NoiseModel::fit(cap.noise);
+    std::string err;
+    auto ex = make_fast_extractor(Method::TwoShot, cap.ring.rig, ep, FastOptions{}, err);
+    REQUIRE(ex);
+    EdgeMap e;
+    REQUIRE(ex->extract(cap.frames(), e).empty());
+    const auto& c = cap.scene.camera;
+    const Intrinsics cam{c.width, c.height, c.focal_px, c.cx, c.cy};
+    Matcher matcher;
+    REQUIRE(matcher.add_model(*find_builtin_model("flange-shaft"), cam, MatchParams{}).empty());
+    std::vector<Detection> det;
+    REQUIRE(matcher.detect(e.labels.view(), cap.ring.rig, det).empty());
+    const PartModel& m = *find_builtin_model("flange-shaft");
+    int top = 0, found = 0, false_det = 0;
+    for (const auto& p : cap.scene.parts) {
+        if (p.visible_fraction < 0.98) continue;
+        ++top;
+        const V3 t{p.position_mm.x, p.position_mm.y, p.position_mm.z};
+        for (const auto& d : det)
+            if (norm(d.pose.t - t) < 10 && rotation_error_deg(m, d.pose.R, from_row_major(p.rotation)) < 10) {
+                ++found;
+                break;
+            }
+    }
+    for (const auto& d : det) {
+        bool any = false;
+        for (const auto& p : cap.scene.parts)
+            any = any || norm(d.pose.t - V3{p.position_mm.x, p.position_mm.y, p.position_mm.z}) < 10;
+        false_det += !any;
+    }
+    MESSAGE("topmost " << top << " found " << found << " detections " << det.size() << " false " << false_det);
+    REQUIRE(top >= 1);
+    CHECK(found * 4 >= top * 3);
+    CHECK(false_det <= 1);
+}
