@@ -4,6 +4,7 @@
 
 #include <algorithm>
 
+#include "json_text.hpp"
 #include "log.hpp"
 #include "rfcam/camera/clock.hpp"
 
@@ -277,7 +278,8 @@ bool RequestHandler::handle(ClientState& c, const proto::Header& h, std::span<co
             return false;
         }
         c.authed = true;
-        reply_json(c, proto::HELLO_REPLY, h.request_id, "{\"protocol\": 1, \"server\": \"rfcamd\"}");
+        reply_json(c, proto::HELLO_REPLY, h.request_id,
+                   json_text(nlohmann::ordered_json{{"protocol", 1}, {"server", "rfcamd"}}));
         return true;
     }
     case proto::GET_INFO:
