@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -22,6 +23,8 @@
 #include <string>
 #include <thread>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #if defined(RFCAM_BENCH_HAVE_RIG)
 #include "rfcam/rig/capture.hpp"
@@ -47,10 +50,12 @@ void* operator new(std::size_t n) {
     throw std::bad_alloc();
 }
 void* operator new[](std::size_t n) { return operator new(n); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+// Not inlined: where gcc inlines them next to an inlined operator new it
+// takes the free() for a mismatched deallocation.
+[[gnu::noinline]] void operator delete(void* p) noexcept { std::free(p); }
+[[gnu::noinline]] void operator delete[](void* p) noexcept { std::free(p); }
+[[gnu::noinline]] void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+[[gnu::noinline]] void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 using namespace rfcam;
 
@@ -113,7 +118,7 @@ std::string make_frames(int w, int h, const std::string& scene, Input& in) {
 
 /// --repeat: n frames of one extractor on one thread (the noise-aware two-shot,
 /// or OpenCV's Canny on the gray M1), for counting instructions from outside.
-int repeat(const std::string& kernel, int n, const Rig& rig, const Frames& f, Input& in) {
+int repeat(const std::string& kernel, int n, const Rig& rig, const Frames& f, [[maybe_unused]] Input& in) {
     if (n < 1) {
         std::fprintf(stderr, "rfcam-bench: --repeat needs a frame count >= 1\n");
         return 2;
@@ -301,43 +306,35 @@ int main(int argc, char** argv) {
         for (int x = 0; x < w; ++x) edge_pixels += out.labels.at(x, y) != 0;
     const int neon_differing = fneon ? differing_after(fneon) : -1;
 
-    std::printf("{\n");
-    std::printf("  \"frames\": \"%s\", \"width\": %d, \"height\": %d, \"edge_pixels\": %d,\n", in.source.c_str(), w, h,
-                edge_pixels);
-    std::printf("  \"label_pixels_differing_from_reference\": %d,\n", differing);
-    std::printf("  \"fast_implementation\": \"%s\", \"threads\": %d, \"quick\": %s,\n", fast1->implementation().c_str(),
-                threads, quick ? "true" : "false");
-    std::printf("  \"reference_two_shot_ms\": %.3f,\n", t_ref_na);
-    std::printf("  \"reference_two_shot_paper_ms\": %.3f,\n", t_ref_hsv);
-    std::printf("  \"reference_two_shot_hexagon_ms\": %.3f,\n", t_ref_hex);
-    std::printf("  \"fast_two_shot_1thread_ms\": %.3f,\n", t_fast1);
-    std::printf("  \"fast_two_shot_all_threads_ms\": %.3f,\n", t_fastn);
-    std::printf("  \"fast_single_shot_1thread_ms\": %.3f,\n", t_fast_ss);
-    std::printf("  \"fast_two_shot_paper_1thread_ms\": %.3f,\n", median(s_paper));
-    if (t_canny > 0) {
-        std::printf("  \"canny_1thread_ms\": %.3f,\n", t_canny);
-        std::printf("  \"fast_vs_canny\": %.3f,\n", median(r_canny));
-        std::printf("  \"fast_paper_vs_canny\": %.3f,\n", median(r_paper_canny));
-    } else {
-        std::printf("  \"canny_1thread_ms\": null,\n  \"fast_vs_canny\": null,\n  \"fast_paper_vs_canny\": null,\n");
-    }
+    // One JSON object (nlohmann-json), numbers rounded to what the timing resolves.
+    using json = nlohmann::ordered_json;
+    auto r = [](double v, int digits) {
+        const double k = std::pow(10.0, digits);
+        return std::round(v * k) / k;
+    };
+    const json null_value = nullptr;
+    json o = {{"frames", in.source}, {"width", w}, {"height", h}, {"edge_pixels", edge_pixels},
+              {"label_pixels_differing_from_reference", differing},
+              {"fast_implementation", fast1->implementation()}, {"threads", threads}, {"quick", quick},
+              {"reference_two_shot_ms", r(t_ref_na, 3)}, {"reference_two_shot_paper_ms", r(t_ref_hsv, 3)},
+              {"reference_two_shot_hexagon_ms", r(t_ref_hex, 3)}, {"fast_two_shot_1thread_ms", r(t_fast1, 3)},
+              {"fast_two_shot_all_threads_ms", r(t_fastn, 3)}, {"fast_single_shot_1thread_ms", r(t_fast_ss, 3)},
+              {"fast_two_shot_paper_1thread_ms", r(median(s_paper), 3)}};
+    const bool have_canny = t_canny > 0;
+    o["canny_1thread_ms"] = have_canny ? json(r(t_canny, 3)) : null_value;
+    o["fast_vs_canny"] = have_canny ? json(r(median(r_canny), 3)) : null_value;
+    o["fast_paper_vs_canny"] = have_canny ? json(r(median(r_paper_canny), 3)) : null_value;
     // neon_vs_canny: the NEON kernels on one thread / cv::Canny on one thread.
-    if (fneon) {
-        std::printf("  \"neon_implementation\": \"%s\",\n", fast_neon->implementation().c_str());
-        std::printf("  \"neon_two_shot_1thread_ms\": %.3f,\n", median(s_neon));
-        std::printf("  \"neon_label_pixels_differing_from_reference\": %d,\n", neon_differing);
-        if (!r_neon_canny.empty()) std::printf("  \"neon_vs_canny\": %.3f,\n", median(r_neon_canny));
-        else std::printf("  \"neon_vs_canny\": null,\n");
-    } else {
-        std::printf("  \"neon_implementation\": null, \"neon_two_shot_1thread_ms\": null,\n");
-        std::printf("  \"neon_label_pixels_differing_from_reference\": null, \"neon_vs_canny\": null,\n");
-    }
-    std::printf("  \"fast_vs_reference\": %.4f,\n", t_fast1 / t_ref_na);
-    std::printf("  \"fast_vs_reference_hsv\": %.4f,\n", t_fast1 / t_ref_hsv);
-    std::printf("  \"thread_scaling\": %.3f,\n", median(r_threads));
-    std::printf("  \"machine_vector_thread_scaling\": %.3f,\n", vector_scaling);
-    std::printf("  \"steady_state_bytes_allocated_per_frame\": %.1f,\n", alloc_bytes_per_frame);
-    std::printf("  \"steady_state_allocations_per_frame\": %.1f\n", allocs_per_frame);
-    std::printf("}\n");
+    o["neon_implementation"] = fneon ? json(fast_neon->implementation()) : null_value;
+    o["neon_two_shot_1thread_ms"] = fneon ? json(r(median(s_neon), 3)) : null_value;
+    o["neon_label_pixels_differing_from_reference"] = fneon ? json(neon_differing) : null_value;
+    o["neon_vs_canny"] = fneon && !r_neon_canny.empty() ? json(r(median(r_neon_canny), 3)) : null_value;
+    o["fast_vs_reference"] = r(t_fast1 / t_ref_na, 4);
+    o["fast_vs_reference_hsv"] = r(t_fast1 / t_ref_hsv, 4);
+    o["thread_scaling"] = r(median(r_threads), 3);
+    o["machine_vector_thread_scaling"] = r(vector_scaling, 3);
+    o["steady_state_bytes_allocated_per_frame"] = r(alloc_bytes_per_frame, 1);
+    o["steady_state_allocations_per_frame"] = r(allocs_per_frame, 1);
+    std::printf("%s\n", o.dump(2, ' ', false, json::error_handler_t::replace).c_str());
     return 0;
 }
