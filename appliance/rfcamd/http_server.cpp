@@ -3,6 +3,7 @@
 #include "http_server.hpp"
 
 #include "http_render.hpp"
+#include "listen_socket.hpp"
 #include "log.hpp"
 #include "rfcam/camera/clock.hpp"
 
@@ -363,28 +364,11 @@ HttpServer::HttpServer(const HttpSettings& settings, const Rig& rig, Health& hea
 HttpServer::~HttpServer() { stop(); }
 
 int HttpServer::start() {
-    listen_fd_ = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
-    if (listen_fd_ < 0) {
-        const int e = errno;
-        error_ = std::string("http: socket: ") + std::strerror(e);
-        return -e;
-    }
-    int one = 1;
-    setsockopt(listen_fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    a.sin_port = htons(static_cast<std::uint16_t>(settings_.port));
-    inet_pton(AF_INET, settings_.bind.c_str(), &a.sin_addr);
-    if (::bind(listen_fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) < 0 || ::listen(listen_fd_, 64) < 0) {
-        const int e = errno;
-        error_ = "http: cannot listen on " + settings_.bind + ":" + std::to_string(settings_.port) + ": " + std::strerror(e);
-        ::close(listen_fd_);
-        listen_fd_ = -1;
-        return -e;
-    }
-    socklen_t len = sizeof a;
-    getsockname(listen_fd_, reinterpret_cast<sockaddr*>(&a), &len);
-    port_ = ntohs(a.sin_port);
+    int bound = 0;
+    const int fd = listen_tcp(settings_.bind, settings_.port, 64, "http", error_, bound);
+    if (fd < 0) return fd;
+    listen_fd_ = fd;
+    port_ = bound;
     {
         std::lock_guard lock(mutex_);
         stopping_ = false;

@@ -5,6 +5,7 @@
 #include <algorithm>
 
 #include "json_text.hpp"
+#include "listen_socket.hpp"
 #include "log.hpp"
 #include "rfcam/camera/clock.hpp"
 
@@ -437,27 +438,11 @@ StreamServer::StreamServer(const ServerSettings& settings, Health& health, JsonF
 StreamServer::~StreamServer() { stop(); }
 
 int StreamServer::start() {
-    listen_fd_ = ::socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
-    if (listen_fd_ < 0) {
-        error_ = std::string("server: socket: ") + std::strerror(errno);
-        return -errno;
-    }
-    int one = 1;
-    setsockopt(listen_fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    a.sin_port = htons(static_cast<std::uint16_t>(settings_.port));
-    inet_pton(AF_INET, settings_.bind.c_str(), &a.sin_addr);
-    if (::bind(listen_fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) < 0 || ::listen(listen_fd_, 128) < 0) {
-        const int e = errno;
-        error_ = "server: cannot listen on " + settings_.bind + ":" + std::to_string(settings_.port) + ": " + std::strerror(e);
-        ::close(listen_fd_);
-        listen_fd_ = -1;
-        return -e;
-    }
-    socklen_t len = sizeof a;
-    getsockname(listen_fd_, reinterpret_cast<sockaddr*>(&a), &len);
-    port_ = ntohs(a.sin_port);
+    int bound = 0;
+    const int fd = listen_tcp(settings_.bind, settings_.port, 128, "server", error_, bound);
+    if (fd < 0) return fd;
+    listen_fd_ = fd;
+    port_ = bound;
     wake_fd_ = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
     stop_ = false;
     thread_ = std::thread([this] { loop(); });
