@@ -8,7 +8,9 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <thread>
 #include <cstdio>
 #include <ctime>
@@ -67,17 +69,63 @@ bool parse_encoding(const std::string& s, std::uint8_t& out) {
     return true;
 }
 
+/// `rfcam get --poses`: GET_POSES, retried while the server has no result yet
+/// (not_ready) until the timeout; the JSON to `out`, or stdout when empty.
+int get_poses(const Connection& c, const std::string& out) {
+    proto::StreamClient client;
+    if (auto e = open(client, c); !e.empty()) return fail("get", e);
+    const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(static_cast<int>(c.timeout_s * 1000));
+    std::string json;
+    for (;;) {
+        std::uint16_t code = 0;
+        const std::string e = client.request_json(proto::GET_POSES, json, static_cast<int>(c.timeout_s * 1000), &code);
+        if (e.empty()) break;
+        if (code == proto::E_DISABLED) return fail("get", "the server does not run bin picking: " + e);
+        if (code == proto::E_UNKNOWN_TYPE) return fail("get", "the server does not know GET_POSES (an older rfcamd): " + e);
+        if (code != proto::E_NOT_READY || std::chrono::steady_clock::now() >= end) return fail("get", e);
+        std::this_thread::sleep_for(std::chrono::milliseconds(250)); // the first result is seconds away
+    }
+    const auto doc = nlohmann::json::parse(json, nullptr, false);
+    if (!doc.is_object() || !doc.contains("detections") || !doc["detections"].is_array())
+        return fail("get", "bad POSES from the server: not a JSON object with a detections list", kBadInput);
+    if (out.empty()) {
+        std::printf("%s\n", json.c_str());
+        return kOk;
+    }
+    {
+        std::FILE* f = std::fopen(out.c_str(), "w");
+        if (!f) return fail("get", out + ": cannot write: " + std::strerror(errno), kBadInput);
+        const bool ok = std::fwrite(json.data(), 1, json.size(), f) == json.size() && std::fputc('\n', f) != EOF;
+        if (std::fclose(f) != 0 || !ok) return fail("get", out + ": cannot write", kBadInput);
+    }
+    std::printf("poses of frame %llu, %zu detections, computed in %.0f ms: wrote %s\n",
+                static_cast<unsigned long long>(doc.value("frame_id", 0ull)), doc["detections"].size(),
+                doc.value("compute_ms", 0.0), out.c_str());
+    return kOk;
+}
+
 } // namespace
 
 void register_client(CLI::App& app, int& exit_code) {
     static Connection gc, sc, tc;
     static std::string out, vis, encoding = "rle";
-    CLI::App* get = app.add_subcommand("get", "Save the newest edge frame from rfcamd as a PNG label map");
+    static bool poses = false;
+    CLI::App* get = app.add_subcommand("get", "Save the newest edge frame from rfcamd as a PNG label map (or --poses)");
     add_connection(get, gc);
-    get->add_option("--out", out, "label map PNG (0 none, k = LED k-1)")->required();
+    get->add_option("--out", out, "label map PNG (0 none, k = LED k-1); with --poses the POSES JSON (default: stdout)");
     get->add_option("--vis", vis, "also a picture: edges in their LED's hue on the dimmed M1");
     get->add_option("--encoding", encoding, "label encoding on the wire: raw, rle, png")->capture_default_str();
+    get->add_flag("--poses", poses,
+                  "the newest bin-picking result instead (GET_POSES, JSON; waits up to --timeout for the first one)");
     get->callback([&exit_code] {
+        if (poses) {
+            exit_code = get_poses(gc, out);
+            return;
+        }
+        if (out.empty()) {
+            exit_code = fail("get", "--out is required (or --poses)", kBadInput);
+            return;
+        }
         proto::FrameOptions o;
         if (!parse_encoding(encoding, o.label_encoding)) {
             exit_code = fail("get", "--encoding must be raw, rle or png (got " + encoding + ")", kBadInput);

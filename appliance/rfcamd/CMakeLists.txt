@@ -6,13 +6,20 @@ target_link_libraries(rfcam_appliance_protocol PUBLIC rfcam_pipeline PRIVATE rfc
 find_package(nlohmann_json 3.11 REQUIRED) # INFO and STATUS (rfcamd), the client's reading of them
 target_link_libraries(rfcam_appliance_protocol PRIVATE nlohmann_json::nlohmann_json)
 
+# Bin picking in the appliance (docs/picking.md): part models by name, the detections' JSON
+# (rfcam pick's poses.json, rfcamd's POSES).
+add_library(rfcam_appliance_picking STATIC picking.cpp)
+target_include_directories(rfcam_appliance_picking PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(rfcam_appliance_picking PUBLIC rfcam_pipeline_pose nlohmann_json::nlohmann_json
+  PRIVATE tomlplusplus::tomlplusplus rfcam_warnings)
+
 add_library(rfcam_appliance_daemon STATIC
   log.cpp config.cpp pairing.cpp led_controller.cpp stream_server.cpp daemon_console.cpp daemon.cpp
-  http_server.cpp http_page.cpp http_render.cpp http_metrics.cpp)
+  http_server.cpp http_page.cpp http_render.cpp http_metrics.cpp pose_worker.cpp)
 target_include_directories(rfcam_appliance_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(rfcam_appliance_daemon PRIVATE RFCAM_VERSION="${PROJECT_VERSION}")
 target_link_libraries(rfcam_appliance_daemon PUBLIC rfcam_appliance_protocol rfcam_drivers_camera rfcam_drivers_gpio rfcam_drivers_mculink rfcam_appliance_common rfcam_pipeline
-  rfcam_appliance_console rfcam_appliance_calibration tomlplusplus::tomlplusplus PRIVATE rfcam_warnings)
+  rfcam_appliance_console rfcam_appliance_calibration rfcam_appliance_picking tomlplusplus::tomlplusplus PRIVATE rfcam_warnings)
 # The HTTP live view (docs/http.md): libmicrohttpd (libmicrohttpd-dev) and libjpeg (libjpeg62-turbo-dev).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBMICROHTTPD REQUIRED IMPORTED_TARGET libmicrohttpd)
@@ -32,7 +39,7 @@ if(LIBSYSTEMD_FOUND)
 endif()
 
 # The rfcam tool's client commands (get, stream, status) speak the same protocol.
-target_link_libraries(rfcam PRIVATE rfcam_appliance_protocol)
+target_link_libraries(rfcam PRIVATE rfcam_appliance_protocol rfcam_appliance_picking) # and `rfcam pick`
 
 # Boot-and-run: binary, unit, sysusers/tmpfiles, udev rules, default configuration.
 include(GNUInstallDirs)

@@ -3,6 +3,7 @@
 #include "config.hpp"
 
 #include "log.hpp"
+#include "picking.hpp"
 
 #include "calibration_file.hpp"
 #include "rfcam/camera/replay_camera.hpp"
@@ -299,6 +300,63 @@ std::string parse_daemon_config(std::string_view text, const std::string& source
         c.calibration.file = resolve(base_dir, c.calibration.file);
     }
     {
+        Section s(top.table("picking"), "picking", err);
+        s.boolean("enabled", c.picking.enabled);
+        if (const toml::node* n = s.get("models")) {
+            const toml::array* a = n->as_array();
+            if (!a) s.fail("models", "must be an array of model names, e.g. [\"flange-shaft\"]");
+            else
+                for (std::size_t i = 0; i < a->size() && err.empty(); ++i) {
+                    auto v = a->get(i)->value<std::string>();
+                    if (!a->get(i)->is_string() || !v || v->empty()) {
+                        s.fail("models", "element " + std::to_string(i) + " must be a model name or a model file");
+                        break;
+                    }
+                    if (!pose::find_builtin_model(*v) && !picking::is_model_file(*v)) {
+                        s.fail("models", "unknown model '" + *v + "' (" + picking::builtin_model_names() + ", or a model file)");
+                        break;
+                    }
+                    c.picking.models.push_back(*v);
+                }
+        }
+        s.number("focal_px", c.picking.focal_px, 0.0, 100000.0);
+        s.boolean("directed", c.picking.directed);
+        if (const toml::node* n = s.get("depths_mm")) {
+            const toml::array* a = n->as_array();
+            if (!a || a->empty()) s.fail("depths_mm", "must be a non-empty array of depths in mm");
+            else {
+                c.picking.depths_mm.clear();
+                for (std::size_t i = 0; i < a->size() && err.empty(); ++i) {
+                    const toml::node* e = a->get(i);
+                    const double v = e->is_integer()          ? static_cast<double>(e->as_integer()->get())
+                                     : e->is_floating_point() ? e->as_floating_point()->get()
+                                                              : -1.0;
+                    if (!std::isfinite(v) || v < 50.0 || v > 10000.0) {
+                        std::ostringstream r;
+                        r << "element " << i << " must be a number in [50, 10000] mm";
+                        if (e->is_number()) r << " (got " << v << ")";
+                        s.fail("depths_mm", r.str());
+                        break;
+                    }
+                    c.picking.depths_mm.push_back(v);
+                }
+            }
+        }
+        s.integer("tilt_steps", c.picking.tilt_steps, 1, 9);
+        s.integer("max_candidates", c.picking.max_candidates, 1, 1000);
+        s.integer("max_detections", c.picking.max_detections, 1, 1000);
+        s.integer("nice", c.picking.nice, 0, 19);
+        s.finish();
+        if (err.empty() && c.picking.enabled && c.picking.models.empty())
+            s.fail("models", "must name at least one model when picking.enabled = true (" + picking::builtin_model_names() +
+                                 ", or a model file)");
+        if (err.empty() && c.picking.focal_px != 0.0 && c.picking.focal_px < 10.0) {
+            std::ostringstream r;
+            r << "must be 0 (the virtual rig's camera) or at least 10 px (got " << c.picking.focal_px << ")";
+            s.fail("focal_px", r.str());
+        }
+    }
+    {
         Section s(top.table("log"), "log", err);
         s.str("level", c.log_level, {"debug", "info", "warn", "error", "off"});
         if (const toml::table* cats = s.table("categories")) {
@@ -348,10 +406,24 @@ std::string load_daemon_config(const std::string& path, DaemonConfig& out) {
     return select_noise_curve(out);
 }
 
+std::string load_picking_models(DaemonConfig& c) {
+    c.picking_models.reset();
+    if (!c.picking.enabled) return {};
+    auto models = std::make_shared<std::vector<pose::PartModel>>();
+    for (const std::string& name : c.picking.models) {
+        pose::PartModel m;
+        if (auto e = picking::resolve_model(name, c.base_dir, m); !e.empty()) return c.source + ": picking.models: " + printable(e);
+        models->push_back(std::move(m));
+    }
+    c.picking_models = std::move(models);
+    return {};
+}
+
 std::string check_startup(DaemonConfig& c) {
     const std::string& src = c.source;
     if (c.noise.empty())
         if (auto e = select_noise_curve(c); !e.empty()) return e;
+    if (auto e = load_picking_models(c); !e.empty()) return e;
     // The extractor, as Daemon::start makes it.
     {
         ExtractorParams params = c.rig.params;

@@ -9,9 +9,14 @@
 #include "rig_file.hpp"
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
+
+namespace rfcam::pose {
+struct PartModel; // rfcam/pose/model.hpp
+}
 
 namespace rfcam::daemon {
 
@@ -106,6 +111,20 @@ struct CalibrationSettings {
     std::string file; // calibration TOML: loaded at start when present, written by `calibrate`; empty: none
 };
 
+/// Bin picking on the daemon's edge frames (docs/picking.md, "In the daemon"): a pose
+/// worker thread matches the newest frame whenever it is idle; GET_POSES reads the result.
+struct PickingSettings {
+    bool enabled = false;
+    std::vector<std::string> models; // as `rfcam pick --model`: built-in names or model files (relative: to the config file)
+    double focal_px = 0.0;           // 0: the virtual rig's camera for the frame size (1.1 x diagonal / 1.25)
+    bool directed = true;            // the LED side of each edge; false: plain FDCM
+    std::vector<double> depths_mm{450.0, 475.0, 500.0}; // template depths
+    int tilt_steps = 5;              // template tilts per axis (templates = depths x tilt_steps^2 per model)
+    int max_candidates = 60;         // hypotheses refined per frame
+    int max_detections = 40;
+    int nice = 10;                   // the worker thread's nice value: capture and extraction come first
+};
+
 struct DaemonConfig {
     std::string source;   // the file it came from
     std::string base_dir; // relative paths resolve against it
@@ -122,6 +141,9 @@ struct DaemonConfig {
     HealthSettings health;
     ConsoleSettings console;
     CalibrationSettings calibration;
+    PickingSettings picking;
+    /// picking.models loaded (load_picking_models(); check_startup() calls it); null until then.
+    std::shared_ptr<const std::vector<pose::PartModel>> picking_models;
     /// The sensor noise the two-shot extractor is given (docs/daemon.md,
     /// "Noise curve"): the calibration file's [noise], else the rig file's,
     /// else NoiseCurve::default_sensor(). Set by select_noise_curve().
@@ -155,5 +177,9 @@ std::string select_noise_curve(DaemonConfig& config);
 /// file and the key ("CONFIG: camera.replay_dir: DIR/manifest.toml: fps:
 /// ..."), and rfcamd exits 2. Empty on success.
 std::string check_startup(DaemonConfig& config);
+/// Loads picking.models into config.picking_models (when picking is enabled):
+/// built-in models by name, model files read and checked. An error is one
+/// line, "CONFIG: picking.models: FILE: problem". Empty on success.
+std::string load_picking_models(DaemonConfig& config);
 
 } // namespace rfcam::daemon

@@ -8,6 +8,7 @@
 #include "led_controller.hpp"
 #include "log.hpp"
 #include "pairing.hpp"
+#include "pose_worker.hpp"
 #include "rfcam/camera/clock.hpp"
 #include "rfcam/camera/replay_camera.hpp"
 #include "rfcam/camera/virtual_rig_camera.hpp"
@@ -72,6 +73,7 @@ struct Daemon::Impl {
     std::unique_ptr<LedController> leds;
     std::unique_ptr<StreamServer> server;
     std::unique_ptr<HttpServer> http; // the live view and metrics (docs/http.md); null when off
+    std::unique_ptr<PoseWorker> poses; // bin picking (docs/picking.md); null when [picking] is off
     std::unique_ptr<Extractor> extractor;
     std::string extractor_impl;
     std::int64_t exposure_us = 0;
@@ -387,6 +389,27 @@ int Daemon::start() {
 
     s.server = std::make_unique<StreamServer>(
         s.config.server, s.health, [&s] { return s.info_json(); }, [&s] { return s.status_json(); });
+    // Bin picking: a pose worker thread on the newest frame; GET_POSES copies its newest result.
+    s.poses.reset();
+    if (s.config.picking.enabled) {
+        if (!s.config.picking_models)
+            if (auto e = load_picking_models(s.config); !e.empty()) {
+                s.error = e;
+                return -EINVAL;
+            }
+        s.poses = std::make_unique<PoseWorker>(s.config.picking, *s.config.picking_models, s.config.rig.rig,
+                                               s.config.rig.radius_mm.value_or(30.0), [&s] {
+                                                   std::lock_guard lock(s.newest_mutex);
+                                                   return s.newest;
+                                               });
+    }
+    s.server->set_poses([&s]() -> RequestHandler::PosesReply {
+        if (!s.poses)
+            return {proto::E_DISABLED, "picking is disabled in " + s.config.source +
+                                           ": set [picking] enabled = true and models (docs/picking.md)"};
+        const PoseWorker::Answer a = s.poses->answer();
+        return {a.error, a.text};
+    });
     // GET_FRAME answers not_ready rather than an old frame when nothing was
     // published for 10 frame periods (at least 2 s): capture stalled or held;
     // before the first frame it waits up to the stall limit (at least that).
@@ -445,6 +468,7 @@ int Daemon::start() {
     s.capture_ok = true;
     s.capture_thread = std::thread([&s] { s.capture_loop(); });
     s.extract_thread = std::thread([&s] { s.extract_loop(); });
+    if (s.poses) s.poses->start();
     if (s.replay_camera) s.tag_thread = std::thread([&s] { s.replay_tag_loop(); });
     s.stalled = false;
     s.stall_thread = std::thread([&s] { s.stall_loop(); });
@@ -478,6 +502,7 @@ void Daemon::stop() {
     s.stop = true;
     s.job_cv.notify_all();
     if (s.leds) s.leds->stop(); // LEDs off first: nothing lit while the rest winds down
+    if (s.poses) s.poses->stop(); // cancels the frame being matched
     s.capture_thread.join();
     s.extract_thread.join();
     if (s.tag_thread.joinable()) s.tag_thread.join();
@@ -762,6 +787,7 @@ void Daemon::Impl::extract_loop() {
         }
         server->publish(out);
         if (http) http->publish(out);
+        if (poses) poses->notify();
         health.last_published_ns = m.published_ns;
         ++health.frames_published;
     }
@@ -842,6 +868,17 @@ std::string Daemon::Impl::status_json() const {
           {"events_lost", h.mcu_events_lost.load()},
           {"frames_unreported", leds ? leds->frames_unreported() : 0}}},
         {"gpio", {{"strobe_events", h.strobe_events.load()}}},
+        {"picking", poses ? poses->status()
+                          : json{{"enabled", false},
+                                 {"models", json::array()},
+                                 {"templates", 0},
+                                 {"busy", false},
+                                 {"results", 0},
+                                 {"failures", 0},
+                                 {"frames_skipped", 0},
+                                 {"last_frame_id", nullptr},
+                                 {"last_detections", 0},
+                                 {"compute_ms", {{"last", 0.0}, {"mean", 0.0}, {"max", 0.0}}}}},
     };
     return json_text(j);
 }

@@ -335,6 +335,7 @@ std::string_view error_name(std::uint16_t code) {
     case E_BUSY: return "busy";
     case E_NOT_READY: return "not_ready";
     case E_TIMEOUT: return "timeout";
+    case E_DISABLED: return "disabled";
     default: return "unknown";
     }
 }

@@ -28,12 +28,14 @@ enum Type : std::uint16_t {
     UNSUBSCRIBE = 0x0005,  // empty
     GET_STATUS = 0x0006,   // empty
     PING = 0x0007,         // any payload, echoed
+    GET_POSES = 0x0008,    // empty: the newest bin-picking result (docs/protocol.md, "POSES")
     HELLO_REPLY = 0x8001,  // JSON
     INFO = 0x8002,         // JSON
     EDGE_FRAME = 0x8003,   // EdgeFrame payload
     OK = 0x8005,           // empty
     STATUS = 0x8006,       // JSON
     PONG = 0x8007,         // the PING payload
+    POSES = 0x8008,        // JSON: part poses of one edge frame (docs/picking.md)
     ERROR = 0x80FF,        // u16 code, u16 reserved, UTF-8 message
 };
 
@@ -47,6 +49,7 @@ enum ErrorCode : std::uint16_t {
     E_BUSY = 7,         // fatal: too many clients
     E_NOT_READY = 8,    // GET_FRAME while capture is stalled, or no first frame in time (docs/protocol.md, "not_ready"); stays open
     E_TIMEOUT = 9,      // fatal: idle, or not reading (no send progress), the connection closes
+    E_DISABLED = 10,    // the request's feature is off in the configuration (GET_POSES without [picking] enabled); stays open
 };
 
 enum Encoding : std::uint8_t { ENC_RAW = 0, ENC_RLE = 1, ENC_PNG = 2 };

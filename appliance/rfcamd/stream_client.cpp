@@ -134,14 +134,19 @@ std::string StreamClient::hello(const std::string& token, int timeout_ms) {
     return {};
 }
 
-std::string StreamClient::request_json(std::uint16_t type, std::string& json, int timeout_ms) {
+std::string StreamClient::request_json(std::uint16_t type, std::string& json, int timeout_ms, std::uint16_t* error_code) {
+    if (error_code) *error_code = 0;
     const std::uint32_t id = send(type);
     if (!id) return error_;
     for (int i = 0; i < 64; ++i) {
         Message m;
         if (auto e = read(m, timeout_ms); !e.empty()) return e;
         if (m.header.request_id != id) continue;
-        if (m.header.type == ERROR) return error_ = describe_error(m);
+        if (m.header.type == ERROR) {
+            if (error_code && m.payload.size() >= 2)
+                *error_code = static_cast<std::uint16_t>(m.payload[0] | (m.payload[1] << 8));
+            return error_ = describe_error(m);
+        }
         json.assign(m.payload.begin(), m.payload.end());
         return {};
     }

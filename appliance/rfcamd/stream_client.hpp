@@ -31,8 +31,10 @@ public:
     std::string read(Message& out, int timeout_ms);
     /// HELLO with a token (only needed when the server has one).
     std::string hello(const std::string& token, int timeout_ms = 3000);
-    /// GET_INFO / GET_STATUS: the JSON text.
-    std::string request_json(std::uint16_t type, std::string& json, int timeout_ms = 3000);
+    /// GET_INFO / GET_STATUS / GET_POSES: the JSON text. On an ERROR reply
+    /// `error_code` (when given) gets its code, else 0.
+    std::string request_json(std::uint16_t type, std::string& json, int timeout_ms = 3000,
+                             std::uint16_t* error_code = nullptr);
     [[nodiscard]] int fd() const { return fd_; }
     [[nodiscard]] const std::string& error() const { return error_; }
 

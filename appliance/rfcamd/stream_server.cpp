@@ -323,6 +323,17 @@ bool RequestHandler::handle(ClientState& c, const proto::Header& h, std::span<co
         serve_get(c, latest, now_ns, nullptr);
         return true;
     }
+    case proto::GET_POSES: {
+        if (!payload.empty()) {
+            error(c, h.request_id, proto::E_BAD_PAYLOAD, "GET_POSES takes no payload", false);
+            return true;
+        }
+        const PosesReply r = poses_ ? poses_()
+                                    : PosesReply{proto::E_DISABLED, "picking is not available in this server"};
+        if (r.error) error(c, h.request_id, r.error, r.text, false);
+        else reply_json(c, proto::POSES, h.request_id, r.text);
+        return true;
+    }
     case proto::UNSUBSCRIBE:
         c.subscribed = false;
         c.skipped_since = 0;

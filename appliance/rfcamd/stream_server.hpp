@@ -77,6 +77,12 @@ public:
         std::function<void(const std::shared_ptr<EdgeFrame>&, unsigned bits)> encode; // ask for encodings (async)
         std::function<bool()> stop;                            // checked between messages (may be empty)
     };
+    /// GET_POSES's answer: error 0 and the POSES JSON, or an ERROR code and message.
+    struct PosesReply {
+        std::uint16_t error = 0;
+        std::string text;
+    };
+    using PosesFn = std::function<PosesReply()>;
     /// Queued reply bytes above which no more requests of a client are handled (until it reads).
     static constexpr std::size_t kReplyBudget = 1 << 20;
     /// Messages handled per client per turn (the others get their turn).
@@ -94,6 +100,8 @@ public:
         first_ns_ = first_wait_ns;
     }
     [[nodiscard]] std::uint64_t stale_limit_ns() const { return stale_ns_; }
+    /// Who answers GET_POSES (never blocks: it copies a finished result); unset: ERROR disabled.
+    void set_poses(PosesFn fn) { poses_ = std::move(fn); }
     /// Most bytes kept in ClientState::in (a whole request always fits).
     [[nodiscard]] std::size_t input_limit() const;
 
@@ -131,6 +139,7 @@ private:
     Health& health_;
     Hooks hooks_;
     std::uint64_t stale_ns_ = 0, first_ns_ = 0;
+    PosesFn poses_;
 };
 
 class StreamServer {
@@ -150,6 +159,8 @@ public:
     void set_stale_limit_ns(std::uint64_t stale_ns, std::uint64_t first_wait_ns) {
         handler_.set_stale_limit_ns(stale_ns, first_wait_ns);
     }
+    /// See RequestHandler::set_poses (before start()).
+    void set_poses(RequestHandler::PosesFn fn) { handler_.set_poses(std::move(fn)); }
     [[nodiscard]] int port() const { return port_; }
     [[nodiscard]] const std::string& error() const { return error_; }
 

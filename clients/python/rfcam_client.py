@@ -3,11 +3,16 @@
 import json
 import socket
 import struct
+import time
 
 MAGIC = 0x31434652
 VERSION = 1
-HELLO, GET_INFO, GET_FRAME, SUBSCRIBE, UNSUBSCRIBE, GET_STATUS, PING = range(1, 8)
-HELLO_REPLY, INFO, EDGE_FRAME, OK, STATUS, PONG, ERROR = 0x8001, 0x8002, 0x8003, 0x8005, 0x8006, 0x8007, 0x80FF
+HELLO, GET_INFO, GET_FRAME, SUBSCRIBE, UNSUBSCRIBE, GET_STATUS, PING, GET_POSES = range(1, 9)
+HELLO_REPLY, INFO, EDGE_FRAME, OK, STATUS, PONG, POSES, ERROR = (
+    0x8001, 0x8002, 0x8003, 0x8005, 0x8006, 0x8007, 0x8008, 0x80FF)
+# ERROR codes (docs/protocol.md); the connection stays open after UNKNOWN_TYPE, BAD_PAYLOAD, NOT_READY, DISABLED.
+(E_BAD_MAGIC, E_BAD_VERSION, E_TOO_LARGE, E_UNKNOWN_TYPE, E_BAD_PAYLOAD, E_UNAUTHORIZED, E_BUSY, E_NOT_READY,
+ E_TIMEOUT, E_DISABLED) = range(1, 11)
 RAW, RLE, PNG = 0, 1, 2
 WITH_CONFIDENCE, WITH_M1 = 1, 2
 _META = struct.Struct("<QQQIIQQBBHHHIQQII")  # 84 bytes
@@ -15,6 +20,15 @@ _META = struct.Struct("<QQQIIQQBBHHHIQQII")  # 84 bytes
 
 class ProtocolError(Exception):
     pass
+
+
+class ServerError(ProtocolError):
+    """An ERROR reply: `code` (E_NOT_READY, E_DISABLED, ...) and the server's message."""
+
+    def __init__(self, code, message):
+        super().__init__("error %d: %s" % (code, message))
+        self.code = code
+        self.message = message
 
 
 def rle_decode(data, expected):
@@ -115,7 +129,7 @@ class Client:
         payload = self._exact(n)
         if msg_type == ERROR:
             code, _ = struct.unpack_from("<HH", payload)
-            raise ProtocolError("error %d: %s" % (code, payload[4:].decode(errors="replace")))
+            raise ServerError(code, payload[4:].decode(errors="replace"))
         return msg_type, rid, payload
 
     def _request(self, msg_type, payload=b""):
@@ -130,6 +144,21 @@ class Client:
 
     def status(self):
         return json.loads(self._request(GET_STATUS)[1])
+
+    def get_poses(self, wait=0.0):
+        """The newest bin-picking result (POSES, docs/picking.md) as a dict: frame_id, timestamp_ns,
+        compute_ms, models, detections [{model, score, x_mm, y_mm, z_mm, roll_deg, pitch_deg,
+        yaw_deg, u_px, v_px, ...}], ... Before the first result the server answers not_ready:
+        with `wait` > 0 this retries for up to that many seconds, else it raises ServerError
+        (code E_NOT_READY). Picking off in rfcamd.toml: ServerError with code E_DISABLED."""
+        deadline = time.monotonic() + wait
+        while True:
+            try:
+                return json.loads(self._request(GET_POSES)[1])
+            except ServerError as e:
+                if e.code != E_NOT_READY or time.monotonic() >= deadline:
+                    raise
+            time.sleep(0.2)
 
     def get_frame(self, encoding=RLE, flags=0, m1_encoding=RAW):
         return EdgeFrame(self._request(GET_FRAME, bytes([encoding, flags, m1_encoding, 0]))[1])

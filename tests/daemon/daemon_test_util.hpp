@@ -9,15 +9,36 @@
 #include <doctest/doctest.h>
 
 #include <arpa/inet.h>
+#include <cstdio>
 #include <fcntl.h>
 #include <fstream>
 #include <sstream>
 #include <netinet/in.h>
 #include <string>
 #include <sys/socket.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 namespace rfcam::dtest {
+
+struct RunResult {
+    int exit_code = -1;
+    std::string output; // stdout and stderr
+};
+
+/// Runs `cmd` through the shell under `timeout seconds` (a command that
+/// should stop on its own but hangs fails the test rather than wedging it).
+inline RunResult run_command(const std::string& cmd, int seconds) {
+    RunResult r;
+    FILE* p = popen(("timeout " + std::to_string(seconds) + " " + cmd + " 2>&1").c_str(), "r");
+    REQUIRE(p);
+    char buf[4096];
+    std::size_t n;
+    while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
+    const int status = pclose(p);
+    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    return r;
+}
 
 /// The whole file as a string ("" when it cannot be read).
 inline std::string slurp(const std::string& path) {

@@ -195,24 +195,10 @@ TEST_CASE("config: a bad noise curve is a startup error naming the file") {
 
 namespace {
 
-struct RunResult {
-    int exit_code = -1;
-    std::string output;
-};
+using dtest::RunResult;
 
 /// Runs rfcamd with `args` (a bad configuration must stop it before it serves: `timeout` guards the test).
-RunResult run_rfcamd(const std::string& args) {
-    RunResult r;
-    const std::string cmd = "timeout 20 " + std::string(RFCAMD_CMD) + " " + args + " 2>&1";
-    FILE* p = popen(cmd.c_str(), "r");
-    REQUIRE(p);
-    char buf[4096];
-    std::size_t n;
-    while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
-    const int status = pclose(p);
-    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    return r;
-}
+RunResult run_rfcamd(const std::string& args) { return dtest::run_command(std::string(RFCAMD_CMD) + " " + args, 20); }
 
 /// A folder with a rig file, one 32x24 replay frame and the configurations the test writes.
 struct CheckFiles {

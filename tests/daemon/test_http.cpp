@@ -521,7 +521,7 @@ TEST_CASE("json: INFO and STATUS keep their fields") {
     CHECK(keys == std::vector<std::string>{"uptime_s", "healthy", "last_frame_age_ms", "stall_ms", "stall_limit_ms",
                                            "frames_captured", "frames_tagged", "dropped_total", "dropped", "pairs",
                                            "pairs_stale", "pattern_repeats", "pairs_skipped_busy", "frames_published",
-                                           "extraction_ms", "camera", "clients", "mcu", "gpio"});
+                                           "extraction_ms", "camera", "clients", "mcu", "gpio", "picking"});
     CHECK(sj["mcu"]["recoveries_by_cause"].size() == 4);
     CHECK(sj["dropped"].size() == 7);
     // Laid out as the protocol always sent it: "key": value, "key": value.

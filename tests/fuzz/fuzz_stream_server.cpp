@@ -92,7 +92,7 @@ struct Checker {
             FUZZ_CHECK(p.size() > 4);
             const auto code = static_cast<std::uint16_t>(p[0] | (p[1] << 8));
             FUZZ_CHECK(p[2] == 0 && p[3] == 0);
-            FUZZ_CHECK(code >= proto::E_BAD_MAGIC && code <= proto::E_TIMEOUT);
+            FUZZ_CHECK(code >= proto::E_BAD_MAGIC && code <= proto::E_DISABLED); // disabled: GET_POSES (no picking here)
             FUZZ_CHECK(proto::error_name(code) != "unknown");
             for (std::size_t i = 4; i < p.size(); ++i) FUZZ_CHECK(p[i] != '\n' && p[i] != 0);
             if (fatal_code(code)) fatal_seen = true;

@@ -124,7 +124,7 @@ double Matcher::probe_cost(const std::vector<Probe>& pr, const Pose& pose, doubl
 
 Pose Matcher::refine(int model, Pose pose, int rounds) const {
     std::vector<Probe> pr;
-    for (int round = 0; round < rounds; ++round) {
+    for (int round = 0; round < rounds && !cancelled(); ++round) {
         probes(model, pose, pr, false);
         if (pr.empty()) return pose;
         double best = probe_cost(pr, pose, nullptr);
@@ -191,6 +191,8 @@ std::string Matcher::detect(ConstByteView labels, const Rig& rig, std::vector<De
     st.ms_lines = ms_since(t0);
     if (stats) *stats = st;
     if (segs.empty()) return {};
+    static const std::string kCancelled = "cancelled";
+    if (cancelled()) return kCancelled;
     t0 = std::chrono::steady_clock::now();
     dt_.build(segs, cam_.width, cam_.height, p_.chamfer);
     st.ms_transform = ms_since(t0);
@@ -202,6 +204,7 @@ std::string Matcher::detect(ConstByteView labels, const Rig& rig, std::vector<De
     std::vector<Piece> rot;
     std::vector<int> chan;
     for (int vi = 0; vi < static_cast<int>(views_.size()); ++vi) {
+        if (cancelled()) return kCancelled;
         const View& v = views_[static_cast<std::size_t>(vi)];
         const double limit = p_.coarse_cost_px * v.total_len;
         for (int ai : v.anchors) {
@@ -274,6 +277,7 @@ std::string Matcher::detect(ConstByteView labels, const Rig& rig, std::vector<De
     t0 = std::chrono::steady_clock::now();
     std::vector<Detection> found;
     for (const Hyp& h : kept) {
+        if (cancelled()) return kCancelled;
         const View& v = views_[static_cast<std::size_t>(h.view)];
         const V3 ray = normalized(V3{(h.px - cam_.cx) / cam_.f, (h.py - cam_.cy) / cam_.f, 1.0});
         const M3 toward = rot_between(V3{0, 0, 1}, ray);
@@ -291,6 +295,7 @@ std::string Matcher::detect(ConstByteView labels, const Rig& rig, std::vector<De
         // Depth and tilt trade off in a silhouette: restart nearer and farther, keep the best.
         if (d.cost_px <= p_.accept_cost_px)
             for (double f : {0.97, 1.03}) {
+                if (cancelled()) return kCancelled;
                 Pose q = pose;
                 q.t = q.t * f;
                 q = refine(v.model, q, p_.refine_rounds);
@@ -302,6 +307,7 @@ std::string Matcher::detect(ConstByteView labels, const Rig& rig, std::vector<De
         d.score = d.coverage * (1.0 - d.cost_px / (2.0 * p_.accept_cost_px));
         found.push_back(std::move(d));
     }
+    if (cancelled()) return kCancelled; // a refinement cut short must not be returned
     std::sort(found.begin(), found.end(), [](const Detection& x, const Detection& y) { return x.score > y.score; });
     for (Detection& d : found) {
         bool near = false;

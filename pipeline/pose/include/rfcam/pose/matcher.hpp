@@ -17,6 +17,7 @@
 #include "rfcam/pose/chamfer.hpp"
 #include "rfcam/pose/model.hpp"
 
+#include <atomic>
 #include <string>
 #include <vector>
 
@@ -73,6 +74,11 @@ public:
     /// Detections in a label map (0 none, 1..N LED k-1, other values: edges
     /// without a side), best first. The map's size must be the camera's.
     std::string detect(ConstByteView labels, const Rig& rig, std::vector<Detection>& out, MatchStats* stats = nullptr);
+    /// A flag detect() checks between the steps of a frame (before and after
+    /// the transforms, between template views of the search, between
+    /// hypotheses and refinement rounds): once it is set, detect() returns
+    /// "cancelled" with no detections. It does not change any result. Null: never.
+    void set_cancel_flag(const std::atomic<bool>* flag) { cancel_ = flag; }
 
     /// The directional chamfer cost (mean, px) and coverage of a model at a pose (after detect()).
     void evaluate(int model, const Pose& pose, double& cost_px, double& coverage) const;
@@ -107,6 +113,8 @@ private:
     Intrinsics cam_;
     MatchParams p_;
     DirectionalChamfer dt_;
+    const std::atomic<bool>* cancel_ = nullptr;
+    [[nodiscard]] bool cancelled() const { return cancel_ && cancel_->load(std::memory_order_relaxed); }
 };
 
 } // namespace rfcam::pose

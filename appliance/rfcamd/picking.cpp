@@ -1,0 +1,107 @@
+// SPDX-License-Identifier: MIT
+// Part models by name for `rfcam pick` and rfcamd's [picking]: built-in ones and model files.
+#include "picking.hpp"
+
+#include <cmath>
+#include <cstdint>
+#include <sstream>
+#include <toml++/toml.h>
+
+namespace rfcam::picking {
+
+namespace {
+
+bool read_vec3(const toml::node_view<const toml::node>& n, pose::V3& out) {
+    const toml::array* a = n.as_array();
+    if (!a || a->size() != 3) return false;
+    double v[3];
+    for (std::size_t i = 0; i < 3; ++i) {
+        const auto x = (*a)[i].value<double>();
+        if (!x || !std::isfinite(*x)) return false;
+        v[i] = *x;
+    }
+    out = {v[0], v[1], v[2]};
+    return true;
+}
+
+} // namespace
+
+std::string builtin_model_names() {
+    std::string names;
+    for (const auto& b : pose::builtin_models()) names += (names.empty() ? "" : ", ") + b.name;
+    return names;
+}
+
+bool is_model_file(const std::string& name) {
+    return name.find('/') != std::string::npos || name.find(".toml") != std::string::npos;
+}
+
+std::string load_model_file(const std::string& path, pose::PartModel& m) {
+    toml::table t;
+    try {
+        t = toml::parse_file(path);
+    } catch (const toml::parse_error& e) {
+        std::ostringstream os;
+        os << path << ": " << e.description() << " (line " << e.source().begin.line << ")";
+        return os.str();
+    }
+    const toml::table& ct = t;
+    for (auto&& [k, v] : ct) {
+        const std::string key(k.str());
+        if (key != "name" && key != "rest_rpy_deg" && key != "tilt_a_deg" && key != "tilt_b_deg" && key != "symmetry_z" &&
+            key != "box" && key != "cylinder")
+            return path + ": unknown key '" + key + "'";
+        (void)v;
+    }
+    m = {};
+    m.name = ct["name"].value_or(std::string{});
+    if (m.name.empty()) return path + ": name: missing";
+    m.tilt_a_deg = ct["tilt_a_deg"].value_or(20.0);
+    m.tilt_b_deg = ct["tilt_b_deg"].value_or(20.0);
+    pose::V3 rpy;
+    if (ct.contains("rest_rpy_deg")) {
+        if (!read_vec3(ct["rest_rpy_deg"], rpy)) return path + ": rest_rpy_deg: expected [roll, pitch, yaw]";
+        m.rest = pose::from_rpy_deg(rpy.x, rpy.y, rpy.z);
+    }
+    const auto sym = ct["symmetry_z"].value_or(std::int64_t{1});
+    if (sym < 1 || sym > 360) return path + ": symmetry_z: expected 1..360";
+    for (std::int64_t k = 0; k < sym; ++k) m.symmetries.push_back(pose::rot_z(2 * pose::kPi * double(k) / double(sym)));
+    for (const char* kind : {"box", "cylinder"}) {
+        if (!ct.contains(kind)) continue;
+        const toml::array* arr = ct[kind].as_array();
+        if (!arr) return path + ": " + kind + ": expected [[" + kind + "]] tables";
+        for (const auto& node : *arr) {
+            const toml::table* pt = node.as_table();
+            if (!pt) return path + ": " + kind + ": expected tables";
+            pose::Primitive p;
+            p.kind = std::string(kind) == "box" ? pose::Primitive::Kind::Box : pose::Primitive::Kind::Cylinder;
+            const toml::node_view<const toml::node> v{pt};
+            if (!read_vec3(v["center"], p.center)) return path + ": " + kind + ".center: expected [x, y, z] (mm)";
+            if (pt->contains("rpy_deg")) {
+                if (!read_vec3(v["rpy_deg"], rpy)) return path + ": " + kind + ".rpy_deg: expected [roll, pitch, yaw]";
+                p.rot = pose::from_rpy_deg(rpy.x, rpy.y, rpy.z);
+            }
+            if (p.kind == pose::Primitive::Kind::Box) {
+                if (!read_vec3(v["half"], p.half)) return path + ": box.half: expected [hx, hy, hz] (mm)";
+            } else {
+                p.half.x = v["radius"].value_or(0.0);
+                p.half.z = v["half_length"].value_or(0.0);
+            }
+            m.prims.push_back(p);
+        }
+    }
+    if (auto err = m.validate(); !err.empty()) return path + ": " + err;
+    return {};
+}
+
+std::string resolve_model(const std::string& name, const std::string& base_dir, pose::PartModel& out) {
+    if (const pose::PartModel* m = pose::find_builtin_model(name)) {
+        out = *m;
+        return {};
+    }
+    if (!is_model_file(name)) return "unknown model '" + name + "' (" + builtin_model_names() + ", or a model file)";
+    const std::string path = name[0] == '/' || base_dir.empty() ? name : base_dir + "/" + name;
+    return load_model_file(path, out);
+}
+
+} // namespace rfcam::picking
