@@ -407,8 +407,7 @@ int Daemon::start() {
         if (!s.poses)
             return {proto::E_DISABLED, "picking is disabled in " + s.config.source +
                                            ": set [picking] enabled = true and models (docs/picking.md)"};
-        const PoseWorker::Answer a = s.poses->answer();
-        return {a.error, a.text};
+        return s.poses->answer();
     });
     // GET_FRAME answers not_ready rather than an old frame when nothing was
     // published for 10 frame periods (at least 2 s): capture stalled or held;
@@ -868,17 +867,7 @@ std::string Daemon::Impl::status_json() const {
           {"events_lost", h.mcu_events_lost.load()},
           {"frames_unreported", leds ? leds->frames_unreported() : 0}}},
         {"gpio", {{"strobe_events", h.strobe_events.load()}}},
-        {"picking", poses ? poses->status()
-                          : json{{"enabled", false},
-                                 {"models", json::array()},
-                                 {"templates", 0},
-                                 {"busy", false},
-                                 {"results", 0},
-                                 {"failures", 0},
-                                 {"frames_skipped", 0},
-                                 {"last_frame_id", nullptr},
-                                 {"last_detections", 0},
-                                 {"compute_ms", {{"last", 0.0}, {"mean", 0.0}, {"max", 0.0}}}}},
+        {"picking", poses ? poses->status() : PoseWorker::status_disabled()},
     };
     return json_text(j);
 }

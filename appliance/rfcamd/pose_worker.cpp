@@ -173,12 +173,7 @@ void PoseWorker::loop() {
     }
 }
 
-std::shared_ptr<const std::string> PoseWorker::latest_json() const {
-    std::lock_guard lock(result_mutex_);
-    return result_;
-}
-
-PoseWorker::Answer PoseWorker::answer() const {
+RequestHandler::PosesReply PoseWorker::answer() const {
     std::lock_guard lock(result_mutex_);
     if (result_) return {0, *result_};
     if (!failure_.empty()) return {proto::E_NOT_READY, "picking failed: " + failure_};
@@ -186,24 +181,41 @@ PoseWorker::Answer PoseWorker::answer() const {
                                 "picking.results counts the finished ones)"};
 }
 
-nlohmann::ordered_json PoseWorker::status() const {
+namespace {
+
+/// STATUS's `picking` object: one list of keys for a running worker and for none.
+nlohmann::ordered_json picking_status(bool enabled, nlohmann::ordered_json models, int templates, bool busy,
+                                      std::uint64_t results, std::uint64_t failures, std::uint64_t skipped,
+                                      std::uint64_t last_frame_id, std::uint64_t last_detections, std::uint64_t last_us,
+                                      std::uint64_t total_us, std::uint64_t max_us) {
     using json = nlohmann::ordered_json;
-    json models = json::array();
-    for (const auto& m : models_) models.push_back(m.name);
-    const std::uint64_t n = results_;
-    return json{{"enabled", true},
-                {"models", models},
-                {"templates", templates_.load()},
-                {"busy", busy_.load()},
+    const std::uint64_t n = results;
+    return json{{"enabled", enabled},
+                {"models", std::move(models)},
+                {"templates", templates},
+                {"busy", busy},
                 {"results", n},
-                {"failures", failures_.load()},
-                {"frames_skipped", skipped_.load()},
-                {"last_frame_id", n ? json(last_frame_id_.load()) : json(nullptr)},
-                {"last_detections", last_detections_.load()},
+                {"failures", failures},
+                {"frames_skipped", skipped},
+                {"last_frame_id", n ? json(last_frame_id) : json(nullptr)},
+                {"last_detections", last_detections},
                 {"compute_ms",
-                 {{"last", static_cast<double>(compute_us_last_) / 1000.0},
-                  {"mean", n ? static_cast<double>(compute_us_total_) / 1000.0 / static_cast<double>(n) : 0.0},
-                  {"max", static_cast<double>(compute_us_max_) / 1000.0}}}};
+                 {{"last", static_cast<double>(last_us) / 1000.0},
+                  {"mean", n ? static_cast<double>(total_us) / 1000.0 / static_cast<double>(n) : 0.0},
+                  {"max", static_cast<double>(max_us) / 1000.0}}}};
+}
+
+} // namespace
+
+nlohmann::ordered_json PoseWorker::status() const {
+    nlohmann::ordered_json models = nlohmann::ordered_json::array();
+    for (const auto& m : models_) models.push_back(m.name);
+    return picking_status(true, std::move(models), templates_, busy_, results_, failures_, skipped_, last_frame_id_,
+                          last_detections_, compute_us_last_, compute_us_total_, compute_us_max_);
+}
+
+nlohmann::ordered_json PoseWorker::status_disabled() {
+    return picking_status(false, nlohmann::ordered_json::array(), 0, false, 0, 0, 0, 0, 0, 0, 0, 0);
 }
 
 } // namespace rfcam::daemon

@@ -14,6 +14,7 @@
 #include "config.hpp"
 #include "edge_frame.hpp"
 #include "rfcam/pose/matcher.hpp"
+#include "stream_server.hpp"
 
 #include <atomic>
 #include <condition_variable>
@@ -65,15 +66,11 @@ public:
 
     /// What GET_POSES answers: code 0 and the POSES JSON of the newest result,
     /// or an error code (not_ready before the first result) and its message.
-    struct Answer {
-        std::uint16_t error = 0;
-        std::string text;
-    };
-    [[nodiscard]] Answer answer() const;
+    [[nodiscard]] RequestHandler::PosesReply answer() const;
     /// STATUS's `picking` object.
     [[nodiscard]] nlohmann::ordered_json status() const;
-    /// The newest result's POSES JSON, or null before the first.
-    [[nodiscard]] std::shared_ptr<const std::string> latest_json() const;
+    /// The same object when picking is off (no worker): the same keys, all zero.
+    [[nodiscard]] static nlohmann::ordered_json status_disabled();
 
 private:
     void loop();

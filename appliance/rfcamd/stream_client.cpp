@@ -117,10 +117,18 @@ std::string StreamClient::read(Message& out, int timeout_ms) {
     return {};
 }
 
+namespace {
+
+/// An ERROR payload's code (u16 little endian), 0 when it is too short to hold one.
+std::uint16_t error_code_of(const Message& m) {
+    return m.payload.size() >= 2 ? static_cast<std::uint16_t>(m.payload[0] | (m.payload[1] << 8)) : 0;
+}
+
+} // namespace
+
 std::string StreamClient::describe_error(const Message& m) {
     if (m.payload.size() < 4) return "error (no detail)";
-    const std::uint16_t code = static_cast<std::uint16_t>(m.payload[0] | (m.payload[1] << 8));
-    return std::string(error_name(code)) + ": " + std::string(m.payload.begin() + 4, m.payload.end());
+    return std::string(error_name(error_code_of(m))) + ": " + std::string(m.payload.begin() + 4, m.payload.end());
 }
 
 std::string StreamClient::hello(const std::string& token, int timeout_ms) {
@@ -143,8 +151,7 @@ std::string StreamClient::request_json(std::uint16_t type, std::string& json, in
         if (auto e = read(m, timeout_ms); !e.empty()) return e;
         if (m.header.request_id != id) continue;
         if (m.header.type == ERROR) {
-            if (error_code && m.payload.size() >= 2)
-                *error_code = static_cast<std::uint16_t>(m.payload[0] | (m.payload[1] << 8));
+            if (error_code) *error_code = error_code_of(m);
             return error_ = describe_error(m);
         }
         json.assign(m.payload.begin(), m.payload.end());
