@@ -18,7 +18,7 @@ target_link_libraries(rfcam_appliance_eval PUBLIC rfcam_appliance_common rfcam_d
 # One source file per subcommand of `rfcam` (commands.hpp lists them).
 file(GLOB RFCAM_TOOL_SOURCES CONFIGURE_DEPENDS rfcam/*.cpp)
 add_executable(rfcam ${RFCAM_TOOL_SOURCES})
-target_link_libraries(rfcam PRIVATE rfcam_appliance_common rfcam_appliance_eval rfcam_pipeline_cv CLI11::CLI11 rfcam_warnings)
+target_link_libraries(rfcam PRIVATE rfcam_appliance_common rfcam_appliance_eval rfcam_pipeline_cv rfcam_drivers_io_cv CLI11::CLI11 rfcam_warnings)
 target_link_libraries(rfcam PRIVATE nlohmann_json::nlohmann_json) # rfcam pick: poses.json
 if(TARGET rfcam_drivers_rig)
   target_link_libraries(rfcam PRIVATE rfcam_drivers_rig)

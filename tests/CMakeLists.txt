@@ -2,7 +2,8 @@
 # doctest suites, one executable per area, registered with CTest.
 function(rfcam_add_test_suite name)
   add_executable(${name} ${CMAKE_SOURCE_DIR}/tests/doctest_main.cpp ${ARGN})
-  target_link_libraries(${name} PRIVATE doctest::doctest rfcam_warnings)
+  # The tests read JPEG and BMP as the rfcam tool does (image_io_cv).
+  target_link_libraries(${name} PRIVATE doctest::doctest rfcam_drivers_io_cv rfcam_warnings)
   doctest_discover_tests(${name})
 endfunction()
 

@@ -2,7 +2,7 @@
 # rfcamd: the appliance daemon (library for tests + executable), and the protocol codec the clients share.
 add_library(rfcam_appliance_protocol STATIC protocol.cpp stream_client.cpp)
 target_include_directories(rfcam_appliance_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(rfcam_appliance_protocol PUBLIC rfcam_pipeline PRIVATE rfcam_appliance_common OpenCV::imgcodecs OpenCV::imgproc rfcam_warnings)
+target_link_libraries(rfcam_appliance_protocol PUBLIC rfcam_pipeline PRIVATE rfcam_appliance_common rfcam_warnings)
 find_package(nlohmann_json 3.11 REQUIRED) # INFO and STATUS (rfcamd), the client's reading of them
 target_link_libraries(rfcam_appliance_protocol PRIVATE nlohmann_json::nlohmann_json)
 

@@ -4,9 +4,6 @@
 
 #include "image_io.hpp"
 
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include <cstring>
 
 namespace rfcam::proto {
@@ -191,43 +188,24 @@ std::string rle_decode(std::span<const std::uint8_t> in, std::size_t expected, s
     return {};
 }
 
+// Level 1: label maps are mostly zeros, the fast setting compresses them nearly as well.
 std::string png_encode_gray(ConstByteView plane, std::vector<std::uint8_t>& out) {
-    const cv::Mat m(plane.height, plane.width, CV_8UC1, const_cast<std::uint8_t*>(plane.data),
-                    static_cast<std::size_t>(plane.stride));
-    // Level 1: label maps are mostly zeros, the fast setting compresses them nearly as well.
-    if (!cv::imencode(".png", m, out, {cv::IMWRITE_PNG_COMPRESSION, 1})) return "png encoding failed";
-    return {};
+    return encode_png_gray(plane, out, true);
 }
 
 std::string png_encode_rgb(const ColorImage& image, std::vector<std::uint8_t>& out) {
-    cv::Mat rgb(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.pixels.data()));
-    cv::Mat bgr;
-    cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
-    if (!cv::imencode(".png", bgr, out, {cv::IMWRITE_PNG_COMPRESSION, 1})) return "png encoding failed";
-    return {};
+    return encode_png_rgb(image, out, true);
 }
 
 std::string png_decode_gray(std::span<const std::uint8_t> in, Plane<std::uint8_t>& out) {
     if (in.empty()) return "png: empty section";
-    const cv::Mat m = quiet_imdecode(in, cv::IMREAD_GRAYSCALE);
-    if (m.empty() || m.type() != CV_8UC1) return "png: cannot decode (" + std::to_string(in.size()) + " bytes)";
-    out.resize(m.cols, m.rows);
-    for (int y = 0; y < m.rows; ++y) std::memcpy(out.data() + static_cast<std::size_t>(y) * m.cols, m.ptr(y), m.cols);
+    if (!decode_png_gray(in, out).empty()) return "png: cannot decode (" + std::to_string(in.size()) + " bytes)";
     return {};
 }
 
 std::string png_decode_rgb(std::span<const std::uint8_t> in, ColorImage& out) {
     if (in.empty()) return "png: empty section";
-    const cv::Mat m = quiet_imdecode(in, cv::IMREAD_COLOR);
-    if (m.empty() || m.type() != CV_8UC3) return "png: cannot decode (" + std::to_string(in.size()) + " bytes)";
-    cv::Mat rgb;
-    try {
-        cv::cvtColor(m, rgb, cv::COLOR_BGR2RGB);
-    } catch (const cv::Exception&) {
-        return "png: cannot decode (" + std::to_string(in.size()) + " bytes)";
-    }
-    out = ColorImage(rgb.cols, rgb.rows);
-    for (int y = 0; y < rgb.rows; ++y) std::memcpy(out.at(0, y), rgb.ptr(y), static_cast<std::size_t>(rgb.cols) * 3);
+    if (!decode_png_rgb(in, out).empty()) return "png: cannot decode (" + std::to_string(in.size()) + " bytes)";
     return {};
 }
 

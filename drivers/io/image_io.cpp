@@ -1,23 +1,20 @@
 // SPDX-License-Identifier: MIT
-// PNG I/O through OpenCV: files are read whole first so errors can say what failed.
+// Image I/O: PNG through libpng both ways; JPEG and BMP through the decoder
+// image_io_cv.cpp registers (OpenCV), where a program links it. Files are read
+// whole first so errors can say what failed.
 #include "image_io.hpp"
 
 #include <cstring>
 #include <fstream>
-#include <iostream>
 #include <iterator>
-#include <mutex>
-#include <opencv2/core.hpp>
-#include <opencv2/core/utils/logger.hpp>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 #include <png.h>
-#include <sstream>
 #include <vector>
 
 namespace rfcam {
 
 namespace {
+
+OtherImageDecoder g_other_decoder = nullptr;
 
 constexpr unsigned char kPngSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
 
@@ -74,25 +71,29 @@ bool jpeg_size(std::span<const unsigned char> b, std::int64_t& width, std::int64
     return false;
 }
 
-std::string size_problem(std::int64_t width, std::int64_t height) {
+} // namespace
+
+std::string image_dimensions_problem(std::int64_t width, std::int64_t height) {
     if (width > kMaxImageSide || height > kMaxImageSide || width * height > kMaxImagePixels)
         return "image size " + std::to_string(width) + "x" + std::to_string(height) + " is over the limit (" +
                std::to_string(kMaxImageSide) + " on a side, " + std::to_string(kMaxImagePixels) + " pixels)";
     return {};
 }
 
+namespace {
+
 /// Decodes a PNG with libpng's simplified API, which reports problems in
 /// `image.message` instead of printing them. Gray stays gray, anything else
-/// becomes BGR; alpha is dropped and 16 bits are reduced to 8.
-std::string decode_png(const std::string& path, std::span<const unsigned char> bytes, cv::Mat& out) {
+/// becomes RGB; alpha is dropped and 16 bits are reduced to 8.
+std::string decode_png(const std::string& path, std::span<const unsigned char> bytes, DecodedImage& out) {
     png_image image{};
     image.version = PNG_IMAGE_VERSION;
     if (!png_image_begin_read_from_memory(&image, bytes.data(), bytes.size()))
         return path + ": corrupt or truncated PNG (" + image.message + ")";
     const bool gray = (image.format & PNG_FORMAT_FLAG_COLOR) == 0;
-    image.format = gray ? PNG_FORMAT_GRAY : PNG_FORMAT_BGR;
+    image.format = gray ? PNG_FORMAT_GRAY : PNG_FORMAT_RGB;
     // The header alone is read so far: the size is checked before the pixels are allocated.
-    if (auto p = size_problem(image.width, image.height); !p.empty()) {
+    if (auto p = image_dimensions_problem(image.width, image.height); !p.empty()) {
         png_image_free(&image);
         return path + ": " + p;
     }
@@ -101,53 +102,93 @@ std::string decode_png(const std::string& path, std::span<const unsigned char> b
         return path + ": image too small (" + std::to_string(image.width) + "x" + std::to_string(image.height) +
                ", need at least 3x3)";
     }
-    cv::Mat m(static_cast<int>(image.height), static_cast<int>(image.width), gray ? CV_8UC1 : CV_8UC3);
+    DecodedImage m;
+    m.width = static_cast<int>(image.width), m.height = static_cast<int>(image.height), m.channels = gray ? 1 : 3;
+    m.pixels.resize(static_cast<std::size_t>(m.width) * m.height * m.channels);
     const png_color black{0, 0, 0};
-    if (!png_image_finish_read(&image, &black, m.data, static_cast<png_int_32>(m.step), nullptr))
+    if (!png_image_finish_read(&image, &black, m.pixels.data(), m.width * m.channels, nullptr))
         return path + ": corrupt or truncated PNG (" + image.message + ")";
-    out = m;
+    out = std::move(m);
     return {};
 }
 
-/// Decodes an image file to an 8-bit Mat with 1 or 3 channels (BGR): PNG
-/// through libpng, JPEG and BMP through OpenCV, each size checked on the header first.
-std::string decode(std::span<const unsigned char> bytes, const std::string& path, cv::Mat& out) {
+/// Decodes an image file to 8 bits, gray or RGB: PNG
+/// through libpng, JPEG and BMP through the registered decoder, each size
+/// checked on the header first.
+std::string decode(std::span<const unsigned char> bytes, const std::string& path, DecodedImage& out) {
     if (bytes.empty()) return path + ": empty file";
     if (bytes.size() > kMaxImageFileBytes)
         return path + ": more than " + std::to_string(kMaxImageFileBytes) + " bytes, the most an image file may have";
     if (bytes.size() >= 8 && std::memcmp(bytes.data(), kPngSignature, 8) == 0) return decode_png(path, bytes, out);
     if (auto p = image_size_problem(bytes); !p.empty()) return path + ": " + p;
-    cv::Mat m = quiet_imdecode(bytes, cv::IMREAD_UNCHANGED);
-    if (m.empty()) return path + ": not a PNG (or other readable image)";
-    if (auto p = size_problem(m.cols, m.rows); !p.empty()) return path + ": " + p; // the header said otherwise
-    if (m.depth() == CV_16U) m.convertTo(m, CV_8U, 1.0 / 257.0);
-    if (m.depth() != CV_8U) return path + ": unsupported pixel depth (need 8 or 16 bits)";
-    if (m.channels() == 4) cv::cvtColor(m, m, cv::COLOR_BGRA2BGR);
-    if (m.channels() == 2) return path + ": gray+alpha images are not supported";
-    if (m.cols < 3 || m.rows < 3) return path + ": image too small (" + std::to_string(m.cols) + "x" +
-                                          std::to_string(m.rows) + ", need at least 3x3)";
-    out = m;
+    if (!g_other_decoder)
+        return path + ": a JPEG or BMP image; this program reads PNG only (convert it, e.g. with `rfcam`'s tools)";
+    DecodedImage m;
+    if (auto e = g_other_decoder(bytes, path, m); !e.empty()) return e;
+    if (m.width < 3 || m.height < 3) return path + ": image too small (" + std::to_string(m.width) + "x" +
+                                            std::to_string(m.height) + ", need at least 3x3)";
+    out = std::move(m);
     return {};
 }
 
-std::string decode_file(const std::string& path, cv::Mat& out) {
+std::string decode_file(const std::string& path, DecodedImage& out) {
     std::vector<unsigned char> bytes;
     if (auto err = read_file(path, bytes); !err.empty()) return err;
     return decode(bytes, path, out);
 }
 
-std::string encode(const std::string& path, const cv::Mat& m) {
-    std::vector<unsigned char> bytes;
-    try {
-        if (!cv::imencode(".png", m, bytes)) return path + ": PNG encoding failed";
-    } catch (const cv::Exception& e) {
-        return path + ": PNG encoding failed: " + e.what();
-    }
+std::string write_file(const std::string& path, const std::vector<std::uint8_t>& bytes) {
     std::ofstream out(path, std::ios::binary | std::ios::trunc);
     if (!out) return path + ": cannot create (" + std::strerror(errno) + ")";
     out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
     out.close();
     if (!out) return path + ": write error";
+    return {};
+}
+
+void png_write_bytes(png_structp png, png_bytep data, png_size_t n) {
+    auto* out = static_cast<std::vector<std::uint8_t>*>(png_get_io_ptr(png));
+    out->insert(out->end(), data, data + n);
+}
+void png_flush_nothing(png_structp) {}
+[[noreturn]] void png_error_to_text(png_structp png, png_const_charp message) {
+    *static_cast<std::string*>(png_get_error_ptr(png)) = message;
+    png_longjmp(png, 1);
+}
+void png_warning_ignored(png_structp, png_const_charp) {}
+
+/// A PNG of 8-bit gray, 8-bit RGB or 16-bit gray (host order) rows into
+/// memory through libpng. zlib level 1 when `fast` (label maps are mostly
+/// zeros: nearly as small, several times quicker), else libpng's default.
+std::string png_to_memory(int width, int height, int color_type, int bit_depth, const std::uint8_t* pixels,
+                          std::ptrdiff_t row_bytes, bool fast, std::vector<std::uint8_t>& out) {
+    if (width <= 0 || height <= 0 || !pixels) return "PNG encoding failed (empty image)";
+    std::string problem;
+    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &problem, png_error_to_text, png_warning_ignored);
+    if (!png) return "PNG encoding failed (out of memory)";
+    png_infop info = png_create_info_struct(png);
+    if (!info) {
+        png_destroy_write_struct(&png, nullptr);
+        return "PNG encoding failed (out of memory)";
+    }
+    out.clear();
+    // Nothing with a destructor lives in this frame past this point (libpng longjmps here).
+    if (setjmp(png_jmpbuf(png))) {
+        png_destroy_write_struct(&png, &info);
+        return "PNG encoding failed (" + problem + ")";
+    }
+    png_set_write_fn(png, &out, png_write_bytes, png_flush_nothing);
+    if (fast) png_set_compression_level(png, 1);
+    png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height), bit_depth, color_type,
+                 PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+    png_write_info(png, info);
+    if (bit_depth == 16) {
+        const std::uint16_t one = 1;
+        if (*reinterpret_cast<const std::uint8_t*>(&one) == 1) png_set_swap(png); // PNG is big-endian
+    }
+    for (int y = 0; y < height; ++y) png_write_row(png, const_cast<png_bytep>(pixels + y * row_bytes));
+    png_write_end(png, nullptr);
+    png_destroy_write_struct(&png, &info);
     return {};
 }
 
@@ -183,98 +224,145 @@ bool image_header_size(std::span<const unsigned char> b, std::int64_t& width, st
 std::string image_size_problem(std::span<const unsigned char> bytes) {
     std::int64_t w = 0, h = 0;
     if (!image_header_size(bytes, w, h)) return "not a PNG (or other readable image)";
-    return size_problem(w, h);
+    return image_dimensions_problem(w, h);
 }
 
-// Nothing else in rfcam writes to std::cerr (the tools and the daemon log
-// with fprintf), so swapping its buffer, under a lock, loses nothing.
-cv::Mat quiet_imdecode(std::span<const unsigned char> bytes, int flags) {
-    if (bytes.empty()) return {}; // cv::imdecode asserts on an empty buffer
-    if (bytes.size() > kMaxImageFileBytes || !image_size_problem(bytes).empty()) return {};
-    static std::mutex mutex;
-    std::lock_guard lock(mutex);
-    cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
-    std::ostringstream sink;
-    std::streambuf* const saved = std::cerr.rdbuf(sink.rdbuf());
-    cv::Mat m;
-    try {
-        const cv::Mat buf(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<unsigned char*>(bytes.data()));
-        m = cv::imdecode(buf, flags);
-    } catch (...) {
-        m.release();
-    }
-    std::cerr.rdbuf(saved);
-    return m;
-}
-
+void set_other_image_decoder(OtherImageDecoder decoder) { g_other_decoder = decoder; }
+OtherImageDecoder other_image_decoder() { return g_other_decoder; }
 
 namespace {
 
-void to_color(const cv::Mat& m, ColorImage& out) {
-    cv::Mat rgb;
-    cv::cvtColor(m, rgb, m.channels() == 1 ? cv::COLOR_GRAY2RGB : cv::COLOR_BGR2RGB);
-    ColorImage img(rgb.cols, rgb.rows);
-    for (int y = 0; y < rgb.rows; ++y)
-        std::memcpy(img.at(0, y), rgb.ptr(y), static_cast<std::size_t>(rgb.cols) * 3);
+void to_color(const DecodedImage& m, ColorImage& out) {
+    ColorImage img(m.width, m.height);
+    const std::size_t n = static_cast<std::size_t>(m.width) * m.height;
+    if (m.channels == 3) {
+        std::memcpy(img.pixels.data(), m.pixels.data(), n * 3);
+    } else {
+        for (std::size_t i = 0; i < n; ++i)
+            img.pixels[3 * i] = img.pixels[3 * i + 1] = img.pixels[3 * i + 2] = m.pixels[i];
+    }
     out = std::move(img);
 }
 
-void to_gray(const cv::Mat& m, Plane<std::uint8_t>& out) {
-    cv::Mat gray = m;
-    if (m.channels() == 3) cv::cvtColor(m, gray, cv::COLOR_BGR2GRAY);
-    out.resize(gray.cols, gray.rows);
-    for (int y = 0; y < gray.rows; ++y)
-        std::memcpy(&out.at(0, y), gray.ptr(y), static_cast<std::size_t>(gray.cols));
+/// Color to luma as OpenCV's cvtColor(RGB2GRAY) computes it on 8 bits
+/// (0.299, 0.587, 0.114 in 14-bit fixed point, rounded).
+void to_gray(const DecodedImage& m, Plane<std::uint8_t>& out) {
+    out.resize(m.width, m.height);
+    const std::size_t n = static_cast<std::size_t>(m.width) * m.height;
+    if (m.channels == 1) {
+        std::memcpy(out.data(), m.pixels.data(), n);
+        return;
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+        const std::uint8_t* p = &m.pixels[3 * i];
+        out.data()[i] = static_cast<std::uint8_t>((p[0] * 4899u + p[1] * 9617u + p[2] * 1868u + (1u << 13)) >> 14);
+    }
 }
 
 } // namespace
 
 std::string load_color_image(const std::string& path, ColorImage& out) {
-    cv::Mat m;
+    DecodedImage m;
     if (auto err = decode_file(path, m); !err.empty()) return err;
     to_color(m, out);
     return {};
 }
 
 std::string load_gray_image(const std::string& path, Plane<std::uint8_t>& out) {
-    cv::Mat m;
+    DecodedImage m;
     if (auto err = decode_file(path, m); !err.empty()) return err;
     to_gray(m, out);
     return {};
 }
 
 std::string decode_color_image(std::span<const unsigned char> bytes, const std::string& name, ColorImage& out) {
-    cv::Mat m;
+    DecodedImage m;
     if (auto err = decode(bytes, name, m); !err.empty()) return err;
     to_color(m, out);
     return {};
 }
 
 std::string decode_gray_image(std::span<const unsigned char> bytes, const std::string& name, Plane<std::uint8_t>& out) {
-    cv::Mat m;
+    DecodedImage m;
     if (auto err = decode(bytes, name, m); !err.empty()) return err;
     to_gray(m, out);
     return {};
 }
 
+namespace {
+
+/// A PNG in memory through libpng's simplified reader into `format` (gray or
+/// RGB), no minimum size; empty on success, else the problem (no name).
+std::string png_pixels(std::span<const unsigned char> bytes, std::uint32_t format, int channels, int& width,
+                       int& height, std::uint8_t* (*storage)(void*, int, int), void* target) {
+    if (bytes.size() < 8 || std::memcmp(bytes.data(), kPngSignature, 8) != 0) return "not a PNG";
+    if (bytes.size() > kMaxImageFileBytes) return "more than " + std::to_string(kMaxImageFileBytes) + " bytes";
+    png_image image{};
+    image.version = PNG_IMAGE_VERSION;
+    if (!png_image_begin_read_from_memory(&image, bytes.data(), bytes.size()))
+        return std::string("corrupt or truncated PNG (") + image.message + ")";
+    if (auto p = image_dimensions_problem(image.width, image.height); !p.empty()) {
+        png_image_free(&image);
+        return p;
+    }
+    image.format = format;
+    width = static_cast<int>(image.width), height = static_cast<int>(image.height);
+    std::uint8_t* px = storage(target, width, height);
+    const png_color black{0, 0, 0};
+    if (!png_image_finish_read(&image, &black, px, width * channels, nullptr))
+        return std::string("corrupt or truncated PNG (") + image.message + ")";
+    return {};
+}
+
+} // namespace
+
+std::string decode_png_gray(std::span<const unsigned char> bytes, Plane<std::uint8_t>& out) {
+    int w = 0, h = 0;
+    return png_pixels(bytes, PNG_FORMAT_GRAY, 1, w, h, [](void* t, int ww, int hh) {
+        auto* p = static_cast<Plane<std::uint8_t>*>(t);
+        p->resize(ww, hh);
+        return p->data();
+    }, &out);
+}
+
+std::string decode_png_rgb(std::span<const unsigned char> bytes, ColorImage& out) {
+    int w = 0, h = 0;
+    return png_pixels(bytes, PNG_FORMAT_RGB, 3, w, h, [](void* t, int ww, int hh) {
+        auto* p = static_cast<ColorImage*>(t);
+        *p = ColorImage(ww, hh);
+        return p->pixels.data();
+    }, &out);
+}
+
+std::string encode_png_gray(ConstByteView plane, std::vector<std::uint8_t>& out, bool fast) {
+    return png_to_memory(plane.width, plane.height, PNG_COLOR_TYPE_GRAY, 8, plane.data, plane.stride, fast, out);
+}
+
+std::string encode_png_rgb(const ColorImage& image, std::vector<std::uint8_t>& out, bool fast) {
+    return png_to_memory(image.width, image.height, PNG_COLOR_TYPE_RGB, 8, image.pixels.data(),
+                         static_cast<std::ptrdiff_t>(image.width) * 3, fast, out);
+}
+
 std::string save_gray_png(const std::string& path, ConstByteView plane) {
-    const cv::Mat m(plane.height, plane.width, CV_8UC1, const_cast<std::uint8_t*>(plane.data),
-                    static_cast<std::size_t>(plane.stride));
-    return encode(path, m);
+    std::vector<std::uint8_t> bytes;
+    if (auto e = encode_png_gray(plane, bytes, false); !e.empty()) return path + ": " + e;
+    return write_file(path, bytes);
 }
 
 std::string save_gray16_png(const std::string& path, PlaneView<const std::uint16_t> plane) {
-    const cv::Mat m(plane.height, plane.width, CV_16UC1, const_cast<std::uint16_t*>(plane.data),
-                    static_cast<std::size_t>(plane.stride) * 2);
-    return encode(path, m);
+    std::vector<std::uint8_t> bytes;
+    if (auto e = png_to_memory(plane.width, plane.height, PNG_COLOR_TYPE_GRAY, 16,
+                               reinterpret_cast<const std::uint8_t*>(plane.data),
+                               static_cast<std::ptrdiff_t>(plane.stride) * 2, false, bytes);
+        !e.empty())
+        return path + ": " + e;
+    return write_file(path, bytes);
 }
 
 std::string save_color_png(const std::string& path, const ColorImage& image) {
-    const cv::Mat rgb(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.pixels.data()),
-                      static_cast<std::size_t>(image.width) * 3);
-    cv::Mat bgr;
-    cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
-    return encode(path, bgr);
+    std::vector<std::uint8_t> bytes;
+    if (auto e = encode_png_rgb(image, bytes, false); !e.empty()) return path + ": " + e;
+    return write_file(path, bytes);
 }
 
 } // namespace rfcam

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// PNG reading and writing (OpenCV imgcodecs) with one-line errors naming the file.
+// Image reading and writing with one-line errors naming the file: PNG through
+// libpng; JPEG and BMP through OpenCV where a program links image_io_cv.
 #pragma once
 
 #include "rfcam/pipeline/image.hpp"
@@ -8,10 +9,7 @@
 #include <cstdint>
 #include <span>
 #include <string>
-
-namespace cv {
-class Mat;
-}
+#include <vector>
 
 namespace rfcam {
 
@@ -35,15 +33,25 @@ bool image_header_size(std::span<const unsigned char> bytes, std::int64_t& width
 /// problem ("image size 16384x16384 is over the limit (...)", "not a PNG (or
 /// other readable image)"), without a file name.
 std::string image_size_problem(std::span<const unsigned char> bytes);
+/// The same for a size already known ("image size WxH is over the limit (...)").
+std::string image_dimensions_problem(std::int64_t width, std::int64_t height);
 
-/// cv::imdecode(bytes, flags) without OpenCV's own lines on stderr: its
-/// logger is silenced, and what its decoders print to std::cerr themselves
-/// (OpenCV 4.x writes "imdecode_(''): can't read header: ..." there for a
-/// corrupt BMP) is dropped, so the caller's one error line is the only one.
-/// Exceptions (an empty or corrupt buffer) come back as an empty Mat, and so
-/// does anything image_size_problem() refuses (only PNG, JPEG and BMP within
-/// the limits reach OpenCV's decoders).
-cv::Mat quiet_imdecode(std::span<const unsigned char> bytes, int flags);
+/// An 8-bit image as decoded: rows packed, gray (1 channel) or RGB (3).
+struct DecodedImage {
+    int width = 0, height = 0, channels = 0;
+    std::vector<std::uint8_t> pixels;
+};
+
+/// JPEG and BMP (any non-PNG image whose header image_size_problem()
+/// accepted) are decoded by this function when one is registered: gray or
+/// RGB, or "NAME: problem". `rfcam_drivers_io_cv`
+/// (image_io_cv.cpp, OpenCV imgcodecs) registers one when it is linked, as
+/// the rfcam tool and the tests do; rfcamd does not link it (OpenCV's codecs
+/// bring some 100 libraries, about 30 MiB of resident pages, for formats the
+/// camera never produces), so there a JPEG or BMP is refused with one line.
+using OtherImageDecoder = std::string (*)(std::span<const unsigned char> bytes, const std::string& name, DecodedImage& out);
+void set_other_image_decoder(OtherImageDecoder decoder);
+[[nodiscard]] OtherImageDecoder other_image_decoder();
 
 /// Reads an 8- or 16-bit color or gray image into RGB (gray is replicated,
 /// 16-bit scaled to 8). Returns empty on success, else "PATH: problem" (one
@@ -54,6 +62,15 @@ std::string load_gray_image(const std::string& path, Plane<std::uint8_t>& out);
 /// The same two on the bytes of a file already in memory; `name` starts the error.
 std::string decode_color_image(std::span<const unsigned char> bytes, const std::string& name, ColorImage& out);
 std::string decode_gray_image(std::span<const unsigned char> bytes, const std::string& name, Plane<std::uint8_t>& out);
+/// A PNG in memory as one 8-bit gray plane (color: libpng's luma) or as RGB,
+/// any size within the limits above (no 3x3 minimum); empty on success, else
+/// the problem without a name ("not a PNG", "corrupt or truncated PNG (...)").
+std::string decode_png_gray(std::span<const unsigned char> bytes, Plane<std::uint8_t>& out);
+std::string decode_png_rgb(std::span<const unsigned char> bytes, ColorImage& out);
+/// PNG bytes of an 8-bit gray plane or an RGB image (libpng); `fast`: zlib
+/// level 1. Empty on success, else "PNG encoding failed (...)".
+std::string encode_png_gray(ConstByteView plane, std::vector<std::uint8_t>& out, bool fast = false);
+std::string encode_png_rgb(const ColorImage& image, std::vector<std::uint8_t>& out, bool fast = false);
 /// Writes an 8-bit single-channel PNG.
 std::string save_gray_png(const std::string& path, ConstByteView plane);
 /// Writes an 8-bit RGB PNG.

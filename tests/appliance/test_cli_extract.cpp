@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // `rfcam extract` end to end: every method on files, and every bad-input path.
 #include "image_io.hpp"
+#include "image_io_cv.hpp"
 #include "pipeline/synthetic.hpp"
 #include "run_tool.hpp"
 
@@ -345,4 +346,41 @@ TEST_CASE("rfcam extract: an image over the limit (PNG, BMP, JPEG header) or an 
         CHECK(r.exit_code == 2);
         CHECK(r.output == "rfcam extract: " + (d / c.file) + ": " + c.expect + "\n");
     }
+}
+
+TEST_CASE("without OpenCV's decoder (rfcamd) a JPEG or BMP is one line; PNG round trips through libpng") {
+    REQUIRE(static_cast<bool>(other_image_decoder())); // the tests link image_io_cv, as the rfcam tool does
+    const OtherImageDecoder saved = other_image_decoder();
+    set_other_image_decoder(nullptr);
+    // A BMP header of 4x4 at 24 bits (pixels cut off: never reached).
+    std::string bmp = "BM" + std::string(12, '\0');
+    const std::uint32_t fields[] = {40, 4, 4};
+    for (std::uint32_t v : fields)
+        for (int i = 0; i < 4; ++i) bmp += static_cast<char>((v >> (8 * i)) & 0xFF);
+    bmp += std::string(24, '\0');
+    const std::span<const unsigned char> bytes(reinterpret_cast<const unsigned char*>(bmp.data()), bmp.size());
+    ColorImage img;
+    const std::string err = decode_color_image(bytes, "frame.bmp", img);
+    set_other_image_decoder(saved);
+    CHECK(err == "frame.bmp: a JPEG or BMP image; this program reads PNG only (convert it, e.g. with `rfcam`'s tools)");
+
+    // libpng's writer (what rfcamd sends and save_color_png writes) and reader, any size.
+    ColorImage c(5, 2);
+    for (std::size_t i = 0; i < c.pixels.size(); ++i) c.pixels[i] = static_cast<std::uint8_t>(i * 37);
+    std::vector<std::uint8_t> png;
+    REQUIRE(encode_png_rgb(c, png, true).empty());
+    ColorImage back;
+    REQUIRE(decode_png_rgb(png, back).empty());
+    CHECK(back.width == 5);
+    CHECK(back.height == 2);
+    CHECK(back.pixels == c.pixels);
+    Plane<std::uint8_t> g(3, 1);
+    g.at(0, 0) = 0, g.at(1, 0) = 128, g.at(2, 0) = 255;
+    REQUIRE(encode_png_gray(g.view(), png).empty());
+    Plane<std::uint8_t> gb;
+    REQUIRE(decode_png_gray(png, gb).empty());
+    CHECK(gb.width() == 3);
+    CHECK(gb.at(1, 0) == 128);
+    CHECK(gb.at(2, 0) == 255);
+    CHECK(decode_png_gray(std::span<const unsigned char>(png.data(), 20), gb) != "");
 }

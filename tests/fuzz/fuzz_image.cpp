@@ -1,13 +1,15 @@
 // SPDX-License-Identifier: MIT
 // The image reader every product reader goes through (image_io: rfcam
 // extract, the rig's scene images, the replay camera's frames) and the
-// in-memory decoder of the EDGE_FRAME PNG sections (quiet_imdecode): any
+// in-memory decoders (decode_png_gray/decode_png_rgb: the EDGE_FRAME PNG
+// sections; quiet_imdecode: OpenCV's, where the tools link it): any
 // bytes either get one printable line of error starting with the file's
 // name, or an image within the limits (kMaxImageSide, kMaxImagePixels) of
 // exactly the size its header declares, the same size in color and in gray;
 // a small accepted image written as PNG reads back to the same pixels.
 #include "fuzz_check.hpp"
 #include "image_io.hpp"
+#include "image_io_cv.hpp"
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -65,9 +67,28 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
             rfcam::ColorImage back;
             FUZZ_CHECK(rfcam::decode_color_image(png, "written.png", back).empty());
             FUZZ_CHECK(back.width == color.width && back.height == color.height && back.pixels == color.pixels);
+            // And through the product's own writer (libpng), as rfcamd and save_color_png write.
+            std::vector<std::uint8_t> own;
+            FUZZ_CHECK(rfcam::encode_png_rgb(color, own, true).empty());
+            rfcam::ColorImage again;
+            FUZZ_CHECK(rfcam::decode_png_rgb(own, again).empty());
+            FUZZ_CHECK(again.width == color.width && again.height == color.height && again.pixels == color.pixels);
         }
     }
-    // The EDGE_FRAME sections' decoder: nothing over the limits, nothing it refuses.
+    // The EDGE_FRAME sections' decoders: PNG only, no minimum size, within the limits.
+    {
+        rfcam::Plane<std::uint8_t> g;
+        rfcam::ColorImage c;
+        const std::string ge = rfcam::decode_png_gray(bytes, g), ce = rfcam::decode_png_rgb(bytes, c);
+        FUZZ_CHECK(ge.empty() == ce.empty());
+        if (ge.empty()) {
+            FUZZ_CHECK(header && size >= 8 && std::memcmp(data, "\x89PNG", 4) == 0);
+            FUZZ_CHECK(within_limits(g.width(), g.height()) && g.width() == c.width && g.height() == c.height);
+        } else {
+            FUZZ_CHECK(one_printable_line(ge) && one_printable_line(ce));
+        }
+    }
+    // OpenCV's in-memory decoder: nothing over the limits, nothing it refuses.
     for (int flags : {cv::IMREAD_GRAYSCALE, cv::IMREAD_COLOR}) {
         const cv::Mat m = rfcam::quiet_imdecode(bytes, flags);
         if (m.empty()) continue;

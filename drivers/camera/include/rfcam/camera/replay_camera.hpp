@@ -10,7 +10,8 @@
 //   # optional: counter = 17  (MCU frame counter; default: the frame's index)
 // Unknown keys, non-finite numbers (nan, inf), fps outside 0.001..1000 and
 // non-integer slots or counters are errors naming the key (one line). Frames
-// are PNG (or JPEG, BMP) within the limits of image_io.hpp. Each frame is loaded once, at open. The replay stands in for the camera
+// are PNG within the limits of image_io.hpp (JPEG and BMP too where the program
+// links rfcam_drivers_io_cv; rfcamd does not, and refuses them in one line). Each frame is loaded once, at open. The replay stands in for the camera
 // and for the LED controller's reports (tags()), with exact timestamps.
 #pragma once
 
