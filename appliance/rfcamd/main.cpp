@@ -9,6 +9,9 @@
 #include <cstring>
 #include <ctime>
 #include <string>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #ifdef RFCAM_HAVE_SYSTEMD
 #include <systemd/sd-daemon.h>
@@ -45,6 +48,13 @@ int usage(const char* argv0, int code) {
 } // namespace
 
 int main(int argc, char** argv) {
+#if defined(__GLIBC__)
+    // Frame-sized buffers (0.3-7 MB each) get their own mappings, returned to
+    // the kernel when freed. glibc's default raises this threshold after the
+    // first such free, after which they come from the per-thread arenas and
+    // stay resident as fragmentation: 5 MiB at 1024x768 (docs/performance.md).
+    mallopt(M_MMAP_THRESHOLD, 128 * 1024);
+#endif
     using namespace rfcam::daemon;
     std::string config_path;
     bool check_only = false;

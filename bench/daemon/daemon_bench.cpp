@@ -13,6 +13,8 @@
 #include "daemon.hpp"
 #include "json_text.hpp"
 #include "stream_client.hpp"
+#include "image_io.hpp"
+#include "rfcam/rig/capture.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -33,7 +35,11 @@
 #include <poll.h>
 #include <sys/epoll.h>
 #include <sys/resource.h>
+#include <csignal>
+#include <filesystem>
+#include <map>
 #include <sys/socket.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 using namespace rfcam;
@@ -501,10 +507,170 @@ int browsers(bool quick, int n_subs, int n_browsers) {
     std::printf("%s\n", daemon::json_text(report).c_str());
     return ok ? 0 : 1;
 }
+/// kB fields of /proc/PID/status (VmRSS, RssAnon, RssFile).
+std::map<std::string, long> proc_status_kib(pid_t pid) {
+    std::map<std::string, long> out;
+    std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+    std::string line;
+    while (std::getline(in, line)) {
+        const auto colon = line.find(':');
+        if (colon == std::string::npos || line.find(" kB") == std::string::npos) continue;
+        out[line.substr(0, colon)] = std::atol(line.c_str() + colon + 1);
+    }
+    return out;
+}
+
+/// Distinct shared objects mapped by PID.
+int mapped_libraries(pid_t pid) {
+    std::ifstream in("/proc/" + std::to_string(pid) + "/maps");
+    std::string line;
+    std::vector<std::string> libs;
+    while (std::getline(in, line)) {
+        const auto slash = line.find('/');
+        if (slash == std::string::npos) continue;
+        const std::string path = line.substr(slash);
+        if (path.find(".so") != std::string::npos && std::find(libs.begin(), libs.end(), path) == libs.end())
+            libs.push_back(path);
+    }
+    return static_cast<int>(libs.size());
+}
+
+/// The rfcamd binary itself with the replay backend: a 1024x768 bin pair
+/// (rendered here, written as PNGs with a manifest), 30 fps, 4 threads, one
+/// RLE subscriber; its RSS from /proc after the run, split into anonymous
+/// and file-backed pages. Target: 64 MiB (docs/performance.md).
+int replay_memory(bool quick) {
+    namespace fs = std::filesystem;
+    char tmpl[] = "/tmp/rfcamd-bench-replay-XXXXXX";
+    if (!mkdtemp(tmpl)) {
+        std::fprintf(stderr, "rfcamd-bench: mkdtemp: %s\n", std::strerror(errno));
+        return 1;
+    }
+    const fs::path dir = tmpl;
+    struct Cleanup {
+        fs::path d;
+        ~Cleanup() {
+            std::error_code ec;
+            fs::remove_all(d, ec);
+        }
+    } cleanup{dir};
+    sim::SimConfig cfg = sim::default_config("bin", 1);
+    cfg.scene.width = 1024;
+    cfg.scene.height = 768;
+    cfg.scene.size_given = true;
+    sim::CaptureSet cap;
+    sim::CaptureOptions only_pair;
+    only_pair.flashes = only_pair.white = only_pair.ambient = false;
+    if (auto e = sim::render_capture_set(cfg, cap, only_pair); !e.empty()) {
+        std::fprintf(stderr, "rfcamd-bench: %s\n", e.c_str());
+        return 1;
+    }
+    for (const auto& [name, img] : {std::pair{"m1.png", &cap.m1}, std::pair{"m2.png", &cap.m2}})
+        if (auto e = save_color_png((dir / name).string(), *img); !e.empty()) {
+            std::fprintf(stderr, "rfcamd-bench: %s\n", e.c_str());
+            return 1;
+        }
+    // A free port for the child: bound here to port 0, then released.
+    int port = 0;
+    {
+        const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+        sockaddr_in a{};
+        a.sin_family = AF_INET;
+        a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+        socklen_t len = sizeof a;
+        if (fd < 0 || ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0 ||
+            ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) != 0) {
+            std::fprintf(stderr, "rfcamd-bench: no free port: %s\n", std::strerror(errno));
+            return 1;
+        }
+        port = ntohs(a.sin_port);
+        ::close(fd);
+    }
+    {
+        std::ofstream m(dir / "manifest.toml");
+        m << "fps = 30.0\nloop = true\n[[frame]]\nfile = \"m1.png\"\nslot = 0\n[[frame]]\nfile = \"m2.png\"\nslot = 1\n";
+        std::ofstream c(dir / "rfcamd.toml");
+        c << "[camera]\nbackend = \"replay\"\nreplay_dir = \".\"\nwidth = 1024\nheight = 768\nfps = 30\n"
+          << "[rig]\nfile = \"" << RFCAM_SOURCE_DIR << "/config/rig-8.toml\"\n[led]\nlink = \"replay\"\n"
+          << "[pipeline]\nthreads = 4\n[server]\nbind = \"127.0.0.1\"\nport = " << port
+          << "\n[http]\nenabled = false\n[health]\nlog_interval_s = 0\n[log]\nlevel = \"warn\"\n";
+    }
+    const std::string config = (dir / "rfcamd.toml").string();
+    const pid_t pid = ::fork();
+    if (pid < 0) {
+        std::fprintf(stderr, "rfcamd-bench: fork: %s\n", std::strerror(errno));
+        return 1;
+    }
+    if (pid == 0) {
+        ::execl(RFCAMD_PATH, RFCAMD_PATH, "--config", config.c_str(), static_cast<char*>(nullptr));
+        std::fprintf(stderr, "rfcamd-bench: cannot run %s: %s\n", RFCAMD_PATH, std::strerror(errno));
+        ::_exit(127);
+    }
+    auto finish = [&](int rc) {
+        ::kill(pid, SIGTERM);
+        int st = 0;
+        ::waitpid(pid, &st, 0);
+        return rc;
+    };
+    proto::StreamClient client;
+    std::string err = "not started";
+    for (int i = 0; i < 100 && !err.empty(); ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        err = client.connect("127.0.0.1", static_cast<std::uint16_t>(port));
+    }
+    if (!err.empty()) {
+        std::fprintf(stderr, "rfcamd-bench: rfcamd (replay) did not come up: %s\n", err.c_str());
+        return finish(1);
+    }
+    std::vector<std::uint8_t> opts;
+    proto::put_frame_options(opts, {proto::ENC_RLE, 0, proto::ENC_RAW});
+    client.send(proto::SUBSCRIBE, opts);
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(quick ? 4 : 15);
+    int frames = 0;
+    long peak = 0;
+    std::map<std::string, long> st;
+    while (std::chrono::steady_clock::now() < end) {
+        proto::Message m;
+        if (!client.read(m, 2000).empty()) break;
+        if (m.header.type != proto::EDGE_FRAME) continue;
+        ++frames;
+        if (frames % 10 == 0) {
+            auto now = proc_status_kib(pid);
+            if (now["VmRSS"] > peak) peak = now["VmRSS"];
+            st = std::move(now);
+        }
+    }
+    const int libs = mapped_libraries(pid);
+    st = proc_status_kib(pid);
+    peak = std::max(peak, st["VmRSS"]);
+    const int rc = finish(0);
+    const auto mib = [](long kib) { return std::round(static_cast<double>(kib) / 1024.0 * 10.0) / 10.0; };
+    const double rss = mib(st["VmRSS"]);
+    const bool ok = frames >= (quick ? 30 : 150) && mib(peak) <= 64.0;
+    const nlohmann::ordered_json report = {
+        {"benchmark", "rfcamd-replay-memory"},
+        {"width", 1024},
+        {"height", 768},
+        {"fps_configured", 30.0},
+        {"threads", 4},
+        {"frames_received", frames},
+        {"rss_mib", rss},
+        {"rss_peak_mib", mib(peak)},
+        {"anonymous_mib", mib(st["RssAnon"])},
+        {"file_backed_mib", mib(st["RssFile"])},
+        {"shared_libraries", libs},
+        {"target_mib", 64.0},
+        {"rss_vs_target", std::round(mib(peak) / 64.0 * 1000.0) / 1000.0},
+        {"ok", ok},
+    };
+    std::printf("%s\n", daemon::json_text(report).c_str());
+    return rc == 0 && ok ? 0 : 1;
+}
+
 } // namespace
 
 int main(int argc, char** argv) {
-    bool quick = false, fair = false, png = true, burst = true;
+    bool quick = false, fair = false, png = true, burst = true, replay = false;
     int rle = 100, n_browsers = 0;
     bool rle_given = false;
     double fps = 30.0;
@@ -517,13 +683,16 @@ int main(int argc, char** argv) {
         else if (!std::strcmp(argv[i], "--subscribers") && i + 1 < argc) rle = std::max(1, std::atoi(argv[++i])), rle_given = true;
         else if (!std::strcmp(argv[i], "--browsers") && i + 1 < argc) n_browsers = std::max(1, std::atoi(argv[++i]));
         else if (!std::strcmp(argv[i], "--fps") && i + 1 < argc) fps = std::atof(argv[++i]);
+        else if (!std::strcmp(argv[i], "--replay-memory")) replay = true;
         else {
             std::fprintf(stderr, "usage: rfcamd-bench [--quick] [--fps N] [--fairness [--subscribers N] [--no-png] [--no-burst]]\n"
-                                 "       rfcamd-bench [--quick] --browsers N [--subscribers N]\n");
+                                 "       rfcamd-bench [--quick] --browsers N [--subscribers N]\n"
+                                 "       rfcamd-bench [--quick] --replay-memory\n");
             return 2;
         }
     }
     if (n_browsers) return browsers(quick, rle_given ? rle : 50, n_browsers);
+    if (replay) return replay_memory(quick);
     if (fair) return fairness(quick, rle, png, burst);
     const double seconds = quick ? 8.0 : 30.0;
     daemon::DaemonConfig c;
