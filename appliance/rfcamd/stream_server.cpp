@@ -19,6 +19,7 @@
 #include <netinet/tcp.h>
 #include <poll.h>
 #include <sys/eventfd.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -76,6 +77,8 @@ void ClientState::discard_output() {
 }
 
 namespace {
+constexpr int kEncoderNice = 10; // the PNG encoder thread's nice value (the HTTP threads' too)
+
 /// Before appending `extra` bytes: drops what was sent (when it is most of the
 /// buffer) and grows the buffer geometrically (never exactly).
 void make_room(ClientState& c, std::size_t extra) {
@@ -523,6 +526,10 @@ void StreamServer::request_encoding(const std::shared_ptr<EdgeFrame>& f, unsigne
 }
 
 void StreamServer::encoder_loop() {
+    // PNG encodings of M1 take 20-30 ms a frame at 640x480: at a lower
+    // priority than the network thread, they never hold up its sends to the
+    // other subscribers (Linux: a thread's nice value is its own).
+    [[maybe_unused]] const int r = ::setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), kEncoderNice);
     for (;;) {
         std::shared_ptr<EdgeFrame> f;
         unsigned bits = 0;

@@ -64,28 +64,67 @@ double percentile(std::vector<double> v, double p) {
 }
 
 /// Reads whole messages from a non-blocking socket into `buf`; calls `on` for each.
+/// CLOCK_REALTIME minus CLOCK_BOOTTIME, to bring the kernel's receive
+/// timestamps (realtime) onto published_ns's clock.
+std::int64_t realtime_minus_boottime_ns() {
+    timespec r{}, b{};
+    clock_gettime(CLOCK_REALTIME, &r);
+    clock_gettime(CLOCK_BOOTTIME, &b);
+    return (static_cast<std::int64_t>(r.tv_sec) - b.tv_sec) * 1'000'000'000 + (r.tv_nsec - b.tv_nsec);
+}
+
+/// Asks the kernel to stamp each received segment (SO_TIMESTAMPNS): drain()
+/// then knows when a message reached the client's socket, not only when this
+/// process's one reader thread got round to it.
+void stamp_arrivals(int fd) {
+    const int one = 1;
+    if (fd >= 0) ::setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one);
+}
+
+/// Reads what `fd` has and calls on(header, payload, arrived_ns, read_ns) for
+/// each complete message: arrived_ns is the kernel's receive time of the
+/// segment that completed it (CLOCK_BOOTTIME; read_ns where the socket gives
+/// no timestamp), read_ns when this thread read it. With one reader thread
+/// for 100 sockets, read_ns includes that thread's work on the sockets before
+/// this one (about 10 us each), which a client of its own would not wait for.
 template <class F>
 bool drain(int fd, std::vector<std::uint8_t>& buf, F&& on) {
+    static const std::int64_t offset = realtime_minus_boottime_ns();
     std::uint8_t tmp[65536];
+    alignas(cmsghdr) char control[CMSG_SPACE(sizeof(timespec)) + 64];
     for (;;) {
-        const ssize_t n = ::recv(fd, tmp, sizeof tmp, MSG_DONTWAIT);
+        iovec iov{tmp, sizeof tmp};
+        msghdr mh{};
+        mh.msg_iov = &iov;
+        mh.msg_iovlen = 1;
+        mh.msg_control = control;
+        mh.msg_controllen = sizeof control;
+        const ssize_t n = ::recvmsg(fd, &mh, MSG_DONTWAIT);
         if (n == 0) return false;
         if (n < 0) {
             if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) break;
             return false;
         }
+        const std::uint64_t read_ns = boottime_ns();
+        std::uint64_t arrived_ns = read_ns;
+        for (cmsghdr* c = CMSG_FIRSTHDR(&mh); c; c = CMSG_NXTHDR(&mh, c))
+            if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SCM_TIMESTAMPNS) {
+                timespec ts{};
+                std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
+                const std::int64_t t = static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec - offset;
+                if (t > 0 && static_cast<std::uint64_t>(t) < read_ns) arrived_ns = static_cast<std::uint64_t>(t);
+            }
         buf.insert(buf.end(), tmp, tmp + n);
+        std::size_t off = 0;
+        while (buf.size() - off >= proto::kHeaderBytes) {
+            const proto::Header h = proto::get_header(buf.data() + off);
+            if (buf.size() - off < proto::kHeaderBytes + h.payload_bytes) break;
+            on(h, std::span<const std::uint8_t>(buf.data() + off + proto::kHeaderBytes, h.payload_bytes), arrived_ns, read_ns);
+            off += proto::kHeaderBytes + h.payload_bytes;
+        }
+        buf.erase(buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(off));
         if (static_cast<std::size_t>(n) < sizeof tmp) break;
     }
-    const std::uint64_t now = boottime_ns();
-    std::size_t off = 0;
-    while (buf.size() - off >= proto::kHeaderBytes) {
-        const proto::Header h = proto::get_header(buf.data() + off);
-        if (buf.size() - off < proto::kHeaderBytes + h.payload_bytes) break;
-        on(h, std::span<const std::uint8_t>(buf.data() + off + proto::kHeaderBytes, h.payload_bytes), now);
-        off += proto::kHeaderBytes + h.payload_bytes;
-    }
-    buf.erase(buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(off));
     return true;
 }
 
@@ -102,15 +141,54 @@ int raw_connect(int port) {
     return fd;
 }
 
-int fairness(bool quick, int kRle, bool with_png, bool with_burst) {
+/// A replay folder in a new temporary directory: a `bin` pair rendered at
+/// width x height (m1.png, m2.png) and a manifest at `fps`. Empty on success.
+struct TempDir {
+    std::filesystem::path path;
+    ~TempDir() {
+        std::error_code ec;
+        if (!path.empty()) std::filesystem::remove_all(path, ec);
+    }
+};
+std::string write_replay_folder(TempDir& dir, int width, int height, double fps) {
+    char tmpl[] = "/tmp/rfcamd-bench-replay-XXXXXX";
+    if (!mkdtemp(tmpl)) return std::string("mkdtemp: ") + std::strerror(errno);
+    dir.path = tmpl;
+    sim::SimConfig cfg = sim::default_config("bin", 1);
+    cfg.scene.width = width;
+    cfg.scene.height = height;
+    cfg.scene.size_given = true;
+    sim::CaptureSet cap;
+    sim::CaptureOptions only_pair;
+    only_pair.flashes = only_pair.white = only_pair.ambient = false;
+    if (auto e = sim::render_capture_set(cfg, cap, only_pair); !e.empty()) return e;
+    if (auto e = save_color_png((dir.path / "m1.png").string(), cap.m1); !e.empty()) return e;
+    if (auto e = save_color_png((dir.path / "m2.png").string(), cap.m2); !e.empty()) return e;
+    std::ofstream m(dir.path / "manifest.toml");
+    m << "fps = " << fps << "\nloop = true\n[[frame]]\nfile = \"m1.png\"\nslot = 0\n[[frame]]\nfile = \"m2.png\"\nslot = 1\n";
+    m.close();
+    return m ? std::string() : "cannot write the manifest";
+}
+
+int fairness(bool quick, int kRle, bool with_png, bool with_burst, bool replay) {
     constexpr int kWidth = 640, kHeight = 480;
     constexpr double kFps = 15.0;
     const double burst_seconds = quick ? 10.0 : 60.0;
     daemon::DaemonConfig c;
-    const std::string text = "[camera]\nbackend = \"virtual-rig\"\nwidth = " + std::to_string(kWidth) +
-                             "\nheight = " + std::to_string(kHeight) + "\nfps = " + std::to_string(kFps) +
-                             "\n[virtual_rig]\nscene = \"bin\"\n[pipeline]\nthreads = 2\n[health]\nlog_interval_s = 0\n"
-                             "[log]\nlevel = \"error\"\n[server]\nbind = \"127.0.0.1\"\nport = 0\nmax_clients = 128\n";
+    // --replay: the camera is a replayed pair (as a real sensor, it costs the host no
+    // CPU); by default the virtual rig renders every frame (~70% of a core here).
+    TempDir replay_dir;
+    if (replay)
+        if (auto e = write_replay_folder(replay_dir, kWidth, kHeight, kFps); !e.empty()) {
+            std::fprintf(stderr, "rfcamd-bench: %s\n", e.c_str());
+            return 1;
+        }
+    const std::string text =
+        "[camera]\nbackend = \"" + std::string(replay ? "replay" : "virtual-rig") + "\"\nwidth = " + std::to_string(kWidth) +
+        "\nheight = " + std::to_string(kHeight) + "\nfps = " + std::to_string(kFps) +
+        (replay ? "\nreplay_dir = \"" + replay_dir.path.string() + "\"\n[led]\nlink = \"replay\"\n" : std::string("\n[virtual_rig]\nscene = \"bin\"\n")) +
+        "[pipeline]\nthreads = 2\n[health]\nlog_interval_s = 0\n"
+        "[log]\nlevel = \"error\"\n[server]\nbind = \"127.0.0.1\"\nport = 0\nmax_clients = 128\n";
     if (auto e = daemon::parse_daemon_config(text, "bench.toml", ".", c); !e.empty()) {
         std::fprintf(stderr, "%s\n", e.c_str());
         return 1;
@@ -150,7 +228,7 @@ int fairness(bool quick, int kRle, bool with_png, bool with_burst) {
     std::atomic<std::uint64_t> stop_ns{0};
     // Receiver: one poll() thread over every subscriber and the pinger.
     struct Stats {
-        std::vector<double> healthy_ms, png_ms, ping_ms;
+        std::vector<double> healthy_ms, healthy_read_ms, png_ms, ping_ms;
         std::uint64_t healthy_bytes = 0;
         std::uint64_t healthy_skipped = 0, healthy_gaps = 0, png_skipped = 0, png_frames = 0, after_stop = 0;
         std::vector<int> frames;
@@ -167,6 +245,7 @@ int fairness(bool quick, int kRle, bool with_png, bool with_burst) {
         for (int i = 0; i <= kRle + 1; ++i) {
             const int fd = i <= kRle ? subs[static_cast<std::size_t>(i)]->fd() : pinger.fd();
             fd_of[static_cast<std::size_t>(i)] = fd;
+            stamp_arrivals(fd);
             if (fd < 0) continue;
             epoll_event ev{};
             ev.events = EPOLLIN;
@@ -186,7 +265,7 @@ int fairness(bool quick, int kRle, bool with_png, bool with_burst) {
             for (int e = 0; e < nev; ++e) {
                 const std::size_t i = events[e].data.u32;
                 if (!open[i]) continue;
-                const bool ok = drain(fd_of[i], bufs[i], [&](const proto::Header& h, std::span<const std::uint8_t> p, std::uint64_t now) {
+                const bool ok = drain(fd_of[i], bufs[i], [&](const proto::Header& h, std::span<const std::uint8_t> p, std::uint64_t now, std::uint64_t read_ns) {
                     if (i == static_cast<std::size_t>(kRle + 1)) {
                         if (h.type == proto::PONG && h.request_id == ping_id && ping_sent) {
                             if (measuring) st.ping_ms.push_back(static_cast<double>(now - ping_sent) / 1e6);
@@ -205,6 +284,7 @@ int fairness(bool quick, int kRle, bool with_png, bool with_burst) {
                         ++st.frames[i];
                         if (i < static_cast<std::size_t>(kRle)) {
                             st.healthy_ms.push_back(ms);
+                            st.healthy_read_ms.push_back(static_cast<double>(read_ns - std::min(read_ns, meta.published_ns)) / 1e6);
                             st.healthy_bytes += proto::kHeaderBytes + p.size();
                             st.healthy_skipped += meta.skipped;
                             if (st.last_id[i] && meta.frame_id > st.last_id[i] + 1) st.healthy_gaps += meta.frame_id - st.last_id[i] - 1;
@@ -313,6 +393,7 @@ int fairness(bool quick, int kRle, bool with_png, bool with_burst) {
     };
     const json report = {
         {"benchmark", "rfcamd-fairness"},
+        {"camera", replay ? "replay" : "virtual-rig"},
         {"width", kWidth},
         {"height", kHeight},
         {"fps_configured", kFps},
@@ -328,7 +409,11 @@ int fairness(bool quick, int kRle, bool with_png, bool with_burst) {
          r(st.healthy_ms.empty() ? 0.0 : static_cast<double>(st.healthy_bytes) / static_cast<double>(st.healthy_ms.size()), 0)},
         {"healthy_publish_to_receive_ms",
          {{"p50", r(p50, 3)}, {"p99", r(p99, 3)}, {"max", r(percentile(st.healthy_ms, 1.0), 3)},
-          {"samples", st.healthy_ms.size()}, {"target_p99", 2.0}, {"ok", ok_p99}}},
+          {"samples", st.healthy_ms.size()}, {"target_p99", 2.0}, {"ok", ok_p99},
+          {"clock", "kernel receive timestamp of the client socket (SO_TIMESTAMPNS)"}}},
+        {"healthy_publish_to_read_ms",
+         {{"p50", r(percentile(st.healthy_read_ms, 0.5), 3)}, {"p99", r(percentile(st.healthy_read_ms, 0.99), 3)},
+          {"note", "when the benchmark's one reader thread read it, after its work on the sockets before"}}},
         {"healthy_skipped",
          {{"sum_of_skipped_fields", st.healthy_skipped}, {"frame_id_gaps", st.healthy_gaps}, {"target", 0}, {"ok", ok_skip}}},
         {"png_m1_subscriber",
@@ -398,13 +483,14 @@ int browsers(bool quick, int n_subs, int n_browsers) {
             ev.events = EPOLLIN;
             ev.data.u32 = static_cast<std::uint32_t>(i);
             epoll_ctl(ep, EPOLL_CTL_ADD, subs[static_cast<std::size_t>(i)]->fd(), &ev);
+            stamp_arrivals(subs[static_cast<std::size_t>(i)]->fd());
         }
         epoll_event events[128];
         while (!done) {
             const int nev = epoll_wait(ep, events, 128, 20);
             for (int e = 0; e < nev; ++e) {
                 const std::size_t i = events[e].data.u32;
-                const bool ok = drain(subs[i]->fd(), bufs[i], [&](const proto::Header& h, std::span<const std::uint8_t> p, std::uint64_t now) {
+                const bool ok = drain(subs[i]->fd(), bufs[i], [&](const proto::Header& h, std::span<const std::uint8_t> p, std::uint64_t now, std::uint64_t) {
                     if (h.type != proto::EDGE_FRAME) return;
                     proto::FrameMeta meta;
                     std::vector<proto::Section> sec;
@@ -670,7 +756,7 @@ int replay_memory(bool quick) {
 } // namespace
 
 int main(int argc, char** argv) {
-    bool quick = false, fair = false, png = true, burst = true, replay = false;
+    bool quick = false, fair = false, png = true, burst = true, replay = false, replay_cam = false;
     int rle = 100, n_browsers = 0;
     bool rle_given = false;
     double fps = 30.0;
@@ -684,8 +770,9 @@ int main(int argc, char** argv) {
         else if (!std::strcmp(argv[i], "--browsers") && i + 1 < argc) n_browsers = std::max(1, std::atoi(argv[++i]));
         else if (!std::strcmp(argv[i], "--fps") && i + 1 < argc) fps = std::atof(argv[++i]);
         else if (!std::strcmp(argv[i], "--replay-memory")) replay = true;
+        else if (!std::strcmp(argv[i], "--replay")) replay_cam = true; // --fairness with a replayed camera
         else {
-            std::fprintf(stderr, "usage: rfcamd-bench [--quick] [--fps N] [--fairness [--subscribers N] [--no-png] [--no-burst]]\n"
+            std::fprintf(stderr, "usage: rfcamd-bench [--quick] [--fps N] [--fairness [--replay] [--subscribers N] [--no-png] [--no-burst]]\n"
                                  "       rfcamd-bench [--quick] --browsers N [--subscribers N]\n"
                                  "       rfcamd-bench [--quick] --replay-memory\n");
             return 2;
@@ -693,7 +780,7 @@ int main(int argc, char** argv) {
     }
     if (n_browsers) return browsers(quick, rle_given ? rle : 50, n_browsers);
     if (replay) return replay_memory(quick);
-    if (fair) return fairness(quick, rle, png, burst);
+    if (fair) return fairness(quick, rle, png, burst, replay_cam);
     const double seconds = quick ? 8.0 : 30.0;
     daemon::DaemonConfig c;
     const std::string text = "[camera]\nbackend = \"virtual-rig\"\nwidth = " + std::to_string(width) + "\nheight = " +
