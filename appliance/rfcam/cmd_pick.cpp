@@ -93,6 +93,7 @@ int run_pick(const PickOptions& o) {
     {
         std::ofstream f(o.out);
         f << j.dump(2) << "\n";
+        f.close(); // a full disk shows at the last flush
         if (!f) return fail(o.out + ": cannot write", kFailure);
     }
     if (!o.vis.empty())

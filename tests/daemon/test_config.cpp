@@ -13,12 +13,20 @@
 #include <fstream>
 #include <sstream>
 #include <sys/wait.h>
+#include <cstdlib>
 #include <unistd.h>
 
 using namespace rfcam::daemon;
 namespace dtest = rfcam::dtest;
 
 namespace {
+
+/// A new, empty temporary folder (mkdtemp: unique even across runs left behind).
+std::string fresh_dir(const std::string& prefix) {
+    std::string t = (std::filesystem::temp_directory_path() / (prefix + "-XXXXXX")).string();
+    REQUIRE(mkdtemp(t.data()) != nullptr);
+    return t;
+}
 std::string parse(const std::string& text) {
     DaemonConfig c;
     return parse_daemon_config(text, "t.toml", ".", c);
@@ -94,8 +102,7 @@ void spit(const std::string& path, const std::string& text) {
 struct NoiseFiles {
     std::string dir, config, rig, calibration;
     NoiseFiles() {
-        dir = (std::filesystem::temp_directory_path() / ("rfcam-noise-config-" + std::to_string(::getpid()))).string();
-        std::filesystem::create_directories(dir);
+        dir = fresh_dir("rfcam-noise-config");
         config = dir + "/rfcamd.toml";
         rig = dir + "/rig.toml";
         calibration = dir + "/calibration.toml";
@@ -204,7 +211,7 @@ RunResult run_rfcamd(const std::string& args) { return dtest::run_command(std::s
 struct CheckFiles {
     std::string dir;
     CheckFiles() {
-        dir = (std::filesystem::temp_directory_path() / ("rfcam-check-" + std::to_string(::getpid()))).string();
+        dir = fresh_dir("rfcam-check");
         std::filesystem::create_directories(dir + "/replay");
         spit(dir + "/rig.toml", dtest::slurp(RFCAM_SOURCE_DIR "/config/rig-8.toml"));
         rfcam::ColorImage img(32, 24);
