@@ -82,32 +82,49 @@ std::string image_dimensions_problem(std::int64_t width, std::int64_t height) {
 
 namespace {
 
-/// Decodes a PNG with libpng's simplified API, which reports problems in
-/// `image.message` instead of printing them. Gray stays gray, anything else
-/// becomes RGB; alpha is dropped and 16 bits are reduced to 8.
-std::string decode_png(const std::string& path, std::span<const unsigned char> bytes, DecodedImage& out) {
+/// What read_png() decodes to: the file's own (gray stays gray, anything
+/// else RGB), or gray or RGB whatever the file holds.
+enum class PngAs { File, Gray, Rgb };
+
+/// The one PNG reader: libpng's simplified API, which reports problems in
+/// `image.message` instead of printing them. The header is read first and
+/// its size checked (the limits, then `min_side`) before
+/// `storage(width, height, channels)` allocates the pixels; alpha is dropped
+/// and 16 bits are reduced to 8. Empty on success, else the problem without a name.
+template <class Storage>
+std::string read_png(std::span<const unsigned char> bytes, PngAs as, std::uint32_t min_side, Storage&& storage) {
     png_image image{};
     image.version = PNG_IMAGE_VERSION;
     if (!png_image_begin_read_from_memory(&image, bytes.data(), bytes.size()))
-        return path + ": corrupt or truncated PNG (" + image.message + ")";
-    const bool gray = (image.format & PNG_FORMAT_FLAG_COLOR) == 0;
+        return std::string("corrupt or truncated PNG (") + image.message + ")";
+    const bool gray = as == PngAs::Gray || (as == PngAs::File && (image.format & PNG_FORMAT_FLAG_COLOR) == 0);
     image.format = gray ? PNG_FORMAT_GRAY : PNG_FORMAT_RGB;
-    // The header alone is read so far: the size is checked before the pixels are allocated.
     if (auto p = image_dimensions_problem(image.width, image.height); !p.empty()) {
         png_image_free(&image);
-        return path + ": " + p;
+        return p;
     }
-    if (image.width < 3 || image.height < 3) {
+    if (image.width < min_side || image.height < min_side) {
         png_image_free(&image);
-        return path + ": image too small (" + std::to_string(image.width) + "x" + std::to_string(image.height) +
-               ", need at least 3x3)";
+        return "image too small (" + std::to_string(image.width) + "x" + std::to_string(image.height) + ", need at least " +
+               std::to_string(min_side) + "x" + std::to_string(min_side) + ")";
     }
-    DecodedImage m;
-    m.width = static_cast<int>(image.width), m.height = static_cast<int>(image.height), m.channels = gray ? 1 : 3;
-    m.pixels.resize(static_cast<std::size_t>(m.width) * m.height * m.channels);
+    const int width = static_cast<int>(image.width), height = static_cast<int>(image.height), channels = gray ? 1 : 3;
+    std::uint8_t* pixels = storage(width, height, channels);
     const png_color black{0, 0, 0};
-    if (!png_image_finish_read(&image, &black, m.pixels.data(), m.width * m.channels, nullptr))
-        return path + ": corrupt or truncated PNG (" + image.message + ")";
+    if (!png_image_finish_read(&image, &black, pixels, width * channels, nullptr))
+        return std::string("corrupt or truncated PNG (") + image.message + ")";
+    return {};
+}
+
+/// A PNG file as the product reads images: its own format, at least 3x3.
+std::string decode_png(const std::string& path, std::span<const unsigned char> bytes, DecodedImage& out) {
+    DecodedImage m;
+    const std::string problem = read_png(bytes, PngAs::File, 3, [&m](int w, int h, int c) {
+        m.width = w, m.height = h, m.channels = c;
+        m.pixels.resize(static_cast<std::size_t>(w) * h * c);
+        return m.pixels.data();
+    });
+    if (!problem.empty()) return path + ": " + problem;
     out = std::move(m);
     return {};
 }
@@ -291,47 +308,29 @@ std::string decode_gray_image(std::span<const unsigned char> bytes, const std::s
 
 namespace {
 
-/// A PNG in memory through libpng's simplified reader into `format` (gray or
-/// RGB), no minimum size; empty on success, else the problem (no name).
-std::string png_pixels(std::span<const unsigned char> bytes, std::uint32_t format, int channels, int& width,
-                       int& height, std::uint8_t* (*storage)(void*, int, int), void* target) {
+/// An EDGE_FRAME section before read_png(): a PNG signature, within the file limit.
+std::string png_section_problem(std::span<const unsigned char> bytes) {
     if (bytes.size() < 8 || std::memcmp(bytes.data(), kPngSignature, 8) != 0) return "not a PNG";
     if (bytes.size() > kMaxImageFileBytes) return "more than " + std::to_string(kMaxImageFileBytes) + " bytes";
-    png_image image{};
-    image.version = PNG_IMAGE_VERSION;
-    if (!png_image_begin_read_from_memory(&image, bytes.data(), bytes.size()))
-        return std::string("corrupt or truncated PNG (") + image.message + ")";
-    if (auto p = image_dimensions_problem(image.width, image.height); !p.empty()) {
-        png_image_free(&image);
-        return p;
-    }
-    image.format = format;
-    width = static_cast<int>(image.width), height = static_cast<int>(image.height);
-    std::uint8_t* px = storage(target, width, height);
-    const png_color black{0, 0, 0};
-    if (!png_image_finish_read(&image, &black, px, width * channels, nullptr))
-        return std::string("corrupt or truncated PNG (") + image.message + ")";
     return {};
 }
 
 } // namespace
 
 std::string decode_png_gray(std::span<const unsigned char> bytes, Plane<std::uint8_t>& out) {
-    int w = 0, h = 0;
-    return png_pixels(bytes, PNG_FORMAT_GRAY, 1, w, h, [](void* t, int ww, int hh) {
-        auto* p = static_cast<Plane<std::uint8_t>*>(t);
-        p->resize(ww, hh);
-        return p->data();
-    }, &out);
+    if (auto p = png_section_problem(bytes); !p.empty()) return p;
+    return read_png(bytes, PngAs::Gray, 1, [&out](int w, int h, int) {
+        out.resize(w, h);
+        return out.data();
+    });
 }
 
 std::string decode_png_rgb(std::span<const unsigned char> bytes, ColorImage& out) {
-    int w = 0, h = 0;
-    return png_pixels(bytes, PNG_FORMAT_RGB, 3, w, h, [](void* t, int ww, int hh) {
-        auto* p = static_cast<ColorImage*>(t);
-        *p = ColorImage(ww, hh);
-        return p->pixels.data();
-    }, &out);
+    if (auto p = png_section_problem(bytes); !p.empty()) return p;
+    return read_png(bytes, PngAs::Rgb, 1, [&out](int w, int h, int) {
+        out = ColorImage(w, h);
+        return out.pixels.data();
+    });
 }
 
 std::string encode_png_gray(ConstByteView plane, std::vector<std::uint8_t>& out, bool fast) {
