@@ -50,12 +50,20 @@ std::uint64_t boottime_ns() {
     clock_gettime(CLOCK_BOOTTIME, &ts);
     return static_cast<std::uint64_t>(ts.tv_sec) * 1'000'000'000u + static_cast<std::uint64_t>(ts.tv_nsec);
 }
-long rss_kib() {
-    std::ifstream in("/proc/self/status");
-    for (std::string line; std::getline(in, line);)
-        if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
-    return 0;
+/// kB fields of /proc/PID/status (VmRSS, RssAnon, RssFile).
+std::map<std::string, long> proc_status_kib(pid_t pid) {
+    std::map<std::string, long> out;
+    std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+    std::string line;
+    while (std::getline(in, line)) {
+        const auto colon = line.find(':');
+        if (colon == std::string::npos || line.find(" kB") == std::string::npos) continue;
+        out[line.substr(0, colon)] = std::atol(line.c_str() + colon + 1);
+    }
+    return out;
 }
+
+long rss_kib() { return proc_status_kib(::getpid())["VmRSS"]; }
 double percentile(std::vector<double> v, double p) {
     if (v.empty()) return 0.0;
     std::sort(v.begin(), v.end());
@@ -63,7 +71,6 @@ double percentile(std::vector<double> v, double p) {
     return v[std::min(i, v.size() - 1)];
 }
 
-/// Reads whole messages from a non-blocking socket into `buf`; calls `on` for each.
 /// CLOCK_REALTIME minus CLOCK_BOOTTIME, to bring the kernel's receive
 /// timestamps (realtime) onto published_ns's clock.
 std::int64_t realtime_minus_boottime_ns() {
@@ -141,8 +148,7 @@ int raw_connect(int port) {
     return fd;
 }
 
-/// A replay folder in a new temporary directory: a `bin` pair rendered at
-/// width x height (m1.png, m2.png) and a manifest at `fps`. Empty on success.
+/// A temporary directory, removed with everything in it when the object goes away.
 struct TempDir {
     std::filesystem::path path;
     ~TempDir() {
@@ -150,6 +156,8 @@ struct TempDir {
         if (!path.empty()) std::filesystem::remove_all(path, ec);
     }
 };
+/// A replay folder in a new temporary directory: a `bin` pair rendered at
+/// width x height (m1.png, m2.png) and a manifest at `fps`. Empty on success.
 std::string write_replay_folder(TempDir& dir, int width, int height, double fps) {
     char tmpl[] = "/tmp/rfcamd-bench-replay-XXXXXX";
     if (!mkdtemp(tmpl)) return std::string("mkdtemp: ") + std::strerror(errno);
@@ -593,19 +601,6 @@ int browsers(bool quick, int n_subs, int n_browsers) {
     std::printf("%s\n", daemon::json_text(report).c_str());
     return ok ? 0 : 1;
 }
-/// kB fields of /proc/PID/status (VmRSS, RssAnon, RssFile).
-std::map<std::string, long> proc_status_kib(pid_t pid) {
-    std::map<std::string, long> out;
-    std::ifstream in("/proc/" + std::to_string(pid) + "/status");
-    std::string line;
-    while (std::getline(in, line)) {
-        const auto colon = line.find(':');
-        if (colon == std::string::npos || line.find(" kB") == std::string::npos) continue;
-        out[line.substr(0, colon)] = std::atol(line.c_str() + colon + 1);
-    }
-    return out;
-}
-
 /// Distinct shared objects mapped by PID.
 int mapped_libraries(pid_t pid) {
     std::ifstream in("/proc/" + std::to_string(pid) + "/maps");
@@ -626,36 +621,12 @@ int mapped_libraries(pid_t pid) {
 /// RLE subscriber; its RSS from /proc after the run, split into anonymous
 /// and file-backed pages. Target: 64 MiB (docs/performance.md).
 int replay_memory(bool quick) {
-    namespace fs = std::filesystem;
-    char tmpl[] = "/tmp/rfcamd-bench-replay-XXXXXX";
-    if (!mkdtemp(tmpl)) {
-        std::fprintf(stderr, "rfcamd-bench: mkdtemp: %s\n", std::strerror(errno));
-        return 1;
-    }
-    const fs::path dir = tmpl;
-    struct Cleanup {
-        fs::path d;
-        ~Cleanup() {
-            std::error_code ec;
-            fs::remove_all(d, ec);
-        }
-    } cleanup{dir};
-    sim::SimConfig cfg = sim::default_config("bin", 1);
-    cfg.scene.width = 1024;
-    cfg.scene.height = 768;
-    cfg.scene.size_given = true;
-    sim::CaptureSet cap;
-    sim::CaptureOptions only_pair;
-    only_pair.flashes = only_pair.white = only_pair.ambient = false;
-    if (auto e = sim::render_capture_set(cfg, cap, only_pair); !e.empty()) {
+    TempDir replay_dir;
+    if (auto e = write_replay_folder(replay_dir, 1024, 768, 30.0); !e.empty()) {
         std::fprintf(stderr, "rfcamd-bench: %s\n", e.c_str());
         return 1;
     }
-    for (const auto& [name, img] : {std::pair{"m1.png", &cap.m1}, std::pair{"m2.png", &cap.m2}})
-        if (auto e = save_color_png((dir / name).string(), *img); !e.empty()) {
-            std::fprintf(stderr, "rfcamd-bench: %s\n", e.c_str());
-            return 1;
-        }
+    const std::filesystem::path& dir = replay_dir.path;
     // A free port for the child: bound here to port 0, then released.
     int port = 0;
     {
@@ -673,8 +644,6 @@ int replay_memory(bool quick) {
         ::close(fd);
     }
     {
-        std::ofstream m(dir / "manifest.toml");
-        m << "fps = 30.0\nloop = true\n[[frame]]\nfile = \"m1.png\"\nslot = 0\n[[frame]]\nfile = \"m2.png\"\nslot = 1\n";
         std::ofstream c(dir / "rfcamd.toml");
         c << "[camera]\nbackend = \"replay\"\nreplay_dir = \".\"\nwidth = 1024\nheight = 768\nfps = 30\n"
           << "[rig]\nfile = \"" << RFCAM_SOURCE_DIR << "/config/rig-8.toml\"\n[led]\nlink = \"replay\"\n"
