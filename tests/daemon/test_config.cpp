@@ -2,6 +2,7 @@
 // rfcamd's configuration: the shipped files load, every kind of bad input is an error naming the key.
 #include "config.hpp"
 #include "daemon.hpp"
+#include "../appliance/run_tool.hpp" // TempDir
 #include "daemon_test_util.hpp"
 #include "image_io.hpp"
 
@@ -13,20 +14,12 @@
 #include <fstream>
 #include <sstream>
 #include <sys/wait.h>
-#include <cstdlib>
 #include <unistd.h>
 
 using namespace rfcam::daemon;
 namespace dtest = rfcam::dtest;
 
 namespace {
-
-/// A new, empty temporary folder (mkdtemp: unique even across runs left behind).
-std::string fresh_dir(const std::string& prefix) {
-    std::string t = (std::filesystem::temp_directory_path() / (prefix + "-XXXXXX")).string();
-    REQUIRE(mkdtemp(t.data()) != nullptr);
-    return t;
-}
 std::string parse(const std::string& text) {
     DaemonConfig c;
     return parse_daemon_config(text, "t.toml", ".", c);
@@ -100,16 +93,15 @@ void spit(const std::string& path, const std::string& text) {
 
 /// A folder with rfcamd.toml, a rig file and (optionally) a calibration file.
 struct NoiseFiles {
-    std::string dir, config, rig, calibration;
+    rfcam::test::TempDir tmp;
+    std::string dir = tmp.path.string(), config, rig, calibration;
     NoiseFiles() {
-        dir = fresh_dir("rfcam-noise-config");
         config = dir + "/rfcamd.toml";
         rig = dir + "/rig.toml";
         calibration = dir + "/calibration.toml";
         spit(config, "[camera]\nbackend = \"virtual-rig\"\n[rig]\nfile = \"rig.toml\"\n[calibration]\nfile = \"calibration.toml\"\n");
         spit(rig, dtest::slurp(RFCAM_SOURCE_DIR "/config/rig-8.toml"));
     }
-    ~NoiseFiles() { std::filesystem::remove_all(dir); }
     /// The sample calibration with its [noise] table replaced (empty: none).
     void write_calibration(const std::string& noise) {
         std::string text = dtest::slurp(RFCAM_SOURCE_DIR "/config/calibration-sample.toml");
@@ -209,15 +201,14 @@ RunResult run_rfcamd(const std::string& args) { return dtest::run_command(std::s
 
 /// A folder with a rig file, one 32x24 replay frame and the configurations the test writes.
 struct CheckFiles {
-    std::string dir;
+    rfcam::test::TempDir tmp;
+    std::string dir = tmp.path.string();
     CheckFiles() {
-        dir = fresh_dir("rfcam-check");
         std::filesystem::create_directories(dir + "/replay");
         spit(dir + "/rig.toml", dtest::slurp(RFCAM_SOURCE_DIR "/config/rig-8.toml"));
         rfcam::ColorImage img(32, 24);
         REQUIRE(rfcam::save_color_png(dir + "/replay/f0.png", img) == "");
     }
-    ~CheckFiles() { std::filesystem::remove_all(dir); }
     std::string config(const std::string& name, const std::string& text) const {
         const std::string path = dir + "/" + name;
         spit(path, "[rig]\nfile = \"rig.toml\"\n[server]\nport = 0\n" + text);
