@@ -20,6 +20,7 @@
 #ifdef RFCAM_HAVE_LIBCAMERA
 #include "rfcam/camera/libcamera_camera.hpp"
 #endif
+#include <pthread.h>
 #include <rfcam/gpio/sim_gpio_chip.hpp>
 #ifdef RFCAM_HAVE_GPIOD
 #include <rfcam/gpio/gpiod_chip.hpp>
@@ -416,6 +417,12 @@ int Daemon::start() {
         std::max<std::uint64_t>(2'000'000'000u, static_cast<std::uint64_t>(10.0 * 1e9 / s.config.camera.fps));
     const auto stall_ns = static_cast<std::uint64_t>(std::max(0, s.config.health.stall_frames) * 1e9 / s.config.camera.fps);
     s.server->set_stale_limit_ns(stale_ns, std::max(stale_ns, stall_ns));
+    // Woken only once the TCP subscribers have the frame (on the network thread;
+    // http is made below, before the first frame is published).
+    s.server->set_after_fanout([&s](const std::shared_ptr<EdgeFrame>& f) {
+        if (s.http) s.http->publish(f);
+        if (s.poses) s.poses->notify();
+    });
     if (int r = s.server->start(); r < 0) {
         s.error = s.server->error();
         return r;
@@ -519,6 +526,7 @@ void Daemon::stop() {
 }
 
 void Daemon::Impl::stall_loop() {
+    pthread_setname_np(pthread_self(), "rfcamd-stall"); // for top -H, perf and gdb
     // Counts running time with nothing published: a turn later than kMaxTurn
     // (the daemon was stopped or starved) adds kMaxTurn only, so SIGSTOP time
     // is not held against the pipeline; a held stream (LED test, calibration)
@@ -552,6 +560,7 @@ void Daemon::Impl::stall_loop() {
 }
 
 void Daemon::Impl::replay_tag_loop() {
+    pthread_setname_np(pthread_self(), "rfcamd-tag"); // for top -H, perf and gdb
     // The replay's manifest stands in for the MCU's reports.
     camera::ReplayTag t;
     while (!stop)
@@ -566,6 +575,7 @@ void Daemon::Impl::replay_tag_loop() {
 }
 
 void Daemon::Impl::capture_loop() {
+    pthread_setname_np(pthread_self(), "rfcamd-capture");
     const std::int64_t period_ns = static_cast<std::int64_t>(1e9 / config.camera.fps);
     FrameTagger tagger(config.pairing.tolerance_us * 1000, config.pairing.timestamp_offset_us * 1000);
     SlidingPairer pairer(static_cast<std::uint64_t>(config.pairing.max_gap_frames * static_cast<double>(period_ns)));
@@ -717,6 +727,7 @@ bool Daemon::Impl::offer_to_grab(const camera::CameraFrame& f, FrameTagger& tagg
 }
 
 void Daemon::Impl::extract_loop() {
+    pthread_setname_np(pthread_self(), "rfcamd-extract");
     EdgeMap edges;
     while (!stop) {
         Job job;
@@ -784,9 +795,7 @@ void Daemon::Impl::extract_loop() {
             std::lock_guard lock(newest_mutex);
             newest = out;
         }
-        server->publish(out);
-        if (http) http->publish(out);
-        if (poses) poses->notify();
+        server->publish(out); // the HTTP view and the pose worker get it after the TCP fan-out
         health.last_published_ns = m.published_ns;
         ++health.frames_published;
     }

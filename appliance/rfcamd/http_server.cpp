@@ -7,6 +7,7 @@
 #include "log.hpp"
 #include "rfcam/camera/clock.hpp"
 
+#include <pthread.h>
 #include <microhttpd.h>
 
 #include <algorithm>
@@ -403,6 +404,7 @@ int HttpServer::start() {
 }
 
 void HttpServer::gate_loop() {
+    pthread_setname_np(pthread_self(), "rfcamd-httpgate"); // for top -H, perf and gdb
     yield_to_the_stream();
     struct Pending {
         int fd;
@@ -536,6 +538,7 @@ void HttpServer::publish(const std::shared_ptr<EdgeFrame>& frame) {
 }
 
 void HttpServer::encoder_loop() {
+    pthread_setname_np(pthread_self(), "rfcamd-httpenc"); // for top -H, perf and gdb
     yield_to_the_stream();
     for (;;) {
         std::shared_ptr<Snapshot> job;

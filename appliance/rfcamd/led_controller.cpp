@@ -6,6 +6,7 @@
 #include "rfcam/camera/clock.hpp"
 #include "rfcam/rig/patterns.hpp"
 
+#include <pthread.h>
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
@@ -301,6 +302,7 @@ void LedController::check_armed(std::uint64_t now) {
 }
 
 void LedController::loop() {
+    pthread_setname_np(pthread_self(), "rfcamd-led"); // for top -H, perf and gdb
     std::uint64_t last_ping = camera::boottime_ns();
     std::uint64_t last_sync = last_ping, last_check = last_ping, last_turn = last_ping;
     const std::uint64_t ping_ns = static_cast<std::uint64_t>(settings_.host_timeout_ms) * 1'000'000u / 4;

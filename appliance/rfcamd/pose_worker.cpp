@@ -7,6 +7,7 @@
 #include "picking.hpp"
 #include "rfcam/camera/clock.hpp"
 
+#include <pthread.h>
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
@@ -102,6 +103,7 @@ bool PoseWorker::prepare(int width, int height, std::string& error) {
 }
 
 void PoseWorker::loop() {
+    pthread_setname_np(pthread_self(), "rfcamd-poses"); // for top -H, perf and gdb
     // Below capture and extraction: on a busy board the frame rate comes first
     // (Linux: a thread's nice value is its own).
     if (settings_.nice > 0 && ::setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), settings_.nice) != 0) {

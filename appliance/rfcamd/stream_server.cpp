@@ -2,6 +2,7 @@
 // The TCP stream server: many clients on one poll() thread, newest frame only, slow clients skip.
 #include "stream_server.hpp"
 
+#include <pthread.h>
 #include <algorithm>
 
 #include "json_text.hpp"
@@ -504,9 +505,10 @@ void StreamServer::publish(std::shared_ptr<EdgeFrame> frame) {
                                  ? frame->meta.published_ns - latest_->meta.published_ns
                                  : 0;
         latest_ = std::move(frame);
+        handoff_ = f;
+        handoff_bits_ = want & (NEED_PNG | NEED_M1_PNG);
     }
     wake();
-    if (want & (NEED_PNG | NEED_M1_PNG)) request_encoding(f, want & (NEED_PNG | NEED_M1_PNG));
 }
 
 void StreamServer::request_encoding(const std::shared_ptr<EdgeFrame>& f, unsigned bits) {
@@ -529,6 +531,7 @@ void StreamServer::encoder_loop() {
     // PNG encodings of M1 take 20-30 ms a frame at 640x480: at a lower
     // priority than the network thread, they never hold up its sends to the
     // other subscribers (Linux: a thread's nice value is its own).
+    pthread_setname_np(pthread_self(), "rfcamd-png");
     [[maybe_unused]] const int r = ::setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), kEncoderNice);
     for (;;) {
         std::shared_ptr<EdgeFrame> f;
@@ -586,6 +589,7 @@ bool StreamServer::flush(Client& c) {
 }
 
 void StreamServer::loop() {
+    pthread_setname_np(pthread_self(), "rfcamd-net"); // for top -H, perf and gdb
     std::list<Client> clients;
     std::vector<pollfd> fds;
     std::vector<Client*> polled;
@@ -691,6 +695,21 @@ void StreamServer::loop() {
             if (!c.closing && !c.in.empty() && !c.frame_queued() && c.pending() < RequestHandler::kReplyBudget &&
                 c.in.size() >= proto::kHeaderBytes && handler_.process(c, now) == RequestHandler::Stop::Turn)
                 again = true;
+        }
+        // The frame has gone to every client: now its PNG work and the other consumers.
+        std::shared_ptr<EdgeFrame> handoff;
+        unsigned handoff_bits = 0;
+        {
+            std::lock_guard lock(latest_mutex_);
+            if (handoff_ == newest) { // a frame published during the fan-out waits for its own
+                handoff = std::move(handoff_);
+                handoff_bits = handoff_bits_;
+                handoff_.reset();
+            }
+        }
+        if (handoff) {
+            if (handoff_bits) request_encoding(handoff, handoff_bits);
+            if (after_fanout_) after_fanout_(handoff);
         }
         // Limits and closing (the clock again: the timestamps above may be newer than `now`).
         const std::uint64_t later = camera::boottime_ns();

@@ -153,8 +153,14 @@ public:
     void stop();
     /// Makes `frame` the newest; the network thread sends it to subscribers.
     /// Makes the RLE labels first when a client wants them (on the calling
-    /// thread), then hands PNG work to the encoder thread.
+    /// thread). Only the network thread is woken: once it has offered the
+    /// frame to every client, it hands PNG work to the encoder thread and
+    /// calls the after-fan-out hook, so nothing woken for the frame competes
+    /// for a CPU with its sends.
     void publish(std::shared_ptr<EdgeFrame> frame);
+    using FrameFn = std::function<void(const std::shared_ptr<EdgeFrame>&)>;
+    /// Called on the network thread with each new frame after its fan-out (before start()).
+    void set_after_fanout(FrameFn fn) { after_fanout_ = std::move(fn); }
     /// See RequestHandler::set_stale_limit_ns (before start()).
     void set_stale_limit_ns(std::uint64_t stale_ns, std::uint64_t first_wait_ns) {
         handler_.set_stale_limit_ns(stale_ns, first_wait_ns);
@@ -185,6 +191,9 @@ private:
     std::mutex latest_mutex_;
     std::shared_ptr<EdgeFrame> latest_;
     std::shared_ptr<EdgeFrame> encoded_; // the newest frame the encoder thread finished (under latest_mutex_)
+    std::shared_ptr<EdgeFrame> handoff_; // published, not yet handed on after its fan-out (under latest_mutex_)
+    unsigned handoff_bits_ = 0;          // its PNG work (under latest_mutex_)
+    FrameFn after_fanout_;
     std::atomic<unsigned> demand_{0}; // encodings the clients want (set by the network thread)
     // The encoder thread: the newest frame's PNG work (newest wins).
     std::thread encoder_;

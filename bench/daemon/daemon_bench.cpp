@@ -245,6 +245,7 @@ int fairness(bool quick, int kRle, bool with_png, bool with_burst, bool replay) 
     st.frames.assign(kRle + 1, 0);
     st.last_id.assign(kRle + 1, 0);
     std::thread receiver([&] {
+        pthread_setname_np(pthread_self(), "bench-recv");
         std::vector<std::vector<std::uint8_t>> bufs(kRle + 2);
         std::vector<bool> open(kRle + 2, true);
         // epoll: a wakeup costs O(ready sockets), so the receiver keeps up with the fan-out.

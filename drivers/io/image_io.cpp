@@ -8,6 +8,7 @@
 #include <fstream>
 #include <iterator>
 #include <png.h>
+#include <zlib.h>
 #include <vector>
 
 namespace rfcam {
@@ -175,8 +176,8 @@ void png_flush_nothing(png_structp) {}
 void png_warning_ignored(png_structp, png_const_charp) {}
 
 /// A PNG of 8-bit gray, 8-bit RGB or 16-bit gray (host order) rows into
-/// memory through libpng. zlib level 1 when `fast` (label maps are mostly
-/// zeros: nearly as small, several times quicker), else libpng's default.
+/// memory through libpng. When `fast`, zlib level 1 with one filter and
+/// run-length matching (see below), else libpng's defaults.
 std::string png_to_memory(int width, int height, int color_type, int bit_depth, const std::uint8_t* pixels,
                           std::ptrdiff_t row_bytes, bool fast, std::vector<std::uint8_t>& out) {
     if (width <= 0 || height <= 0 || !pixels) return "PNG encoding failed (empty image)";
@@ -195,7 +196,16 @@ std::string png_to_memory(int width, int height, int color_type, int bit_depth, 
         return "PNG encoding failed (" + problem + ")";
     }
     png_set_write_fn(png, &out, png_write_bytes, png_flush_nothing);
-    if (fast) png_set_compression_level(png, 1);
+    if (fast) {
+        // One filter (UP) and run-length matching only: on a noisy camera image
+        // LZ77's searches find little and libpng's per-row choice among five
+        // filters costs more than it saves; label maps are long runs of zeros.
+        // Half the time of level 1 with the default filters (640x480: M1 13 ms
+        // for 24, labels 0.7 ms for 2.0), and 7 % (M1) to 35 % (labels) smaller.
+        png_set_compression_level(png, 1);
+        png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_UP);
+        png_set_compression_strategy(png, Z_RLE);
+    }
     png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height), bit_depth, color_type,
                  PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
     png_write_info(png, info);

@@ -9,6 +9,7 @@
 #include "fast_types.hpp"
 #include "rfcam/pipeline/directional.hpp"
 
+#include <pthread.h>
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -95,6 +96,7 @@ public:
 
 private:
     void loop(int index) {
+        pthread_setname_np(pthread_self(), "rfcam-band"); // for top -H, perf and gdb
         std::uint64_t seen = 0;
         for (;;) {
             auto ready = [&] { return stop_.load() || generation_.load(std::memory_order_acquire) != seen; };

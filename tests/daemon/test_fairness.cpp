@@ -9,13 +9,16 @@
 // generous (before the fix a PING took tens of seconds and stop() minutes).
 #include "daemon.hpp"
 #include "daemon_test_util.hpp"
+#include "stream_client.hpp"
 #include "stream_server.hpp"
+#include "rfcam/camera/clock.hpp"
 
 #include <atomic>
 #include <chrono>
 #include <csignal>
 #include <cstdlib>
 #include <fstream>
+#include <mutex>
 #include <thread>
 
 #include <netinet/tcp.h>
@@ -402,6 +405,77 @@ TEST_CASE("encodings: slower than the frame rate - a PNG subscriber still gets f
     CHECK(got == 18); // frames 2..19: each one period late (when its PNGs are done), none lost
     CHECK(last == 19);
     CHECK(skipped == fx.health.frames_skipped_clients);
+}
+
+TEST_CASE("fan-out first: the after-fan-out hook runs once every subscriber has the frame - PNG subscribers still get theirs") {
+    // Whatever the frame wakes besides the network thread (the PNG encoder, the
+    // HTTP view, the pose worker) would compete with its sends for a CPU: they
+    // are handed the frame after it went to every TCP subscriber.
+    ServerSettings settings;
+    settings.bind = "127.0.0.1";
+    settings.port = 0;
+    Health health;
+    StreamServer server(settings, health, [] { return std::string("{}"); }, [] { return std::string("{}"); });
+    constexpr int kSubs = 8;
+    std::vector<std::unique_ptr<proto::StreamClient>> subs;
+    std::mutex m;
+    std::vector<std::uint64_t> handed;   // frame ids, in hook order
+    std::vector<int> subscribers_ready;  // per hook call: subscribers whose socket already holds an EDGE_FRAME
+    server.set_after_fanout([&](const std::shared_ptr<EdgeFrame>& f) {
+        int ready = 0;
+        for (int i = 0; i < kSubs; ++i) {
+            std::uint8_t h[proto::kHeaderBytes];
+            const ssize_t n = ::recv(subs[static_cast<std::size_t>(i)]->fd(), h, sizeof h, MSG_PEEK | MSG_DONTWAIT);
+            if (n == static_cast<ssize_t>(sizeof h) && proto::get_header(h).type == proto::EDGE_FRAME) ++ready;
+        }
+        std::lock_guard lock(m);
+        handed.push_back(f->meta.frame_id);
+        subscribers_ready.push_back(ready);
+    });
+    REQUIRE(server.start() == 0);
+    for (int i = 0; i <= kSubs; ++i) { // kSubs RLE subscribers, then one with M1 as PNG
+        subs.push_back(std::make_unique<proto::StreamClient>());
+        REQUIRE(subs.back()->connect("127.0.0.1", server.port()) == "");
+        subs.back()->send(proto::SUBSCRIBE, i < kSubs ? options(proto::ENC_RLE) : options(proto::ENC_RLE, proto::OPT_M1, proto::ENC_PNG));
+        proto::Message ok;
+        REQUIRE(subs.back()->read(ok, 3000) == "");
+        REQUIRE(ok.header.type == proto::OK);
+    }
+    // Published once the server knows what its clients want (a SUBSCRIBE is answered after it is noted).
+    for (std::uint64_t id = 1; id <= 3; ++id) {
+        std::size_t before = 0;
+        {
+            std::lock_guard lock(m);
+            before = handed.size();
+        }
+        server.publish(make_frame(id, camera::boottime_ns()));
+        for (int k = 0; k < 300; ++k) {
+            {
+                std::lock_guard lock(m);
+                if (handed.size() > before) break;
+            }
+            std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        }
+        // Every subscriber's frame read, so the next check starts from empty sockets.
+        for (int i = 0; i < kSubs; ++i) {
+            proto::Message f;
+            REQUIRE(subs[static_cast<std::size_t>(i)]->read(f, 3000) == "");
+            CHECK(f.header.type == proto::EDGE_FRAME);
+        }
+        proto::Message png; // the PNG subscriber's frame: made after the fan-out, still delivered
+        REQUIRE(subs[kSubs]->read(png, 5000) == "");
+        REQUIRE(png.header.type == proto::EDGE_FRAME);
+        proto::DecodedFrame d;
+        REQUIRE(proto::decode_edge_frame(png.payload, d) == "");
+        CHECK(d.meta.frame_id == id);
+        CHECK(d.m1.width == 64);
+    }
+    server.stop();
+    REQUIRE(handed.size() == 3);
+    for (std::size_t i = 0; i < handed.size(); ++i) {
+        CHECK(handed[i] == i + 1);
+        CHECK(subscribers_ready[i] == kSubs);
+    }
 }
 
 // ---------------------------------------------------------------- the daemon on loopback

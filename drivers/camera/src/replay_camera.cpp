@@ -6,6 +6,7 @@
 #include "rfcam/camera/clock.hpp"
 #include "toml_text.hpp"
 
+#include <pthread.h>
 #include <toml++/toml.h>
 
 #include <algorithm>
@@ -144,6 +145,7 @@ void ReplayCamera::stop() {
 }
 
 void ReplayCamera::loop() {
+    pthread_setname_np(pthread_self(), "rfcam-replay"); // for top -H, perf and gdb
     const auto period = std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 / fps_));
     auto next = std::chrono::steady_clock::now();
     std::uint64_t sequence = 0;
