@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
 // The replay camera backend: frames and LED-controller tags from a manifest, and its errors.
+#include "../appliance/run_tool.hpp" // TempDir, write_text
 #include "image_io.hpp"
 #include "rfcam/camera/replay_camera.hpp"
 
@@ -13,21 +14,11 @@ using namespace rfcam::camera;
 
 namespace {
 
-struct Dir {
-    std::filesystem::path path;
-    Dir() {
-        std::string t = (std::filesystem::temp_directory_path() / "rfcam-replay-XXXXXX").string();
-        path = mkdtemp(t.data());
-    }
-    ~Dir() {
-        std::error_code ec;
-        std::filesystem::remove_all(path, ec);
-    }
-    void write(const std::string& name, const std::string& text) const { std::ofstream(path / name) << text; }
-};
+using test::TempDir;
+using test::write_text;
 
 /// Writes n 32x24 frames whose first pixel's red channel is the frame index.
-void write_frames(const Dir& d, int n) {
+void write_frames(const TempDir& d, int n) {
     for (int i = 0; i < n; ++i) {
         ColorImage img(32, 24);
         for (auto& v : img.pixels) v = 40;
@@ -42,9 +33,9 @@ void write_frames(const Dir& d, int n) {
 } // namespace
 
 TEST_CASE("replay: frames in manifest order with their slots, sequences and increasing timestamps") {
-    Dir d;
+    TempDir d;
     write_frames(d, 4);
-    d.write("manifest.toml", "fps = 100.0\nloop = false\n"
+    write_text(d / "manifest.toml", "fps = 100.0\nloop = false\n"
                              "[[frame]]\nfile = \"f0.png\"\nslot = 0\n[[frame]]\nfile = \"f1.png\"\nslot = 1\n"
                              "[[frame]]\nfile = \"f2.png\"\nslot = 0\ncounter = 7\n[[frame]]\nfile = \"f3.png\"\nslot = 1\n");
     std::string err;
@@ -75,24 +66,24 @@ TEST_CASE("replay: frames in manifest order with their slots, sequences and incr
 }
 
 TEST_CASE("replay: a bad manifest or frame is refused naming the file and key") {
-    Dir d;
+    TempDir d;
     write_frames(d, 2);
     std::string err;
     CHECK_FALSE(ReplayCamera::open((d.path / "nowhere").string(), err));
     CHECK(err.find("manifest.toml") != std::string::npos);
-    d.write("manifest.toml", "fps = 10\n[[frame]]\nfile = \"missing.png\"\nslot = 0\n");
+    write_text(d / "manifest.toml", "fps = 10\n[[frame]]\nfile = \"missing.png\"\nslot = 0\n");
     CHECK_FALSE(ReplayCamera::open(d.path.string(), err));
     CHECK(err.find("missing.png") != std::string::npos);
-    d.write("manifest.toml", "fps = 10\n[[frame]]\nfile = \"f0.png\"\nslot = 5\n");
+    write_text(d / "manifest.toml", "fps = 10\n[[frame]]\nfile = \"f0.png\"\nslot = 5\n");
     CHECK_FALSE(ReplayCamera::open(d.path.string(), err));
     CHECK(err.find("slot") != std::string::npos);
-    d.write("manifest.toml", "fps = 10\nbogus = 1\n[[frame]]\nfile = \"f0.png\"\nslot = 0\n");
+    write_text(d / "manifest.toml", "fps = 10\nbogus = 1\n[[frame]]\nfile = \"f0.png\"\nslot = 0\n");
     CHECK_FALSE(ReplayCamera::open(d.path.string(), err));
     CHECK(err.find("bogus") != std::string::npos);
 }
 
 TEST_CASE("replay: nan, inf and non-integer numbers in the manifest are refused naming the key") {
-    Dir d;
+    TempDir d;
     write_frames(d, 1);
     const std::string frame = "[[frame]]\nfile = \"f0.png\"\nslot = 0\n";
     struct Case {
@@ -112,13 +103,13 @@ TEST_CASE("replay: nan, inf and non-integer numbers in the manifest are refused 
     };
     for (const Case& c : cases) {
         CAPTURE(c.manifest);
-        d.write("manifest.toml", c.manifest);
+        write_text(d / "manifest.toml", c.manifest);
         std::string err;
         CHECK_FALSE(ReplayCamera::open(d.path.string(), err));
         CHECK(err.find(c.expect) != std::string::npos);
         CHECK(err.find('\n') == std::string::npos);
     }
-    d.write("manifest.toml", "fps = 10\n" + frame + "counter = 4294967295\n");
+    write_text(d / "manifest.toml", "fps = 10\n" + frame + "counter = 4294967295\n");
     std::string err;
     CHECK(ReplayCamera::open(d.path.string(), err));
 }
