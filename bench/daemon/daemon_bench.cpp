@@ -64,6 +64,19 @@ std::map<std::string, long> proc_status_kib(pid_t pid) {
 }
 
 long rss_kib() { return proc_status_kib(::getpid())["VmRSS"]; }
+
+/// The machine's steal time so far, all CPUs, in ms (/proc/stat: the time a
+/// hypervisor ran something else while a vCPU of this guest wanted to run;
+/// 0 on bare metal). Taken before and after a run, it tells a VM's stalls
+/// from the daemon's own.
+double steal_ms() {
+    std::ifstream in("/proc/stat");
+    std::string cpu;
+    std::uint64_t v[8] = {};
+    in >> cpu >> v[0] >> v[1] >> v[2] >> v[3] >> v[4] >> v[5] >> v[6] >> v[7];
+    if (!in || cpu != "cpu") return 0.0;
+    return static_cast<double>(v[7]) * 1000.0 / static_cast<double>(sysconf(_SC_CLK_TCK));
+}
 double percentile(std::vector<double> v, double p) {
     if (v.empty()) return 0.0;
     std::sort(v.begin(), v.end());
@@ -362,6 +375,7 @@ int fairness(bool quick, int kRle, bool with_png, bool with_burst, bool replay) 
     // Warm up (subscriptions in place, first frames, encodings made once), then the burst.
     std::this_thread::sleep_for(std::chrono::seconds(2));
     const long rss0 = rss_kib();
+    const double steal0 = steal_ms();
     const std::uint64_t published0 = d.health().frames_published;
     const std::uint64_t skipped0 = d.health().frames_skipped_clients;
     measuring = true;
@@ -378,6 +392,7 @@ int fairness(bool quick, int kRle, bool with_png, bool with_burst, bool replay) 
         }
     }
     measuring = false;
+    const double stolen = steal_ms() - steal0;
     const std::uint64_t published = d.health().frames_published - published0;
     const std::string status = d.status_json();
     const std::uint64_t status_skipped = d.health().frames_skipped_clients - skipped0;
@@ -436,6 +451,7 @@ int fairness(bool quick, int kRle, bool with_png, bool with_burst, bool replay) 
          {{"value", r(growth, 1)}, {"target", 16.0}, {"ok", ok_rss}, {"at_burst_start_mib", r(static_cast<double>(rss0) / 1024.0, 1)},
           {"before_daemon_start_mib", r(static_cast<double>(rss_before_start) / 1024.0, 1)}}},
         {"stop_during_burst_s", {{"value", r(stop_s, 3)}, {"target", 2.0}, {"ok", ok_stop}}},
+        {"steal_ms_during_burst", r(stolen, 0)}, // the VM's, all vCPUs: 0 on bare metal
         {"all_ok", ok_p99 && ok_skip && ok_rss && ok_stop},
         {"status", json::parse(status, nullptr, false)},
     };
@@ -560,13 +576,16 @@ int browsers(bool quick, int n_subs, int n_browsers) {
         });
     std::this_thread::sleep_for(std::chrono::seconds(2));
     std::uint64_t encoded_on = 0;
+    double stolen[2] = {0.0, 0.0}; // the VM's steal time in the phases without and with browsers
     for (int ph = 0; ph < kPhases; ++ph) {
         // A second of settling (browsers connecting or gone), unmeasured, then the phase.
         phase = -1;
         browsers_on = ph % 2 == 1;
         std::this_thread::sleep_for(std::chrono::seconds(1));
         phase = ph;
+        const double steal0 = steal_ms();
         std::this_thread::sleep_for(std::chrono::milliseconds(static_cast<int>(phase_s * 1000)));
+        stolen[ph % 2] += steal_ms() - steal0;
     }
     phase = -1;
     browsers_on = false;
@@ -593,6 +612,7 @@ int browsers(bool quick, int n_subs, int n_browsers) {
         {"without_browsers_ms", {{"p50", r3(p50_off)}, {"p99", r3(p99_off)}, {"samples", ms[0].size()}}},
         {"with_browsers_ms", {{"p50", r3(p50_on)}, {"p99", r3(p99_on)}, {"samples", ms[1].size()}}},
         {"p99_difference_ms", r3(diff)},
+        {"steal_ms", {{"without_browsers", std::round(stolen[0])}, {"with_browsers", std::round(stolen[1])}}}, // the VM's; 0 on bare metal
         {"target_difference_ms", 1.0},
         {"browser_stream_mib", std::round(static_cast<double>(stream_bytes) / 1048576.0 * 10.0) / 10.0},
         {"browser_status_replies", status_ok.load()},
