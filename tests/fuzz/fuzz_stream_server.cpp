@@ -21,6 +21,7 @@
 #include "stream_server.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cstdint>
 #include <cstring>
 #include <memory>
@@ -103,8 +104,9 @@ struct Checker {
             FUZZ_CHECK(proto::decode_edge_frame(p, d).empty());
             FUZZ_CHECK(d.meta.width == kW && d.meta.height == kH);
             FUZZ_CHECK(d.meta.frame_id >= 1 && d.meta.frame_id <= newest_id);
-            const auto truth = make_frame(d.meta.frame_id, 0); // frames are a function of their id
-            FUZZ_CHECK(std::equal(d.labels.data(), d.labels.data() + kW * kH, truth->labels.data()));
+            // Frames are a function of their id (labels: of id % 3, made once each).
+            static const std::array<std::shared_ptr<EdgeFrame>, 3> truth = {make_frame(0, 0), make_frame(1, 0), make_frame(2, 0)};
+            FUZZ_CHECK(std::equal(d.labels.data(), d.labels.data() + kW * kH, truth[d.meta.frame_id % 3]->labels.data()));
             if (!d.m1.pixels.empty()) FUZZ_CHECK(d.m1.width == kW && d.m1.height == kH);
             skipped_sum += d.meta.skipped;
             break;
@@ -185,16 +187,32 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     auto invariants = [&] {
         FUZZ_CHECK(c.in.size() <= limit);
         FUZZ_CHECK(c.out_off <= c.out.size());
-        // The read part of the current message and what is queued make whole messages.
-        std::vector<std::uint8_t> all(reader);
-        all.insert(all.end(), c.out.begin() + static_cast<std::ptrdiff_t>(c.out_off), c.out.end());
+        // The read part of the current message and what is queued make whole
+        // messages. Walked header to header in place (a copy of up to a MiB
+        // of queued replies four times a step was most of the target's time).
+        const std::span<const std::uint8_t> queued(c.out.data() + c.out_off, c.pending());
         int frames = 0;
-        const std::size_t covered = messages(all, [&](const proto::Header& h, std::span<const std::uint8_t> p) {
+        std::size_t off = 0; // into `queued`, at a message boundary after the first
+        if (!reader.empty()) {
+            // The message the client is in the middle of: its header from both parts.
+            std::uint8_t head[proto::kHeaderBytes];
+            const std::size_t from_reader = std::min(reader.size(), proto::kHeaderBytes);
+            FUZZ_CHECK(queued.size() >= proto::kHeaderBytes - from_reader);
+            std::memcpy(head, reader.data(), from_reader);
+            std::memcpy(head + from_reader, queued.data(), proto::kHeaderBytes - from_reader);
+            const proto::Header h = proto::get_header(head);
+            FUZZ_CHECK(h.magic == proto::kMagic);
+            frames += h.type == proto::EDGE_FRAME ? 1 : 0;
+            const std::size_t whole = proto::kHeaderBytes + h.payload_bytes;
+            FUZZ_CHECK(whole > reader.size() && queued.size() >= whole - reader.size());
+            off = whole - reader.size();
+        }
+        const std::size_t covered = off + messages(queued.subspan(off), [&](const proto::Header& h, std::span<const std::uint8_t> p) {
             FUZZ_CHECK(h.magic == proto::kMagic);
             frames += h.type == proto::EDGE_FRAME ? 1 : 0;
             (void)p;
         });
-        FUZZ_CHECK(covered == all.size());
+        FUZZ_CHECK(covered == queued.size());
         FUZZ_CHECK(frames <= 1); // at most one frame queued
         FUZZ_CHECK(frames == 0 || c.frame_queued());
         // The budget plus one reply (and the timeout ERROR a close may add).
