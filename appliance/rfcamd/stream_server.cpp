@@ -506,7 +506,6 @@ void StreamServer::publish(std::shared_ptr<EdgeFrame> frame) {
                                  : 0;
         latest_ = std::move(frame);
         handoff_ = f;
-        handoff_bits_ = want & (NEED_PNG | NEED_M1_PNG);
     }
     wake();
 }
@@ -696,19 +695,14 @@ void StreamServer::loop() {
                 c.in.size() >= proto::kHeaderBytes && handler_.process(c, now) == RequestHandler::Stop::Turn)
                 again = true;
         }
-        // The frame has gone to every client: now its PNG work and the other consumers.
+        // The frame has gone to every client: now the PNG work they want and the other consumers.
         std::shared_ptr<EdgeFrame> handoff;
-        unsigned handoff_bits = 0;
         {
             std::lock_guard lock(latest_mutex_);
-            if (handoff_ == newest) { // a frame published during the fan-out waits for its own
-                handoff = std::move(handoff_);
-                handoff_bits = handoff_bits_;
-                handoff_.reset();
-            }
+            if (handoff_ == newest) handoff = std::move(handoff_); // one published during the fan-out waits for its own
         }
         if (handoff) {
-            if (handoff_bits) request_encoding(handoff, handoff_bits);
+            if (const unsigned png = want & (NEED_PNG | NEED_M1_PNG)) request_encoding(handoff, png);
             if (after_fanout_) after_fanout_(handoff);
         }
         // Limits and closing (the clock again: the timestamps above may be newer than `now`).

@@ -192,7 +192,6 @@ private:
     std::shared_ptr<EdgeFrame> latest_;
     std::shared_ptr<EdgeFrame> encoded_; // the newest frame the encoder thread finished (under latest_mutex_)
     std::shared_ptr<EdgeFrame> handoff_; // published, not yet handed on after its fan-out (under latest_mutex_)
-    unsigned handoff_bits_ = 0;          // its PNG work (under latest_mutex_)
     FrameFn after_fanout_;
     std::atomic<unsigned> demand_{0}; // encodings the clients want (set by the network thread)
     // The encoder thread: the newest frame's PNG work (newest wins).
