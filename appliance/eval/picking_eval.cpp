@@ -99,10 +99,17 @@ std::string run_picking(const PickingOptions& o, PickingReport& report, const Pr
         std::filesystem::create_directories(o.out_dir, ec);
         if (ec) return o.out_dir + ": cannot create (" + ec.message() + ")";
     }
-    const std::vector<Variant> variants = {{"two-shot", "directed", Method::TwoShot, true},
-                                           {"two-shot", "plain", Method::TwoShot, false},
-                                           {"conventional", "directed", Method::Conventional, true},
-                                           {"canny", "plain", Method::Canny, false}};
+    const std::vector<Variant> all = {{"two-shot", "directed", Method::TwoShot, true},
+                                      {"two-shot", "plain", Method::TwoShot, false},
+                                      {"conventional", "directed", Method::Conventional, true},
+                                      {"canny", "plain", Method::Canny, false}};
+    std::vector<Variant> variants;
+    for (const Variant& v : all)
+        if (o.variants.empty() || std::find(o.variants.begin(), o.variants.end(), v.edges + "/" + v.matching) != o.variants.end())
+            variants.push_back(v);
+    for (const std::string& name : o.variants)
+        if (std::none_of(all.begin(), all.end(), [&](const Variant& v) { return v.edges + "/" + v.matching == name; }))
+            return "unknown variant '" + name + "' (two-shot/directed, two-shot/plain, conventional/directed, canny/plain)";
     for (const auto& v : variants) {
         PickingRow row;
         row.edges = v.edges, row.matching = v.matching;
@@ -163,6 +170,9 @@ std::string run_picking(const PickingOptions& o, PickingReport& report, const Pr
             row.detections += static_cast<int>(det.size());
             // Each detection against every part: correct when model, position and rotation agree.
             std::vector<char> correct(det.size(), 0);
+            std::vector<DetectionRecord> recs(det.size());
+            for (std::size_t i = 0; i < det.size(); ++i)
+                recs[i] = {seed, vi, det[i].model, det[i].score, det[i].cost_px, det[i].coverage, false, -1, -1, 0, -1, -1};
             for (const sim::PartTruth& part : cap.scene.parts) {
                 const PartModel* m = find_builtin_model(part.model);
                 const bool wanted = m && std::find(names.begin(), names.end(), part.model) != names.end();
@@ -173,6 +183,12 @@ std::string run_picking(const PickingOptions& o, PickingReport& report, const Pr
                 for (std::size_t i = 0; i < det.size(); ++i) {
                     if (!m || det[i].model != part.model) continue;
                     const double te = norm(det[i].pose.t - t), re = rotation_error_deg(*m, det[i].pose.R, R);
+                    if (recs[i].t_err_mm < 0 || te < recs[i].t_err_mm) {
+                        recs[i].t_err_mm = te, recs[i].r_err_deg = re, recs[i].part_visible = part.visible_fraction;
+                        const auto& mods = matcher.models();
+                        const int mi = static_cast<int>(std::find_if(mods.begin(), mods.end(), [&](const PartModel& pm) { return pm.name == part.model; }) - mods.begin());
+                        matcher.evaluate(mi, Pose{R, t}, recs[i].truth_cost_px, recs[i].truth_coverage);
+                    }
                     if (te <= o.tol_mm && re <= o.tol_deg) {
                         correct[i] = 1;
                         if (te < best_t) best_t = te, best_r = re;
@@ -184,9 +200,22 @@ std::string run_picking(const PickingOptions& o, PickingReport& report, const Pr
                     ++row.found;
                     row.t_err_mm.push_back(best_t);
                     row.r_err_deg.push_back(best_r);
+                } else {
+                    MissRecord miss{seed, vi, part.model, -1, -1, -1};
+                    const auto& mods = matcher.models();
+                    const int mi = static_cast<int>(std::find_if(mods.begin(), mods.end(), [&](const PartModel& pm) { return pm.name == part.model; }) - mods.begin());
+                    matcher.evaluate(mi, Pose{R, t}, miss.truth_cost_px, miss.truth_coverage);
+                    for (const Detection& dd : det)
+                        if (dd.model == part.model && (miss.nearest_det_mm < 0 || norm(dd.pose.t - t) < miss.nearest_det_mm))
+                            miss.nearest_det_mm = norm(dd.pose.t - t);
+                    report.missed.push_back(miss);
                 }
             }
             for (char c : correct) row.false_detections += !c;
+            for (std::size_t i = 0; i < det.size(); ++i) {
+                recs[i].correct = correct[i] != 0;
+                report.detections.push_back(recs[i]);
+            }
             if (vi == 0 && !o.out_dir.empty()) {
                 const ColorImage vis = draw_detections(cap.m1, det, matcher.models(), cam);
                 if (auto err = save_color_png(o.out_dir + "/picking-" + o.scene + "-s" + std::to_string(seed) + ".png", vis); !err.empty()) return err;
@@ -199,11 +228,11 @@ std::string run_picking(const PickingOptions& o, PickingReport& report, const Pr
     return {};
 }
 
-int picking_command(const std::string& scene, int seeds, const std::string& size, const std::string& out_dir) {
-    PickingOptions o;
-    o.scene = scene;
-    o.seeds = seeds;
-    o.out_dir = out_dir;
+int picking_command(PickingOptions o, const std::string& size, const std::string& variants) {
+    const std::string out_dir = o.out_dir;
+    std::stringstream vs(variants);
+    for (std::string v; std::getline(vs, v, ',');)
+        if (!v.empty()) o.variants.push_back(v);
     char x = 0;
     std::istringstream ss(size);
     if (!(ss >> o.width >> x >> o.height) || x != 'x' || !ss.eof()) {
@@ -275,6 +304,30 @@ std::string picking_json(const PickingReport& r) {
                              {"search_ms_per_frame", row.ms_search / n},
                              {"refine_ms_per_frame", row.ms_refine / n}});
     }
+    j["detections"] = nlohmann::json::array();
+    for (const auto& d : r.detections)
+        j["detections"].push_back({{"seed", d.seed},
+                                   {"edges", r.rows[d.row].edges},
+                                   {"matching", r.rows[d.row].matching},
+                                   {"model", d.model},
+                                   {"score", d.score},
+                                   {"cost_px", d.cost_px},
+                                   {"coverage", d.coverage},
+                                   {"correct", d.correct},
+                                   {"nearest_t_err_mm", d.t_err_mm},
+                                   {"nearest_r_err_deg", d.r_err_deg},
+                                   {"nearest_visible", d.part_visible},
+                                   {"nearest_truth_cost_px", d.truth_cost_px},
+                                   {"nearest_truth_coverage", d.truth_coverage}});
+    j["missed"] = nlohmann::json::array();
+    for (const auto& m : r.missed)
+        j["missed"].push_back({{"seed", m.seed},
+                               {"edges", r.rows[m.row].edges},
+                               {"matching", r.rows[m.row].matching},
+                               {"model", m.model},
+                               {"truth_cost_px", m.truth_cost_px},
+                               {"truth_coverage", m.truth_coverage},
+                               {"nearest_detection_mm", m.nearest_det_mm}});
     return j.dump(2) + "\n";
 }
 

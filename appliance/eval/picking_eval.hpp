@@ -21,7 +21,22 @@ struct PickingOptions {
     std::vector<std::string> models;
     double topmost_visible = 0.98; // a part counts as topmost when this much of it is visible
     double tol_mm = 10.0, tol_deg = 10.0; // a detection is correct within both
-    std::string out_dir;        // when set: a picture of the detections per seed (two-shot)
+    std::string out_dir;        // when set: a picture of the detections per seed (the first row's)
+    /// Rows to run, as "edges/matching" (two-shot/directed, two-shot/plain,
+    /// conventional/directed, canny/plain); empty: all four.
+    std::vector<std::string> variants;
+};
+
+/// Every detection of a row, against the part of its model nearest to it.
+struct DetectionRecord {
+    int seed = 0;
+    std::size_t row = 0;          // index into PickingReport::rows
+    std::string model;
+    double score = 0, cost_px = 0, coverage = 0;
+    bool correct = false;
+    double t_err_mm = -1, r_err_deg = -1; // to the nearest part of the model (-1: none)
+    double part_visible = 0;      // that part's visible fraction
+    double truth_cost_px = -1, truth_coverage = -1; // the matcher's cost and coverage at that part's true pose
 };
 
 /// One row: an edge method with a matching variant.
@@ -34,9 +49,20 @@ struct PickingRow {
     double ms_transform = 0, ms_search = 0, ms_refine = 0; // matching's parts: lines + distance transforms, search, refinement
 };
 
+/// A topmost part a row did not find.
+struct MissRecord {
+    int seed = 0;
+    std::size_t row = 0;
+    std::string model;
+    double truth_cost_px = -1, truth_coverage = -1; // the matcher's cost and coverage at its true pose
+    double nearest_det_mm = -1;   // to the nearest detection of its model (-1: none)
+};
+
 struct PickingReport {
     PickingOptions options;
     std::vector<PickingRow> rows;
+    std::vector<DetectionRecord> detections;
+    std::vector<MissRecord> missed;
     int parts = 0;       // parts in all scenes
     int templates = 0;   // templates of all models
     double seconds = 0;
@@ -49,7 +75,8 @@ std::string picking_json(const PickingReport& report);
 /// `rfcam eval --picking`: runs and writes OUT/picking.md, OUT/picking.json
 /// and the pictures; errors are one line on stderr. Returns the exit code
 /// (0, 1 failure, 2 bad input).
-int picking_command(const std::string& scene, int seeds, const std::string& size, const std::string& out_dir);
+/// `size` is WxH; `variants` a comma-separated list of rows (empty: all).
+int picking_command(PickingOptions options, const std::string& size, const std::string& variants);
 
 /// Detections drawn over the dimmed M1: each model's edges at its pose (the
 /// matched ones thick), its rank and the part origin.

@@ -15,8 +15,8 @@ namespace {
 struct EvalOptions {
     std::string suite = "default", methods = "all", out;
     bool picking = false; // rfcam eval --picking: bin picking (picking_eval.hpp)
-    int seeds = 20;
-    std::string picking_scene = "bin", size = "1024x768";
+    int seeds = 20, first_seed = 1;
+    std::string picking_scene = "bin", size = "1024x768", variants;
 };
 
 int run_eval(const EvalOptions& o) {
@@ -65,9 +65,21 @@ void register_eval(CLI::App& app, int& exit_code) {
     cmd->add_option("--seeds", opts->seeds, "--picking: number of seeded bin scenes")->capture_default_str();
     cmd->add_option("--scene", opts->picking_scene, "--picking: bin or bin-mixed")->capture_default_str();
     cmd->add_option("--size", opts->size, "--picking: WxH")->capture_default_str();
+    cmd->add_option("--first-seed", opts->first_seed, "--picking: the first seed")->capture_default_str();
+    cmd->add_option("--variants", opts->variants,
+                    "--picking: comma-separated rows to run (two-shot/directed, two-shot/plain, conventional/directed, "
+                    "canny/plain; default all)");
     cmd->callback([opts, &exit_code] {
-        exit_code = opts->picking ? eval::picking_command(opts->picking_scene, opts->seeds, opts->size, opts->out)
-                                  : run_eval(*opts);
+        if (!opts->picking) {
+            exit_code = run_eval(*opts);
+            return;
+        }
+        eval::PickingOptions o;
+        o.scene = opts->picking_scene;
+        o.seeds = opts->seeds;
+        o.first_seed = opts->first_seed;
+        o.out_dir = opts->out;
+        exit_code = eval::picking_command(o, opts->size, opts->variants);
     });
 }
 

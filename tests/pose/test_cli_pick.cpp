@@ -2,6 +2,7 @@
 // `rfcam pick` end to end on a rendered bin, and every bad-input path (one line, exit 2).
 #include "appliance/run_tool.hpp"
 
+#include <cmath>
 #include <doctest/doctest.h>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -119,6 +120,32 @@ TEST_CASE("rfcam eval --picking on a small bin writes its table") {
     CHECK(j["rows"][3]["edges"] == "canny");
     CHECK(std::filesystem::exists(d / "e/picking.md"));
     CHECK(std::filesystem::exists(d / "e/picking-bin-s1.png"));
+    // Every detection is listed with its verdict; the verdicts add up to the row's count.
+    int wrong = 0;
+    for (const auto& det : j["detections"]) {
+        CHECK(det["seed"] == 1);
+        CHECK(det["score"].get<double>() >= 0.4);
+        CHECK(det["coverage"].get<double>() >= 0.7);
+        CHECK(det["cost_px"].get<double>() <= 2.0);
+        if (det["edges"] == "two-shot" && det["matching"] == "directed") wrong += !det["correct"].get<bool>();
+        if (det["correct"].get<bool>()) {
+            CHECK(det["nearest_t_err_mm"].get<double>() <= 10.0);
+            CHECK(det["nearest_r_err_deg"].get<double>() <= 10.0);
+            CHECK(det["nearest_truth_cost_px"].get<double>() >= 0.0);
+        }
+    }
+    CHECK(wrong == std::lround(j["rows"][0]["false_per_image"].get<double>()));
+    // One row only; an unknown row name is bad input.
+    const ToolResult one = run_tool("eval --picking --seeds 1 --first-seed 2 --size 320x240 --variants canny/plain --out " + (d / "c"));
+    REQUIRE(one.exit_code == 0);
+    std::ifstream fc(d / "c/picking.json");
+    const auto jc = nlohmann::json::parse(fc);
+    REQUIRE(jc["rows"].size() == 1);
+    CHECK(jc["rows"][0]["edges"] == "canny");
+    CHECK(std::filesystem::exists(d / "c/picking-bin-s2.png"));
+    const ToolResult bad = run_tool("eval --picking --seeds 1 --size 320x240 --variants two-shot/fancy --out " + (d / "c"));
+    CHECK(bad.exit_code == 2);
+    CHECK(bad.output.find("unknown variant 'two-shot/fancy'") != std::string::npos);
     CHECK(run_tool("eval --picking --seeds 0 --out " + (d / "e")).exit_code == 2);
     CHECK(run_tool("eval --picking --size 12 --out " + (d / "e")).exit_code == 2);
 }

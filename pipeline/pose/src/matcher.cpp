@@ -308,12 +308,49 @@ std::string Matcher::detect(ConstByteView labels, const Rig& rig, std::vector<De
         found.push_back(std::move(d));
     }
     if (cancelled()) return kCancelled; // a refinement cut short must not be returned
-    std::sort(found.begin(), found.end(), [](const Detection& x, const Detection& y) { return x.score > y.score; });
+    auto by_score = [](const Detection& x, const Detection& y) { return x.score > y.score; };
+    std::sort(found.begin(), found.end(), by_score);
+    auto suppress = [&](std::vector<Detection>& ds) {
+        std::vector<Detection> survivors;
+        for (Detection& d : ds) {
+            bool near = false;
+            for (const Detection& k : survivors)
+                if (norm(k.pose.t - d.pose.t) < p_.nms_mm) near = true;
+            if (!near) survivors.push_back(std::move(d));
+        }
+        ds = std::move(survivors);
+    };
+    suppress(found);
+    // A silhouette's local minima: the same outline from a part spun the
+    // other way about one of its axes (a square flange at +20 or -20
+    // degrees) or end for end. Each survivor restarts turned about its own
+    // axes (and by a half turn); a restart is refined further only when its first
+    // round comes near, and the best pose stays.
+    if (p_.restart_deg > 0.0) {
+        for (Detection& d : found) {
+            const int mi = static_cast<int>(std::find_if(models_.begin(), models_.end(), [&](const PartModel& m) { return m.name == d.model; }) - models_.begin());
+            const Pose start = d.pose;
+            for (int axis = 0; axis < 3; ++axis)
+                for (double deg : {-2.0 * p_.restart_deg, -p_.restart_deg, p_.restart_deg, 2.0 * p_.restart_deg, 180.0}) {
+                    if (cancelled()) return kCancelled;
+                    V3 w;
+                    (axis == 0 ? w.x : axis == 1 ? w.y : w.z) = deg / kDegPerRad;
+                    Pose q{orthonormalized(start.R * rot_vec(w)), start.t};
+                    q = refine(mi, q, 1);
+                    double c, cov;
+                    evaluate(mi, q, c, cov);
+                    if (c > d.cost_px + p_.restart_margin_px) continue;
+                    q = refine(mi, q, p_.refine_rounds);
+                    evaluate(mi, q, c, cov);
+                    if (c < d.cost_px && cov >= p_.min_coverage) d.pose = q, d.cost_px = c, d.coverage = cov;
+                }
+            d.score = d.coverage * (1.0 - d.cost_px / (2.0 * p_.accept_cost_px));
+        }
+        std::sort(found.begin(), found.end(), by_score);
+        suppress(found);
+    }
     for (Detection& d : found) {
-        bool near = false;
-        for (const Detection& k : out)
-            if (norm(k.pose.t - d.pose.t) < p_.nms_mm) near = true;
-        if (near) continue;
+        if (d.score < p_.min_score) continue;
         d.x_mm = d.pose.t.x, d.y_mm = d.pose.t.y, d.z_mm = d.pose.t.z;
         to_rpy_deg(d.pose.R, d.roll_deg, d.pitch_deg, d.yaw_deg);
         // The matched edges: the model's segments at the pose whose cost is low.

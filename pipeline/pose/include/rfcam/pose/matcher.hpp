@@ -42,6 +42,9 @@ struct MatchParams {
     double accept_cost_px = 2.0;  // a detection's mean cost after refinement
     double min_coverage = 0.7;    // fraction of its edge points matched
     double nms_mm = 25.0;         // detections whose origins are nearer: the better one stays
+    double restart_deg = 20.0;    // each detection restarts turned by +-1 and +-2 times this and 180 degrees about each own axis (0: none)
+    double restart_margin_px = 0.5; // a restart is refined to the end when its first round is within this of the best
+    double min_score = 0.4;       // detections scoring below are dropped (near both the cost and the coverage limit)
     int max_detections = 40;
 };
 
