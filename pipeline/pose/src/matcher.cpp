@@ -99,14 +99,15 @@ void Matcher::probes(int model, const Pose& pose, std::vector<Probe>& out, bool 
     for (std::size_t i = 0; i < pts.size(); i += stride) out.push_back({pts[i].local, pts[i].local_normal});
 }
 
-double Matcher::probe_cost(const std::vector<Probe>& pr, const Pose& pose, double* coverage) const {
-    if (pr.empty()) return p_.point_cap_px;
+double Matcher::probe_cost(const std::vector<Probe>& pr, const Pose& pose, double* coverage, double cap) const {
+    if (cap <= 0.0) cap = p_.point_cap_px;
+    if (pr.empty()) return cap;
     double sum = 0;
     int good = 0;
     for (const Probe& q : pr) {
         const V3 X = pose.apply(q.local);
         if (X.z <= 1.0) {
-            sum += p_.point_cap_px;
+            sum += cap;
             continue;
         }
         double u, v;
@@ -114,7 +115,7 @@ double Matcher::probe_cost(const std::vector<Probe>& pr, const Pose& pose, doubl
         const V3 n = pose.R.apply(q.local_normal);
         const double nx = n.x - X.x / X.z * n.z, ny = n.y - X.y / X.z * n.z;
         // Capped: an edge the camera did not see (no shadow under a pixel wide) costs the cap, not tau.
-        const double c = std::min(p_.point_cap_px, dt_.dt_at(dt_.channel_of(std::atan2(ny, nx) * kDegPerRad), u, v));
+        const double c = std::min(cap, dt_.dt_at(dt_.channel_of(std::atan2(ny, nx) * kDegPerRad), u, v));
         sum += c;
         if (c < p_.matched_px) ++good;
     }
@@ -127,7 +128,10 @@ Pose Matcher::refine(int model, Pose pose, int rounds) const {
     for (int round = 0; round < rounds && !cancelled(); ++round) {
         probes(model, pose, pr, false);
         if (pr.empty()) return pose;
-        double best = probe_cost(pr, pose, nullptr);
+        // The first round with a wider cap: points further off still pull (a
+        // capped point is flat), so a pose a few pixels out reaches the basin.
+        const double cap = round == 0 ? std::max(p_.point_cap_px, p_.refine_first_cap_px) : p_.point_cap_px;
+        double best = probe_cost(pr, pose, nullptr, cap);
         if (round > 0 && best > 1.5 * p_.accept_cost_px) return pose; // hopeless: not worth more rounds
         // Coordinate descent: translation x, y, z (mm) and a small rotation about the camera axes (deg).
         // Rotations also about the part's own axes (k = 6..8): a spin about a
@@ -153,7 +157,7 @@ Pose Matcher::refine(int model, Pose pose, int rounds) const {
                         (k == 6 ? w.x : k == 7 ? w.y : w.z) = d / kDegPerRad;
                         c.R = orthonormalized(c.R * rot_vec(w));
                     }
-                    const double cost = probe_cost(pr, c, nullptr);
+                    const double cost = probe_cost(pr, c, nullptr, cap);
                     if (cost < best - 1e-9) {
                         best = cost, pose = c, improved = true;
                         break;

@@ -38,6 +38,7 @@ struct MatchParams {
     int per_site = 3;             //   at most this many per site, of different in-plane angles
     int refine_rounds = 3;
     double point_cap_px = 5.0;    // refinement and scoring: a model edge point costs at most this
+    double refine_first_cap_px = 10.0; // the cap in the first round of each refinement
     double matched_px = 2.5;      // a model edge point (or segment) is matched below this cost
     double accept_cost_px = 2.0;  // a detection's mean cost after refinement
     double min_coverage = 0.7;    // fraction of its edge points matched
@@ -108,7 +109,7 @@ private:
         V3 local, local_normal;
     };
     void probes(int model, const Pose& pose, std::vector<Probe>& out, bool coarse) const;
-    double probe_cost(const std::vector<Probe>& pr, const Pose& pose, double* coverage) const;
+    double probe_cost(const std::vector<Probe>& pr, const Pose& pose, double* coverage, double cap = 0.0) const;
     Pose refine(int model, Pose pose, int rounds) const;
 
     std::vector<PartModel> models_;
