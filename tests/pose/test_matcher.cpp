@@ -98,6 +98,35 @@ TEST_CASE("a synthetic part is found at its pose") {
     }
 }
 
+TEST_CASE("a flange spun beyond the templates' range is found: the wide first cap and the restarts reach its pose") {
+    const Intrinsics cam = Intrinsics::for_size(512, 384);
+    const PartModel& m = *find_builtin_model("flange-shaft");
+    // The templates span +-26 degrees of spin about the shaft; this one is at 38 (the square's symmetry is 90).
+    Pose truth;
+    truth.R = rot_z(0.4) * rot_x(kPi) * m.rest * rot_z(38.0 / kDegPerRad);
+    truth.t = {-30.0, 18.0, 470.0};
+    const auto lab = synthetic_edges(m, truth, cam);
+    auto error_of_best = [&](const MatchParams& mp, double& t_err, double& r_err) {
+        Matcher matcher;
+        REQUIRE(matcher.add_model(m, cam, mp).empty());
+        std::vector<Detection> det;
+        REQUIRE(matcher.detect(lab.view(), Rig::regular(8), det).empty());
+        REQUIRE(!det.empty());
+        t_err = norm(det.front().pose.t - truth.t);
+        r_err = rotation_error_deg(m, det.front().pose.R, truth.R);
+    };
+    double t_err = 0, r_err = 0;
+    error_of_best(MatchParams{}, t_err, r_err);
+    CHECK(t_err < 2.0);
+    CHECK(r_err < 2.0);
+    // Without them the descent stops in a local minimum of the silhouette (11 degrees off when written).
+    MatchParams narrow;
+    narrow.refine_first_cap_px = narrow.point_cap_px;
+    narrow.restart_deg = 0.0;
+    error_of_best(narrow, t_err, r_err);
+    CHECK(r_err > 5.0);
+}
+
 TEST_CASE("an empty edge map gives no detections, a wrong size is an error") {
     const Intrinsics cam = Intrinsics::for_size(160, 120);
     MatchParams mp;
