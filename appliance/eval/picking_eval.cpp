@@ -169,28 +169,31 @@ std::string run_picking(const PickingOptions& o, PickingReport& report, const Pr
             ++row.images;
             row.detections += static_cast<int>(det.size());
             // Each detection against every part: correct when model, position and rotation agree.
-            std::vector<char> correct(det.size(), 0);
             std::vector<DetectionRecord> recs(det.size());
             for (std::size_t i = 0; i < det.size(); ++i)
-                recs[i] = {seed, vi, det[i].model, det[i].score, det[i].cost_px, det[i].coverage, false, -1, -1, 0, -1, -1};
+                recs[i] = {seed, vi, det[i].model, det[i].score, det[i].cost_px, det[i].coverage};
             for (const sim::PartTruth& part : cap.scene.parts) {
                 const PartModel* m = find_builtin_model(part.model);
                 const bool wanted = m && std::find(names.begin(), names.end(), part.model) != names.end();
                 const bool top = wanted && part.visible_fraction >= o.topmost_visible;
                 const V3 t{part.position_mm.x, part.position_mm.y, part.position_mm.z};
                 const M3 R = from_row_major(part.rotation);
+                // The matcher's cost at the part's true pose, rendered once when a record needs it.
+                double truth_cost = -1, truth_cov = -1;
+                auto truth = [&] {
+                    if (truth_cost < 0) matcher.evaluate(matcher.model_index(part.model), Pose{R, t}, truth_cost, truth_cov);
+                };
                 double best_t = 1e9, best_r = 1e9;
                 for (std::size_t i = 0; i < det.size(); ++i) {
                     if (!m || det[i].model != part.model) continue;
                     const double te = norm(det[i].pose.t - t), re = rotation_error_deg(*m, det[i].pose.R, R);
                     if (recs[i].t_err_mm < 0 || te < recs[i].t_err_mm) {
+                        truth();
                         recs[i].t_err_mm = te, recs[i].r_err_deg = re, recs[i].part_visible = part.visible_fraction;
-                        const auto& mods = matcher.models();
-                        const int mi = static_cast<int>(std::find_if(mods.begin(), mods.end(), [&](const PartModel& pm) { return pm.name == part.model; }) - mods.begin());
-                        matcher.evaluate(mi, Pose{R, t}, recs[i].truth_cost_px, recs[i].truth_coverage);
+                        recs[i].truth_cost_px = truth_cost, recs[i].truth_coverage = truth_cov;
                     }
                     if (te <= o.tol_mm && re <= o.tol_deg) {
-                        correct[i] = 1;
+                        recs[i].correct = true;
                         if (te < best_t) best_t = te, best_r = re;
                     }
                 }
@@ -201,21 +204,17 @@ std::string run_picking(const PickingOptions& o, PickingReport& report, const Pr
                     row.t_err_mm.push_back(best_t);
                     row.r_err_deg.push_back(best_r);
                 } else {
-                    MissRecord miss{seed, vi, part.model, -1, -1, -1};
-                    const auto& mods = matcher.models();
-                    const int mi = static_cast<int>(std::find_if(mods.begin(), mods.end(), [&](const PartModel& pm) { return pm.name == part.model; }) - mods.begin());
-                    matcher.evaluate(mi, Pose{R, t}, miss.truth_cost_px, miss.truth_coverage);
-                    for (const Detection& dd : det)
-                        if (dd.model == part.model && (miss.nearest_det_mm < 0 || norm(dd.pose.t - t) < miss.nearest_det_mm))
-                            miss.nearest_det_mm = norm(dd.pose.t - t);
+                    truth();
+                    MissRecord miss{seed, vi, part.model, truth_cost, truth_cov};
+                    for (const Detection& dd : det) {
+                        const double dist = norm(dd.pose.t - t);
+                        if (dd.model == part.model && (miss.nearest_det_mm < 0 || dist < miss.nearest_det_mm)) miss.nearest_det_mm = dist;
+                    }
                     report.missed.push_back(miss);
                 }
             }
-            for (char c : correct) row.false_detections += !c;
-            for (std::size_t i = 0; i < det.size(); ++i) {
-                recs[i].correct = correct[i] != 0;
-                report.detections.push_back(recs[i]);
-            }
+            for (const DetectionRecord& rec : recs) row.false_detections += !rec.correct;
+            report.detections.insert(report.detections.end(), recs.begin(), recs.end());
             if (vi == 0 && !o.out_dir.empty()) {
                 const ColorImage vis = draw_detections(cap.m1, det, matcher.models(), cam);
                 if (auto err = save_color_png(o.out_dir + "/picking-" + o.scene + "-s" + std::to_string(seed) + ".png", vis); !err.empty()) return err;
@@ -229,7 +228,6 @@ std::string run_picking(const PickingOptions& o, PickingReport& report, const Pr
 }
 
 int picking_command(PickingOptions o, const std::string& size, const std::string& variants) {
-    const std::string out_dir = o.out_dir;
     std::stringstream vs(variants);
     for (std::string v; std::getline(vs, v, ',');)
         if (!v.empty()) o.variants.push_back(v);
@@ -246,9 +244,9 @@ int picking_command(PickingOptions o, const std::string& size, const std::string
         return err.find("seed ") != std::string::npos ? 1 : 2;
     }
     for (auto [name, text] : {std::pair{"/picking.md", picking_markdown(report)}, std::pair{"/picking.json", picking_json(report)}}) {
-        std::FILE* f = std::fopen((out_dir + name).c_str(), "w");
+        std::FILE* f = std::fopen((o.out_dir + name).c_str(), "w");
         if (!f || std::fputs(text.c_str(), f) < 0 || std::fclose(f) != 0) {
-            std::fprintf(stderr, "rfcam eval: %s%s: write error\n", out_dir.c_str(), name);
+            std::fprintf(stderr, "rfcam eval: %s%s: write error\n", o.out_dir.c_str(), name);
             return 1;
         }
     }
@@ -304,13 +302,14 @@ std::string picking_json(const PickingReport& r) {
                              {"search_ms_per_frame", row.ms_search / n},
                              {"refine_ms_per_frame", row.ms_refine / n}});
     }
+    // Which image, row and model a record is of.
+    auto record = [&](int seed, std::size_t row, const std::string& model) {
+        return nlohmann::json{{"seed", seed}, {"edges", r.rows[row].edges}, {"matching", r.rows[row].matching}, {"model", model}};
+    };
     j["detections"] = nlohmann::json::array();
-    for (const auto& d : r.detections)
-        j["detections"].push_back({{"seed", d.seed},
-                                   {"edges", r.rows[d.row].edges},
-                                   {"matching", r.rows[d.row].matching},
-                                   {"model", d.model},
-                                   {"score", d.score},
+    for (const auto& d : r.detections) {
+        nlohmann::json e = record(d.seed, d.row, d.model);
+        e.update({{"score", d.score},
                                    {"cost_px", d.cost_px},
                                    {"coverage", d.coverage},
                                    {"correct", d.correct},
@@ -319,15 +318,14 @@ std::string picking_json(const PickingReport& r) {
                                    {"nearest_visible", d.part_visible},
                                    {"nearest_truth_cost_px", d.truth_cost_px},
                                    {"nearest_truth_coverage", d.truth_coverage}});
+        j["detections"].push_back(std::move(e));
+    }
     j["missed"] = nlohmann::json::array();
-    for (const auto& m : r.missed)
-        j["missed"].push_back({{"seed", m.seed},
-                               {"edges", r.rows[m.row].edges},
-                               {"matching", r.rows[m.row].matching},
-                               {"model", m.model},
-                               {"truth_cost_px", m.truth_cost_px},
-                               {"truth_coverage", m.truth_coverage},
-                               {"nearest_detection_mm", m.nearest_det_mm}});
+    for (const auto& m : r.missed) {
+        nlohmann::json e = record(m.seed, m.row, m.model);
+        e.update({{"truth_cost_px", m.truth_cost_px}, {"truth_coverage", m.truth_coverage}, {"nearest_detection_mm", m.nearest_det_mm}});
+        j["missed"].push_back(std::move(e));
+    }
     return j.dump(2) + "\n";
 }
 

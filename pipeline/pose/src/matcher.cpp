@@ -14,6 +14,13 @@ double ms_since(std::chrono::steady_clock::time_point t) {
     return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
 }
 
+/// A rotation vector of `rad` about camera or part axis 0 (x), 1 (y) or 2 (z).
+V3 about_axis(int axis, double rad) {
+    V3 w;
+    (axis == 0 ? w.x : axis == 1 ? w.y : w.z) = rad;
+    return w;
+}
+
 double wrap360(double a) {
     a = std::fmod(a, 360.0);
     return a < 0 ? a + 360.0 : a;
@@ -147,16 +154,10 @@ Pose Matcher::refine(int model, Pose pose, int rounds) const {
                     if (k == 0) c.t.x += d;
                     else if (k == 1) c.t.y += d;
                     else if (k == 2) c.t = c.t * ((c.t.z + d) / c.t.z); // along the ray: the image stays, the scale changes
-                    else if (k < 6) {
-                        V3 w;
-                        (k == 3 ? w.x : k == 4 ? w.y : w.z) = d / kDegPerRad;
-                        // About the part's origin, in camera axes.
-                        c.R = orthonormalized(rot_vec(w) * c.R);
-                    } else {
-                        V3 w;
-                        (k == 6 ? w.x : k == 7 ? w.y : w.z) = d / kDegPerRad;
-                        c.R = orthonormalized(c.R * rot_vec(w));
-                    }
+                    else if (k < 6) // about the part's origin, in camera axes
+                        c.R = orthonormalized(rot_vec(about_axis(k - 3, d / kDegPerRad)) * c.R);
+                    else
+                        c.R = orthonormalized(c.R * rot_vec(about_axis(k - 6, d / kDegPerRad)));
                     const double cost = probe_cost(pr, c, nullptr, cap);
                     if (cost < best - 1e-9) {
                         best = cost, pose = c, improved = true;
@@ -175,6 +176,13 @@ Pose Matcher::refine(int model, Pose pose, int rounds) const {
     }
     return pose;
 }
+
+int Matcher::model_index(const std::string& name) const {
+    const auto it = std::find_if(models_.begin(), models_.end(), [&](const PartModel& m) { return m.name == name; });
+    return it == models_.end() ? -1 : static_cast<int>(it - models_.begin());
+}
+
+double Matcher::score_of(const Detection& d) const { return d.coverage * (1.0 - d.cost_px / (2.0 * p_.accept_cost_px)); }
 
 void Matcher::evaluate(int model, const Pose& pose, double& cost_px, double& coverage) const {
     std::vector<Probe> pr;
@@ -308,7 +316,7 @@ std::string Matcher::detect(ConstByteView labels, const Rig& rig, std::vector<De
                 if (c < d.cost_px) d.pose = q, d.cost_px = c, d.coverage = cov;
             }
         if (d.cost_px > p_.accept_cost_px || d.coverage < p_.min_coverage) continue;
-        d.score = d.coverage * (1.0 - d.cost_px / (2.0 * p_.accept_cost_px));
+        d.score = score_of(d);
         found.push_back(std::move(d));
     }
     if (cancelled()) return kCancelled; // a refinement cut short must not be returned
@@ -332,14 +340,12 @@ std::string Matcher::detect(ConstByteView labels, const Rig& rig, std::vector<De
     // round comes near, and the best pose stays.
     if (p_.restart_deg > 0.0) {
         for (Detection& d : found) {
-            const int mi = static_cast<int>(std::find_if(models_.begin(), models_.end(), [&](const PartModel& m) { return m.name == d.model; }) - models_.begin());
+            const int mi = model_index(d.model);
             const Pose start = d.pose;
             for (int axis = 0; axis < 3; ++axis)
                 for (double deg : {-2.0 * p_.restart_deg, -p_.restart_deg, p_.restart_deg, 2.0 * p_.restart_deg, 180.0}) {
                     if (cancelled()) return kCancelled;
-                    V3 w;
-                    (axis == 0 ? w.x : axis == 1 ? w.y : w.z) = deg / kDegPerRad;
-                    Pose q{orthonormalized(start.R * rot_vec(w)), start.t};
+                    Pose q{orthonormalized(start.R * rot_vec(about_axis(axis, deg / kDegPerRad))), start.t};
                     q = refine(mi, q, 1);
                     double c, cov;
                     evaluate(mi, q, c, cov);
@@ -348,7 +354,7 @@ std::string Matcher::detect(ConstByteView labels, const Rig& rig, std::vector<De
                     evaluate(mi, q, c, cov);
                     if (c < d.cost_px && cov >= p_.min_coverage) d.pose = q, d.cost_px = c, d.coverage = cov;
                 }
-            d.score = d.coverage * (1.0 - d.cost_px / (2.0 * p_.accept_cost_px));
+            d.score = score_of(d);
         }
         std::sort(found.begin(), found.end(), by_score);
         suppress(found);
@@ -358,7 +364,7 @@ std::string Matcher::detect(ConstByteView labels, const Rig& rig, std::vector<De
         d.x_mm = d.pose.t.x, d.y_mm = d.pose.t.y, d.z_mm = d.pose.t.z;
         to_rpy_deg(d.pose.R, d.roll_deg, d.pitch_deg, d.yaw_deg);
         // The matched edges: the model's segments at the pose whose cost is low.
-        const int mi = static_cast<int>(std::find_if(models_.begin(), models_.end(), [&](const PartModel& m) { return m.name == d.model; }) - models_.begin());
+        const int mi = model_index(d.model);
         std::vector<ModelEdgePoint> pts;
         render_model_edges(models_[static_cast<std::size_t>(mi)], d.pose, cam_, p_.ring_radius_mm, pts);
         Plane<std::uint8_t> scratch;

@@ -86,6 +86,8 @@ public:
 
     /// The directional chamfer cost (mean, px) and coverage of a model at a pose (after detect()).
     void evaluate(int model, const Pose& pose, double& cost_px, double& coverage) const;
+    /// The index of a model added by its name (as evaluate() takes it), or -1.
+    [[nodiscard]] int model_index(const std::string& name) const;
 
 private:
     struct Piece {
@@ -111,6 +113,8 @@ private:
     void probes(int model, const Pose& pose, std::vector<Probe>& out, bool coarse) const;
     double probe_cost(const std::vector<Probe>& pr, const Pose& pose, double* coverage, double cap = 0.0) const;
     Pose refine(int model, Pose pose, int rounds) const;
+    /// coverage * (1 - cost / (2 accept)): higher is better.
+    [[nodiscard]] double score_of(const Detection& d) const;
 
     std::vector<PartModel> models_;
     std::vector<View> views_;
