@@ -142,8 +142,12 @@ int thin_edge_mask(ByteView mask) {
     return removed;
 }
 
+int EdgeScore::width_class(float width_px) {
+    return width_px < 2.0f ? 0 : width_px < 3.0f ? 1 : 2;
+}
+
 EdgeScore score_edges(ConstByteView labels_in, ConstByteView gt_in, ConstByteView gt_labels, int n_leds,
-                      double tolerance_px, bool thin) {
+                      double tolerance_px, bool thin, ConstFloatView gt_width) {
     EdgeScore s;
     s.detected_raw = count_nonzero(labels_in);
     s.truth_raw = count_nonzero(gt_in);
@@ -158,6 +162,7 @@ EdgeScore score_edges(ConstByteView labels_in, ConstByteView gt_in, ConstByteVie
         gt_edges = thin_gt.view();
     }
     const int w = labels.width, h = labels.height;
+    const bool by_width = gt_width.data && gt_width.width == w && gt_width.height == h;
     const int r = static_cast<int>(std::floor(tolerance_px));
     const double r2 = tolerance_px * tolerance_px;
     struct Pair {
@@ -168,7 +173,10 @@ EdgeScore score_edges(ConstByteView labels_in, ConstByteView gt_in, ConstByteVie
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
             if (labels.at(x, y)) det_index[static_cast<std::size_t>(y) * w + x] = s.detected++;
-            if (gt_edges.at(x, y)) gt_index[static_cast<std::size_t>(y) * w + x] = s.truth++;
+            if (gt_edges.at(x, y)) {
+                gt_index[static_cast<std::size_t>(y) * w + x] = s.truth++;
+                if (by_width) ++s.truth_by_width[EdgeScore::width_class(gt_width.at(x, y))];
+            }
         }
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
@@ -189,6 +197,7 @@ EdgeScore score_edges(ConstByteView labels_in, ConstByteView gt_in, ConstByteVie
         if (det_used[static_cast<std::size_t>(di)] || gt_used[static_cast<std::size_t>(gi)]) continue;
         det_used[static_cast<std::size_t>(di)] = gt_used[static_cast<std::size_t>(gi)] = 1;
         ++s.matched;
+        if (by_width) ++s.matched_by_width[EdgeScore::width_class(gt_width.at(p.gt % w, p.gt / w))];
         const int got = labels.data[(p.det / w) * labels.stride + p.det % w];
         const int want = gt_labels.data[(p.gt / w) * gt_labels.stride + p.gt % w];
         if (got >= 1 && got <= n_leds && want >= 1 && want <= n_leds) {

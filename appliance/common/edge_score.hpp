@@ -17,6 +17,18 @@ struct EdgeScore {
     int labelled = 0;                   // matched pairs where the map has an LED label
     double orientation_accuracy = 0.0;  // of those, same label as the truth
     double orientation_within_one = 0.0; // label off by at most one LED around the ring
+    /// With a shadow-width plane (score_edges' `gt_shadow_width`): the
+    /// ground-truth pixels (after thinning) and the matched ones by the width
+    /// of the widest LED shadow at the true edge, in classes 1, 2 and 3 or
+    /// more pixels (a width under 1 px counts as 1). Where one-pixel shadows
+    /// are missed shows here first.
+    static constexpr int kWidthClasses = 3;
+    int truth_by_width[kWidthClasses] = {};
+    int matched_by_width[kWidthClasses] = {};
+    [[nodiscard]] static int width_class(float width_px);
+    [[nodiscard]] double recall_by_width(int c) const {
+        return truth_by_width[c] ? double(matched_by_width[c]) / truth_by_width[c] : 0.0;
+    }
 };
 
 /// Thins an edge mask (nonzero = edge) in place to 8-connected lines one
@@ -39,7 +51,9 @@ int thin_edge_mask(ByteView mask);
 /// Pairs (detected, true) closer than `tolerance_px` (Euclidean) are matched
 /// greedily in order of increasing distance, each pixel at most once: a
 /// deterministic stand-in for the optimal assignment that it matches on thin edges.
+/// `gt_shadow_width` (optional, same size): the widest LED shadow at each
+/// true edge pixel (GroundTruth::shadow_width_px), for the recall by width.
 EdgeScore score_edges(ConstByteView labels, ConstByteView gt_edges, ConstByteView gt_labels, int n_leds,
-                      double tolerance_px = 2.0, bool thin = true);
+                      double tolerance_px = 2.0, bool thin = true, ConstFloatView gt_shadow_width = {});
 
 } // namespace rfcam

@@ -166,7 +166,8 @@ std::string run(const std::vector<sim::SimConfig>& suite, const std::vector<Meth
                 if (auto xerr = ex->extract(frames, e); !xerr.empty()) return id + ": " + m.name + ": " + xerr;
                 r.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count();
                 r.ran = true;
-                r.score = score_edges(e.labels.view(), cap.truth.edges.view(), cap.truth.labels.view(), ring.size());
+                r.score = score_edges(e.labels.view(), cap.truth.edges.view(), cap.truth.labels.view(), ring.size(), 2.0,
+                                      true, cap.truth.shadow_width_px.view());
                 if (m.name == "two-shot") tiles.emplace_back("two-shot confidence", gray_to_color(e.confidence.view(), 1.0f));
                 tiles.emplace_back(m.name + "  F1 " + fmt(r.score.f1, 2), render_edges(cap.m1.view(), e.labels.view(), ring));
                 line += " " + m.name + " " + fmt(r.score.f1, 2);
@@ -226,6 +227,17 @@ std::string to_markdown(const Report& r) {
                << (res.score.labelled ? fmt(res.score.orientation_accuracy) : "-") << " | "
                << (res.score.labelled ? fmt(res.score.orientation_within_one) : "-") << " | " << fmt(res.ms, 1) << " |\n";
         }
+    os << "\n## Recall by shadow width\n\nTrue edge pixels (after thinning) by the width of the widest LED shadow "
+          "at the edge, and the share of them matched. A one-pixel shadow is the hardest case for every method.\n\n";
+    os << "| scene | method | 1 px | 2 px | 3 px or more |\n|---|---|---|---|---|\n";
+    for (const auto& s : r.scenes)
+        for (const auto& res : s.results) {
+            if (!res.ran) continue;
+            os << "| " << s.scene << " | " << res.method << " |";
+            for (int c = 0; c < EdgeScore::kWidthClasses; ++c)
+                os << " " << (res.score.truth_by_width[c] ? fmt(res.score.recall_by_width(c)) + " of " + std::to_string(res.score.truth_by_width[c]) : std::string("-")) << " |";
+            os << "\n";
+        }
     os << "\nSuite evaluated in " << fmt(r.seconds, 1) << " s.\n";
     return os.str();
 }
@@ -236,6 +248,16 @@ std::string to_json(const Report& r) {
     const auto round_to = [](double v, int digits) {
         const double k = std::pow(10.0, digits);
         return std::round(v * k) / k;
+    };
+    // Classes of EdgeScore::width_class: the widest LED shadow at the true edge.
+    const auto by_width = [&](const EdgeScore& e) {
+        static const char* const names[EdgeScore::kWidthClasses] = {"1", "2", "3+"};
+        json o = json::object();
+        for (int c = 0; c < EdgeScore::kWidthClasses; ++c)
+            o[names[c]] = {{"truth", e.truth_by_width[c]},
+                           {"matched", e.matched_by_width[c]},
+                           {"recall", round_to(e.recall_by_width(c), 4)}};
+        return o;
     };
     json scenes = json::array();
     for (const auto& s : r.scenes) {
@@ -252,7 +274,8 @@ std::string to_json(const Report& r) {
                                {"matched", e.matched},
                                {"orientation_accuracy", e.labelled ? json(round_to(e.orientation_accuracy, 4)) : json(nullptr)},
                                {"orientation_within_one", e.labelled ? json(round_to(e.orientation_within_one, 4)) : json(nullptr)},
-                               {"ms", round_to(res.ms, 2)}});
+                               {"ms", round_to(res.ms, 2)},
+                               {"recall_by_shadow_width", by_width(e)}});
         }
         scenes.push_back({{"scene", s.scene}, {"width", s.width}, {"height", s.height}, {"leds", s.leds}, {"results", results}});
     }

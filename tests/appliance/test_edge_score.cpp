@@ -346,3 +346,39 @@ TEST_CASE("score_edges: a staircase ground truth against the Bresenham line of t
     CHECK(same.truth == same.truth_raw);
     CHECK(same.f1 == doctest::Approx(1.0));
 }
+
+TEST_CASE("score_edges: recall by the width of the shadow at the true edge") {
+    // Three vertical true edges whose shadows are 1, 2 and 4 px wide; the map
+    // finds the 4 px one whole, half of the 2 px one and none of the 1 px one.
+    const int w = 40, h = 20;
+    Mask gt(w, h), gt_labels(w, h), det(w, h);
+    Plane<float> width(w, h);
+    width.fill(0.0f);
+    const int xs[3] = {5, 18, 31};
+    const float widths[3] = {1.0f, 2.0f, 4.0f};
+    for (int e = 0; e < 3; ++e)
+        for (int y = 0; y < h; ++y) {
+            gt.at(xs[e], y) = 255, gt_labels.at(xs[e], y) = 1;
+            width.at(xs[e], y) = widths[e];
+            if (e == 2 || (e == 1 && y < h / 2)) det.at(xs[e] + 1, y) = 1;
+        }
+    const EdgeScore s = score_edges(det.view(), gt.view(), gt_labels.view(), 8, 2.0, true, width.view());
+    CHECK(s.truth == 3 * h);
+    CHECK(s.truth_by_width[0] == h);
+    CHECK(s.truth_by_width[1] == h);
+    CHECK(s.truth_by_width[2] == h);
+    CHECK(s.matched_by_width[0] == 0);
+    CHECK(s.matched_by_width[1] == h / 2);
+    CHECK(s.matched_by_width[2] == h);
+    CHECK(s.recall_by_width(1) == doctest::Approx(0.5));
+    CHECK(s.matched == s.matched_by_width[0] + s.matched_by_width[1] + s.matched_by_width[2]);
+    // Widths under 1 px (sub-pixel shadows) count with the 1 px class.
+    CHECK(EdgeScore::width_class(0.4f) == 0);
+    CHECK(EdgeScore::width_class(2.9f) == 1);
+    CHECK(EdgeScore::width_class(3.0f) == 2);
+    // Without the plane the classes stay empty and nothing else changes.
+    const EdgeScore plain = score_edges(det.view(), gt.view(), gt_labels.view(), 8);
+    CHECK(plain.truth_by_width[0] + plain.truth_by_width[1] + plain.truth_by_width[2] == 0);
+    CHECK(plain.matched == s.matched);
+    CHECK(plain.f1 == doctest::Approx(s.f1));
+}

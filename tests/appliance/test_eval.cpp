@@ -35,12 +35,17 @@ TEST_CASE("eval scores every method on the quick suite") {
             // paper's stated limitation); plain scenes must score well.
             if (r.method == "two-shot" && (s.scene == "shapes" || s.scene == "bin")) CHECK(r.score.f1 > 0.75);
             if (r.method == "conventional") CHECK(r.score.recall > 0.8);
+            // Every true pixel is in one shadow-width class, every match too.
+            CHECK(r.score.truth_by_width[0] + r.score.truth_by_width[1] + r.score.truth_by_width[2] == r.score.truth);
+            CHECK(r.score.matched_by_width[0] + r.score.matched_by_width[1] + r.score.matched_by_width[2] == r.score.matched);
         }
     }
     const std::string md = eval::to_markdown(report), json = eval::to_json(report);
     CHECK(md.find("| **mean** |") != std::string::npos);
     CHECK(json.find("\"f1\":") != std::string::npos);
     CHECK(json.find("\"two-shot-hexagon\"") != std::string::npos);
+    CHECK(json.find("\"recall_by_shadow_width\": {") != std::string::npos);
+    CHECK(md.find("## Recall by shadow width") != std::string::npos);
 }
 
 TEST_CASE("rfcam eval: reports on disk, bad arguments exit 2") {
