@@ -54,8 +54,14 @@ std::shared_ptr<EdgeFrame> make_frame(std::uint64_t id, std::uint64_t now_ns) {
     return f;
 }
 
-/// The largest reply the handler may make: a frame with every section raw.
-constexpr std::size_t kMaxFramePayload = 4 + proto::kMetaBytes + 8 + kW * kH + 8 + kW * kH * 4 + 8 + kW * kH * 3;
+/// The largest reply the handler may make: a frame with every section at its
+/// largest encoding. RLE labels: 2 bytes a pixel when every run is 1 (value +
+/// LEB128 run), twice the raw size. PNG: the raw bytes, a filter byte a row,
+/// zlib's stored-block overhead and the PNG chunks (under 128 bytes at this size).
+constexpr std::size_t kPngOverhead = kH + 128;
+constexpr std::size_t kMaxFramePayload =
+    4 + proto::kMetaBytes + 8 + std::max<std::size_t>(2 * kW * kH, kW * kH + kPngOverhead) + 8 + kW * kH * 4 + 8 +
+    kW * kH * 3 + kPngOverhead;
 
 bool fatal_code(std::uint16_t code) {
     return code == proto::E_BAD_MAGIC || code == proto::E_BAD_VERSION || code == proto::E_TOO_LARGE ||
