@@ -190,6 +190,7 @@ std::string run_picking(const PickingOptions& o, PickingReport& report, const Pr
                     if (recs[i].t_err_mm < 0 || te < recs[i].t_err_mm) {
                         truth();
                         recs[i].t_err_mm = te, recs[i].r_err_deg = re, recs[i].part_visible = part.visible_fraction;
+                        recs[i].dz_mm = det[i].pose.t.z - t.z;
                         recs[i].truth_cost_px = truth_cost, recs[i].truth_coverage = truth_cov;
                     }
                     if (te <= o.tol_mm && re <= o.tol_deg) {
@@ -314,6 +315,7 @@ std::string picking_json(const PickingReport& r) {
                                    {"coverage", d.coverage},
                                    {"correct", d.correct},
                                    {"nearest_t_err_mm", d.t_err_mm},
+                                   {"nearest_dz_mm", d.dz_mm},
                                    {"nearest_r_err_deg", d.r_err_deg},
                                    {"nearest_visible", d.part_visible},
                                    {"nearest_truth_cost_px", d.truth_cost_px},

@@ -35,6 +35,7 @@ struct DetectionRecord {
     double score = 0, cost_px = 0, coverage = 0;
     bool correct = false;
     double t_err_mm = -1, r_err_deg = -1; // to the nearest part of the model (-1: none)
+    double dz_mm = 0;                     // of t_err_mm, the depth: detection z - true z (camera frame)
     double part_visible = 0;      // that part's visible fraction
     double truth_cost_px = -1, truth_coverage = -1; // the matcher's cost and coverage at that part's true pose
 };

@@ -210,3 +210,57 @@ TEST_CASE("a rendered bin: the topmost parts are found from the two-shot edges")
     CHECK(found * 4 >= top * 3);
     CHECK(false_det <= 1);
 }
+
+TEST_CASE("a rendered bin: edges already explained by a better detection do not make another") {
+    // Seed 6 at 640x480: without the claim two more poses are returned, each
+    // matched mostly on the outline of a better detection.
+    sim::SimConfig cfg = sim::default_config("bin", 6);
+    cfg.scene.width = 640, cfg.scene.height = 480, cfg.scene.size_given = true;
+    sim::CaptureOptions co;
+    co.flashes = co.white = co.ambient = false;
+    sim::CaptureSet cap;
+    REQUIRE(sim::render_capture_set(cfg, cap, co).empty());
+    ExtractorParams ep;
+    ep.two_shot.noise = NoiseModel::fit(cap.noise);
+    std::string err;
+    auto ex = make_fast_extractor(Method::TwoShot, cap.ring.rig, ep, FastOptions{}, err);
+    REQUIRE(ex);
+    EdgeMap e;
+    REQUIRE(ex->extract(cap.frames(), e).empty());
+    const auto& c = cap.scene.camera;
+    const Intrinsics cam{c.width, c.height, c.focal_px, c.cx, c.cy};
+    const PartModel& m = *find_builtin_model("flange-shaft");
+    auto detect_with = [&](double claim_px) {
+        MatchParams mp;
+        mp.claim_px = claim_px;
+        Matcher matcher;
+        REQUIRE(matcher.add_model(m, cam, mp).empty());
+        std::vector<Detection> det;
+        REQUIRE(matcher.detect(e.labels.view(), cap.ring.rig, det).empty());
+        return det;
+    };
+    const std::vector<Detection> on = detect_with(MatchParams{}.claim_px), off = detect_with(0.0);
+    auto same = [](const Detection& a, const Detection& b) { return norm(a.pose.t - b.pose.t) < 1e-9 && a.score == b.score; };
+    // The claim only removes, in order.
+    CHECK(on.size() < off.size()); // two fewer when written
+    std::size_t j = 0;
+    for (const Detection& d : on) {
+        while (j < off.size() && !same(off[j], d)) ++j;
+        CHECK(j < off.size());
+    }
+    // ... and what it removes is not a topmost part found.
+    auto topmost_found = [&](const std::vector<Detection>& det) {
+        int found = 0;
+        for (const auto& p : cap.scene.parts) {
+            if (p.visible_fraction < 0.98) continue;
+            const V3 t{p.position_mm.x, p.position_mm.y, p.position_mm.z};
+            for (const auto& d : det)
+                if (norm(d.pose.t - t) < 10 && rotation_error_deg(m, d.pose.R, from_row_major(p.rotation)) < 10) {
+                    ++found;
+                    break;
+                }
+        }
+        return found;
+    };
+    CHECK(topmost_found(on) == topmost_found(off));
+}

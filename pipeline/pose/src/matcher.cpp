@@ -106,23 +106,25 @@ void Matcher::probes(int model, const Pose& pose, std::vector<Probe>& out, bool 
     for (std::size_t i = 0; i < pts.size(); i += stride) out.push_back({pts[i].local, pts[i].local_normal});
 }
 
+bool Matcher::probe_at(const Probe& q, const Pose& pose, double& u, double& v, double& dt) const {
+    const V3 X = pose.apply(q.local);
+    if (X.z <= 1.0) return false;
+    cam_.project(X, u, v);
+    const V3 n = pose.R.apply(q.local_normal);
+    const double nx = n.x - X.x / X.z * n.z, ny = n.y - X.y / X.z * n.z;
+    dt = dt_.dt_at(dt_.channel_of(std::atan2(ny, nx) * kDegPerRad), u, v);
+    return true;
+}
+
 double Matcher::probe_cost(const std::vector<Probe>& pr, const Pose& pose, double* coverage, double cap) const {
     if (cap <= 0.0) cap = p_.point_cap_px;
     if (pr.empty()) return cap;
     double sum = 0;
     int good = 0;
     for (const Probe& q : pr) {
-        const V3 X = pose.apply(q.local);
-        if (X.z <= 1.0) {
-            sum += cap;
-            continue;
-        }
-        double u, v;
-        cam_.project(X, u, v);
-        const V3 n = pose.R.apply(q.local_normal);
-        const double nx = n.x - X.x / X.z * n.z, ny = n.y - X.y / X.z * n.z;
+        double u, v, dt;
         // Capped: an edge the camera did not see (no shadow under a pixel wide) costs the cap, not tau.
-        const double c = std::min(cap, dt_.dt_at(dt_.channel_of(std::atan2(ny, nx) * kDegPerRad), u, v));
+        const double c = probe_at(q, pose, u, v, dt) ? std::min(cap, dt) : cap;
         sum += c;
         if (c < p_.matched_px) ++good;
     }
@@ -359,12 +361,31 @@ std::string Matcher::detect(ConstByteView labels, const Rig& rig, std::vector<De
         std::sort(found.begin(), found.end(), by_score);
         suppress(found);
     }
+    // Edges explain one part each. Best first, a detection's edge points on
+    // the outline of one already returned (within claim_px) are not its
+    // matches: recounted without them its coverage must still reach
+    // min_coverage, or it is that outline matched again (a duplicate, or a
+    // covered part posed onto its neighbour's edges).
+    Plane<std::uint8_t> claimed;
+    if (p_.claim_px > 0.0) claimed.resize(cam_.width, cam_.height, 0);
+    std::vector<Probe> pr;
     for (Detection& d : found) {
         if (d.score < p_.min_score) continue;
+        const int mi = model_index(d.model);
+        if (p_.claim_px > 0.0) {
+            probes(mi, d.pose, pr, false);
+            int own = 0;
+            for (const Probe& q : pr) {
+                double u, v, dt;
+                if (!probe_at(q, d.pose, u, v, dt) || dt >= p_.matched_px) continue;
+                const int iu = static_cast<int>(std::lround(u)), iv = static_cast<int>(std::lround(v));
+                own += iu < 0 || iv < 0 || iu >= cam_.width || iv >= cam_.height || !claimed.at(iu, iv);
+            }
+            if (pr.empty() || double(own) < p_.min_coverage * static_cast<double>(pr.size())) continue;
+        }
         d.x_mm = d.pose.t.x, d.y_mm = d.pose.t.y, d.z_mm = d.pose.t.z;
         to_rpy_deg(d.pose.R, d.roll_deg, d.pitch_deg, d.yaw_deg);
         // The matched edges: the model's segments at the pose whose cost is low.
-        const int mi = model_index(d.model);
         std::vector<ModelEdgePoint> pts;
         render_model_edges(models_[static_cast<std::size_t>(mi)], d.pose, cam_, p_.ring_radius_mm, pts);
         Plane<std::uint8_t> scratch;
@@ -372,6 +393,16 @@ std::string Matcher::detect(ConstByteView labels, const Rig& rig, std::vector<De
             double sum;
             int n;
             if (dt_.line_sum(dt_.channel_of(s.normal_deg), s.x0, s.y0, s.x1, s.y1, sum, n) && sum / n < p_.matched_px) d.matched.push_back(s);
+        }
+        if (p_.claim_px > 0.0) {
+            const int r = static_cast<int>(std::ceil(p_.claim_px));
+            for (const ModelEdgePoint& e : pts)
+                for (int dy = -r; dy <= r; ++dy)
+                    for (int dx = -r; dx <= r; ++dx) {
+                        const int x = static_cast<int>(std::lround(e.x)) + dx, y = static_cast<int>(std::lround(e.y)) + dy;
+                        if (x >= 0 && y >= 0 && x < cam_.width && y < cam_.height && dx * dx + dy * dy <= p_.claim_px * p_.claim_px)
+                            claimed.at(x, y) = 1;
+                    }
         }
         out.push_back(std::move(d));
         if (static_cast<int>(out.size()) >= p_.max_detections) break;

@@ -46,6 +46,7 @@ struct MatchParams {
     double restart_deg = 20.0;    // each detection restarts turned by +-1 and +-2 times this and 180 degrees about each own axis (0: none)
     double restart_margin_px = 0.5; // a restart is refined to the end when its first round is within this of the best
     double min_score = 0.4;       // detections scoring below are dropped (near both the cost and the coverage limit)
+    double claim_px = 2.0;        // an edge point within this of a better detection's outline is not matched again: coverage recounted (0: off)
     int max_detections = 40;
 };
 
@@ -112,6 +113,8 @@ private:
     };
     void probes(int model, const Pose& pose, std::vector<Probe>& out, bool coarse) const;
     double probe_cost(const std::vector<Probe>& pr, const Pose& pose, double* coverage, double cap = 0.0) const;
+    /// A probe at `pose`: its pixel and its directional distance; false behind the camera.
+    bool probe_at(const Probe& q, const Pose& pose, double& u, double& v, double& dt) const;
     Pose refine(int model, Pose pose, int rounds) const;
     /// coverage * (1 - cost / (2 accept)): higher is better.
     [[nodiscard]] double score_of(const Detection& d) const;
