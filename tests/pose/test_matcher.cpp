@@ -31,6 +31,28 @@ Plane<std::uint8_t> synthetic_edges(const PartModel& m, const Pose& pose, const 
     return lab;
 }
 
+/// A `bin` scene at 640x480 rendered with its M1 and M2 only, and its two-shot edges.
+struct RenderedBin {
+    sim::CaptureSet cap;
+    EdgeMap edges;
+    Intrinsics cam;
+    explicit RenderedBin(std::uint64_t seed) {
+        sim::SimConfig cfg = sim::default_config("bin", seed);
+        cfg.scene.width = 640, cfg.scene.height = 480, cfg.scene.size_given = true;
+        sim::CaptureOptions co;
+        co.flashes = co.white = co.ambient = false;
+        REQUIRE(sim::render_capture_set(cfg, cap, co).empty());
+        ExtractorParams ep;
+        ep.two_shot.noise = NoiseModel::fit(cap.noise);
+        std::string err;
+        auto ex = make_fast_extractor(Method::TwoShot, cap.ring.rig, ep, FastOptions{}, err);
+        REQUIRE(ex);
+        REQUIRE(ex->extract(cap.frames(), edges).empty());
+        const auto& c = cap.scene.camera;
+        cam = Intrinsics{c.width, c.height, c.focal_px, c.cx, c.cy};
+    }
+};
+
 } // namespace
 
 TEST_CASE("roll, pitch, yaw round-trip and rotation errors respect symmetry") {
@@ -168,21 +190,10 @@ TEST_CASE("the bin scene's ground truth: every part's pose reproduces its silhou
 }
 
 TEST_CASE("a rendered bin: the topmost parts are found from the two-shot edges") {
-    sim::SimConfig cfg = sim::default_config("bin", 4);
-    cfg.scene.width = 640, cfg.scene.height = 480, cfg.scene.size_given = true;
-    sim::CaptureOptions co;
-    co.flashes = co.white = co.ambient = false;
-    sim::CaptureSet cap;
-    REQUIRE(sim::render_capture_set(cfg, cap, co).empty());
-    ExtractorParams ep;
-    ep.two_shot.noise = NoiseModel::fit(cap.noise);
-    std::string err;
-    auto ex = make_fast_extractor(Method::TwoShot, cap.ring.rig, ep, FastOptions{}, err);
-    REQUIRE(ex);
-    EdgeMap e;
-    REQUIRE(ex->extract(cap.frames(), e).empty());
-    const auto& c = cap.scene.camera;
-    const Intrinsics cam{c.width, c.height, c.focal_px, c.cx, c.cy};
+    const RenderedBin bin(4);
+    const sim::CaptureSet& cap = bin.cap;
+    const EdgeMap& e = bin.edges;
+    const Intrinsics& cam = bin.cam;
     Matcher matcher;
     REQUIRE(matcher.add_model(*find_builtin_model("flange-shaft"), cam, MatchParams{}).empty());
     std::vector<Detection> det;
@@ -214,21 +225,10 @@ TEST_CASE("a rendered bin: the topmost parts are found from the two-shot edges")
 TEST_CASE("a rendered bin: edges already explained by a better detection do not make another") {
     // Seed 6 at 640x480: without the claim two more poses are returned, each
     // matched mostly on the outline of a better detection.
-    sim::SimConfig cfg = sim::default_config("bin", 6);
-    cfg.scene.width = 640, cfg.scene.height = 480, cfg.scene.size_given = true;
-    sim::CaptureOptions co;
-    co.flashes = co.white = co.ambient = false;
-    sim::CaptureSet cap;
-    REQUIRE(sim::render_capture_set(cfg, cap, co).empty());
-    ExtractorParams ep;
-    ep.two_shot.noise = NoiseModel::fit(cap.noise);
-    std::string err;
-    auto ex = make_fast_extractor(Method::TwoShot, cap.ring.rig, ep, FastOptions{}, err);
-    REQUIRE(ex);
-    EdgeMap e;
-    REQUIRE(ex->extract(cap.frames(), e).empty());
-    const auto& c = cap.scene.camera;
-    const Intrinsics cam{c.width, c.height, c.focal_px, c.cx, c.cy};
+    const RenderedBin bin(6);
+    const sim::CaptureSet& cap = bin.cap;
+    const EdgeMap& e = bin.edges;
+    const Intrinsics& cam = bin.cam;
     const PartModel& m = *find_builtin_model("flange-shaft");
     auto detect_with = [&](double claim_px) {
         MatchParams mp;
