@@ -133,6 +133,9 @@ TEST_CASE("rfcam eval --picking on a small bin writes its table") {
             CHECK(det["nearest_r_err_deg"].get<double>() <= 10.0);
             CHECK(det["nearest_truth_cost_px"].get<double>() >= 0.0);
         }
+        // The depth part of the translation error is no larger than all of it.
+        if (det["nearest_t_err_mm"].get<double>() >= 0.0)
+            CHECK(std::abs(det["nearest_dz_mm"].get<double>()) <= det["nearest_t_err_mm"].get<double>() + 1e-9);
     }
     CHECK(wrong == std::lround(j["rows"][0]["false_per_image"].get<double>()));
     // One row only; an unknown row name is bad input.
