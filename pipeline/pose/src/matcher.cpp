@@ -101,6 +101,10 @@ void Matcher::probes(int model, const Pose& pose, std::vector<Probe>& out, bool 
     }
     std::vector<ModelEdgePoint> pts;
     render_model_edges(models_[static_cast<std::size_t>(model)], pose, cam, (coarse ? 2 : 1) * p_.ring_radius_mm, pts);
+    probes_of(pts, out);
+}
+
+void Matcher::probes_of(const std::vector<ModelEdgePoint>& pts, std::vector<Probe>& out) {
     out.clear();
     const std::size_t stride = std::max<std::size_t>(1, pts.size() / 300);
     for (std::size_t i = 0; i < pts.size(); i += stride) out.push_back({pts[i].local, pts[i].local_normal});
@@ -369,11 +373,15 @@ std::string Matcher::detect(ConstByteView labels, const Rig& rig, std::vector<De
     Plane<std::uint8_t> claimed;
     if (p_.claim_px > 0.0) claimed.resize(cam_.width, cam_.height, 0);
     std::vector<Probe> pr;
+    std::vector<ModelEdgePoint> pts;
     for (Detection& d : found) {
         if (d.score < p_.min_score) continue;
+        // The model's edges at the pose, rendered once: the claim's probes,
+        // the matched segments and the outline it claims.
         const int mi = model_index(d.model);
+        render_model_edges(models_[static_cast<std::size_t>(mi)], d.pose, cam_, p_.ring_radius_mm, pts);
         if (p_.claim_px > 0.0) {
-            probes(mi, d.pose, pr, false);
+            probes_of(pts, pr);
             int own = 0;
             for (const Probe& q : pr) {
                 double u, v, dt;
@@ -386,8 +394,6 @@ std::string Matcher::detect(ConstByteView labels, const Rig& rig, std::vector<De
         d.x_mm = d.pose.t.x, d.y_mm = d.pose.t.y, d.z_mm = d.pose.t.z;
         to_rpy_deg(d.pose.R, d.roll_deg, d.pitch_deg, d.yaw_deg);
         // The matched edges: the model's segments at the pose whose cost is low.
-        std::vector<ModelEdgePoint> pts;
-        render_model_edges(models_[static_cast<std::size_t>(mi)], d.pose, cam_, p_.ring_radius_mm, pts);
         Plane<std::uint8_t> scratch;
         for (const Segment& s : model_segments(pts, cam_, p_.lines, scratch)) {
             double sum;

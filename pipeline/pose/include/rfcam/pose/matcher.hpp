@@ -112,6 +112,8 @@ private:
         V3 local, local_normal;
     };
     void probes(int model, const Pose& pose, std::vector<Probe>& out, bool coarse) const;
+    /// At most about 300 of a rendering's edge points, evenly taken.
+    static void probes_of(const std::vector<ModelEdgePoint>& pts, std::vector<Probe>& out);
     double probe_cost(const std::vector<Probe>& pr, const Pose& pose, double* coverage, double cap = 0.0) const;
     /// A probe at `pose`: its pixel and its directional distance; false behind the camera.
     bool probe_at(const Probe& q, const Pose& pose, double& u, double& v, double& dt) const;
