@@ -51,6 +51,20 @@ struct RenderedBin {
         const auto& c = cap.scene.camera;
         cam = Intrinsics{c.width, c.height, c.focal_px, c.cx, c.cy};
     }
+    /// Topmost parts (98% visible) with a detection within 10 mm and 10 degrees.
+    int topmost_found(const std::vector<Detection>& det, const PartModel& m) const {
+        int found = 0;
+        for (const auto& p : cap.scene.parts) {
+            if (p.visible_fraction < 0.98) continue;
+            const V3 t{p.position_mm.x, p.position_mm.y, p.position_mm.z};
+            for (const auto& d : det)
+                if (norm(d.pose.t - t) < 10 && rotation_error_deg(m, d.pose.R, from_row_major(p.rotation)) < 10) {
+                    ++found;
+                    break;
+                }
+        }
+        return found;
+    }
 };
 
 } // namespace
@@ -200,16 +214,8 @@ TEST_CASE("a rendered bin: the topmost parts are found from the two-shot edges")
     REQUIRE(matcher.detect(e.labels.view(), cap.ring.rig, det).empty());
     const PartModel& m = *find_builtin_model("flange-shaft");
     int top = 0, found = 0, false_det = 0;
-    for (const auto& p : cap.scene.parts) {
-        if (p.visible_fraction < 0.98) continue;
-        ++top;
-        const V3 t{p.position_mm.x, p.position_mm.y, p.position_mm.z};
-        for (const auto& d : det)
-            if (norm(d.pose.t - t) < 10 && rotation_error_deg(m, d.pose.R, from_row_major(p.rotation)) < 10) {
-                ++found;
-                break;
-            }
-    }
+    for (const auto& p : cap.scene.parts) top += p.visible_fraction >= 0.98;
+    found = bin.topmost_found(det, m);
     for (const auto& d : det) {
         bool any = false;
         for (const auto& p : cap.scene.parts)
@@ -249,18 +255,5 @@ TEST_CASE("a rendered bin: edges already explained by a better detection do not 
         CHECK(j < off.size());
     }
     // ... and what it removes is not a topmost part found.
-    auto topmost_found = [&](const std::vector<Detection>& det) {
-        int found = 0;
-        for (const auto& p : cap.scene.parts) {
-            if (p.visible_fraction < 0.98) continue;
-            const V3 t{p.position_mm.x, p.position_mm.y, p.position_mm.z};
-            for (const auto& d : det)
-                if (norm(d.pose.t - t) < 10 && rotation_error_deg(m, d.pose.R, from_row_major(p.rotation)) < 10) {
-                    ++found;
-                    break;
-                }
-        }
-        return found;
-    };
-    CHECK(topmost_found(on) == topmost_found(off));
+    CHECK(bin.topmost_found(on, m) == bin.topmost_found(off, m));
 }
