@@ -149,6 +149,9 @@ private:
 
 struct Rtt {
     std::vector<double> ms;
+    // Wall time per unit of the MCU's time over the pings (at least 1): how much slower than
+    // real time the host emulated the guest meanwhile.
+    double slowdown = 1.0;
     void add(double v) { ms.push_back(v); }
     double pct(double q) {
         std::sort(ms.begin(), ms.end());
@@ -159,10 +162,11 @@ struct Rtt {
 // "Answered within the host's timeout": every PING got its ACK (ping_for requires it) and
 // nearly all on the first try, within McuLink's default 100 ms. The round trip is wall-clock
 // time through the emulator and this process, so a loaded host may push a rare one past
-// 100 ms (one retransmission); a starved main loop answers none.
+// 100 ms (one retransmission); a starved main loop answers none. The typical round trip is
+// bounded in the MCU's time: 20 ms of it, however much slower than real time the host runs it.
 void check_answered(Rtt& rtt, uint32_t retransmits) {
     CHECK(retransmits * 50u <= rtt.ms.size()); // at most 2 % needed a second try
-    CHECK(rtt.pct(0.5) < 20.0);
+    CHECK_MESSAGE(rtt.pct(0.5) < 20.0 * rtt.slowdown, "emulated " << rtt.slowdown << "x slower than real time");
     CHECK(rtt.pct(0.9) < 100.0);
 }
 
@@ -199,7 +203,7 @@ struct Session {
         const uint32_t retx0 = link.stats().retransmits;
         mculink::Status st;
         REQUIRE(link.get_status(&st) == 0);
-        const uint64_t end_ticks = st.now_ticks + us(uint64_t{mcu_ms} * 1000u);
+        const uint64_t start_ticks = st.now_ticks, end_ticks = st.now_ticks + us(uint64_t{mcu_ms} * 1000u);
         const auto start = Clock::now();
         for (unsigned n = 1;; ++n) {
             const auto t0 = Clock::now();
@@ -217,8 +221,10 @@ struct Session {
         }
         while (auto e = link.next_event(0)) events.push_back(*e);
         retransmits = link.stats().retransmits - retx0;
-        MESSAGE(mcu_ms << " ms of MCU time in " << std::chrono::duration<double>(Clock::now() - start).count()
-                       << " s wall");
+        const double wall_s = std::chrono::duration<double>(Clock::now() - start).count();
+        const double mcu_s = static_cast<double>(st.now_ticks - start_ticks) / static_cast<double>(id.tick_hz);
+        rtt.slowdown = std::max(1.0, wall_s / mcu_s);
+        MESSAGE(mcu_ms << " ms of MCU time in " << wall_s << " s wall (" << rtt.slowdown << "x real time)");
         return rtt;
     }
 
@@ -376,7 +382,7 @@ TEST_CASE("QEMU -icount, CONTINUOUS 100 us with an edge every 4 us all period lo
     MESSAGE("CONTINUOUS 100 us, 4 us comb: " << rtt.ms.size() << " pings, round trip p50 " << rtt.pct(0.5)
                                              << " ms, max " << rtt.pct(1.0) << " ms; retransmits " << retx);
     CHECK(s.link.stats().timeouts == 0);
-    CHECK(rtt.pct(0.5) < 50.0);
+    CHECK_MESSAGE(rtt.pct(0.5) < 50.0 * rtt.slowdown, "emulated " << rtt.slowdown << "x slower than real time");
     mculink::Status st;
     REQUIRE(s.link.get_status(&st) == 0);
     CHECK(st.trigger_mode == RFC_TRIG_CONTINUOUS);
