@@ -11,7 +11,7 @@ target_link_libraries(rfcam_appliance_protocol PRIVATE nlohmann_json::nlohmann_j
 add_library(rfcam_appliance_picking STATIC picking.cpp)
 target_include_directories(rfcam_appliance_picking PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(rfcam_appliance_picking PUBLIC rfcam_pipeline_pose nlohmann_json::nlohmann_json
-  PRIVATE tomlplusplus::tomlplusplus rfcam_warnings)
+  PRIVATE rfcam_drivers_io tomlplusplus::tomlplusplus rfcam_warnings)
 
 add_library(rfcam_appliance_daemon STATIC
   log.cpp config.cpp pairing.cpp led_controller.cpp stream_server.cpp daemon_console.cpp daemon.cpp

@@ -193,12 +193,13 @@ std::string parse_daemon_config(std::string_view text, const std::string& source
                 if (!a) f.fail("mcu_reset_at", "must be an array of sensor frame numbers");
                 else
                     for (std::size_t i = 0; i < a->size(); ++i) {
-                        auto v = a->get(i)->value<std::int64_t>();
-                        if (!a->get(i)->is_integer() || !v || *v < 0) {
+                        // as_integer() only: value<int64_t>() would convert a float element (UB out of range).
+                        const toml::value<std::int64_t>* v = a->get(i)->as_integer();
+                        if (!v || v->get() < 0) {
                             f.fail("mcu_reset_at", "element " + std::to_string(i) + " must be an integer >= 0");
                             break;
                         }
-                        c.virtual_rig.faults.mcu_reset_at.push_back(static_cast<std::uint64_t>(*v));
+                        c.virtual_rig.faults.mcu_reset_at.push_back(static_cast<std::uint64_t>(v->get()));
                     }
             }
             f.finish();

@@ -2,9 +2,14 @@
 // Part models by name for `rfcam pick` and rfcamd's [picking]: built-in ones and model files.
 #include "picking.hpp"
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdint>
+#include <fstream>
 #include <sstream>
+#include "toml_text.hpp"
+
 #include <toml++/toml.h>
 
 namespace rfcam::picking {
@@ -24,6 +29,14 @@ bool read_vec3(const toml::node_view<const toml::node>& n, pose::V3& out) {
     return true;
 }
 
+/// A number key: absent leaves `out`; present, it must be a finite number.
+bool read_number(const toml::node_view<const toml::node>& n, double& out) {
+    if (!n) return true;
+    if (const auto* i = n.as_integer()) return out = static_cast<double>(i->get()), true;
+    if (const auto* f = n.as_floating_point(); f && std::isfinite(f->get())) return out = f->get(), true;
+    return false;
+}
+
 } // namespace
 
 std::string builtin_model_names() {
@@ -37,14 +50,21 @@ bool is_model_file(const std::string& name) {
 }
 
 std::string load_model_file(const std::string& path, pose::PartModel& m) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) return path + ": cannot read the model file";
+    std::string text(kMaxModelFileBytes + 1, '\0');
+    in.read(text.data(), static_cast<std::streamsize>(text.size()));
+    text.resize(static_cast<std::size_t>(in.gcount()));
+    if (text.size() > kMaxModelFileBytes)
+        return path + ": larger than " + std::to_string(kMaxModelFileBytes) + " bytes: not a model file";
+    return parse_model_toml(text, path, m);
+}
+
+namespace {
+
+std::string parse_model(std::string_view text, const std::string& path, pose::PartModel& m) {
     toml::table t;
-    try {
-        t = toml::parse_file(path);
-    } catch (const toml::parse_error& e) {
-        std::ostringstream os;
-        os << path << ": " << e.description() << " (line " << e.source().begin.line << ")";
-        return os.str();
-    }
+    if (auto e = parse_toml_text(text, path, t); !e.empty()) return e;
     const toml::table& ct = t;
     for (auto&& [k, v] : ct) {
         const std::string key(k.str());
@@ -56,14 +76,25 @@ std::string load_model_file(const std::string& path, pose::PartModel& m) {
     m = {};
     m.name = ct["name"].value_or(std::string{});
     if (m.name.empty()) return path + ": name: missing";
-    m.tilt_a_deg = ct["tilt_a_deg"].value_or(20.0);
-    m.tilt_b_deg = ct["tilt_b_deg"].value_or(20.0);
+    // A name is how `--model`, POSES and the logs refer to the part: an identifier.
+    const bool word = m.name.size() <= 64 && std::all_of(m.name.begin(), m.name.end(), [](unsigned char c) {
+        return std::isalnum(c) || c == '-' || c == '_' || c == '.';
+    });
+    if (!word) return path + ": name: expected 1..64 letters, digits, '-', '_' or '.'";
+    m.tilt_a_deg = m.tilt_b_deg = 20.0;
+    for (auto [key, out] : {std::pair{"tilt_a_deg", &m.tilt_a_deg}, std::pair{"tilt_b_deg", &m.tilt_b_deg}})
+        if (!read_number(ct[key], *out)) return path + ": " + key + ": expected a number (degrees)";
     pose::V3 rpy;
     if (ct.contains("rest_rpy_deg")) {
         if (!read_vec3(ct["rest_rpy_deg"], rpy)) return path + ": rest_rpy_deg: expected [roll, pitch, yaw]";
         m.rest = pose::from_rpy_deg(rpy.x, rpy.y, rpy.z);
     }
-    const auto sym = ct["symmetry_z"].value_or(std::int64_t{1});
+    std::int64_t sym = 1;
+    if (ct.contains("symmetry_z")) {
+        const auto* i = ct["symmetry_z"].as_integer(); // not value<int64_t>(): it converts floats (UB out of range)
+        if (!i) return path + ": symmetry_z: expected an integer 1..360";
+        sym = i->get();
+    }
     if (sym < 1 || sym > 360) return path + ": symmetry_z: expected 1..360";
     for (std::int64_t k = 0; k < sym; ++k) m.symmetries.push_back(pose::rot_z(2 * pose::kPi * double(k) / double(sym)));
     for (const char* kind : {"box", "cylinder"}) {
@@ -84,14 +115,23 @@ std::string load_model_file(const std::string& path, pose::PartModel& m) {
             if (p.kind == pose::Primitive::Kind::Box) {
                 if (!read_vec3(v["half"], p.half)) return path + ": box.half: expected [hx, hy, hz] (mm)";
             } else {
-                p.half.x = v["radius"].value_or(0.0);
-                p.half.z = v["half_length"].value_or(0.0);
+                if (!read_number(v["radius"], p.half.x)) return path + ": cylinder.radius: expected a number (mm)";
+                if (!read_number(v["half_length"], p.half.z))
+                    return path + ": cylinder.half_length: expected a number (mm)";
             }
             m.prims.push_back(p);
         }
     }
     if (auto err = m.validate(); !err.empty()) return path + ": " + err;
     return {};
+}
+
+} // namespace
+
+std::string parse_model_toml(std::string_view text, const std::string& path, pose::PartModel& m) {
+    // Names, keys and the parser's quotes of the text may hold any byte: escaped, one printable line.
+    std::string err = parse_model(text, path, m);
+    return err.empty() ? err : printable(err);
 }
 
 std::string resolve_model(const std::string& name, const std::string& base_dir, pose::PartModel& out) {

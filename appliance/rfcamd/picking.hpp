@@ -7,7 +7,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cstddef>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace rfcam::picking {
@@ -20,6 +22,10 @@ bool is_model_file(const std::string& name);
 /// symmetry_z, [[box]], [[cylinder]]; docs/picking.md). Empty on success,
 /// else one line starting with the path.
 std::string load_model_file(const std::string& path, pose::PartModel& out);
+/// A model file holds a few primitives: more than this is refused unread.
+inline constexpr std::size_t kMaxModelFileBytes = std::size_t{1} << 20;
+/// The same from the file's text; `path` names it in errors.
+std::string parse_model_toml(std::string_view text, const std::string& path, pose::PartModel& out);
 /// A model as `rfcam pick --model` takes it: a built-in name, or a model file
 /// (relative paths against `base_dir` when it is not empty). Empty on success,
 /// else one line ("unknown model 'x' (flange-shaft, ..., or a model file)").

@@ -2,6 +2,7 @@
 // `rfcam pick` end to end on a rendered bin, and every bad-input path (one line, exit 2).
 #include "appliance/run_tool.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <doctest/doctest.h>
 #include <fstream>
@@ -64,12 +65,20 @@ TEST_CASE("rfcam pick writes poses.json and the picture from a rendered bin, bad
         for (const std::string& text : {std::string("name = \"x\"\n[[box]]\ncenter = [0, 0]\nhalf = [1, 1, 1]\n"),
                                         std::string("name = \"x\"\n[[cylinder]]\ncenter = [0, 0, 0]\nradius = -3\nhalf_length = 5\n"),
                                         std::string("name = \"x\"\ncolour = 3\n"), std::string("name = \"x\"\n"),
-                                        std::string("this is [not toml")}) {
+                                        std::string("this is [not toml"),
+                                        std::string("name = \"x\"\nsymmetry_z = 1e300\n[[box]]\ncenter = [0, 0, 0]\nhalf = [1, 1, 1]\n"),
+                                        std::string("name = \"x\"\ntilt_a_deg = \"abc\"\n[[box]]\ncenter = [0, 0, 0]\nhalf = [1, 1, 1]\n"),
+                                        std::string("name = \"x\"\n[[cylinder]]\ncenter = [0, 0, 0]\nradius = \"5\"\nhalf_length = 5\n"),
+                                        std::string("name = \"a b\"\n[[box]]\ncenter = [0, 0, 0]\nhalf = [1, 1, 1]\n"),
+                                        std::string("name = \"x\"\n\xc8\x9e = 1\n")}) {
             CAPTURE(text);
             write_text(d / "m.toml", text);
             const ToolResult p = run_tool(pick_args(d, d / "m.toml", m1, m2));
             CHECK(p.exit_code == 2);
             CHECK(lines(p.output) == 1);
+            CHECK(p.output.find((d / "m.toml") + ": ") != std::string::npos); // the error names the file
+            CHECK(std::all_of(p.output.begin(), p.output.end(),
+                              [](unsigned char c) { return c == '\n' || (c >= 0x20 && c < 0x7f); }));
         }
         const ToolResult p = run_tool(pick_args(d, d / "missing.toml", m1, m2));
         CHECK(p.exit_code == 2);
