@@ -18,12 +18,6 @@ using rfcam::calib::LedCalibration;
 
 namespace {
 
-bool one_printable_line(const std::string& s) {
-    for (unsigned char c : s)
-        if (c < 0x20 || c >= 0x7f) return false;
-    return !s.empty();
-}
-
 bool same_led(const LedCalibration& a, const LedCalibration& b) {
     return a.angle_deg == b.angle_deg && a.hue_deg == b.hue_deg && a.model.a == b.model.a &&
            a.model.dead_zone == b.model.dead_zone && a.model.residual == b.model.residual && a.h_duty == b.h_duty &&

@@ -5,6 +5,7 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <string>
 
 #define FUZZ_CHECK(cond)                                                                         \
     do {                                                                                         \
@@ -13,3 +14,10 @@
             std::abort();                                                                        \
         }                                                                                        \
     } while (0)
+
+/// An error message as every reader promises it: not empty, printable ASCII, no line end.
+inline bool one_printable_line(const std::string& s) {
+    for (unsigned char c : s)
+        if (c < 0x20 || c >= 0x7f) return false;
+    return !s.empty();
+}

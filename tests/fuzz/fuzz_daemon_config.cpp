@@ -19,12 +19,6 @@ using rfcam::daemon::DaemonConfig;
 
 namespace {
 
-bool one_printable_line(const std::string& s) {
-    for (unsigned char c : s)
-        if (c < 0x20 || c >= 0x7f) return false;
-    return !s.empty();
-}
-
 /// Every value of the configuration, exactly (doubles in hex).
 std::string dump(const DaemonConfig& c) {
     std::ostringstream o;

@@ -18,13 +18,6 @@ namespace proto = rfcam::proto;
 
 namespace {
 
-bool one_printable_line(const std::string& s) {
-    if (s.empty()) return false;
-    for (unsigned char c : s)
-        if (c < 0x20 || c >= 0x7f) return false;
-    return true;
-}
-
 bool same_meta(const proto::FrameMeta& a, const proto::FrameMeta& b) {
     return a.frame_id == b.frame_id && a.m1_sequence == b.m1_sequence && a.m2_sequence == b.m2_sequence &&
            a.m1_mcu_counter == b.m1_mcu_counter && a.m2_mcu_counter == b.m2_mcu_counter &&

@@ -23,12 +23,6 @@
 
 namespace {
 
-bool one_printable_line(const std::string& s) {
-    for (unsigned char c : s)
-        if (c < 0x20 || c >= 0x7f) return false;
-    return !s.empty();
-}
-
 bool within_limits(std::int64_t w, std::int64_t h) {
     return w >= 1 && h >= 1 && w <= rfcam::kMaxImageSide && h <= rfcam::kMaxImageSide && w * h <= rfcam::kMaxImagePixels;
 }

@@ -18,12 +18,6 @@ using rfcam::pose::PartModel;
 
 namespace {
 
-bool one_printable_line(const std::string& s) {
-    for (unsigned char c : s)
-        if (c < 0x20 || c >= 0x7f) return false;
-    return !s.empty();
-}
-
 bool same_m3(const M3& a, const M3& b) { return std::memcmp(a.m, b.m, sizeof a.m) == 0; }
 
 bool same(const PartModel& a, const PartModel& b) {

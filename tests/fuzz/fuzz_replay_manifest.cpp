@@ -15,16 +15,6 @@
 #include <string>
 #include <string_view>
 
-namespace {
-
-bool one_printable_line(const std::string& s) {
-    for (unsigned char c : s)
-        if (c < 0x20 || c >= 0x7f) return false;
-    return !s.empty();
-}
-
-} // namespace
-
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     const std::string_view text(reinterpret_cast<const char*>(data), size);
     rfcam::camera::ReplayManifest m;
