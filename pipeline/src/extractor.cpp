@@ -228,7 +228,8 @@ private:
                 const LightChroma c = light_chroma(f1, f2, k);
                 ra_.at(x, y) = c.a, rb_.at(x, y) = c.b, rnv_.at(x, y) = c.nv;
             }
-        // The (1 2 1) x (1 2 1) sums (nv: (1 4 1) x (1 4 1)), rows first, borders replicated.
+        // The (1 2 1) x (1 2 1) sums (nv: (1 4 1) x (1 4 1)) and the (1 8 1) x (1 8 1) ones (nv: (1 64 1) x
+        // (1 64 1)), rows first, borders replicated.
         auto sum3 = [&](const Plane<float>& p, int x, int y, float mid) {
             auto col = [&](int xx) {
                 xx = std::clamp(xx, 0, w - 1);
@@ -238,8 +239,9 @@ private:
         };
         for (int y = 0; y < h; ++y)
             for (int x = 0; x < w; ++x) {
-                const LightEstimate e = light_estimate(sum3(ra_, x, y, 2.0f), sum3(rb_, x, y, 2.0f),
-                                                       sum3(rnv_, x, y, 4.0f), k);
+                const LightEstimate e =
+                    light_sharper(sum3(ra_, x, y, 2.0f), sum3(rb_, x, y, 2.0f), sum3(rnv_, x, y, 4.0f), ra_.at(x, y),
+                                  rb_.at(x, y), rnv_.at(x, y), k);
                 m1_.x.at(x, y) = e.a, m1_.y.at(x, y) = e.b;
                 m2_.x.at(x, y) = -e.a, m2_.y.at(x, y) = -e.b;
                 conf.at(x, y) = e.confidence;

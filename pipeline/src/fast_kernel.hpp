@@ -104,11 +104,13 @@ void hs_row(const Config& cfg, const std::uint8_t* rgb1, bool bgr1, const std::u
         for (; i < w; ++i) block(simd::Scalar{}, i);
 }
 
-/// Method::TwoShot's second step, light_estimate() of one row: the
+/// Method::TwoShot's second step, light_sharper() of one row: the
 /// (1 2 1) x (1 2 1) sums of the raw chroma rows a, b (up, mid, down) and the
 /// (1 4 1) x (1 4 1) sum of nv, borders replicated, rows first (into the
-/// scratch rows `vs`, 3 planes `stride` floats apart), then columns; then the
-/// significance test and the debiased confidence. M2's chroma is M1's negated.
+/// scratch rows `vs`, 3 planes `stride` floats apart), then columns; the
+/// sharp sums from them and the centre pixels; then both significance tests,
+/// the larger margin kept, and the debiased confidence. M2's chroma is M1's
+/// negated (x2, y2: the kernels that test M2 as well read it).
 template <class V>
 void light_row(const Config& cfg, const float* const a[3], const float* const b[3], const float* const nv[3], int w,
                float* vs, int stride, float* x1, float* y1, float* x2, float* y2, float* conf) {
@@ -128,7 +130,7 @@ void light_row(const Config& cfg, const float* const a[3], const float* const b[
         else
             for (; x < w; ++x) col(simd::Scalar{}, x);
     }
-    auto block = [&]<class T>(T, int x, bool border) {
+    auto block = [&]<class T>(T, int x, bool border) __attribute__((always_inline)) {
         using F = typename T::F;
         auto load = [&](const float* r, int xx) {
             if (border) return T::set(r[std::clamp(xx, 0, w - 1)]);
@@ -144,9 +146,18 @@ void light_row(const Config& cfg, const float* const a[3], const float* const b[
         const F zero = T::set(0.0f);
         const auto sig = T::gt(e, zero);
         const F ca = T::select(sig, ea, zero), cb = T::select(sig, eb, zero);
-        T::store(x1 + x, ca), T::store(y1 + x, cb);
-        T::store(x2 + x, T::neg(ca)), T::store(y2 + x, T::neg(cb));
-        T::store(conf + x, T::sqrt(T::select(sig, e, zero)));
+        // The sharp pooling's estimate (the sums plus L times the centre) where its margin over the noise is larger.
+        const F tl = T::set(kSharpCentre), tn = T::set(kSharpNorm);
+        const F ea8 = T::mul(T::add(sa, T::mul(tl, load(a[1], x))), tn);
+        const F eb8 = T::mul(T::add(sb, T::mul(tl, load(b[1], x))), tn);
+        const F v8 = T::mul(T::add(snv, T::mul(T::set(kSharpVarCentre), load(nv[1], x))), T::set(kSharpNorm2));
+        const F e8 = T::sub(T::add(T::mul(ea8, ea8), T::mul(eb8, eb8)), T::mul(T::set(cfg.na.sig2), v8));
+        const F e0 = T::select(sig, e, zero);
+        const auto sharp = T::gt(e8, e0);
+        const F oa = T::select(sharp, ea8, ca), ob = T::select(sharp, eb8, cb);
+        T::store(x1 + x, oa), T::store(y1 + x, ob);
+        T::store(x2 + x, T::neg(oa)), T::store(y2 + x, T::neg(ob));
+        T::store(conf + x, T::sqrt(T::select(sharp, e8, e0)));
     };
     block(simd::Scalar{}, 0, true);
     int x = 1;
@@ -273,9 +284,11 @@ template <class T>
         if (!row_x1 || (check_cols && (x + dx < 0 || x + dx >= w))) return T::none_mask();
         const int q = x + dx;
         cand = hue_within(cand, T::load(row_x1 + q), T::load(rs.y1[K + dy] + q), hx, hy, false);
-        if (cfg.two_shot)
-            cand = hue_within(cand, T::load(rs.x2[K + dy] + q), T::load(rs.y2[K + dy] + q), hx, hy, true);
-        else
+        // Method::TwoShot's M2 chroma is M1's negated, exactly, so its test is M1's: skipped.
+        if (cfg.two_shot) {
+            if (!cfg.noise_aware)
+                cand = hue_within(cand, T::load(rs.x2[K + dy] + q), T::load(rs.y2[K + dy] + q), hx, hy, true);
+        } else
             cand = T::gt_and(cand, T::load(rs.conf[K + dy] + q), T::set(cfg.min_saturation));
     }
     return cand;

@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cfloat>
 #include <cmath>
-#include <cstdlib>
 #include <numbers>
 
 namespace rfcam {
@@ -93,12 +92,18 @@ LightChroma light_chroma(const float m1[3], const float m2[3], const NoiseAware&
     return out;
 }
 
-LightEstimate light_estimate(float sa, float sb, float snv, const NoiseAware& k) {
+LightEstimate light_sharper(float sa, float sb, float snv, float ac, float bc, float nvc, const NoiseAware& k) {
     const float a = sa * (1.0f / 16.0f), b = sb * (1.0f / 16.0f), v = snv * (1.0f / 256.0f);
     const float e = (a * a + b * b) - k.sig2 * v;
+    const float as = (sa + kSharpCentre * ac) * kSharpNorm, bs = (sb + kSharpCentre * bc) * kSharpNorm;
+    const float vs = (snv + kSharpVarCentre * nvc) * kSharpNorm2;
+    const float es = (as * as + bs * bs) - k.sig2 * vs;
+    const float eb = e > 0.0f ? e : 0.0f;
+    const bool sharp = es > eb;
     LightEstimate out;
-    out.confidence = std::sqrt(e > 0.0f ? e : 0.0f);
-    if (e > 0.0f) out.a = a, out.b = b;
+    out.confidence = std::sqrt(sharp ? es : eb);
+    if (sharp) out.a = as, out.b = bs;
+    else if (e > 0.0f) out.a = a, out.b = b;
     return out;
 }
 

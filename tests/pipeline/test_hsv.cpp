@@ -4,6 +4,8 @@
 
 #include <doctest/doctest.h>
 
+#include <cmath>
+
 using namespace rfcam;
 
 TEST_CASE("primary and secondary colors") {
@@ -44,4 +46,54 @@ TEST_CASE("HsvPlanes reads both channel orders") {
     CHECK(a.h.at(1, 0) == doctest::Approx(240));
     CHECK(b.h.at(0, 0) == doctest::Approx(240));
     CHECK(b.h.at(1, 0) == doctest::Approx(0));
+}
+
+TEST_CASE("light_sharper: the broad pooling on a uniform field, the sharp one on a strong one-pixel shadow") {
+    const NoiseAware k; // significance 3: sig2 = 9
+    const float nv = 0.01f;
+    // The 3x3 sums as the extractor takes them: (1 2 1) x (1 2 1) of a and b, (1 4 1) x (1 4 1) of nv.
+    auto sums = [](const float p[3][3], float mid) {
+        float col[3];
+        for (int x = 0; x < 3; ++x) col[x] = (p[0][x] + mid * p[1][x]) + p[2][x];
+        return (col[0] + mid * col[1]) + col[2];
+    };
+    const float flat_nv[3][3] = {{nv, nv, nv}, {nv, nv, nv}, {nv, nv, nv}};
+    SUBCASE("uniform chroma: the broad pooling, its lower noise the larger margin") {
+        const float a = 0.3f;
+        const float pa[3][3] = {{a, a, a}, {a, a, a}, {a, a, a}};
+        const LightEstimate e = light_sharper(sums(pa, 2.0f), 0.0f, sums(flat_nv, 4.0f), a, 0.0f, nv, k);
+        CHECK(e.a == doctest::Approx(a));
+        CHECK(e.b == 0.0f);
+        CHECK(e.confidence == doctest::Approx(std::sqrt(a * a - 9.0f * nv * 36.0f / 256.0f)));
+    }
+    // A vertical shadow one pixel wide of chroma a: the broad estimate is a/2 with variance
+    // nv 36/256, the sharp one 7a/9 with variance nv 596/1296; the sharp one has the larger margin
+    // (e) once a^2 > 8.1 nv, the broad one is significant from a^2 > 5.1 nv.
+    auto ridge = [&](float a) {
+        const float pa[3][3] = {{0, a, 0}, {0, a, 0}, {0, a, 0}};
+        return light_sharper(sums(pa, 2.0f), 0.0f, sums(flat_nv, 4.0f), a, 0.0f, nv, k);
+    };
+    const float vb = nv * 36.0f / 256.0f, vs = nv * 596.0f / 1296.0f;
+    SUBCASE("a one-pixel shadow well above the noise: the sharp pooling keeps 7/9 of it") {
+        const float a = 0.6f; // a^2 = 36 nv
+        const LightEstimate e = ridge(a);
+        CHECK(e.a == doctest::Approx(a * 7.0f / 9.0f));
+        CHECK(e.confidence == doctest::Approx(std::sqrt(a * a * 49.0f / 81.0f - 9.0f * vs)));
+        CHECK(e.confidence > std::sqrt(a * a / 4.0f - 9.0f * vb)); // more than the broad estimate's
+    }
+    SUBCASE("the same shadow near the noise: only the broad pooling is significant") {
+        const float a = std::sqrt(6.5f * nv);
+        const LightEstimate e = ridge(a);
+        REQUIRE(a * a * 49.0f / 81.0f < 9.0f * vs); // the sharp estimate is not significant
+        CHECK(e.a == doctest::Approx(a / 2.0f));
+        CHECK(e.confidence == doctest::Approx(std::sqrt(a * a / 4.0f - 9.0f * vb)));
+    }
+    SUBCASE("nothing significant: no chroma, confidence 0") {
+        const float a = 0.01f;
+        const float pa[3][3] = {{0, a, 0}, {0, a, 0}, {0, a, 0}};
+        const LightEstimate e = light_sharper(sums(pa, 2.0f), 0.0f, sums(flat_nv, 4.0f), a, 0.0f, nv, k);
+        CHECK(e.a == 0.0f);
+        CHECK(e.b == 0.0f);
+        CHECK(e.confidence == 0.0f);
+    }
 }

@@ -83,20 +83,33 @@ struct LightChroma {
 LightChroma light_chroma(const float m1[3], const float m2[3], const NoiseAware& k);
 
 /// Method::TwoShot, second step: the light's chroma averaged over the 3x3
-/// neighbourhood with weights (1 2 1) x (1 2 1) / 16 (its variance then
-/// (1 4 1) x (1 4 1) / 256 of the pixels'), from the sums
+/// neighbourhood twice. The broad pooling has weights (1 2 1) x (1 2 1) / 16
+/// (its variance then (1 4 1) x (1 4 1) / 256 of the pixels'), from the sums
 ///   sa, sb = sum w a, sum w b  (w = (1 2 1) x (1 2 1)),  snv = sum w^2 nv,
 /// each taken rows first, (up + 2 mid) + down (nv: (up + 4 mid) + down), then
-/// columns the same way, borders replicated:
-///   A = sa / 16, B = sb / 16, V = snv / 256, e = (A A + B B) - sig2 V;
-///   confidence = sqrt(e) where e > 0 (significant), else 0;
-///   chroma (A, B) where significant, else (0, 0) (neutral: no hue).
-/// M2's chroma is the negated one (the complement's hue), so the color check
-/// of Algorithm 2 applies unchanged.
+/// columns the same way, borders replicated. The sharp one adds kSharpCentre
+/// (L = 20) times the centre pixel (ac, bc, nvc: its own a, b, nv), weights
+/// (1 2 1; 2 4 + L 2; 1 2 1) / (16 + L):
+///   A = sa / 16, B = sb / 16, V = snv / 256, e = (A A + B B) - sig2 V, E = max(e, 0);
+///   As = (sa + L ac) kSharpNorm, Bs = (sb + L bc) kSharpNorm,
+///   Vs = (snv + kSharpVarCentre nvc) kSharpNorm2  (kSharpVarCentre = L (8 + L): the
+///   centre's weight (4 + L)^2 less the 16 in snv), es = (As As + Bs Bs) - sig2 Vs;
+///   where es > E: chroma (As, Bs), confidence sqrt(es);
+///   else confidence sqrt(E), chroma (A, B) where e > 0 (significant), else
+///   (0, 0) (neutral: no hue).
+/// A shadow one pixel wide keeps 7/9 of its chroma in the sharp pooling and
+/// 1/2 in the broad one; where the noise is high the broad one, with about
+/// 1/3 of its variance, is the significant one: the larger margin over the
+/// noise of the two is kept. M2's chroma is the negated one (the
+/// complement's hue), so the color check of Algorithm 2 applies unchanged.
 struct LightEstimate {
     float a = 0.0f, b = 0.0f, confidence = 0.0f;
 };
-LightEstimate light_estimate(float sa, float sb, float snv, const NoiseAware& k);
+inline constexpr float kSharpCentre = 20.0f;
+inline constexpr float kSharpNorm = 1.0f / (16.0f + kSharpCentre);
+inline constexpr float kSharpNorm2 = kSharpNorm * kSharpNorm;
+inline constexpr float kSharpVarCentre = kSharpCentre * (8.0f + kSharpCentre);
+LightEstimate light_sharper(float sa, float sb, float snv, float ac, float bc, float nvc, const NoiseAware& k);
 
 /// HSV planes of an image plus its hue-saturation plane coordinates.
 /// With HsPlane::Hexagon, x and y hold the raw chroma (a, b), v the value
