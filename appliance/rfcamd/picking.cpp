@@ -2,14 +2,13 @@
 // Part models by name for `rfcam pick` and rfcamd's [picking]: built-in ones and model files.
 #include "picking.hpp"
 
+#include "toml_text.hpp"
+
 #include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdint>
 #include <fstream>
-#include <sstream>
-#include "toml_text.hpp"
-
 #include <toml++/toml.h>
 
 namespace rfcam::picking {
