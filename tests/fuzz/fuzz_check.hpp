@@ -21,3 +21,11 @@ inline bool one_printable_line(const std::string& s) {
         if (c < 0x20 || c >= 0x7f) return false;
     return !s.empty();
 }
+
+/// A file reader's error: one printable line starting with "SOURCE: " (printed when it is not).
+#define FUZZ_CHECK_ERROR_LINE(err, source)                                                       \
+    do {                                                                                         \
+        if (!one_printable_line(err)) std::fprintf(stderr, "error: %s\n", (err).c_str());       \
+        FUZZ_CHECK((err).rfind(std::string(source) + ": ", 0) == 0);                             \
+        FUZZ_CHECK(one_printable_line(err));                                                     \
+    } while (0)

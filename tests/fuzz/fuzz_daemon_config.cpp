@@ -62,9 +62,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     DaemonConfig c;
     const std::string err = rfcam::daemon::parse_daemon_config(text, "fuzz.toml", "", c);
     if (!err.empty()) {
-        if (!one_printable_line(err)) std::fprintf(stderr, "error: %s\n", err.c_str());
-        FUZZ_CHECK(err.rfind("fuzz.toml: ", 0) == 0);
-        FUZZ_CHECK(one_printable_line(err));
+        FUZZ_CHECK_ERROR_LINE(err, "fuzz.toml");
         return 0;
     }
     const auto& cam = c.camera;

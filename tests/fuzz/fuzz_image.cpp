@@ -39,9 +39,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     std::int64_t hw = 0, hh = 0;
     const bool header = rfcam::image_header_size(bytes, hw, hh);
     if (!err.empty()) {
-        if (!one_printable_line(err)) std::fprintf(stderr, "error: %s\n", err.c_str());
-        FUZZ_CHECK(err.rfind("fuzz.png: ", 0) == 0);
-        FUZZ_CHECK(one_printable_line(err));
+        FUZZ_CHECK_ERROR_LINE(err, "fuzz.png");
     } else {
         FUZZ_CHECK(header && hw == color.width && hh == color.height);
         FUZZ_CHECK(color.width >= 3 && color.height >= 3 && within_limits(color.width, color.height));

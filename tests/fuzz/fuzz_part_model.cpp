@@ -42,9 +42,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     PartModel a;
     const std::string err = rfcam::picking::parse_model_toml(text, "fuzz.toml", a);
     if (!err.empty()) {
-        if (!one_printable_line(err)) std::fprintf(stderr, "error: %s\n", err.c_str());
-        FUZZ_CHECK(err.rfind("fuzz.toml: ", 0) == 0);
-        FUZZ_CHECK(one_printable_line(err));
+        FUZZ_CHECK_ERROR_LINE(err, "fuzz.toml");
         return 0;
     }
     FUZZ_CHECK(a.validate().empty());

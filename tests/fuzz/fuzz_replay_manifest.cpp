@@ -20,9 +20,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     rfcam::camera::ReplayManifest m;
     const std::string err = rfcam::camera::parse_replay_manifest(text, "replay/manifest.toml", m);
     if (!err.empty()) {
-        if (!one_printable_line(err)) std::fprintf(stderr, "error: %s\n", err.c_str());
-        FUZZ_CHECK(err.rfind("replay/manifest.toml: ", 0) == 0);
-        FUZZ_CHECK(one_printable_line(err));
+        FUZZ_CHECK_ERROR_LINE(err, "replay/manifest.toml");
         return 0;
     }
     FUZZ_CHECK(std::isfinite(m.fps) && m.fps >= rfcam::camera::kReplayMinFps && m.fps <= rfcam::camera::kReplayMaxFps);
