@@ -2,13 +2,13 @@
 // Part models by name for `rfcam pick` and rfcamd's [picking]: built-in ones and model files.
 #include "picking.hpp"
 
+#include "read_file.hpp"
 #include "toml_text.hpp"
 
 #include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdint>
-#include <fstream>
 #include <toml++/toml.h>
 
 namespace rfcam::picking {
@@ -49,13 +49,8 @@ bool is_model_file(const std::string& name) {
 }
 
 std::string load_model_file(const std::string& path, pose::PartModel& m) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) return path + ": cannot read the model file";
-    std::string text(kMaxModelFileBytes + 1, '\0');
-    in.read(text.data(), static_cast<std::streamsize>(text.size()));
-    text.resize(static_cast<std::size_t>(in.gcount()));
-    if (text.size() > kMaxModelFileBytes)
-        return path + ": larger than " + std::to_string(kMaxModelFileBytes) + " bytes: not a model file";
+    std::string text;
+    if (auto e = read_file_at_most(path, kMaxModelFileBytes, "a model file", text); !e.empty()) return printable(e);
     return parse_model_toml(text, path, m);
 }
 

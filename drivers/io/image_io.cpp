@@ -3,6 +3,7 @@
 // image_io_cv.cpp registers (OpenCV), where a program links it. Files are read
 // whole first so errors can say what failed.
 #include "image_io.hpp"
+#include "read_file.hpp"
 
 #include <cstring>
 #include <fstream>
@@ -18,24 +19,6 @@ namespace {
 OtherImageDecoder g_other_decoder = nullptr;
 
 constexpr unsigned char kPngSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-
-std::string read_file(const std::string& path, std::vector<unsigned char>& bytes) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) return path + ": cannot open (" + std::strerror(errno) + ")";
-    // At most kMaxImageFileBytes + 1 bytes are read, whatever the file (a
-    // pipe or a device too), so that more is refused without reading it all.
-    bytes.clear();
-    std::vector<char> chunk(std::size_t{1} << 16);
-    while (in && bytes.size() <= kMaxImageFileBytes) {
-        in.read(chunk.data(), static_cast<std::streamsize>(chunk.size()));
-        const auto n = static_cast<std::size_t>(in.gcount());
-        bytes.insert(bytes.end(), chunk.begin(), chunk.begin() + static_cast<std::ptrdiff_t>(n));
-    }
-    if (in.bad()) return path + ": read error";
-    if (bytes.size() > kMaxImageFileBytes)
-        return path + ": more than " + std::to_string(kMaxImageFileBytes) + " bytes, the most an image file may have";
-    return {};
-}
 
 std::uint32_t be32(const unsigned char* p) {
     return (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) | p[3];
@@ -151,7 +134,7 @@ std::string decode(std::span<const unsigned char> bytes, const std::string& path
 
 std::string decode_file(const std::string& path, DecodedImage& out) {
     std::vector<unsigned char> bytes;
-    if (auto err = read_file(path, bytes); !err.empty()) return err;
+    if (auto err = read_file_at_most(path, kMaxImageFileBytes, "an image file", bytes); !err.empty()) return err;
     return decode(bytes, path, out);
 }
 

@@ -70,7 +70,8 @@ TEST_CASE("rfcam pick writes poses.json and the picture from a rendered bin, bad
                                         std::string("name = \"x\"\ntilt_a_deg = \"abc\"\n[[box]]\ncenter = [0, 0, 0]\nhalf = [1, 1, 1]\n"),
                                         std::string("name = \"x\"\n[[cylinder]]\ncenter = [0, 0, 0]\nradius = \"5\"\nhalf_length = 5\n"),
                                         std::string("name = \"a b\"\n[[box]]\ncenter = [0, 0, 0]\nhalf = [1, 1, 1]\n"),
-                                        std::string("name = \"x\"\n\xc8\x9e = 1\n")}) {
+                                        std::string("name = \"x\"\n\xc8\x9e = 1\n"),
+                                        std::string("# a model file over 1 MiB\n") + std::string(std::size_t{1} << 20, ' ')}) {
             CAPTURE(text);
             write_text(d / "m.toml", text);
             const ToolResult p = run_tool(pick_args(d, d / "m.toml", m1, m2));
