@@ -228,8 +228,8 @@ private:
                 const LightChroma c = light_chroma(f1, f2, k);
                 ra_.at(x, y) = c.a, rb_.at(x, y) = c.b, rnv_.at(x, y) = c.nv;
             }
-        // The (1 2 1) x (1 2 1) sums (nv: (1 4 1) x (1 4 1)) and the (1 8 1) x (1 8 1) ones (nv: (1 64 1) x
-        // (1 64 1)), rows first, borders replicated.
+        // The (1 2 1) x (1 2 1) sums (nv: (1 4 1) x (1 4 1)), rows first, borders replicated; light_sharper()
+        // adds the centre pixel's own values for its sharp estimate.
         auto sum3 = [&](const Plane<float>& p, int x, int y, float mid) {
             auto col = [&](int xx) {
                 xx = std::clamp(xx, 0, w - 1);

@@ -148,16 +148,16 @@ void light_row(const Config& cfg, const float* const a[3], const float* const b[
         const F ca = T::select(sig, ea, zero), cb = T::select(sig, eb, zero);
         // The sharp pooling's estimate (the sums plus L times the centre) where its margin over the noise is larger.
         const F tl = T::set(kSharpCentre), tn = T::set(kSharpNorm);
-        const F ea8 = T::mul(T::add(sa, T::mul(tl, load(a[1], x))), tn);
-        const F eb8 = T::mul(T::add(sb, T::mul(tl, load(b[1], x))), tn);
-        const F v8 = T::mul(T::add(snv, T::mul(T::set(kSharpVarCentre), load(nv[1], x))), T::set(kSharpNorm2));
-        const F e8 = T::sub(T::add(T::mul(ea8, ea8), T::mul(eb8, eb8)), T::mul(T::set(cfg.na.sig2), v8));
+        const F as = T::mul(T::add(sa, T::mul(tl, load(a[1], x))), tn);
+        const F bs = T::mul(T::add(sb, T::mul(tl, load(b[1], x))), tn);
+        const F vsh = T::mul(T::add(snv, T::mul(T::set(kSharpVarCentre), load(nv[1], x))), T::set(kSharpNorm2));
+        const F es = T::sub(T::add(T::mul(as, as), T::mul(bs, bs)), T::mul(T::set(cfg.na.sig2), vsh));
         const F e0 = T::select(sig, e, zero);
-        const auto sharp = T::gt(e8, e0);
-        const F oa = T::select(sharp, ea8, ca), ob = T::select(sharp, eb8, cb);
+        const auto sharp = T::gt(es, e0);
+        const F oa = T::select(sharp, as, ca), ob = T::select(sharp, bs, cb);
         T::store(x1 + x, oa), T::store(y1 + x, ob);
         T::store(x2 + x, T::neg(oa)), T::store(y2 + x, T::neg(ob));
-        T::store(conf + x, T::sqrt(T::select(sharp, e8, e0)));
+        T::store(conf + x, T::sqrt(T::select(sharp, es, e0)));
     };
     block(simd::Scalar{}, 0, true);
     int x = 1;
