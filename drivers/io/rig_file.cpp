@@ -150,6 +150,22 @@ void parse_extractor(const toml::table& t, ExtractorParams& p) {
                           {"shrink", [&](const toml::node& m, const std::string& kk) {
                                s.shrink = static_cast<float>(get_range(m, kk, 0.0, 100.0));
                            }},
+                          // ChainRule (docs/pipeline.md, "Chains of weak candidates")
+                          {"chain_min_pixels", [&](const toml::node& m, const std::string& kk) {
+                               s.chains.min_pixels = get_int(m, kk, 0, 1 << 20);
+                           }},
+                          {"chain_elongation", [&](const toml::node& m, const std::string& kk) {
+                               s.chains.elongation = static_cast<float>(get_range(m, kk, 0.0, 1.0));
+                           }},
+                          {"chain_fraction", [&](const toml::node& m, const std::string& kk) {
+                               s.chains.fraction = static_cast<float>(get_range(m, kk, 0.0, 1.0));
+                           }},
+                          {"chain_reach", [&](const toml::node& m, const std::string& kk) {
+                               s.chains.reach = get_int(m, kk, 1, 16);
+                           }},
+                          {"chain_drop", [&](const toml::node& m, const std::string& kk) {
+                               s.chains.drop = static_cast<float>(get_range(m, kk, 0.0, 1.0));
+                           }},
                           {"hs_plane", paper_only},
                           {"normalize", paper_only},
                           {"dark_floor", paper_only}});
@@ -404,7 +420,11 @@ std::string rig_to_toml(const RigFile& r, bool with_params) {
            << "\nhue_tolerance_deg = " << p.single_shot.hue_tolerance_deg << "\n";
         hyst(p.single_shot.hysteresis);
         os << "\n[extractor.two_shot]\nk = " << p.two_shot.k << "\nhue_tolerance_deg = " << p.two_shot.hue_tolerance_deg
-           << "\nsignificance = " << p.two_shot.significance << "\nshrink = " << p.two_shot.shrink << "\n";
+           << "\nsignificance = " << p.two_shot.significance << "\nshrink = " << p.two_shot.shrink
+           << "\nchain_min_pixels = " << p.two_shot.chains.min_pixels
+           << "\nchain_elongation = " << p.two_shot.chains.elongation
+           << "\nchain_fraction = " << p.two_shot.chains.fraction << "\nchain_reach = " << p.two_shot.chains.reach
+           << "\nchain_drop = " << p.two_shot.chains.drop << "\n";
         hyst(p.two_shot.hysteresis);
         const TwoShotParams& paper = p.two_shot_paper;
         os << "\n[extractor.two_shot_paper]\nhs_plane = \"" << hs_plane_name(paper.hs_plane)

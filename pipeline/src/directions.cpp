@@ -2,6 +2,8 @@
 // Traversal directions: normals, labels and expected shadow hues from the rig.
 #include "directions.hpp"
 
+#include "rfcam/pipeline/directional.hpp"
+
 #include <cmath>
 
 namespace rfcam::detail {
@@ -52,6 +54,15 @@ std::vector<Direction> flash_directions(const Rig& rig) {
         d.push_back(make_direction(n, rig.nearest_led(a) + 1, rig.shadow_hue_deg(n)));
     }
     return d;
+}
+
+std::vector<Vec2> label_steps(const std::vector<Direction>& dirs) {
+    std::vector<Vec2> steps;
+    for (const Direction& d : dirs) {
+        if (d.label > steps.size()) steps.resize(d.label);
+        steps[d.label - 1u] = traversal_step(d.normal);
+    }
+    return steps;
 }
 
 } // namespace rfcam::detail

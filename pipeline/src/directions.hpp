@@ -26,4 +26,8 @@ std::vector<Direction> led_directions(const Rig& rig);
 /// labelled with the LED nearest to that normal.
 std::vector<Direction> flash_directions(const Rig& rig);
 
+/// The traversal step (traversal_step(normal)) of each label of `dirs`, at
+/// index label - 1 (ChainTest's table).
+std::vector<Vec2> label_steps(const std::vector<Direction>& dirs);
+
 } // namespace rfcam::detail

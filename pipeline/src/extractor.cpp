@@ -41,6 +41,7 @@ std::string method_names() {
 
 using detail::Direction;
 using detail::flash_directions;
+using detail::label_steps;
 using detail::led_directions;
 
 namespace {
@@ -103,8 +104,8 @@ public:
         }
     }
 
-    void finish(const Hysteresis& hy, EdgeMap& out) {
-        hysteresis(out.labels.view(), out.strength.view(), hy.low, hy.high, hyst_);
+    void finish(const Hysteresis& hy, EdgeMap& out, const ChainTest* chains = nullptr) {
+        hysteresis(out.labels.view(), out.strength.view(), hy.low, hy.high, hyst_, chains, out.confidence.view());
     }
 
 private:
@@ -146,7 +147,8 @@ struct HueTest {
 class RainbowExtractor final : public Extractor {
 public:
     RainbowExtractor(Method m, const Rig& rig, const ExtractorParams& p)
-        : method_(m), dirs_(led_directions(rig)), p_(p), core_(p.thin) {}
+        : method_(m), dirs_(led_directions(rig)), p_(p), core_(p.thin),
+          chains_(two_params().chains, label_steps(dirs_)) {}
 
     Method method() const override { return method_; }
 
@@ -196,7 +198,7 @@ public:
                 }, out);
             }
         }
-        core_.finish(two ? two_params().hysteresis : p_.single_shot.hysteresis, out);
+        core_.finish(two ? two_params().hysteresis : p_.single_shot.hysteresis, out, two ? &chains_ : nullptr);
         return {};
     }
 
@@ -251,9 +253,10 @@ private:
     Method method_;
     std::vector<Direction> dirs_;
     ExtractorParams p_;
+    DirectionalCore core_;
+    ChainTest chains_; // two-shot methods: weak groups kept as narrow shadows' edges
     HsvPlanes m1_, m2_;
     Plane<float> ra_, rb_, rnv_; // Method::TwoShot: the light's chroma and its variance per pixel
-    DirectionalCore core_;
 };
 
 /// Mean of the three channels in [0, 1].

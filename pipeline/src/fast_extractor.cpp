@@ -8,6 +8,7 @@
 #include "directions.hpp"
 #include "fast_types.hpp"
 #include "rfcam/pipeline/directional.hpp"
+#include "rfcam/pipeline/hysteresis.hpp"
 
 #include <pthread.h>
 #include <algorithm>
@@ -170,8 +171,9 @@ struct BandBuffers {
 
 class FastExtractor final : public Extractor {
 public:
-    FastExtractor(Method m, Config cfg, const Kernels& k, const FastOptions& o)
-        : method_(m), cfg_(std::move(cfg)), kernels_(k), options_(o),
+    FastExtractor(Method m, Config cfg, const Kernels& k, const FastOptions& o, ChainTest chains)
+        : method_(m), cfg_(std::move(cfg)), kernels_(k), options_(o), chains_(std::move(chains)),
+          store_confidence_(o.confidence || chains_.enabled()),
           bands_(static_cast<std::size_t>(std::max(1, o.threads))),
           pool_(std::max(1, o.threads)) {
         int reach = 2; // Sobel of row y + 1 needs confidence of row y + 2
@@ -196,7 +198,7 @@ public:
         const int w = in.m1.width, h = in.m1.height;
         if (out.labels.width() != w || out.labels.height() != h) out.labels.resize(w, h);
         if (out.strength.width() != w || out.strength.height() != h) out.strength.resize(w, h);
-        if (options_.confidence && (out.confidence.width() != w || out.confidence.height() != h))
+        if (store_confidence_ && (out.confidence.width() != w || out.confidence.height() != h))
             out.confidence.resize(w, h);
         // With several threads, the frame is cut into more bands than threads
         // and each thread takes the next band when done with one, so a band
@@ -280,7 +282,7 @@ private:
             else
             kernels_.hs(cfg_, in.m1.row(r), in.m1.order == ChannelOrder::BGR, two ? in.m2.row(r) : nullptr,
                         two && in.m2.order == ChannelOrder::BGR, w, buf.hs_row(0, s), buf.hs_row(1, s), buf.hs_row(2, s), buf.hs_row(3, s), conf_of(r));
-            if (options_.confidence && r >= y0 && r < y1)
+            if (store_confidence_ && r >= y0 && r < y1)
                 kernels_.stream_row(out.confidence.data() + static_cast<std::size_t>(r) * w, conf_of(r), w);
         };
         auto conf_row = [&](int r) { return conf_of(std::clamp(r, 0, h - 1)); };
@@ -370,16 +372,18 @@ private:
             }
             if (keep) {
                 for (int j : group) labels[j] &= static_cast<std::uint8_t>(~kMarks);
-            } else if (!edge) {
+            } else if (!edge && (!chains_.enabled() || static_cast<int>(group.size()) < chains_.min_pixels())) {
                 for (int j : group) labels[j] = 0, strength[j] = 0.0f;
             } else {
+                // Reaches another band, or the chain rule decides: it reads
+                // confidence rows that other bands may not have written yet.
                 buf.deferred.push_back(i);
             }
         }
     }
 
     /// The deferred groups, flooded across bands: kept when they touch a kept
-    /// pixel, cleared otherwise.
+    /// pixel or the chain rule keeps them, cleared otherwise.
     void hysteresis_across_bands(EdgeMap& out, int w) {
         using fast::kVisitBit;
         using fast::kWeakBit;
@@ -404,6 +408,8 @@ private:
                         else if ((v & kMarks) == kMarks) labels[j + o] = v & ~kVisitBit, group.push_back(j + o);
                     }
                 }
+                if (!keep && chains_.enabled())
+                    keep = chains_.keep(group, out.labels.view(), static_cast<std::uint8_t>(~kMarks), out.confidence.view());
                 for (int j : group) {
                     if (keep) labels[j] &= static_cast<std::uint8_t>(~kMarks);
                     else labels[j] = 0, strength[j] = 0.0f;
@@ -416,6 +422,8 @@ private:
     Config cfg_;
     const Kernels& kernels_;
     FastOptions options_;
+    ChainTest chains_;             // two-shot methods: weak groups kept as narrow shadows' edges
+    bool store_confidence_ = true; // EdgeMap::confidence filled (asked for, or read by the chain rule)
     int k_half_ = 2;
     static constexpr int kBandsPerThread = 2;
     std::vector<BandBuffers> bands_; // one per thread
@@ -570,7 +578,8 @@ std::unique_ptr<Extractor> make_fast_extractor(Method m, const Rig& rig, const E
         return cfg.dirs[static_cast<std::size_t>(d)].hx == ex && cfg.dirs[static_cast<std::size_t>(d)].hy == ey;
     };
     cfg.aligned_hues = cfg.ring8 && hue_is(0, 1, 0) && hue_is(2, 0, 1) && hue_is(4, -1, 0) && hue_is(6, 0, -1);
-    return std::make_unique<FastExtractor>(m, std::move(cfg), *k, options);
+    ChainTest chains(two ? tp.chains : ChainRule{}, detail::label_steps(detail::led_directions(rig)));
+    return std::make_unique<FastExtractor>(m, std::move(cfg), *k, options, std::move(chains));
 }
 
 } // namespace rfcam

@@ -2,11 +2,58 @@
 // Hysteresis by flood fill from strong candidates through 8-connected weak ones.
 #include "rfcam/pipeline/hysteresis.hpp"
 
+#include "rfcam/pipeline/directional.hpp"
+
 #include <algorithm>
+#include <cmath>
 
 namespace rfcam {
 
-void hysteresis(ByteView labels, FloatView strength, float low, float high, HysteresisScratch& scratch) {
+ChainTest::ChainTest(const ChainRule& rule, std::span<const Vec2> steps) : rule_(rule), steps_(steps.begin(), steps.end()) {}
+
+bool ChainTest::drops(int x, int y, int label, ConstFloatView confidence) const {
+    if (label < 1 || label > static_cast<int>(steps_.size())) return false;
+    const Vec2 s = steps_[static_cast<std::size_t>(label - 1)];
+    const int w = confidence.width, h = confidence.height;
+    int qx, qy;
+    if (!step_pixel(w, h, x, y, s, 1, qx, qy)) return false;
+    float near = confidence.at(qx, qy);
+    for (int j = 1; j <= rule_.reach; ++j) {
+        int rx, ry;
+        if (!step_pixel(w, h, x, y, s, j + 1, rx, ry)) return false;
+        const float far = confidence.at(rx, ry);
+        if (far < rule_.drop * near) return true;
+        near = far;
+    }
+    return false;
+}
+
+bool ChainTest::keep(std::span<const int> group, ConstByteView labels, std::uint8_t label_mask,
+                     ConstFloatView confidence) const {
+    const int n = static_cast<int>(group.size());
+    if (!enabled() || n < rule_.min_pixels) return false;
+    const int w = confidence.width;
+    if (n < kChainElongatedBelow * rule_.min_pixels) {
+        int x0 = w, x1 = -1, y0 = confidence.height, y1 = -1;
+        for (int i : group) {
+            const int x = i % w, y = i / w;
+            x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
+        }
+        if (static_cast<float>(std::max(x1 - x0, y1 - y0) + 1) < rule_.elongation * static_cast<float>(n)) return false;
+    }
+    // At most (1 - fraction) n pixels may lack the drop.
+    const int allowed = n - static_cast<int>(std::ceil(rule_.fraction * static_cast<float>(n)));
+    int missing = 0;
+    for (int i : group) {
+        const int x = i % w, y = i / w;
+        if (drops(x, y, labels.at(x, y) & label_mask, confidence)) continue;
+        if (++missing > allowed) return false;
+    }
+    return true;
+}
+
+void hysteresis(ByteView labels, FloatView strength, float low, float high, HysteresisScratch& scratch,
+                const ChainTest* chains, ConstFloatView confidence) {
     const int w = labels.width, h = labels.height;
     auto& reached = scratch.reached;
     auto& stack = scratch.stack;
@@ -36,9 +83,31 @@ void hysteresis(ByteView labels, FloatView strength, float low, float high, Hyst
             }
         }
     }
+    if (chains && chains->enabled()) {
+        // The groups no seed reached: the chain rule decides (reached 2: kept, 3: looked at).
+        auto& group = scratch.group;
+        for (int i0 = 0; i0 < w * h; ++i0) {
+            if (reached[i0] || labels.at(i0 % w, i0 / w) == 0) continue;
+            group.clear();
+            group.push_back(i0);
+            reached[i0] = 3;
+            for (std::size_t g = 0; g < group.size(); ++g) {
+                const int j = group[g], jx = j % w, jy = j / w;
+                for (int qy = std::max(jy - 1, 0); qy <= std::min(jy + 1, h - 1); ++qy)
+                    for (int qx = std::max(jx - 1, 0); qx <= std::min(jx + 1, w - 1); ++qx) {
+                        const int k = qy * w + qx;
+                        if (reached[k] || labels.at(qx, qy) == 0) continue;
+                        reached[k] = 3;
+                        group.push_back(k);
+                    }
+            }
+            if (chains->keep(group, labels, 0xff, confidence))
+                for (int j : group) reached[j] = 2;
+        }
+    }
     for (int y = 0; y < h; ++y) {
         for (int x = 0; x < w; ++x) {
-            if (reached[y * w + x]) continue;
+            if (reached[y * w + x] == 1 || reached[y * w + x] == 2) continue;
             labels.at(x, y) = 0;
             strength.at(x, y) = 0.0f;
         }

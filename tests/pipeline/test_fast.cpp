@@ -133,6 +133,53 @@ TEST_CASE("fast two-shot and single-shot equal the reference bit for bit") {
     }
 }
 
+TEST_CASE("fast two-shot: the chain rule's weak groups are kept as the reference keeps them, across bands") {
+    // No seeds at all (high out of reach): every edge pixel kept is kept by
+    // the chain rule, which the fast path applies after all bands.
+    const Rig rig = Rig::regular(8);
+    ExtractorParams p = hexagon_params();
+    p.two_shot.hysteresis.high = 100.0f;
+    // Narrow shadows (1.5 px): the confidence falls back right beyond them.
+    test::SceneSpec sc;
+    sc.width = 240;
+    sc.height = 180;
+    sc.shadow_px = 1.5;
+    sc.ambient = 0.05;
+    sc.occluder = test::Polygon::regular({120.3, 90.3}, 60.0, 7, 10.0);
+    Pair s{test::render(sc, rig, 0.0), test::render(sc, rig, 180.0)};
+    std::mt19937 rng(7);
+    std::normal_distribution<double> noise(0.0, 2.0);
+    for (ColorImage* im : {&s.m1, &s.m2})
+        for (auto& v : im->pixels) v = static_cast<std::uint8_t>(std::clamp(v + noise(rng), 0.0, 255.0));
+    Frames f;
+    f.m1 = s.m1.view();
+    f.m2 = s.m2.view();
+    const EdgeMap want = reference(Method::TwoShot, rig, p, f);
+    ExtractorParams off = p;
+    off.two_shot.chains.min_pixels = 0;
+    const EdgeMap none = reference(Method::TwoShot, rig, off, f);
+    const Diff by_rule = compare(want, none);
+    CHECK(by_rule.edge_pixels > 100); // the rule keeps edges
+    for (const std::string& isa : available_isas()) {
+        for (int threads : {1, 2, 3, 8}) {
+            CAPTURE(isa);
+            CAPTURE(threads);
+            FastOptions o;
+            o.isa = isa;
+            o.threads = threads;
+            o.confidence = false; // the rule reads it all the same
+            std::string err;
+            auto fast = make_fast_extractor(Method::TwoShot, rig, p, o, err);
+            REQUIRE_MESSAGE(fast, err);
+            EdgeMap got;
+            REQUIRE(fast->extract(f, got).empty());
+            const Diff d = compare(want, got);
+            CHECK(d.label_pixels == 0);
+            CHECK(d.max_strength == 0.0);
+        }
+    }
+}
+
 TEST_CASE("fast path on irregular rigs (fractional traversal steps) and BGR input") {
     const ExtractorParams p = hexagon_params();
     for (int n : {2, 3, 5, 12}) {

@@ -3,8 +3,11 @@
 #pragma once
 
 #include "rfcam/pipeline/image.hpp"
+#include "rfcam/pipeline/params.hpp"
+#include "rfcam/pipeline/rig.hpp"
 
 #include <cstdint>
+#include <span>
 #include <vector>
 
 namespace rfcam {
@@ -12,12 +15,44 @@ namespace rfcam {
 /// Buffers of the flood fill, kept between frames so steady state allocates nothing.
 struct HysteresisScratch {
     std::vector<int> stack;
+    std::vector<int> group; // ChainTest: the group being looked at
     std::vector<std::uint8_t> reached;
 };
 
+/// ChainRule (params.hpp) on one group of candidates: whether a group that
+/// holds no pixel >= high is kept all the same, as the edge of a narrow
+/// shadow. Shared by the reference and the fast path, so both decide alike.
+class ChainTest {
+public:
+    /// `steps[i]`: the traversal step (traversal_step(normal)) of label i + 1.
+    ChainTest(const ChainRule& rule, std::span<const Vec2> steps);
+
+    [[nodiscard]] bool enabled() const { return rule_.min_pixels > 0; }
+    [[nodiscard]] int min_pixels() const { return rule_.min_pixels; }
+
+    /// `group`: pixel indices (y * width + x) of one 8-connected group;
+    /// `labels`: the label plane, of which `label_mask` holds the label
+    /// (other bits are the caller's marks); `confidence`: the whole frame's,
+    /// of the same size.
+    [[nodiscard]] bool keep(std::span<const int> group, ConstByteView labels, std::uint8_t label_mask,
+                            ConstFloatView confidence) const;
+
+private:
+    /// Whether the confidence drops on the shadow side of pixel (x, y) of
+    /// label `label`: conf(p + (j + 1) s) < drop conf(p + j s) for some j in
+    /// 1..reach (steps rounded to pixels as step_pixel() does; none outside
+    /// the frame).
+    [[nodiscard]] bool drops(int x, int y, int label, ConstFloatView confidence) const;
+
+    ChainRule rule_;
+    std::vector<Vec2> steps_;
+};
+
 /// Keeps the 8-connected components of candidate pixels (label != 0) that
-/// contain at least one pixel with strength >= high; candidates below `low`
-/// are dropped first. Dropped pixels get label 0 and strength 0.
-void hysteresis(ByteView labels, FloatView strength, float low, float high, HysteresisScratch& scratch);
+/// contain at least one pixel with strength >= high, and, with `chains`,
+/// the others that its rule keeps (read on `confidence`); candidates below
+/// `low` are dropped first. Dropped pixels get label 0 and strength 0.
+void hysteresis(ByteView labels, FloatView strength, float low, float high, HysteresisScratch& scratch,
+                const ChainTest* chains = nullptr, ConstFloatView confidence = {});
 
 } // namespace rfcam

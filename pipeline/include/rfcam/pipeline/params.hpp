@@ -32,6 +32,33 @@ struct Hysteresis {
     float high = 0.25f;
 };
 
+/// Method::TwoShot: a group of weak candidates (8-connected, every pixel
+/// below `high`) is kept all the same when it looks like the edge of a
+/// narrow shadow (docs/pipeline.md, "Chains of weak candidates"). A shadow
+/// one pixel wide hides one LED or a few, so its chroma is a fraction of a
+/// wide shadow's and its edge rarely reaches `high`; but it runs along the
+/// whole edge, and beyond it the light's chroma falls back. Noise makes
+/// short, compact groups; a crease between two faces (their orientations
+/// give the light different chroma) is long but has no far side: the chroma
+/// stays up. So a weak group is kept when
+///  - it has at least `min_pixels` pixels (0: the rule is off),
+///  - the longer side of its bounding box is at least `elongation` times its
+///    pixel count (a line, not a blob; tested below kChainElongatedBelow x
+///    min_pixels pixels, so long curved edges are not refused), and
+///  - at least `fraction` of its pixels see the drop: on the shadow side of
+///    pixel p, along its direction's traversal step s, the confidence falls
+///    to under `drop` times its value from one step to the next, within
+///    `reach` steps: conf(p + (j + 1) s) < drop conf(p + j s) for some j in
+///    1..reach.
+struct ChainRule {
+    int min_pixels = 0;
+    float elongation = 0.7f;
+    float fraction = 0.95f;
+    int reach = 3;
+    float drop = 0.7f;
+};
+inline constexpr int kChainElongatedBelow = 3;
+
 /// Algorithm 1: confidence = saturation of M1; the k pixels before the edge
 /// along the traversal must have S > min_saturation and a hue within
 /// hue_tolerance_deg of the shadow hue.
@@ -81,15 +108,21 @@ struct TwoShotParams {
     /// Method::TwoShot: sigmas of noise in M1 + M2 below which a channel's
     /// contrast is pulled to neutral.
     float shrink = 2.0f;
+    /// Method::TwoShot: weak groups kept as narrow shadows' edges (off here;
+    /// on in noise_aware()).
+    ChainRule chains;
 
     /// Method::TwoShot's defaults: the light's chroma (contrast units) is
     /// about half of Equation 1's distance in a shadow, and the pooled,
     /// significance-tested confidence is 0 wherever nothing is significant,
-    /// so lower hysteresis thresholds hold (tuned on `rfcam eval`).
+    /// so lower hysteresis thresholds hold (tuned on `rfcam eval`); the weak
+    /// edges of narrow shadows are kept by the chain rule instead of a lower
+    /// `high`.
     static TwoShotParams noise_aware() {
         TwoShotParams p;
         p.hs_plane = HsPlane::Hexagon; // its own plane (the light's chroma is a hexagon chroma)
-        p.hysteresis = {0.04f, 0.1f};
+        p.hysteresis = {0.04f, 0.12f};
+        p.chains.min_pixels = 8;
         return p;
     }
 };
