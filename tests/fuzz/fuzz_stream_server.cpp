@@ -38,13 +38,30 @@ constexpr int kW = 16, kH = 12;
 const std::string kInfo = "{\"protocol\": 1, \"width\": 16}";
 const std::string kStatus = "{\"healthy\": true, \"frames_published\": 1}";
 
+/// Frame `id`'s pixels: labels a function of id % 3, M1 bytes (i + id) mod 256.
+/// Built once and copied (a frame is published every fifth step: building
+/// each pixel by pixel, instrumented, was a fifth of the target's time).
+struct FramePixels {
+    Plane<std::uint8_t> labels[3];
+    Plane<float> confidence;
+    std::vector<std::uint8_t> ramp; // M1 of frame id starts at ramp[id % 256]
+    FramePixels() : ramp(kW * kH * 3 + 256) {
+        for (int k = 0; k < 3; ++k) {
+            labels[k].resize(kW, kH, 0);
+            for (int i = 0; i < kW * kH; ++i) labels[k].data()[i] = static_cast<std::uint8_t>((i * 5 + k) % 3 == 0 ? i % 9 : 0);
+        }
+        confidence.resize(kW, kH, 0.25f);
+        for (std::size_t i = 0; i < ramp.size(); ++i) ramp[i] = static_cast<std::uint8_t>(i);
+    }
+};
+
 std::shared_ptr<EdgeFrame> make_frame(std::uint64_t id, std::uint64_t now_ns) {
+    static const FramePixels px;
     auto f = std::make_shared<EdgeFrame>();
-    f->labels.resize(kW, kH, 0);
-    for (int i = 0; i < kW * kH; ++i) f->labels.data()[i] = static_cast<std::uint8_t>((i * 5 + id) % 3 == 0 ? i % 9 : 0);
-    f->confidence.resize(kW, kH, 0.25f);
+    f->labels = px.labels[id % 3];
+    f->confidence = px.confidence;
     f->m1 = ColorImage(kW, kH);
-    for (std::size_t i = 0; i < f->m1.pixels.size(); ++i) f->m1.pixels[i] = static_cast<std::uint8_t>(i + id);
+    std::memcpy(f->m1.pixels.data(), px.ramp.data() + id % 256, f->m1.pixels.size());
     f->meta.frame_id = id;
     f->meta.width = kW;
     f->meta.height = kH;
@@ -113,6 +130,9 @@ struct Checker {
             // Frames are a function of their id (labels: of id % 3, made once each).
             static const std::array<std::shared_ptr<EdgeFrame>, 3> truth = {make_frame(0, 0), make_frame(1, 0), make_frame(2, 0)};
             FUZZ_CHECK(std::equal(d.labels.data(), d.labels.data() + kW * kH, truth[d.meta.frame_id % 3]->labels.data()));
+            if (!d.m1.pixels.empty())
+                for (std::size_t i = 0; i < d.m1.pixels.size(); ++i)
+                    FUZZ_CHECK(d.m1.pixels[i] == static_cast<std::uint8_t>(i + d.meta.frame_id));
             if (!d.m1.pixels.empty()) FUZZ_CHECK(d.m1.width == kW && d.m1.height == kH);
             skipped_sum += d.meta.skipped;
             break;
