@@ -323,8 +323,11 @@ struct Neon {
     static void load_rgb(const std::uint8_t* p, bool bgr, F& r, F& g, F& b) {
         const uint8x8x3_t px = vld3_u8(p); // exactly 24 bytes
         auto to_f = [](uint8x8_t v) {
-            const uint16x8_t w = vmovl_u8(v);
-            return F{vcvtq_f32_u32(vmovl_u16(vget_low_u16(w))), vcvtq_f32_u32(vmovl_u16(vget_high_u16(w)))};
+            // Bytes widen to non-negative int32: the signed conversion is
+            // exact and as fast as the unsigned one on NEON (SSE, under
+            // SIMDe, has only the signed one).
+            const int16x8_t w = vreinterpretq_s16_u16(vmovl_u8(v));
+            return F{vcvtq_f32_s32(vmovl_s16(vget_low_s16(w))), vcvtq_f32_s32(vmovl_s16(vget_high_s16(w)))};
         };
         r = to_f(px.val[bgr ? 2 : 0]);
         g = to_f(px.val[1]);
@@ -354,8 +357,9 @@ struct Neon {
         return n;
     }
     static void store_u8_or(std::uint8_t* p, F v) {
-        const uint16x8_t w16 = vcombine_u16(vmovn_u32(vcvtq_u32_f32(v.a)), vmovn_u32(vcvtq_u32_f32(v.b)));
-        vst1_u8(p, vorr_u8(vld1_u8(p), vmovn_u16(w16)));
+        // Labels 0..255: the signed conversion gives the same integers.
+        const int16x8_t w16 = vcombine_s16(vmovn_s32(vcvtq_s32_f32(v.a)), vmovn_s32(vcvtq_s32_f32(v.b)));
+        vst1_u8(p, vorr_u8(vld1_u8(p), vmovn_u16(vreinterpretq_u16_s16(w16))));
     }
     static M first_lanes(int n) {
         static constexpr std::int32_t lo[4] = {0, 1, 2, 3}, hi[4] = {4, 5, 6, 7};
