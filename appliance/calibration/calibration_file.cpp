@@ -3,6 +3,7 @@
 #include "calibration_file.hpp"
 
 #include "atomic_file.hpp"
+#include "read_file.hpp"
 #include "rig_file.hpp"
 #include "toml_text.hpp"
 
@@ -344,7 +345,7 @@ std::string parse_calibration_toml(std::string_view text_in, const std::string& 
 
 std::string load_calibration_file(const std::string& path, CalibrationData& out) {
     std::string content;
-    if (auto e = read_file(path, content); !e.empty()) return e;
+    if (auto e = read_file_at_most(path, kMaxTomlFileBytes, "a calibration file", content); !e.empty()) return e;
     return parse_calibration_toml(content, path, out);
 }
 

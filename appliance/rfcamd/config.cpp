@@ -4,6 +4,7 @@
 
 #include "log.hpp"
 #include "picking.hpp"
+#include "read_file.hpp"
 
 #include "calibration_file.hpp"
 #include "rfcam/camera/replay_camera.hpp"
@@ -394,13 +395,12 @@ std::string parse_daemon_config(std::string_view text, const std::string& source
 }
 
 std::string load_daemon_config(const std::string& path, DaemonConfig& out) {
-    std::ifstream in(path);
-    if (!in) return path + ": cannot read the configuration file";
-    std::stringstream ss;
-    ss << in.rdbuf();
+    if (!std::ifstream(path)) return path + ": cannot read the configuration file";
+    std::string text;
+    if (auto e = read_file_at_most(path, kMaxTomlFileBytes, "a configuration file", text); !e.empty()) return e;
     const auto slash = path.rfind('/');
     const std::string base = slash == std::string::npos ? "." : path.substr(0, slash);
-    if (auto e = parse_daemon_config(ss.str(), path, base, out); !e.empty()) return e;
+    if (auto e = parse_daemon_config(text, path, base, out); !e.empty()) return e;
     const std::string rig_path = resolve(base, out.rig_file);
     if (auto e = load_rig_file(rig_path, out.rig); !e.empty()) return path + ": rig.file: " + e;
     out.rig_file = rig_path;

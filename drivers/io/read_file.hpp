@@ -11,6 +11,12 @@
 
 namespace rfcam {
 
+/// The most a TOML file rfcam reads may hold: rig files, the daemon's
+/// configuration, calibration files, scene and capture descriptions, replay
+/// manifests (the largest shipped is under 8 KB). A larger file, or a device
+/// that never ends, is refused after reading this much + 1.
+inline constexpr std::size_t kMaxTomlFileBytes = std::size_t{1} << 20;
+
 /// Reads `path` into `out` (a std::string or a byte vector). At most
 /// max_bytes + 1 bytes are read, whatever the file (a pipe or a device too),
 /// so that more is refused without reading it all. Empty on success, else one

@@ -2,6 +2,7 @@
 // Rig file parsing and writing with toml++, with errors that name file and key.
 #include "rig_file.hpp"
 
+#include "read_file.hpp"
 #include "toml_text.hpp"
 
 #include <array>
@@ -394,12 +395,10 @@ std::string parse_rig_toml(std::string_view text, const std::string& source_name
 }
 
 std::string load_rig_file(const std::string& path, RigFile& out) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) return path + ": cannot open rig file";
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    if (in.bad()) return path + ": read error";
-    return parse_rig_toml(ss.str(), path, out);
+    if (!std::ifstream(path, std::ios::binary)) return path + ": cannot open rig file";
+    std::string text;
+    if (auto e = read_file_at_most(path, kMaxTomlFileBytes, "a rig file", text); !e.empty()) return e;
+    return parse_rig_toml(text, path, out);
 }
 
 std::string rig_to_toml(const RigFile& r, bool with_params) {

@@ -3,8 +3,13 @@
 #include "config.hpp"
 #include "daemon.hpp"
 #include "../appliance/run_tool.hpp" // TempDir
+#include "calibration_file.hpp"
 #include "daemon_test_util.hpp"
 #include "image_io.hpp"
+#include "read_file.hpp"
+#include "rfcam/camera/replay_camera.hpp"
+#include "rfcam/rig/capture.hpp"
+#include "rig_file.hpp"
 
 #include <doctest/doctest.h>
 
@@ -307,4 +312,42 @@ TEST_CASE("config: nan and inf are refused with the file and key") {
                                     "r.toml", rig)
                   .find("r.toml: led[0].angle_deg: must be a finite number") == 0);
     }
+}
+
+TEST_CASE("every TOML file is read only up to kMaxTomlFileBytes: more is one line naming the file, read no further") {
+    rfcam::test::TempDir d;
+    // Valid TOML all through (a comment), one byte over the limit.
+    const std::string big = d / "big.toml";
+    {
+        std::ofstream f(big, std::ios::binary);
+        f << '#' << std::string(rfcam::kMaxTomlFileBytes, 'x');
+    }
+    const std::string over = ": more than " + std::to_string(rfcam::kMaxTomlFileBytes) + " bytes, the most ";
+    auto one_line = [&](const std::string& err, const std::string& path, const std::string& what) {
+        CHECK(err == path + over + what + " may have");
+        CHECK(err.find('\n') == std::string::npos);
+    };
+    DaemonConfig c;
+    one_line(load_daemon_config(big, c), big, "a configuration file");
+    rfcam::RigFile rig;
+    one_line(rfcam::load_rig_file(big, rig), big, "a rig file");
+    rfcam::calib::CalibrationData cal;
+    one_line(rfcam::calib::load_calibration_file(big, cal), big, "a calibration file");
+    rfcam::sim::SimConfig sim;
+    one_line(rfcam::sim::load_config_file(big, sim), big, "a scene file");
+    const std::string replay = d / "replay";
+    std::filesystem::create_directories(replay);
+    std::filesystem::copy_file(big, replay + "/manifest.toml");
+    std::string err;
+    CHECK(rfcam::camera::ReplayCamera::open(replay, err) == nullptr);
+    one_line(err, replay + "/manifest.toml", "a replay manifest");
+    // A device that never ends is refused after the limit, not read forever.
+    one_line(load_daemon_config("/dev/zero", c), "/dev/zero", "a configuration file");
+    // At the limit it is read (and then judged as TOML: a bare comment has no [camera] etc.).
+    const std::string at = d / "at.toml";
+    {
+        std::ofstream f(at, std::ios::binary);
+        f << "# " << std::string(rfcam::kMaxTomlFileBytes - 2, 'x');
+    }
+    CHECK(rfcam::load_rig_file(at, rig).find(over) == std::string::npos);
 }

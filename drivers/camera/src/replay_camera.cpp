@@ -3,6 +3,7 @@
 #include "rfcam/camera/replay_camera.hpp"
 
 #include "image_io.hpp"
+#include "read_file.hpp"
 #include "rfcam/camera/clock.hpp"
 #include "toml_text.hpp"
 
@@ -81,15 +82,13 @@ std::string parse_replay_manifest(std::string_view text, const std::string& path
 
 std::unique_ptr<ReplayCamera> ReplayCamera::open(const std::string& dir, std::string& error) {
     const std::string path = dir + "/manifest.toml";
-    std::ifstream in(path, std::ios::binary);
-    if (!in) {
-        error = path + ": cannot open (" + std::strerror(errno) + ")";
+    std::string text;
+    if (auto err = read_file_at_most(path, kMaxTomlFileBytes, "a replay manifest", text); !err.empty()) {
+        error = err;
         return nullptr;
     }
-    std::ostringstream text;
-    text << in.rdbuf();
     ReplayManifest manifest;
-    if (auto err = parse_replay_manifest(text.str(), path, manifest); !err.empty()) {
+    if (auto err = parse_replay_manifest(text, path, manifest); !err.empty()) {
         error = err;
         return nullptr;
     }

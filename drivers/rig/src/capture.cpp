@@ -3,6 +3,7 @@
 #include "rfcam/rig/capture.hpp"
 
 #include "image_io.hpp"
+#include "read_file.hpp"
 #include "rfcam/rig/patterns.hpp"
 #include "rig_file.hpp"
 #include "sim_math.hpp"
@@ -368,11 +369,9 @@ std::string parse_config_toml(std::string_view text, const std::string& source_n
 }
 
 std::string load_config_file(const std::string& path, SimConfig& out) {
-    std::ifstream in(path);
-    if (!in) return path + ": cannot open";
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return parse_config_toml(ss.str(), path, out);
+    std::string text;
+    if (auto e = read_file_at_most(path, kMaxTomlFileBytes, "a scene file", text); !e.empty()) return e;
+    return parse_config_toml(text, path, out);
 }
 
 // -------------------------------------------------------------- the files

@@ -4,6 +4,7 @@
 
 #include "image_io.hpp"
 #include "procedural.hpp"
+#include "read_file.hpp"
 #include "sim_math.hpp"
 
 #include <algorithm>
@@ -43,12 +44,7 @@ constexpr SceneInfo kCatalog[] = {
 bool plane_ok(const Plane<float>& p, int w, int h) { return p.width() == w && p.height() == h; }
 
 std::string read_text(const std::string& path, std::string& out) {
-    std::ifstream in(path);
-    if (!in) return path + ": cannot open";
-    std::stringstream ss;
-    ss << in.rdbuf();
-    out = ss.str();
-    return {};
+    return read_file_at_most(path, kMaxTomlFileBytes, "a scene's info.txt", out);
 }
 
 bool has_middlebury(const std::filesystem::path& dir) {
