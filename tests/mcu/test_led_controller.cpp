@@ -15,6 +15,7 @@
 #include <deque>
 #include <memory>
 #include <mutex>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -172,8 +173,12 @@ TEST_CASE("LedController: a stall of 20 frames is accounted for (8 skipped + 12 
     for (const auto& s : shots) in_stall += s.on >= s0 - 100 && s.on < s0 + 20 * period;
     CHECK(in_stall == 0);
 
-    daemon::FrameTagger tagger(2'000'000, 0);
+    // 4 ms: under half the 10 ms period, so no frame can take a neighbour's report. The
+    // fixture's MCU advances only when the reading thread runs, so on a loaded host its
+    // reports can reach the host clock a few ms off (once seen: 8 frames dropped at 2 ms).
+    daemon::FrameTagger tagger(4'000'000, 0);
     std::size_t tagged = 0, mispaired = 0, bad_flash = 0, mismatch = 0, other = 0, after_stall = 0;
+    std::string other_reasons;
     for (std::size_t i = 0; i < shots.size(); ++i) {
         const auto& s = shots[i];
         const std::uint64_t ts = paced->t0_ns + s.on * 1000u;
@@ -190,11 +195,12 @@ TEST_CASE("LedController: a stall of 20 frames is accounted for (8 skipped + 12 
             ++mismatch; // the counter jumped by the 20 missed frames, the sensor saw no trigger
         } else {
             ++other;
+            other_reasons += " " + std::to_string(i) + ":" + std::string(daemon::drop_reason_name(r.reason));
         }
     }
     MESSAGE("shots " << shots.size() << ", tagged " << tagged << ", after the stall " << after_stall
                      << ", dropped: bad_flash " << bad_flash << ", counter_mismatch " << mismatch
-                     << ", other " << other);
+                     << ", other " << other << other_reasons);
     CHECK(mispaired == 0);
     CHECK(bad_flash == 1);
     CHECK(mismatch == 1);
