@@ -195,7 +195,7 @@ TEST_CASE("LedController: a stall of 20 frames is accounted for (8 skipped + 12 
             ++mismatch; // the counter jumped by the 20 missed frames, the sensor saw no trigger
         } else {
             ++other;
-            other_reasons += " " + std::to_string(i) + ":" + std::string(daemon::drop_reason_name(r.reason));
+            other_reasons.append(" ").append(std::to_string(i)).append(":").append(daemon::drop_reason_name(r.reason));
         }
     }
     MESSAGE("shots " << shots.size() << ", tagged " << tagged << ", after the stall " << after_stall
