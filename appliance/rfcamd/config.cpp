@@ -395,9 +395,10 @@ std::string parse_daemon_config(std::string_view text, const std::string& source
 }
 
 std::string load_daemon_config(const std::string& path, DaemonConfig& out) {
-    if (!std::ifstream(path)) return path + ": cannot read the configuration file";
     std::string text;
-    if (auto e = read_file_at_most(path, kMaxTomlFileBytes, "a configuration file", text); !e.empty()) return e;
+    if (auto e = read_file_at_most(path, kMaxTomlFileBytes, "a configuration file", text, "cannot read the configuration file");
+        !e.empty())
+        return e;
     const auto slash = path.rfind('/');
     const std::string base = slash == std::string::npos ? "." : path.substr(0, slash);
     if (auto e = parse_daemon_config(text, path, base, out); !e.empty()) return e;

@@ -21,10 +21,13 @@ inline constexpr std::size_t kMaxTomlFileBytes = std::size_t{1} << 20;
 /// max_bytes + 1 bytes are read, whatever the file (a pipe or a device too),
 /// so that more is refused without reading it all. Empty on success, else one
 /// line starting with the path; `what` names the kind of file ("an image file").
+/// `cannot_open`, if given, is the error after the path when the file cannot
+/// be opened (a reader's established message); else "cannot open (reason)".
 template <class Bytes>
-std::string read_file_at_most(const std::string& path, std::size_t max_bytes, const char* what, Bytes& out) {
+std::string read_file_at_most(const std::string& path, std::size_t max_bytes, const char* what, Bytes& out,
+                              const char* cannot_open = nullptr) {
     std::ifstream in(path, std::ios::binary);
-    if (!in) return path + ": cannot open (" + std::strerror(errno) + ")";
+    if (!in) return path + ": " + (cannot_open ? std::string(cannot_open) : "cannot open (" + std::string(std::strerror(errno)) + ")");
     out.clear();
     std::vector<char> chunk(std::size_t{1} << 16);
     while (in && out.size() <= max_bytes) {

@@ -395,9 +395,8 @@ std::string parse_rig_toml(std::string_view text, const std::string& source_name
 }
 
 std::string load_rig_file(const std::string& path, RigFile& out) {
-    if (!std::ifstream(path, std::ios::binary)) return path + ": cannot open rig file";
     std::string text;
-    if (auto e = read_file_at_most(path, kMaxTomlFileBytes, "a rig file", text); !e.empty()) return e;
+    if (auto e = read_file_at_most(path, kMaxTomlFileBytes, "a rig file", text, "cannot open rig file"); !e.empty()) return e;
     return parse_rig_toml(text, path, out);
 }
 
