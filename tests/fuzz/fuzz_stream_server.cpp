@@ -21,7 +21,6 @@
 #include "stream_server.hpp"
 
 #include <algorithm>
-#include <array>
 #include <cstdint>
 #include <cstring>
 #include <memory>
@@ -55,8 +54,13 @@ struct FramePixels {
     }
 };
 
-std::shared_ptr<EdgeFrame> make_frame(std::uint64_t id, std::uint64_t now_ns) {
+const FramePixels& pixels() {
     static const FramePixels px;
+    return px;
+}
+
+std::shared_ptr<EdgeFrame> make_frame(std::uint64_t id, std::uint64_t now_ns) {
+    const FramePixels& px = pixels();
     auto f = std::make_shared<EdgeFrame>();
     f->labels = px.labels[id % 3];
     f->confidence = px.confidence;
@@ -127,13 +131,13 @@ struct Checker {
             FUZZ_CHECK(proto::decode_edge_frame(p, d).empty());
             FUZZ_CHECK(d.meta.width == kW && d.meta.height == kH);
             FUZZ_CHECK(d.meta.frame_id >= 1 && d.meta.frame_id <= newest_id);
-            // Frames are a function of their id (labels: of id % 3, made once each).
-            static const std::array<std::shared_ptr<EdgeFrame>, 3> truth = {make_frame(0, 0), make_frame(1, 0), make_frame(2, 0)};
-            FUZZ_CHECK(std::equal(d.labels.data(), d.labels.data() + kW * kH, truth[d.meta.frame_id % 3]->labels.data()));
-            if (!d.m1.pixels.empty())
+            // Frames are a function of their id (FramePixels).
+            FUZZ_CHECK(std::equal(d.labels.data(), d.labels.data() + kW * kH, pixels().labels[d.meta.frame_id % 3].data()));
+            if (!d.m1.pixels.empty()) {
+                FUZZ_CHECK(d.m1.width == kW && d.m1.height == kH);
                 for (std::size_t i = 0; i < d.m1.pixels.size(); ++i)
                     FUZZ_CHECK(d.m1.pixels[i] == static_cast<std::uint8_t>(i + d.meta.frame_id));
-            if (!d.m1.pixels.empty()) FUZZ_CHECK(d.m1.width == kW && d.m1.height == kH);
+            }
             skipped_sum += d.meta.skipped;
             break;
         }
