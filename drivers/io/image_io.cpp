@@ -188,6 +188,14 @@ std::string png_to_memory(int width, int height, int color_type, int bit_depth, 
         png_set_compression_level(png, 1);
         png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_UP);
         png_set_compression_strategy(png, Z_RLE);
+        // Run-length matching never reads zlib's hash table, which memLevel
+        // sizes (and deflateReset clears) along with the block buffer: a
+        // small image gets buffers of its own size, a camera frame the default.
+        const std::size_t channels = color_type == PNG_COLOR_TYPE_RGB ? 3 : 1;
+        const std::size_t raw = static_cast<std::size_t>(height) * (static_cast<std::size_t>(width) * channels * (bit_depth / 8) + 1);
+        int mem_level = 1;
+        while (mem_level < 8 && (std::size_t{1} << (mem_level + 6)) < raw) ++mem_level;
+        png_set_compression_mem_level(png, mem_level);
     }
     png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height), bit_depth, color_type,
                  PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
