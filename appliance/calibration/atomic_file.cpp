@@ -2,6 +2,8 @@
 // Atomic file replacement: temp file + fsync + rename, optionally keeping the old file as PATH.prev.
 #include "atomic_file.hpp"
 
+#include "read_file.hpp"
+
 #include <cerrno>
 #include <cstring>
 #include <fcntl.h>
@@ -65,34 +67,28 @@ void sync_dir(const std::string& path) {
 } // namespace
 
 std::string read_file(const std::string& path, std::string& out) {
-    out.clear();
-    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0) return errno_text(path, "cannot open");
-    char buf[8192];
-    for (;;) {
-        const ssize_t n = ::read(fd, buf, sizeof buf);
-        if (n < 0) {
-            if (errno == EINTR) continue;
-            std::string e = errno_text(path, "read failed");
-            ::close(fd);
-            return e;
-        }
-        if (n == 0) break;
-        out.append(buf, static_cast<std::size_t>(n));
-    }
-    ::close(fd);
-    return {};
+    return read_file_at_most(path, kMaxTomlFileBytes, "a TOML file", out);
 }
 
 std::string write_file_atomic(const std::string& path, std::string_view content, bool keep_previous) {
     if (path.empty()) return "empty file name";
     const std::string suffix = ".tmp." + std::to_string(::getpid());
     if (keep_previous && ::access(path.c_str(), F_OK) == 0) {
-        std::string old;
-        if (auto e = read_file(path, old); !e.empty()) return e;
-        const std::string prev = path + ".prev";
-        if (auto e = write_synced(prev + suffix, old); !e.empty()) return e;
-        if (auto e = replace(prev + suffix, prev); !e.empty()) return e;
+        // PATH.prev becomes a second name of the file now at PATH (never
+        // written in place: PATH is replaced by a rename below), so keeping
+        // it reads nothing, whatever its size. Where the file system has no
+        // hard links, a copy, of a file no larger than a TOML file may be.
+        const std::string prev = path + ".prev", prev_tmp = prev + suffix;
+        ::unlink(prev_tmp.c_str());
+        if (::link(path.c_str(), prev_tmp.c_str()) != 0) {
+            if (errno != EPERM && errno != EXDEV && errno != EMLINK && errno != ENOTSUP && errno != EOPNOTSUPP &&
+                errno != ENOSYS)
+                return errno_text(path, "cannot keep the previous file");
+            std::string old;
+            if (auto e = read_file(path, old); !e.empty()) return e;
+            if (auto e = write_synced(prev_tmp, old); !e.empty()) return e;
+        }
+        if (auto e = replace(prev_tmp, prev); !e.empty()) return e;
     }
     const std::string tmp = path + suffix;
     if (auto e = write_synced(tmp, content); !e.empty()) return e;

@@ -3,6 +3,7 @@
 #include "atomic_file.hpp"
 #include "calibration.hpp"
 #include "calibration_file.hpp"
+#include "read_file.hpp"
 #include "virtual_calibration_rig.hpp"
 
 #include <mcu_link.hpp>
@@ -12,6 +13,7 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <unistd.h>
 
 using namespace rfcam;
@@ -173,6 +175,33 @@ TEST_CASE("the calibration file is replaced atomically and the previous one kept
     for (const auto& entry : std::filesystem::directory_iterator(dir))
         CHECK(entry.path().string().find(".tmp.") == std::string::npos); // no temp left behind
     CHECK(write_file_atomic(dir + "/no/such/dir/x.toml", "x").find("cannot create") != std::string::npos);
+    std::filesystem::remove_all(dir);
+}
+
+TEST_CASE("keeping the previous file reads nothing of it; read_file refuses more than a TOML file may hold") {
+    const std::string dir = temp_dir(), path = dir + "/rfcamd.toml";
+    const std::string big(kMaxTomlFileBytes + 4096, 'x'); // no file rfcam would load, still kept
+    {
+        std::ofstream(path, std::ios::binary) << big;
+    }
+    REQUIRE(write_file_atomic(path, "[daemon]\n", true) == "");
+    CHECK(std::filesystem::file_size(path + ".prev") == big.size());
+    std::string text;
+    REQUIRE(read_file(path, text) == "");
+    CHECK(text == "[daemon]\n");
+    const std::string e = read_file(path + ".prev", text);
+    CHECK(e.find(path + ".prev: more than " + std::to_string(kMaxTomlFileBytes) + " bytes") == 0);
+    CHECK(read_file(dir + "/missing.toml", text).find("cannot open") != std::string::npos);
+    // Writing again keeps the small file as .prev: the big one is gone, nothing else left behind.
+    REQUIRE(write_file_atomic(path, "[daemon]\nport = 7070\n", true) == "");
+    REQUIRE(read_file(path + ".prev", text) == "");
+    CHECK(text == "[daemon]\n");
+    int files = 0;
+    for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+        ++files;
+        CHECK(entry.path().string().find(".tmp.") == std::string::npos);
+    }
+    CHECK(files == 2);
     std::filesystem::remove_all(dir);
 }
 
