@@ -119,7 +119,8 @@ std::string run_picking(const PickingOptions& o, PickingReport& report, const Pr
     // One matcher per matching variant (the templates are the same; the transforms differ).
     Matcher directed, plain;
     MatchParams pd;
-    MatchParams pp;
+    pd.min_score = o.min_score;
+    MatchParams pp = pd;
     pp.chamfer.directed = false;
     pp.chamfer.channels = pd.chamfer.channels / 2;
     for (const auto& n : names) {

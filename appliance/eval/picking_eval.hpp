@@ -25,6 +25,8 @@ struct PickingOptions {
     /// Rows to run, as "edges/matching" (two-shot/directed, two-shot/plain,
     /// conventional/directed, canny/plain); empty: all four.
     std::vector<std::string> variants;
+    /// The matcher's min_score (MatchParams): detections scoring below are dropped.
+    double min_score = pose::MatchParams{}.min_score;
 };
 
 /// Every detection of a row, against the part of its model nearest to it.

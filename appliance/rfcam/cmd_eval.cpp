@@ -16,6 +16,7 @@ struct EvalOptions {
     std::string suite = "default", methods = "all", out;
     bool picking = false; // rfcam eval --picking: bin picking (picking_eval.hpp)
     int seeds = 20, first_seed = 1;
+    double min_score = pose::MatchParams{}.min_score;
     std::string picking_scene = "bin", size = "1024x768", variants;
 };
 
@@ -69,6 +70,9 @@ void register_eval(CLI::App& app, int& exit_code) {
     cmd->add_option("--variants", opts->variants,
                     "--picking: comma-separated rows to run (two-shot/directed, two-shot/plain, conventional/directed, "
                     "canny/plain; default all)");
+    cmd->add_option("--min-score", opts->min_score, "--picking: detections scoring below are dropped (0..1)")
+        ->check(CLI::Range(0.0, 1.0))
+        ->capture_default_str();
     cmd->callback([opts, &exit_code] {
         if (!opts->picking) {
             exit_code = run_eval(*opts);
@@ -78,6 +82,7 @@ void register_eval(CLI::App& app, int& exit_code) {
         o.scene = opts->picking_scene;
         o.seeds = opts->seeds;
         o.first_seed = opts->first_seed;
+        o.min_score = opts->min_score;
         o.out_dir = opts->out;
         exit_code = eval::picking_command(o, opts->size, opts->variants);
     });

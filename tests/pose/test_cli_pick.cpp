@@ -149,13 +149,19 @@ TEST_CASE("rfcam eval --picking on a small bin writes its table") {
     }
     CHECK(wrong == std::lround(j["rows"][0]["false_per_image"].get<double>()));
     // One row only; an unknown row name is bad input.
-    const ToolResult one = run_tool("eval --picking --seeds 1 --first-seed 2 --size 320x240 --variants canny/plain --out " + (d / "c"));
+    // With a higher --min-score every detection listed scores at least that.
+    const ToolResult one = run_tool("eval --picking --seeds 1 --first-seed 2 --size 320x240 --variants canny/plain --min-score 0.6 --out " + (d / "c"));
     REQUIRE(one.exit_code == 0);
     std::ifstream fc(d / "c/picking.json");
     const auto jc = nlohmann::json::parse(fc);
     REQUIRE(jc["rows"].size() == 1);
     CHECK(jc["rows"][0]["edges"] == "canny");
     CHECK(std::filesystem::exists(d / "c/picking-bin-s2.png"));
+    CHECK(!jc["detections"].empty());
+    for (const auto& det : jc["detections"]) CHECK(det["score"].get<double>() >= 0.6);
+    const ToolResult over = run_tool("eval --picking --seeds 1 --size 320x240 --min-score 1.5 --out " + (d / "c"));
+    CHECK(over.exit_code == 2);
+    CHECK(over.output.find("--min-score") != std::string::npos);
     const ToolResult bad = run_tool("eval --picking --seeds 1 --size 320x240 --variants two-shot/fancy --out " + (d / "c"));
     CHECK(bad.exit_code == 2);
     CHECK(bad.output.find("unknown variant 'two-shot/fancy'") != std::string::npos);
