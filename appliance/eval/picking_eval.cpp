@@ -158,6 +158,9 @@ std::string run_picking(const PickingOptions& o, PickingReport& report, const Pr
             }
             const auto& [e, ms_edges] = edges[v.method];
             Matcher& matcher = v.directed ? directed : plain;
+            const pose::SupportPlane floor{{cap.scene.support_normal.x, cap.scene.support_normal.y, cap.scene.support_normal.z},
+                                           cap.scene.support_offset_mm};
+            matcher.set_support(o.use_floor && cap.scene.has_support ? &floor : nullptr);
             std::vector<Detection> det;
             const auto a = std::chrono::steady_clock::now();
             MatchStats ms;

@@ -27,6 +27,8 @@ struct PickingOptions {
     std::vector<std::string> variants;
     /// The matcher's min_score (MatchParams): detections scoring below are dropped.
     double min_score = pose::MatchParams{}.min_score;
+    /// Tell the matcher the plane the parts rest on (the scene's bin floor), as a calibrated cell would.
+    bool use_floor = true;
 };
 
 /// Every detection of a row, against the part of its model nearest to it.

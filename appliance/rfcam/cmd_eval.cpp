@@ -17,6 +17,7 @@ struct EvalOptions {
     bool picking = false; // rfcam eval --picking: bin picking (picking_eval.hpp)
     int seeds = 20, first_seed = 1;
     double min_score = pose::MatchParams{}.min_score;
+    bool no_floor = false;
     std::string picking_scene = "bin", size = "1024x768", variants;
 };
 
@@ -73,6 +74,7 @@ void register_eval(CLI::App& app, int& exit_code) {
     cmd->add_option("--min-score", opts->min_score, "--picking: detections scoring below are dropped (0..1)")
         ->check(CLI::Range(0.0, 1.0))
         ->capture_default_str();
+    cmd->add_flag("--no-floor", opts->no_floor, "--picking: do not tell the matcher where the bin's floor is");
     cmd->callback([opts, &exit_code] {
         if (!opts->picking) {
             exit_code = run_eval(*opts);
@@ -83,6 +85,7 @@ void register_eval(CLI::App& app, int& exit_code) {
         o.seeds = opts->seeds;
         o.first_seed = opts->first_seed;
         o.min_score = opts->min_score;
+        o.use_floor = !opts->no_floor;
         o.out_dir = opts->out;
         exit_code = eval::picking_command(o, opts->size, opts->variants);
     });

@@ -31,6 +31,7 @@ struct PickOptions {
     std::vector<std::string> models;
     double focal_px = 0.0; // 0: the virtual rig's camera of the image size
     bool plain = false;    // plain FDCM: edge orientation only, not the LED side
+    double floor_depth_mm = 0.0; // the bin's floor along the optical axis; 0: not known
 };
 
 int run_pick(const PickOptions& o) {
@@ -59,6 +60,8 @@ int run_pick(const PickOptions& o) {
     pose::Intrinsics cam = pose::Intrinsics::for_size(m1.width, m1.height);
     if (o.focal_px > 0) cam.f = o.focal_px;
     else if (o.focal_px < 0) return fail("--focal-px: must be positive");
+    if (o.floor_depth_mm != 0.0 && !(o.floor_depth_mm >= 50.0 && o.floor_depth_mm <= 10000.0))
+        return fail("--floor-depth-mm: must be 0 (not known) or 50 to 10000 mm");
 
     Frames frames;
     frames.m1 = m1.view();
@@ -72,6 +75,7 @@ int run_pick(const PickOptions& o) {
     pose::MatchParams mp;
     mp.ring_radius_mm = rig.radius_mm.value_or(30.0);
     if (o.plain) mp.chamfer.directed = false, mp.chamfer.channels /= 2;
+    if (o.floor_depth_mm > 0) mp.use_support = true, mp.support = pose::SupportPlane::at_depth(o.floor_depth_mm);
     pose::Matcher matcher;
     for (const auto& m : models)
         if (auto err = matcher.add_model(m, cam, mp); !err.empty()) return fail("--model: " + err);
@@ -117,6 +121,8 @@ void register_pick(CLI::App& app, int& exit_code) {
     cmd->add_option("--out", opts->out, "poses.json to write")->required();
     cmd->add_option("--vis", opts->vis, "PNG: the detections drawn over M1");
     cmd->add_option("--focal-px", opts->focal_px, "Focal length in pixels (default: the virtual rig's camera, 1.1 * diagonal / 1.25)");
+    cmd->add_option("--floor-depth-mm", opts->floor_depth_mm,
+                    "Depth of the bin's floor along the optical axis (the camera looking down at it): poses through it are refused");
     cmd->add_flag("--plain", opts->plain, "Plain directional chamfer matching (edge orientation only, not the LED side)");
     cmd->callback([opts, &exit_code] { exit_code = run_pick(*opts); });
 }

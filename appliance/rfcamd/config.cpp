@@ -347,6 +347,7 @@ std::string parse_daemon_config(std::string_view text, const std::string& source
         s.integer("tilt_steps", c.picking.tilt_steps, 1, 9);
         s.integer("max_candidates", c.picking.max_candidates, 1, 1000);
         s.integer("max_detections", c.picking.max_detections, 1, 1000);
+        s.number("floor_depth_mm", c.picking.floor_depth_mm, 0.0, 10000.0);
         s.integer("nice", c.picking.nice, 0, 19);
         s.finish();
         if (err.empty() && c.picking.enabled && c.picking.models.empty())
@@ -356,6 +357,11 @@ std::string parse_daemon_config(std::string_view text, const std::string& source
             std::ostringstream r;
             r << "must be 0 (the virtual rig's camera) or at least 10 px (got " << c.picking.focal_px << ")";
             s.fail("focal_px", r.str());
+        }
+        if (err.empty() && c.picking.floor_depth_mm != 0.0 && c.picking.floor_depth_mm < 50.0) {
+            std::ostringstream r;
+            r << "must be 0 (not known) or at least 50 mm (got " << c.picking.floor_depth_mm << ")";
+            s.fail("floor_depth_mm", r.str());
         }
     }
     {

@@ -122,6 +122,7 @@ struct PickingSettings {
     int tilt_steps = 5;              // template tilts per axis (templates = depths x tilt_steps^2 per model)
     int max_candidates = 60;         // hypotheses refined per frame
     int max_detections = 40;
+    double floor_depth_mm = 0.0;     // the bin's floor along the optical axis (camera looking down at it); 0: not known
     int nice = 10;                   // the worker thread's nice value: capture and extraction come first
 };
 

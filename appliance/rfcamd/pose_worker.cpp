@@ -81,6 +81,7 @@ bool PoseWorker::prepare(int width, int height, std::string& error) {
     mp.tilt_steps = settings_.tilt_steps;
     mp.max_candidates = settings_.max_candidates;
     mp.max_detections = settings_.max_detections;
+    if (settings_.floor_depth_mm > 0) mp.use_support = true, mp.support = pose::SupportPlane::at_depth(settings_.floor_depth_mm);
     if (!settings_.directed) mp.chamfer.directed = false, mp.chamfer.channels /= 2;
     auto m = std::make_unique<pose::Matcher>();
     const auto t0 = std::chrono::steady_clock::now();

@@ -93,10 +93,12 @@ TEST_CASE("picking config: defaults, good values, and every bad value names pick
     CHECK(c.picking.models.empty());
     CHECK(c.picking.tilt_steps == 5);
     CHECK(c.picking.depths_mm == std::vector<double>{450, 475, 500});
+    CHECK(c.picking.floor_depth_mm == 0.0); // the floor is not known unless given
     REQUIRE(parse("[picking]\nenabled = true\nmodels = [\"flange-shaft\", \"t-bar\", \"parts/plate.toml\"]\nfocal_px = 900\n"
                   "directed = false\ndepths_mm = [470, 490.5]\ntilt_steps = 3\nmax_candidates = 20\nmax_detections = 5\n"
-                  "nice = 0\n",
+                  "floor_depth_mm = 515\nnice = 0\n",
                   &c) == "");
+    CHECK(c.picking.floor_depth_mm == 515.0);
     CHECK(c.picking.enabled);
     CHECK(c.picking.models == std::vector<std::string>{"flange-shaft", "t-bar", "parts/plate.toml"});
     CHECK(c.picking.focal_px == 900.0);
@@ -123,6 +125,8 @@ TEST_CASE("picking config: defaults, good values, and every bad value names pick
     CHECK(parse("[picking]\ndepths_mm = [\"far\"]\n") == "t.toml: picking.depths_mm: element 0 must be a number in [50, 10000] mm");
     CHECK(parse("[picking]\ntilt_steps = 0\n") == "t.toml: picking.tilt_steps: must be in 1..9 (got 0)");
     CHECK(parse("[picking]\nmax_candidates = 0\n") == "t.toml: picking.max_candidates: must be in 1..1000 (got 0)");
+    CHECK(parse("[picking]\nfloor_depth_mm = 20\n").find("t.toml: picking.floor_depth_mm: must be 0 (not known) or at least 50 mm (got 20)") == 0);
+    CHECK(parse("[picking]\nfloor_depth_mm = -1\n").find("t.toml: picking.floor_depth_mm: must be in [0, 10000]") == 0);
     CHECK(parse("[picking]\nnice = 20\n") == "t.toml: picking.nice: must be in 0..19 (got 20)");
     CHECK(parse("[picking]\nmodel = [\"t-bar\"]\n") == "t.toml: picking.model: unknown key");
     CHECK(parse("picking = true\n") == "t.toml: picking: must be a table");

@@ -49,6 +49,20 @@ TEST_CASE("rfcam pick writes poses.json and the picture from a rendered bin, bad
         }
         CHECK(std::filesystem::file_size(d / "vis.png") > 1000);
     }
+    SUBCASE("--floor-depth-mm: no pose reaches beyond the floor") {
+        // A floor at 470 mm, above most of the bin: what is returned lies in front of it.
+        const ToolResult p = run_tool(pick_args(d, "flange-shaft", m1, m2) + " --floor-depth-mm 470");
+        CHECK(p.exit_code == 0);
+        std::ifstream f(d / "poses.json");
+        const auto j = nlohmann::json::parse(f);
+        for (const auto& det : j["detections"]) CHECK(det["z_mm"].get<double>() < 475.0); // the origin is above the part's lowest point
+        for (const char* bad : {"10", "-5", "20000"}) {
+            const ToolResult b = run_tool(pick_args(d, "flange-shaft", m1, m2) + " --floor-depth-mm " + bad);
+            CHECK(b.exit_code == 2);
+            CHECK(lines(b.output) == 1);
+            CHECK(b.output.find("--floor-depth-mm") != std::string::npos);
+        }
+    }
     SUBCASE("an empty edge map (M1 twice) gives an empty result") {
         const ToolResult p = run_tool(pick_args(d, "t-bar", m1, m1));
         CHECK(p.exit_code == 0);

@@ -190,6 +190,9 @@ TEST_CASE("the bin scene's ground truth: every part's pose reproduces its silhou
         REQUIRE(s.parts.size() >= 8);
         const Intrinsics cam{s.camera.width, s.camera.height, s.camera.focal_px, s.camera.cx, s.camera.cy};
         int topmost = 0;
+        REQUIRE(s.has_support);
+        const SupportPlane floor{{s.support_normal.x, s.support_normal.y, s.support_normal.z}, s.support_offset_mm};
+        double lowest = -1e9;
         for (const auto& p : s.parts) {
             const PartModel* m = find_builtin_model(p.model);
             REQUIRE(m != nullptr);
@@ -198,9 +201,39 @@ TEST_CASE("the bin scene's ground truth: every part's pose reproduces its silhou
             std::vector<ModelEdgePoint> pts;
             const int area = render_model_edges(*m, Pose{from_row_major(p.rotation), {p.position_mm.x, p.position_mm.y, p.position_mm.z}}, cam, 30.0, pts);
             CHECK(area == doctest::Approx(p.area_px).epsilon(0.01));
+            // No part reaches under the bin's floor by more than its settling into the pile (3 mm).
+            const double under = depth_under(*m, Pose{from_row_major(p.rotation), {p.position_mm.x, p.position_mm.y, p.position_mm.z}}, floor);
+            CHECK(under <= 3.0 + 1e-6);
+            lowest = std::max(lowest, under);
         }
         CHECK(topmost >= 2);
+        CHECK(lowest > 0.0); // some part lies on the floor itself
     }
+}
+
+TEST_CASE("depth_under: how far a part reaches under the plane it rests on") {
+    PartModel box;
+    box.name = "box";
+    box.prims.push_back({Primitive::Kind::Box, {0, 0, 0}, M3{}, {30, 15, 4}});
+    const SupportPlane floor = SupportPlane::at_depth(505.0);
+    // Seen from above at 500 mm: its far face at 504 mm, 1 mm above the floor.
+    CHECK(depth_under(box, Pose{M3{}, {0, 0, 500}}, floor) == doctest::Approx(-1.0));
+    CHECK(depth_under(box, Pose{M3{}, {0, 0, 511}}, floor) == doctest::Approx(10.0));
+    // Stood on its end (rotated 90 degrees about x): its 15 mm half side points down.
+    CHECK(depth_under(box, Pose{rot_x(kPi / 2), {0, 0, 490}}, floor) == doctest::Approx(0.0).epsilon(1e-9));
+    PartModel rod;
+    rod.name = "rod";
+    rod.prims.push_back({Primitive::Kind::Cylinder, {0, 0, 0}, M3{}, {10, 0, 30}});
+    // Lying (axis across the view): the radius reaches down; standing: the half length.
+    CHECK(depth_under(rod, Pose{rot_x(kPi / 2), {0, 0, 500}}, floor) == doctest::Approx(5.0));
+    CHECK(depth_under(rod, Pose{M3{}, {0, 0, 470}}, floor) == doctest::Approx(-5.0));
+    // Tilted 30 degrees: half length sin 30 + radius cos 30 below its centre.
+    CHECK(depth_under(rod, Pose{rot_x(kPi / 3), {0, 0, 480}}, floor) ==
+          doctest::Approx(480.0 + 30.0 * 0.5 + 10.0 * std::sqrt(3.0) / 2.0 - 505.0));
+    // A tilted floor: the plane through (0, 0, 505) whose normal leans 10 degrees toward +y.
+    const V3 n = normalized(V3{0, std::sin(10.0 / kDegPerRad) * -1.0, -std::cos(10.0 / kDegPerRad)});
+    const SupportPlane tilted{n, dot(n, V3{0, 0, 505})};
+    CHECK(depth_under(box, Pose{M3{}, {0, 0, 505}}, tilted) > 0.0);
 }
 
 TEST_CASE("a rendered bin: the topmost parts are found from the two-shot edges") {

@@ -317,9 +317,19 @@ public:
         parts_.push_back(r);
     }
 
+    /// Bin scenes: the plane (world) the parts rest on, through `point_w` with normal `normal_w` (up).
+    void support(Vec3 point_w, Vec3 normal_w) {
+        has_support_ = true;
+        support_normal_ = normalize(to_cam_.apply(normal_w));
+        support_offset_ = dot(support_normal_, to_cam_.apply(point_w - eye_));
+    }
+
     void render(const std::string& name, Scene& out) const;
 
 private:
+    bool has_support_ = false;
+    Vec3 support_normal_{0, 0, -1};
+    double support_offset_ = 0.0;
     struct PartRec {
         std::string model;
         std::size_t first = 0; // its primitives: [first, next part's first or the end)
@@ -343,6 +353,9 @@ void Builder::render(const std::string& name, Scene& out) const {
     out.name = name;
     out.camera = cam_;
     out.ambient_up = up_cam_;
+    out.has_support = has_support_;
+    out.support_normal = support_normal_;
+    out.support_offset_mm = support_offset_;
     std::vector<double> depth(static_cast<std::size_t>(w) * h, std::numeric_limits<double>::infinity());
     std::vector<int> id(depth.size(), -1);
     auto ray = [&](int x, int y) { return Vec3{(x - cam_.cx) / cam_.focal_px, (y - cam_.cy) / cam_.focal_px, 1.0}; };
@@ -641,6 +654,7 @@ void scene_bin(const Camera& cam, Rng& rng, Scene& out) {
     b.rect({0, 0, -1}, {0, 0, 1}, 2000, 2000, b.material(solid({0.45, 0.44, 0.42}))); // the table under the bin
     const double bx = 165, by = 125, wall_h = 85, t = 6;
     b.box({0, 0, 2}, {bx + t, by + t, 2}, 0, mf);
+    b.support({0, 0, 4}, {0, 0, 1}); // the bin's floor: the parts rest on it or on each other
     b.box({bx + t / 2, 0, wall_h / 2}, {t / 2, by + t, wall_h / 2}, 0, mf);
     b.box({-bx - t / 2, 0, wall_h / 2}, {t / 2, by + t, wall_h / 2}, 0, mf);
     b.box({0, by + t / 2, wall_h / 2}, {bx, t / 2, wall_h / 2}, 0, mf);
@@ -706,6 +720,7 @@ void scene_bin_mixed(const Camera& cam, Rng& rng, Scene& out) {
     b.rect({0, 0, -1}, {0, 0, 1}, 2000, 2000, b.material(solid({0.45, 0.44, 0.42})));
     const double bx = 165, by = 125, wall_h = 85, t = 6;
     b.box({0, 0, 2}, {bx + t, by + t, 2}, 0, mf);
+    b.support({0, 0, 4}, {0, 0, 1}); // the bin's floor: the parts rest on it or on each other
     b.box({bx + t / 2, 0, wall_h / 2}, {t / 2, by + t, wall_h / 2}, 0, mf);
     b.box({-bx - t / 2, 0, wall_h / 2}, {t / 2, by + t, wall_h / 2}, 0, mf);
     b.box({0, by + t / 2, wall_h / 2}, {bx, t / 2, wall_h / 2}, 0, mf);

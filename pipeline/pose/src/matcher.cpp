@@ -149,6 +149,9 @@ Pose Matcher::refine(int model, Pose pose, int rounds) const {
         // Coordinate descent: translation x, y, z (mm) and a small rotation about the camera axes (deg).
         // Rotations also about the part's own axes (k = 6..8): a spin about a
         // long axis is one move there, three in camera axes.
+        // With a support plane, a move may not take the part (further) through it.
+        const PartModel& m = models_[static_cast<std::size_t>(model)];
+        double under = p_.use_support ? depth_under(m, pose, p_.support) : 0.0;
         double st[9] = {1.5, 1.5, 5.0, 3.0, 3.0, 2.0, 4.0, 4.0, 4.0};
         const double stop[9] = {0.05, 0.05, 0.15, 0.05, 0.05, 0.05, 0.05, 0.05, 0.05};
         for (int iter = 0; iter < 80; ++iter) {
@@ -164,9 +167,14 @@ Pose Matcher::refine(int model, Pose pose, int rounds) const {
                         c.R = orthonormalized(rot_vec(about_axis(k - 3, d / kDegPerRad)) * c.R);
                     else
                         c.R = orthonormalized(c.R * rot_vec(about_axis(k - 6, d / kDegPerRad)));
+                    double u = 0.0;
+                    if (p_.use_support) {
+                        u = depth_under(m, c, p_.support);
+                        if (u > p_.support_margin_mm && u >= under) continue;
+                    }
                     const double cost = probe_cost(pr, c, nullptr, cap);
                     if (cost < best - 1e-9) {
-                        best = cost, pose = c, improved = true;
+                        best = cost, pose = c, improved = true, under = u;
                         break;
                     }
                 }
@@ -294,6 +302,11 @@ std::string Matcher::detect(ConstByteView labels, const Rig& rig, std::vector<De
     // 6-DOF poses, refined.
     t0 = std::chrono::steady_clock::now();
     std::vector<Detection> found;
+    // A pose through the floor the parts rest on cannot be a part's.
+    auto possible = [&](int model, const Pose& pose) {
+        return !p_.use_support ||
+               depth_under(models_[static_cast<std::size_t>(model)], pose, p_.support) <= p_.support_margin_mm;
+    };
     for (const Hyp& h : kept) {
         if (cancelled()) return kCancelled;
         const View& v = views_[static_cast<std::size_t>(h.view)];
@@ -310,8 +323,10 @@ std::string Matcher::detect(ConstByteView labels, const Rig& rig, std::vector<De
         d.model = models_[static_cast<std::size_t>(v.model)].name;
         d.pose = pose;
         evaluate(v.model, pose, d.cost_px, d.coverage);
-        // Depth and tilt trade off in a silhouette: restart nearer and farther, keep the best.
-        if (d.cost_px <= p_.accept_cost_px)
+        // Depth and tilt trade off in a silhouette: restart nearer and farther,
+        // keep the best possible one (one through the floor gives way to any).
+        bool ok = possible(v.model, d.pose);
+        if (d.cost_px <= p_.accept_cost_px || !ok)
             for (double f : {0.97, 1.03}) {
                 if (cancelled()) return kCancelled;
                 Pose q = pose;
@@ -319,9 +334,9 @@ std::string Matcher::detect(ConstByteView labels, const Rig& rig, std::vector<De
                 q = refine(v.model, q, p_.refine_rounds);
                 double c, cov;
                 evaluate(v.model, q, c, cov);
-                if (c < d.cost_px) d.pose = q, d.cost_px = c, d.coverage = cov;
+                if ((c < d.cost_px || !ok) && possible(v.model, q)) d.pose = q, d.cost_px = c, d.coverage = cov, ok = true;
             }
-        if (d.cost_px > p_.accept_cost_px || d.coverage < p_.min_coverage) continue;
+        if (d.cost_px > p_.accept_cost_px || d.coverage < p_.min_coverage || !ok) continue;
         d.score = score_of(d);
         found.push_back(std::move(d));
     }
@@ -358,7 +373,7 @@ std::string Matcher::detect(ConstByteView labels, const Rig& rig, std::vector<De
                     if (c > d.cost_px + p_.restart_margin_px) continue;
                     q = refine(mi, q, p_.refine_rounds);
                     evaluate(mi, q, c, cov);
-                    if (c < d.cost_px && cov >= p_.min_coverage) d.pose = q, d.cost_px = c, d.coverage = cov;
+                    if (c < d.cost_px && cov >= p_.min_coverage && possible(mi, q)) d.pose = q, d.cost_px = c, d.coverage = cov;
                 }
             d.score = score_of(d);
         }

@@ -135,6 +135,22 @@ const PartModel* find_builtin_model(std::string_view name) {
     return nullptr;
 }
 
+double depth_under(const PartModel& model, const Pose& pose, const SupportPlane& plane) {
+    double under = -1e300;
+    for (const Primitive& p : model.prims) {
+        // The primitive's lowest point along the normal: its centre's height
+        // less its half extent along the normal.
+        const M3 r = pose.R * p.rot; // primitive -> camera
+        const V3 n = r.apply_t(plane.normal); // the normal in primitive coordinates
+        const double h = dot(plane.normal, pose.apply(p.center));
+        const double reach = p.kind == Primitive::Kind::Box
+                                 ? std::abs(n.x) * p.half.x + std::abs(n.y) * p.half.y + std::abs(n.z) * p.half.z
+                                 : std::abs(n.z) * p.half.z + p.half.x * std::sqrt(std::max(0.0, 1.0 - n.z * n.z));
+        under = std::max(under, plane.offset_mm - (h - reach));
+    }
+    return under;
+}
+
 bool raycast(const PartModel& model, const Pose& pose, V3 ray, double& depth_mm) {
     // Into part coordinates: o = R^T (0 - t), d = R^T ray.
     const V3 o = pose.R.apply_t(-pose.t), d = pose.R.apply_t(ray);

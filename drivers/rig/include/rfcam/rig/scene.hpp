@@ -66,6 +66,12 @@ struct Scene {
     Vec3 ambient_up{0.0, -1.0, 0.0};
     /// Bin scenes: every part's model, pose and visibility (empty elsewhere).
     std::vector<PartTruth> parts;
+    /// Bin scenes: the floor the parts rest on, a plane in the camera frame:
+    /// points p with dot(support_normal, p) >= support_offset_mm are on or
+    /// above it (support_normal: unit, toward the camera).
+    bool has_support = false;
+    Vec3 support_normal{0.0, 0.0, -1.0};
+    double support_offset_mm = 0.0;
 
     [[nodiscard]] int width() const { return camera.width; }
     [[nodiscard]] int height() const { return camera.height; }

@@ -48,6 +48,13 @@ struct MatchParams {
     double min_score = 0.4;       // detections scoring below are dropped (near both the cost and the coverage limit)
     double claim_px = 2.0;        // an edge point within this of a better detection's outline is not matched again: coverage recounted (0: off)
     int max_detections = 40;
+    /// The plane the parts rest on (the bin's floor), when known: a pose
+    /// reaching more than `support_margin_mm` under it is refused, as
+    /// physically impossible (depth and tilt trade off in a silhouette, and
+    /// a pose too far away with the tilt making up for it pierces the floor).
+    bool use_support = false;
+    SupportPlane support;
+    double support_margin_mm = 5.0; // contact, and the floor's own tilt under a plane taken at one depth
 };
 
 struct Detection {
@@ -84,6 +91,12 @@ public:
     /// hypotheses and refinement rounds): once it is set, detect() returns
     /// "cancelled" with no detections. It does not change any result. Null: never.
     void set_cancel_flag(const std::atomic<bool>* flag) { cancel_ = flag; }
+
+    /// Sets or clears (nullptr) the support plane of the next detect() calls (MatchParams::use_support).
+    void set_support(const SupportPlane* plane) {
+        p_.use_support = plane != nullptr;
+        if (plane) p_.support = *plane;
+    }
 
     /// The directional chamfer cost (mean, px) and coverage of a model at a pose (after detect()).
     void evaluate(int model, const Pose& pose, double& cost_px, double& coverage) const;

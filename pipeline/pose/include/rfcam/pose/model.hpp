@@ -45,6 +45,20 @@ const PartModel* find_builtin_model(std::string_view name);
 /// Depth (camera z, mm) where the ray ((x - cx) / f, (y - cy) / f, 1) first meets the part at `pose`.
 bool raycast(const PartModel& model, const Pose& pose, V3 ray, double& depth_mm);
 
+/// A plane parts rest on (a bin's floor), in the camera frame: the points p
+/// with dot(normal, p) >= offset_mm are on or above it; `normal` is a unit
+/// vector pointing away from the floor, toward the camera.
+struct SupportPlane {
+    V3 normal{0.0, 0.0, -1.0};
+    double offset_mm = 0.0;
+    /// Looking straight down at a floor `depth_mm` away along the optical axis.
+    static SupportPlane at_depth(double depth_mm) { return {V3{0.0, 0.0, -1.0}, -depth_mm}; }
+};
+
+/// How far (mm) the part at `pose` reaches under `plane`: the largest
+/// offset_mm - dot(normal, p) over its points (negative when it is all above).
+double depth_under(const PartModel& model, const Pose& pose, const SupportPlane& plane);
+
 /// The smallest rotation error (degrees) between an estimate and the truth
 /// over the model's symmetries.
 double rotation_error_deg(const PartModel& model, const M3& estimate, const M3& truth);
