@@ -142,6 +142,8 @@ std::string run_picking(const PickingOptions& o, PickingReport& report, const Pr
         report.parts += static_cast<int>(cap.scene.parts.size());
         std::string line = "[" + std::to_string(k + 1) + "/" + std::to_string(o.seeds) + "] " + o.scene + " seed " + std::to_string(seed) + ":";
         std::map<Method, std::pair<EdgeMap, double>> edges;
+        const pose::SupportPlane floor{{cap.scene.support_normal.x, cap.scene.support_normal.y, cap.scene.support_normal.z},
+                                       cap.scene.support_offset_mm};
         for (std::size_t vi = 0; vi < variants.size(); ++vi) {
             const Variant& v = variants[vi];
             PickingRow& row = report.rows[vi];
@@ -158,8 +160,6 @@ std::string run_picking(const PickingOptions& o, PickingReport& report, const Pr
             }
             const auto& [e, ms_edges] = edges[v.method];
             Matcher& matcher = v.directed ? directed : plain;
-            const pose::SupportPlane floor{{cap.scene.support_normal.x, cap.scene.support_normal.y, cap.scene.support_normal.z},
-                                           cap.scene.support_offset_mm};
             matcher.set_support(o.use_floor && cap.scene.has_support ? &floor : nullptr);
             std::vector<Detection> det;
             const auto a = std::chrono::steady_clock::now();

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 namespace rfcam::pose {
 
@@ -150,8 +151,7 @@ Pose Matcher::refine(int model, Pose pose, int rounds) const {
         // Rotations also about the part's own axes (k = 6..8): a spin about a
         // long axis is one move there, three in camera axes.
         // With a support plane, a move may not take the part (further) through it.
-        const PartModel& m = models_[static_cast<std::size_t>(model)];
-        double under = p_.use_support ? depth_under(m, pose, p_.support) : 0.0;
+        double under = under_support(model, pose);
         double st[9] = {1.5, 1.5, 5.0, 3.0, 3.0, 2.0, 4.0, 4.0, 4.0};
         const double stop[9] = {0.05, 0.05, 0.15, 0.05, 0.05, 0.05, 0.05, 0.05, 0.05};
         for (int iter = 0; iter < 80; ++iter) {
@@ -167,11 +167,8 @@ Pose Matcher::refine(int model, Pose pose, int rounds) const {
                         c.R = orthonormalized(rot_vec(about_axis(k - 3, d / kDegPerRad)) * c.R);
                     else
                         c.R = orthonormalized(c.R * rot_vec(about_axis(k - 6, d / kDegPerRad)));
-                    double u = 0.0;
-                    if (p_.use_support) {
-                        u = depth_under(m, c, p_.support);
-                        if (u > p_.support_margin_mm && u >= under) continue;
-                    }
+                    const double u = under_support(model, c);
+                    if (u > p_.support_margin_mm && u >= under) continue;
                     const double cost = probe_cost(pr, c, nullptr, cap);
                     if (cost < best - 1e-9) {
                         best = cost, pose = c, improved = true, under = u;
@@ -194,6 +191,11 @@ Pose Matcher::refine(int model, Pose pose, int rounds) const {
 int Matcher::model_index(const std::string& name) const {
     const auto it = std::find_if(models_.begin(), models_.end(), [&](const PartModel& m) { return m.name == name; });
     return it == models_.end() ? -1 : static_cast<int>(it - models_.begin());
+}
+
+double Matcher::under_support(int model, const Pose& pose) const {
+    if (!p_.use_support) return -std::numeric_limits<double>::infinity();
+    return depth_under(models_[static_cast<std::size_t>(model)], pose, p_.support);
 }
 
 double Matcher::score_of(const Detection& d) const { return d.coverage * (1.0 - d.cost_px / (2.0 * p_.accept_cost_px)); }
@@ -303,10 +305,7 @@ std::string Matcher::detect(ConstByteView labels, const Rig& rig, std::vector<De
     t0 = std::chrono::steady_clock::now();
     std::vector<Detection> found;
     // A pose through the floor the parts rest on cannot be a part's.
-    auto possible = [&](int model, const Pose& pose) {
-        return !p_.use_support ||
-               depth_under(models_[static_cast<std::size_t>(model)], pose, p_.support) <= p_.support_margin_mm;
-    };
+    auto possible = [&](int model, const Pose& pose) { return under_support(model, pose) <= p_.support_margin_mm; };
     for (const Hyp& h : kept) {
         if (cancelled()) return kCancelled;
         const View& v = views_[static_cast<std::size_t>(h.view)];

@@ -92,7 +92,8 @@ public:
     /// "cancelled" with no detections. It does not change any result. Null: never.
     void set_cancel_flag(const std::atomic<bool>* flag) { cancel_ = flag; }
 
-    /// Sets or clears (nullptr) the support plane of the next detect() calls (MatchParams::use_support).
+    /// Sets or clears (nullptr) the support plane of the next detect() calls
+    /// (MatchParams::use_support); after add_model(), whose first call takes all of MatchParams.
     void set_support(const SupportPlane* plane) {
         p_.use_support = plane != nullptr;
         if (plane) p_.support = *plane;
@@ -133,6 +134,9 @@ private:
     Pose refine(int model, Pose pose, int rounds) const;
     /// coverage * (1 - cost / (2 accept)): higher is better.
     [[nodiscard]] double score_of(const Detection& d) const;
+    /// How far the part at `pose` reaches under the support plane (depth_under), or
+    /// -infinity without one; a pose reaching more than support_margin_mm is not possible.
+    [[nodiscard]] double under_support(int model, const Pose& pose) const;
 
     std::vector<PartModel> models_;
     std::vector<View> views_;
