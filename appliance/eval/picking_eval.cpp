@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -18,6 +19,10 @@
 namespace rfcam::eval {
 
 namespace {
+
+/// A number for JSON, null when not finite (JSON has no NaN).
+nlohmann::json json_number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
 
 using namespace rfcam::pose;
 
@@ -120,6 +125,7 @@ std::string run_picking(const PickingOptions& o, PickingReport& report, const Pr
     Matcher directed, plain;
     MatchParams pd;
     pd.min_score = o.min_score;
+    if (!o.use_shading) pd.shading_margin_px = 0.0;
     MatchParams pp = pd;
     pp.chamfer.directed = false;
     pp.chamfer.channels = pd.chamfer.channels / 2;
@@ -142,6 +148,8 @@ std::string run_picking(const PickingOptions& o, PickingReport& report, const Pr
         report.parts += static_cast<int>(cap.scene.parts.size());
         std::string line = "[" + std::to_string(k + 1) + "/" + std::to_string(o.seeds) + "] " + o.scene + " seed " + std::to_string(seed) + ":";
         std::map<Method, std::pair<EdgeMap, double>> edges;
+        Plane<std::uint8_t> white;
+        white_image(frames.m1, frames.m2, white);
         const pose::SupportPlane floor{{cap.scene.support_normal.x, cap.scene.support_normal.y, cap.scene.support_normal.z},
                                        cap.scene.support_offset_mm};
         for (std::size_t vi = 0; vi < variants.size(); ++vi) {
@@ -161,6 +169,7 @@ std::string run_picking(const PickingOptions& o, PickingReport& report, const Pr
             const auto& [e, ms_edges] = edges[v.method];
             Matcher& matcher = v.directed ? directed : plain;
             matcher.set_support(o.use_floor && cap.scene.has_support ? &floor : nullptr);
+            matcher.set_shading_image(white.view());
             std::vector<Detection> det;
             const auto a = std::chrono::steady_clock::now();
             MatchStats ms;
@@ -175,7 +184,10 @@ std::string run_picking(const PickingOptions& o, PickingReport& report, const Pr
             // Each detection against every part: correct when model, position and rotation agree.
             std::vector<DetectionRecord> recs(det.size());
             for (std::size_t i = 0; i < det.size(); ++i)
+            {
                 recs[i] = {seed, vi, det[i].model, det[i].score, det[i].cost_px, det[i].coverage};
+                recs[i].shading = matcher.shading_agreement(matcher.model_index(det[i].model), det[i].pose);
+            }
             for (const sim::PartTruth& part : cap.scene.parts) {
                 const PartModel* m = find_builtin_model(part.model);
                 const bool wanted = m && std::find(names.begin(), names.end(), part.model) != names.end();
@@ -196,6 +208,7 @@ std::string run_picking(const PickingOptions& o, PickingReport& report, const Pr
                         recs[i].t_err_mm = te, recs[i].r_err_deg = re, recs[i].part_visible = part.visible_fraction;
                         recs[i].dz_mm = det[i].pose.t.z - t.z;
                         recs[i].truth_cost_px = truth_cost, recs[i].truth_coverage = truth_cov;
+                        recs[i].truth_shading = matcher.shading_agreement(matcher.model_index(part.model), Pose{R, t});
                     }
                     if (te <= o.tol_mm && re <= o.tol_deg) {
                         recs[i].correct = true;
@@ -323,7 +336,9 @@ std::string picking_json(const PickingReport& r) {
                                    {"nearest_r_err_deg", d.r_err_deg},
                                    {"nearest_visible", d.part_visible},
                                    {"nearest_truth_cost_px", d.truth_cost_px},
-                                   {"nearest_truth_coverage", d.truth_coverage}});
+                                   {"nearest_truth_coverage", d.truth_coverage},
+                                   {"shading", json_number(d.shading)},
+                                   {"nearest_truth_shading", json_number(d.truth_shading)}});
         j["detections"].push_back(std::move(e));
     }
     j["missed"] = nlohmann::json::array();

@@ -29,6 +29,8 @@ struct PickingOptions {
     double min_score = pose::MatchParams{}.min_score;
     /// Tell the matcher the plane the parts rest on (the scene's bin floor), as a calibrated cell would.
     bool use_floor = true;
+    /// The shading check (M1 + M2's brightness against the model's faces: MatchParams::shading_margin_px).
+    bool use_shading = true;
 };
 
 /// Every detection of a row, against the part of its model nearest to it.
@@ -42,6 +44,7 @@ struct DetectionRecord {
     double dz_mm = 0;                     // of t_err_mm, the depth: detection z - true z (camera frame)
     double part_visible = 0;      // that part's visible fraction
     double truth_cost_px = -1, truth_coverage = -1; // the matcher's cost and coverage at that part's true pose
+    double shading = 0, truth_shading = 0; // the matcher's shading agreement at the detection and at that part's true pose (NaN: none)
 };
 
 /// One row: an edge method with a matching variant.

@@ -18,6 +18,7 @@ struct EvalOptions {
     int seeds = 20, first_seed = 1;
     double min_score = pose::MatchParams{}.min_score;
     bool no_floor = false;
+    bool no_shading = false;
     std::string picking_scene = "bin", size = "1024x768", variants;
 };
 
@@ -75,6 +76,7 @@ void register_eval(CLI::App& app, int& exit_code) {
         ->check(CLI::Range(0.0, 1.0))
         ->capture_default_str();
     cmd->add_flag("--no-floor", opts->no_floor, "--picking: do not tell the matcher where the bin's floor is");
+    cmd->add_flag("--no-shading", opts->no_shading, "--picking: no shading check (the lowest outline cost always)");
     cmd->callback([opts, &exit_code] {
         if (!opts->picking) {
             exit_code = run_eval(*opts);
@@ -86,6 +88,7 @@ void register_eval(CLI::App& app, int& exit_code) {
         o.first_seed = opts->first_seed;
         o.min_score = opts->min_score;
         o.use_floor = !opts->no_floor;
+        o.use_shading = !opts->no_shading;
         o.out_dir = opts->out;
         exit_code = eval::picking_command(o, opts->size, opts->variants);
     });

@@ -32,6 +32,7 @@ struct PickOptions {
     double focal_px = 0.0; // 0: the virtual rig's camera of the image size
     bool plain = false;    // plain FDCM: edge orientation only, not the LED side
     double floor_depth_mm = 0.0; // the bin's floor along the optical axis; 0: not known
+    bool no_shading = false;
 };
 
 int run_pick(const PickOptions& o) {
@@ -76,12 +77,16 @@ int run_pick(const PickOptions& o) {
     mp.ring_radius_mm = rig.radius_mm.value_or(30.0);
     if (o.plain) mp.chamfer.directed = false, mp.chamfer.channels /= 2;
     if (o.floor_depth_mm > 0) mp.use_support = true, mp.support = pose::SupportPlane::at_depth(o.floor_depth_mm);
+    if (o.no_shading) mp.shading_margin_px = 0.0;
     pose::Matcher matcher;
     for (const auto& m : models)
         if (auto err = matcher.add_model(m, cam, mp); !err.empty()) return fail("--model: " + err);
     std::vector<pose::Detection> det;
     pose::MatchStats stats;
     const auto t0 = std::chrono::steady_clock::now();
+    Plane<std::uint8_t> white;
+    pose::white_image(frames.m1, frames.m2, white);
+    matcher.set_shading_image(white.view());
     if (auto err = matcher.detect(edges.labels.view(), rig.rig, det, &stats); !err.empty()) return fail(err);
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 
@@ -123,6 +128,8 @@ void register_pick(CLI::App& app, int& exit_code) {
     cmd->add_option("--focal-px", opts->focal_px, "Focal length in pixels (default: the virtual rig's camera, 1.1 * diagonal / 1.25)");
     cmd->add_option("--floor-depth-mm", opts->floor_depth_mm,
                     "Depth of the bin's floor along the optical axis (the camera looking down at it): poses through it are refused");
+    cmd->add_flag("--no-shading", opts->no_shading,
+                  "Keep the lowest outline cost always, not the pose whose faces' brightness agrees with M1 + M2");
     cmd->add_flag("--plain", opts->plain, "Plain directional chamfer matching (edge orientation only, not the LED side)");
     cmd->callback([opts, &exit_code] { exit_code = run_pick(*opts); });
 }

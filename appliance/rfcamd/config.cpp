@@ -323,6 +323,7 @@ std::string parse_daemon_config(std::string_view text, const std::string& source
         }
         s.number("focal_px", c.picking.focal_px, 0.0, 100000.0);
         s.boolean("directed", c.picking.directed);
+        s.boolean("shading", c.picking.shading);
         if (const toml::node* n = s.get("depths_mm")) {
             const toml::array* a = n->as_array();
             if (!a || a->empty()) s.fail("depths_mm", "must be a non-empty array of depths in mm");

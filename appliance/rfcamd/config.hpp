@@ -118,6 +118,7 @@ struct PickingSettings {
     std::vector<std::string> models; // as `rfcam pick --model`: built-in names or model files (relative: to the config file)
     double focal_px = 0.0;           // 0: the virtual rig's camera for the frame size (1.1 x diagonal / 1.25)
     bool directed = true;            // the LED side of each edge; false: plain FDCM
+    bool shading = true;             // the light on a part's faces (M1's brightness) chooses between poses of one outline
     std::vector<double> depths_mm{450.0, 475.0, 500.0}; // template depths
     int tilt_steps = 5;              // template tilts per axis (templates = depths x tilt_steps^2 per model)
     int max_candidates = 60;         // hypotheses refined per frame

@@ -83,6 +83,7 @@ bool PoseWorker::prepare(int width, int height, std::string& error) {
     mp.max_detections = settings_.max_detections;
     if (settings_.floor_depth_mm > 0) mp.use_support = true, mp.support = pose::SupportPlane::at_depth(settings_.floor_depth_mm);
     if (!settings_.directed) mp.chamfer.directed = false, mp.chamfer.channels /= 2;
+    if (!settings_.shading) mp.shading_margin_px = 0.0;
     auto m = std::make_unique<pose::Matcher>();
     const auto t0 = std::chrono::steady_clock::now();
     for (const auto& model : models_) {
@@ -111,7 +112,7 @@ void PoseWorker::loop() {
         RFCAM_LOG(Pipeline, Warn) << "picking: cannot lower the pose worker's priority: " << std::strerror(errno);
     }
     std::uint64_t last_id = 0;
-    Plane<std::uint8_t> labels;
+    Plane<std::uint8_t> labels, white;
     std::vector<std::string> names;
     for (const auto& m : models_) names.push_back(m.name);
     while (!stop_) {
@@ -128,6 +129,8 @@ void PoseWorker::loop() {
             if (!f || f->meta.frame_id <= last_id) continue;
             r.frame = f->meta;
             labels = f->labels;
+            // The shading check's image: M1's brightness (the frame holds M1 only).
+            if (settings_.shading) pose::white_image(f->m1.view(), ColorView{}, white);
         }
         const auto t0 = std::chrono::steady_clock::now();
         busy_ = true;
@@ -145,6 +148,8 @@ void PoseWorker::loop() {
                 break;
             }
         }
+        matcher_->set_shading_image(white.width() == labels.width() && white.height() == labels.height() ? white.view()
+                                                                                                        : ConstByteView{});
         const std::string err = matcher_->detect(labels.view(), rig_, r.detections, &r.stats);
         busy_ = false;
         if (stop_) break; // cancelled (or finished as the stop came): not published

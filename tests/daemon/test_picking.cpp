@@ -94,11 +94,13 @@ TEST_CASE("picking config: defaults, good values, and every bad value names pick
     CHECK(c.picking.tilt_steps == 5);
     CHECK(c.picking.depths_mm == std::vector<double>{450, 475, 500});
     CHECK(c.picking.floor_depth_mm == 0.0); // the floor is not known unless given
+    CHECK(c.picking.shading);
     REQUIRE(parse("[picking]\nenabled = true\nmodels = [\"flange-shaft\", \"t-bar\", \"parts/plate.toml\"]\nfocal_px = 900\n"
                   "directed = false\ndepths_mm = [470, 490.5]\ntilt_steps = 3\nmax_candidates = 20\nmax_detections = 5\n"
-                  "floor_depth_mm = 515\nnice = 0\n",
+                  "floor_depth_mm = 515\nshading = false\nnice = 0\n",
                   &c) == "");
     CHECK(c.picking.floor_depth_mm == 515.0);
+    CHECK_FALSE(c.picking.shading);
     CHECK(c.picking.enabled);
     CHECK(c.picking.models == std::vector<std::string>{"flange-shaft", "t-bar", "parts/plate.toml"});
     CHECK(c.picking.focal_px == 900.0);

@@ -63,6 +63,14 @@ TEST_CASE("rfcam pick writes poses.json and the picture from a rendered bin, bad
             CHECK(b.output.find("--floor-depth-mm") != std::string::npos);
         }
     }
+    SUBCASE("--no-shading: the lowest outline cost always, still a valid result") {
+        const ToolResult p = run_tool(pick_args(d, "flange-shaft", m1, m2) + " --no-shading");
+        CHECK(p.exit_code == 0);
+        std::ifstream f(d / "poses.json");
+        const auto j = nlohmann::json::parse(f);
+        CHECK(j["detections"].size() >= 2);
+        for (const auto& det : j["detections"]) CHECK(det["coverage"].get<double>() >= 0.7);
+    }
     SUBCASE("an empty edge map (M1 twice) gives an empty result") {
         const ToolResult p = run_tool(pick_args(d, "t-bar", m1, m1));
         CHECK(p.exit_code == 0);

@@ -290,3 +290,90 @@ TEST_CASE("a rendered bin: edges already explained by a better detection do not 
     // ... and what it removes is not a topmost part found.
     CHECK(bin.topmost_found(on, m) == bin.topmost_found(off, m));
 }
+
+TEST_CASE("raycast gives the surface normal: a box's faces, a cylinder's side and caps") {
+    PartModel box;
+    box.name = "box";
+    box.prims.push_back({Primitive::Kind::Box, {0, 0, 0}, M3{}, {20, 10, 5}});
+    double z;
+    V3 n;
+    // Face-on: the ray meets the face toward the camera (-z), 5 mm before the centre.
+    REQUIRE(raycast(box, Pose{M3{}, {0, 0, 500}}, V3{0, 0, 1}, z, &n));
+    CHECK(z == doctest::Approx(495.0));
+    CHECK(n.z == doctest::Approx(-1.0));
+    // Turned 30 degrees about y: the normal turns with it.
+    REQUIRE(raycast(box, Pose{rot_y(kPi / 6), {0, 0, 500}}, V3{0, 0, 1}, z, &n));
+    CHECK(n.x == doctest::Approx(-0.5));
+    CHECK(n.z == doctest::Approx(-std::sqrt(3.0) / 2));
+    PartModel rod;
+    rod.name = "rod";
+    rod.prims.push_back({Primitive::Kind::Cylinder, {0, 0, 0}, M3{}, {10, 0, 30}});
+    // Lying across the view (axis along x): the side, its normal toward the ray's origin.
+    const Pose lying{rot_y(kPi / 2), {0, 0, 500}};
+    REQUIRE(raycast(rod, lying, normalized(V3{0, 6.0 / 500, 1}), z, &n));
+    CHECK(n.y == doctest::Approx(0.6).epsilon(0.02)); // hit 6 mm off the axis, toward +y: sin = 0.6
+    CHECK(n.z == doctest::Approx(-0.8).epsilon(0.02));
+    // Standing (axis along z): the cap.
+    REQUIRE(raycast(rod, Pose{M3{}, {0, 0, 500}}, V3{0, 0, 1}, z, &n));
+    CHECK(z == doctest::Approx(470.0));
+    CHECK(n.z == doctest::Approx(-1.0));
+    std::vector<ModelSurfacePoint> sp;
+    const Intrinsics cam = Intrinsics::for_size(320, 240);
+    const int area = render_model_surface(box, Pose{M3{}, {0, 0, 500}}, cam, sp);
+    CHECK(area == static_cast<int>(sp.size()));
+    // The face seen squarely: every pixel faces the camera nearly straight (the rays are within 3 degrees).
+    int interior = 0;
+    for (const auto& p : sp) {
+        CHECK(p.facing > 0.998);
+        interior += p.interior;
+    }
+    // A 40 x 20 mm face at 495 mm, f = 1.1 * 400 / 1.25 = 352 px: about 28 x 14 px, 24 x 10 of them 2 px inside.
+    CHECK(area == doctest::Approx(28.4 * 14.2).epsilon(0.1));
+    CHECK(interior == doctest::Approx(24.4 * 10.2).epsilon(0.15));
+}
+
+TEST_CASE("white_image: the mean of M1 and M2's six channel values, or of M1's three") {
+    ColorImage m1(2, 1), m2(2, 1);
+    const std::uint8_t a[6] = {10, 20, 30, 200, 250, 255}, b[6] = {40, 50, 60, 0, 0, 1};
+    std::copy(a, a + 6, m1.pixels.begin());
+    std::copy(b, b + 6, m2.pixels.begin());
+    Plane<std::uint8_t> w;
+    white_image(m1.view(), m2.view(), w);
+    CHECK(w.at(0, 0) == 35);  // (10 + 20 + 30 + 40 + 50 + 60) / 6
+    CHECK(w.at(1, 0) == 118); // 706 / 6 = 117.7
+    white_image(m1.view(), ColorView{}, w);
+    CHECK(w.at(0, 0) == 20);
+    CHECK(w.at(1, 0) == 235); // 705 / 3
+    white_image(ColorView{}, ColorView{}, w);
+    CHECK(w.width() == 0);
+}
+
+TEST_CASE("a rendered bin: the shading agrees at a part's true pose, not turned 20 degrees about its own axes") {
+    const RenderedBin bin(4);
+    const sim::CaptureSet& cap = bin.cap;
+    const PartModel& m = *find_builtin_model("flange-shaft");
+    Matcher matcher;
+    REQUIRE(matcher.add_model(m, bin.cam, MatchParams{}).empty());
+    CHECK(std::isnan(matcher.shading_agreement(0, Pose{M3{}, {0, 0, 480}}))); // no image
+    Plane<std::uint8_t> white;
+    white_image(cap.m1.view(), cap.m2.view(), white);
+    matcher.set_shading_image(white.view());
+    int parts = 0;
+    double spin_drop = 0;
+    for (const auto& p : cap.scene.parts) {
+        if (p.visible_fraction < 0.98) continue;
+        ++parts;
+        const Pose truth{from_row_major(p.rotation), {p.position_mm.x, p.position_mm.y, p.position_mm.z}};
+        const double at_truth = matcher.shading_agreement(0, truth);
+        CHECK(at_truth > 0.85);
+        for (double deg : {-20.0, 20.0}) {
+            // Tilted about the part's x or y: the shaft's shading moves across it.
+            CHECK(matcher.shading_agreement(0, Pose{truth.R * rot_x(deg / kDegPerRad), truth.t}) < at_truth - 0.2);
+            CHECK(matcher.shading_agreement(0, Pose{truth.R * rot_y(deg / kDegPerRad), truth.t}) < at_truth - 0.2);
+            // Spun about the shaft (z): the shaft looks the same, only the flange's faces change.
+            spin_drop += at_truth - matcher.shading_agreement(0, Pose{truth.R * rot_z(deg / kDegPerRad), truth.t});
+        }
+    }
+    REQUIRE(parts >= 5);
+    CHECK(spin_drop / (2 * parts) > 0.1); // measured 0.17 (14 parts)
+}

@@ -198,6 +198,73 @@ double Matcher::under_support(int model, const Pose& pose) const {
     return depth_under(models_[static_cast<std::size_t>(model)], pose, p_.support);
 }
 
+void white_image(ColorView m1, ColorView m2, Plane<std::uint8_t>& out) {
+    out.resize(std::max(0, m1.width), std::max(0, m1.height), 0);
+    if (m1.empty()) return;
+    const bool both = !m2.empty() && m2.width == m1.width && m2.height == m1.height;
+    for (int y = 0; y < m1.height; ++y)
+        for (int x = 0; x < m1.width; ++x) {
+            std::uint8_t r1, g1, b1, r2 = 0, g2 = 0, b2 = 0;
+            m1.rgb(x, y, r1, g1, b1);
+            if (both) m2.rgb(x, y, r2, g2, b2);
+            const int sum = r1 + g1 + b1 + r2 + g2 + b2, n = both ? 6 : 3;
+            out.at(x, y) = static_cast<std::uint8_t>((sum + n / 2) / n);
+        }
+}
+
+namespace {
+
+/// Ranks 0..n-1 of the values, ties sharing their mean rank.
+void ranks_of(const std::vector<double>& v, std::vector<double>& r) {
+    const std::size_t n = v.size();
+    std::vector<std::size_t> order(n);
+    for (std::size_t i = 0; i < n; ++i) order[i] = i;
+    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return v[a] < v[b]; });
+    r.assign(n, 0.0);
+    for (std::size_t i = 0; i < n;) {
+        std::size_t j = i;
+        while (j + 1 < n && v[order[j + 1]] == v[order[i]]) ++j;
+        const double mean = 0.5 * static_cast<double>(i + j);
+        for (std::size_t k = i; k <= j; ++k) r[order[k]] = mean;
+        i = j + 1;
+    }
+}
+
+double pearson(const std::vector<double>& a, const std::vector<double>& b) {
+    const double n = static_cast<double>(a.size());
+    double ma = 0, mb = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) ma += a[i], mb += b[i];
+    ma /= n, mb /= n;
+    double sab = 0, saa = 0, sbb = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        const double da = a[i] - ma, db = b[i] - mb;
+        sab += da * db, saa += da * da, sbb += db * db;
+    }
+    return saa > 0 && sbb > 0 ? sab / std::sqrt(saa * sbb) : 0.0;
+}
+
+} // namespace
+
+double Matcher::shading_agreement(int model, const Pose& pose) const {
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    if (white_.empty() || white_.width != cam_.width || white_.height != cam_.height) return nan;
+    std::vector<ModelSurfacePoint> sp;
+    render_model_surface(models_[static_cast<std::size_t>(model)], pose, cam_, sp);
+    std::vector<double> pred, seen;
+    for (const ModelSurfacePoint& p : sp) {
+        if (!p.interior) continue;
+        const std::uint8_t c = white_.at(p.x, p.y);
+        if (c == 255) continue; // clipped: its order says nothing
+        pred.push_back(p.facing);
+        seen.push_back(c);
+    }
+    if (pred.size() < 50) return nan;
+    std::vector<double> ra, rb;
+    ranks_of(pred, ra);
+    ranks_of(seen, rb);
+    return pearson(ra, rb);
+}
+
 double Matcher::score_of(const Detection& d) const { return d.coverage * (1.0 - d.cost_px / (2.0 * p_.accept_cost_px)); }
 
 void Matcher::evaluate(int model, const Pose& pose, double& cost_px, double& coverage) const {
@@ -359,21 +426,76 @@ std::string Matcher::detect(ConstByteView labels, const Rig& rig, std::vector<De
     // axes (and by a half turn); a restart is refined further only when its first
     // round comes near, and the best pose stays.
     if (p_.restart_deg > 0.0) {
+        struct Alt {
+            Pose pose;
+            double cost, coverage, rho;
+        };
+        std::vector<Alt> alts;
+        const bool shading = p_.shading_margin_px > 0.0 && !white_.empty();
         for (Detection& d : found) {
             const int mi = model_index(d.model);
-            const Pose start = d.pose;
-            for (int axis = 0; axis < 3; ++axis)
-                for (double deg : {-2.0 * p_.restart_deg, -p_.restart_deg, p_.restart_deg, 2.0 * p_.restart_deg, 180.0}) {
-                    if (cancelled()) return kCancelled;
-                    Pose q{orthonormalized(start.R * rot_vec(about_axis(axis, deg / kDegPerRad))), start.t};
-                    q = refine(mi, q, 1);
-                    double c, cov;
-                    evaluate(mi, q, c, cov);
-                    if (c > d.cost_px + p_.restart_margin_px) continue;
-                    q = refine(mi, q, p_.refine_rounds);
-                    evaluate(mi, q, c, cov);
-                    if (c < d.cost_px && cov >= p_.min_coverage && possible(mi, q)) d.pose = q, d.cost_px = c, d.coverage = cov;
+            const PartModel& model = models_[static_cast<std::size_t>(mi)];
+            const double nan = std::numeric_limits<double>::quiet_NaN();
+            alts.assign(1, {d.pose, d.cost_px, d.coverage, shading ? shading_agreement(mi, d.pose) : nan});
+            double lowest = d.cost_px;
+            // Starts turned about each of the part's own axes; a start is
+            // refined to the end when its first round comes near the best,
+            // or near the pose it started from.
+            auto restart = [&](const Pose& from, double from_cost, std::initializer_list<double> degs) {
+                for (int axis = 0; axis < 3; ++axis)
+                    for (double deg : degs) {
+                        if (cancelled()) return;
+                        Pose q{orthonormalized(from.R * rot_vec(about_axis(axis, deg / kDegPerRad))), from.t};
+                        q = refine(mi, q, 1);
+                        double c, cov;
+                        evaluate(mi, q, c, cov);
+                        if (c > std::max(lowest, from_cost) + p_.restart_margin_px) continue;
+                        q = refine(mi, q, p_.refine_rounds);
+                        evaluate(mi, q, c, cov);
+                        if (c > p_.accept_cost_px || cov < p_.min_coverage || !possible(mi, q)) continue;
+                        alts.push_back({q, c, cov, shading ? shading_agreement(mi, q) : nan});
+                        lowest = std::min(lowest, c);
+                    }
+            };
+            const double r = p_.restart_deg;
+            restart(d.pose, d.cost_px, {-2.0 * r, -r, r, 2.0 * r, 180.0});
+            if (cancelled()) return kCancelled;
+            auto lowest_cost = [&] {
+                std::size_t best = 0;
+                for (std::size_t i = 1; i < alts.size(); ++i)
+                    if (alts[i].cost < alts[best].cost) best = i;
+                return best;
+            };
+            // The alternative whose shading agrees better than the best's by
+            // more than shading_gain, the most (within `margin` of its cost), or none.
+            auto agreeing = [&](std::size_t best, double margin) {
+                std::size_t pick = alts.size();
+                for (std::size_t i = 0; i < alts.size(); ++i) {
+                    if (i == best || alts[i].cost > alts[best].cost + margin || !std::isfinite(alts[i].rho)) continue;
+                    if (std::isfinite(alts[best].rho) && alts[i].rho <= alts[best].rho + p_.shading_gain) continue;
+                    if (rotation_error_deg(model, alts[i].pose.R, alts[best].pose.R) < 5.0) continue; // the same pose
+                    if (pick == alts.size() || alts[i].rho > alts[pick].rho) pick = i;
                 }
+                return pick;
+            };
+            std::size_t best = lowest_cost();
+            if (shading) {
+                // The lowest cost stays, unless a pose nearly as good (within
+                // shading_margin_px) agrees clearly better with the shading:
+                // a part spun the other way has the same silhouette, but not
+                // the same light on its faces. An agreeing pose further off in
+                // cost is a basin the descent did not reach the bottom of:
+                // its own restarts, at half the angles, look around it.
+                if (const std::size_t far = agreeing(best, std::numeric_limits<double>::infinity());
+                    far < alts.size() && alts[far].cost > alts[best].cost + p_.shading_margin_px) {
+                    const Alt from = alts[far];
+                    restart(from.pose, from.cost, {-0.5 * r, 0.5 * r});
+                    if (cancelled()) return kCancelled;
+                    best = lowest_cost();
+                }
+                if (const std::size_t pick = agreeing(best, p_.shading_margin_px); pick < alts.size()) best = pick;
+            }
+            d.pose = alts[best].pose, d.cost_px = alts[best].cost, d.coverage = alts[best].coverage;
             d.score = score_of(d);
         }
         std::sort(found.begin(), found.end(), by_score);

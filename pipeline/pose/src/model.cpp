@@ -3,6 +3,8 @@
 #include "rfcam/pose/model.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <cstdint>
 #include <limits>
 
 namespace rfcam::pose {
@@ -52,24 +54,30 @@ std::vector<PartModel> make_builtin() {
     return v;
 }
 
-/// Ray (origin o, direction d, both primitive-local) against a primitive; t along d.
-bool hit(const Primitive& p, V3 o, V3 d, double& t) {
+/// Ray (origin o, direction d, both primitive-local) against a primitive; t
+/// along d; `n` the outward normal of the face hit (primitive-local, unit).
+bool hit(const Primitive& p, V3 o, V3 d, double& t, V3& n) {
     constexpr double kTiny = 1e-12;
     if (p.kind == Primitive::Kind::Box) {
         double tmin = -std::numeric_limits<double>::infinity(), tmax = std::numeric_limits<double>::infinity();
         const double oo[3] = {o.x, o.y, o.z}, dd[3] = {d.x, d.y, d.z}, hh[3] = {p.half.x, p.half.y, p.half.z};
+        int face = 0;
+        double side = 1.0;
         for (int k = 0; k < 3; ++k) {
             if (std::abs(dd[k]) < kTiny) {
                 if (std::abs(oo[k]) > hh[k]) return false;
                 continue;
             }
             double t1 = (-hh[k] - oo[k]) / dd[k], t2 = (hh[k] - oo[k]) / dd[k];
+            // Entering through the face on the side the ray comes from.
+            const double s = dd[k] > 0 ? -1.0 : 1.0;
             if (t1 > t2) std::swap(t1, t2);
-            tmin = std::max(tmin, t1);
+            if (t1 > tmin) tmin = t1, face = k, side = s;
             tmax = std::min(tmax, t2);
         }
         if (tmin > tmax || tmin <= 1.0) return false;
         t = tmin;
+        n = V3{face == 0 ? side : 0.0, face == 1 ? side : 0.0, face == 2 ? side : 0.0};
         return true;
     }
     const double r = p.half.x, hl = p.half.z;
@@ -80,7 +88,11 @@ bool hit(const Primitive& p, V3 o, V3 d, double& t) {
         const double disc = b * b - 4 * a * c;
         if (disc >= 0.0) {
             const double ts = (-b - std::sqrt(disc)) / (2 * a);
-            if (ts > 1.0 && std::abs(o.z + ts * d.z) <= hl) best = ts;
+            if (ts > 1.0 && std::abs(o.z + ts * d.z) <= hl) {
+                best = ts;
+                const V3 q = o + d * ts;
+                n = V3{q.x / r, q.y / r, 0.0};
+            }
         }
     }
     if (std::abs(d.z) > kTiny)
@@ -88,7 +100,7 @@ bool hit(const Primitive& p, V3 o, V3 d, double& t) {
             if (d.z * s >= 0.0) continue;
             const double tc = (s * hl - o.z) / d.z;
             const V3 q = o + d * tc;
-            if (tc > 1.0 && tc < best && q.x * q.x + q.y * q.y <= r * r) best = tc;
+            if (tc > 1.0 && tc < best && q.x * q.x + q.y * q.y <= r * r) best = tc, n = V3{0.0, 0.0, s};
         }
     if (!std::isfinite(best)) return false;
     t = best;
@@ -151,17 +163,20 @@ double depth_under(const PartModel& model, const Pose& pose, const SupportPlane&
     return under;
 }
 
-bool raycast(const PartModel& model, const Pose& pose, V3 ray, double& depth_mm) {
+bool raycast(const PartModel& model, const Pose& pose, V3 ray, double& depth_mm, V3* normal) {
     // Into part coordinates: o = R^T (0 - t), d = R^T ray.
     const V3 o = pose.R.apply_t(-pose.t), d = pose.R.apply_t(ray);
     double best = std::numeric_limits<double>::infinity();
+    V3 best_n;
     for (const Primitive& p : model.prims) {
         const V3 lo = p.rot.apply_t(o - p.center), ld = p.rot.apply_t(d);
         double t;
-        if (hit(p, lo, ld, t) && t < best) best = t;
+        V3 n;
+        if (hit(p, lo, ld, t, n) && t < best) best = t, best_n = p.rot.apply(n);
     }
     if (!std::isfinite(best)) return false;
     depth_mm = best * ray.z;
+    if (normal) *normal = pose.R.apply(best_n);
     return true;
 }
 
@@ -171,28 +186,67 @@ double rotation_error_deg(const PartModel& model, const M3& estimate, const M3& 
     return best;
 }
 
-int render_model_edges(const PartModel& model, const Pose& pose, const Intrinsics& cam, double ring_radius_mm,
-                       std::vector<ModelEdgePoint>& out) {
-    out.clear();
+namespace {
+
+/// The pixels (inclusive, clipped to the image) the part at `pose` may cover:
+/// the projected corners of each primitive's bounding box (a convex solid
+/// projects inside the hull of its box's corners), a pixel more on each side.
+/// False when nothing is in view or the part reaches behind the camera.
+bool screen_box(const PartModel& model, const Pose& pose, const Intrinsics& cam, int& x0, int& x1, int& y0, int& y1) {
     const double rb = model.radius();
-    if (!(pose.t.z - rb > 1.0)) return 0;
-    // Screen box: the projected corners of each primitive's bounding box (a
-    // convex solid projects inside the hull of its box's corners).
+    if (!(pose.t.z - rb > 1.0)) return false;
     double ux0 = 1e30, ux1 = -1e30, vy0 = 1e30, vy1 = -1e30;
     for (const Primitive& p : model.prims) {
         const V3 h = p.kind == Primitive::Kind::Box ? p.half : V3{p.half.x, p.half.x, p.half.z};
         for (int k = 0; k < 8; ++k) {
             const V3 c{(k & 1) ? h.x : -h.x, (k & 2) ? h.y : -h.y, (k & 4) ? h.z : -h.z};
             const V3 X = pose.apply(p.center + p.rot.apply(c));
-            if (X.z <= 1.0) return 0;
+            if (X.z <= 1.0) return false;
             double u, v;
             cam.project(X, u, v);
             ux0 = std::min(ux0, u), ux1 = std::max(ux1, u), vy0 = std::min(vy0, v), vy1 = std::max(vy1, v);
         }
     }
-    const int x0 = std::max(0, static_cast<int>(std::floor(ux0)) - 1), x1 = std::min(cam.width - 1, static_cast<int>(std::ceil(ux1)) + 1);
-    const int y0 = std::max(0, static_cast<int>(std::floor(vy0)) - 1), y1 = std::min(cam.height - 1, static_cast<int>(std::ceil(vy1)) + 1);
-    if (x0 > x1 || y0 > y1) return 0;
+    x0 = std::max(0, static_cast<int>(std::floor(ux0)) - 1), x1 = std::min(cam.width - 1, static_cast<int>(std::ceil(ux1)) + 1);
+    y0 = std::max(0, static_cast<int>(std::floor(vy0)) - 1), y1 = std::min(cam.height - 1, static_cast<int>(std::ceil(vy1)) + 1);
+    return x0 <= x1 && y0 <= y1;
+}
+
+} // namespace
+
+int render_model_surface(const PartModel& model, const Pose& pose, const Intrinsics& cam, std::vector<ModelSurfacePoint>& out) {
+    out.clear();
+    int x0, x1, y0, y1;
+    if (!screen_box(model, pose, cam, x0, x1, y0, y1)) return 0;
+    const int w = x1 - x0 + 1, h = y1 - y0 + 1;
+    std::vector<std::int32_t> index(static_cast<std::size_t>(w) * h, -1);
+    for (int y = y0; y <= y1; ++y)
+        for (int x = x0; x <= x1; ++x) {
+            const V3 ray{(x - cam.cx) / cam.f, (y - cam.cy) / cam.f, 1.0};
+            double z;
+            V3 n;
+            if (!raycast(model, pose, ray, z, &n)) continue;
+            ModelSurfacePoint sp;
+            sp.x = x, sp.y = y, sp.depth_mm = z;
+            sp.normal = n;
+            sp.facing = std::max(0.0, -dot(n, normalized(ray)));
+            index[static_cast<std::size_t>(y - y0) * w + (x - x0)] = static_cast<std::int32_t>(out.size());
+            out.push_back(sp);
+        }
+    auto on = [&](int x, int y) {
+        return x >= x0 && y >= y0 && x <= x1 && y <= y1 && index[static_cast<std::size_t>(y - y0) * w + (x - x0)] >= 0;
+    };
+    for (ModelSurfacePoint& sp : out)
+        sp.interior = on(sp.x - 2, sp.y) && on(sp.x + 2, sp.y) && on(sp.x, sp.y - 2) && on(sp.x, sp.y + 2) &&
+                      on(sp.x - 2, sp.y - 2) && on(sp.x + 2, sp.y + 2) && on(sp.x + 2, sp.y - 2) && on(sp.x - 2, sp.y + 2);
+    return static_cast<int>(out.size());
+}
+
+int render_model_edges(const PartModel& model, const Pose& pose, const Intrinsics& cam, double ring_radius_mm,
+                       std::vector<ModelEdgePoint>& out) {
+    out.clear();
+    int x0, x1, y0, y1;
+    if (!screen_box(model, pose, cam, x0, x1, y0, y1)) return 0;
     // A one-pixel margin of "off the part" around the window.
     const int w = x1 - x0 + 5, h = y1 - y0 + 5;
     const double inf = std::numeric_limits<double>::infinity();

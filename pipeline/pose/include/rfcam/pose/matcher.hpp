@@ -45,6 +45,11 @@ struct MatchParams {
     double nms_mm = 25.0;         // detections whose origins are nearer: the better one stays
     double restart_deg = 20.0;    // each detection restarts turned by +-1 and +-2 times this and 180 degrees about each own axis (0: none)
     double restart_margin_px = 0.5; // a restart is refined to the end when its first round is within this of the best
+    /// Of the restarts within this of the best cost, one whose shading agrees
+    /// with the white-light image by more than shading_gain (rank correlation)
+    /// replaces it (0: off; needs set_shading_image()).
+    double shading_margin_px = 0.3;
+    double shading_gain = 0.1;
     double min_score = 0.4;       // detections scoring below are dropped (near both the cost and the coverage limit)
     double claim_px = 2.0;        // an edge point within this of a better detection's outline is not matched again: coverage recounted (0: off)
     int max_detections = 40;
@@ -75,6 +80,13 @@ struct MatchStats {
     double ms_lines = 0, ms_transform = 0, ms_search = 0, ms_refine = 0;
 };
 
+/// The surface as under white light: the mean of the six channel values of
+/// M1 and M2 (together they light every point with the whole hue circle
+/// twice), or of M1's three when M2 is empty (or of another size): away from
+/// shadows every LED of the ring lights a point alike, so M1's brightness is
+/// the same shading, with more noise. M1 empty: an empty image.
+void white_image(ColorView m1, ColorView m2, Plane<std::uint8_t>& out);
+
 class Matcher {
 public:
     /// Renders the templates of a model (once). The camera and parameters of
@@ -98,6 +110,17 @@ public:
         p_.use_support = plane != nullptr;
         if (plane) p_.support = *plane;
     }
+
+    /// The white-light image of the next detect() calls (`white_image()` of M1
+    /// and M2), for the shading check; an empty view: none. The view must stay
+    /// valid until detect() returns.
+    void set_shading_image(ConstByteView white) { white_ = white; }
+    /// How well the part's shading at `pose` agrees with the white-light
+    /// image: the rank correlation (Spearman) between how squarely each
+    /// interior pixel of the model faces the camera, which is how bright the
+    /// ring lights it, and its brightness in the image; NaN without an image
+    /// or with fewer than 50 usable pixels.
+    [[nodiscard]] double shading_agreement(int model, const Pose& pose) const;
 
     /// The directional chamfer cost (mean, px) and coverage of a model at a pose (after detect()).
     void evaluate(int model, const Pose& pose, double& cost_px, double& coverage) const;
@@ -144,6 +167,7 @@ private:
     MatchParams p_;
     DirectionalChamfer dt_;
     const std::atomic<bool>* cancel_ = nullptr;
+    ConstByteView white_;
     [[nodiscard]] bool cancelled() const { return cancel_ && cancel_->load(std::memory_order_relaxed); }
 };
 

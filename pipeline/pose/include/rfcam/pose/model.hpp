@@ -42,8 +42,10 @@ const std::vector<PartModel>& builtin_models();
 /// nullptr when no built-in model has that name.
 const PartModel* find_builtin_model(std::string_view name);
 
-/// Depth (camera z, mm) where the ray ((x - cx) / f, (y - cy) / f, 1) first meets the part at `pose`.
-bool raycast(const PartModel& model, const Pose& pose, V3 ray, double& depth_mm);
+/// Depth (camera z, mm) where the ray ((x - cx) / f, (y - cy) / f, 1) first
+/// meets the part at `pose`; `normal`, when given, the outward unit normal of
+/// the surface there (camera frame).
+bool raycast(const PartModel& model, const Pose& pose, V3 ray, double& depth_mm, V3* normal = nullptr);
 
 /// A plane parts rest on (a bin's floor), in the camera frame: the points p
 /// with dot(normal, p) >= offset_mm are on or above it; `normal` is a unit
@@ -79,5 +81,18 @@ struct ModelEdgePoint {
 /// Returns the number of part pixels (the part's area).
 int render_model_edges(const PartModel& model, const Pose& pose, const Intrinsics& cam, double ring_radius_mm,
                        std::vector<ModelEdgePoint>& out);
+
+/// One pixel of a rendered model's surface.
+struct ModelSurfacePoint {
+    int x = 0, y = 0;
+    double depth_mm = 0.0;
+    V3 normal;            // outward unit normal (camera frame)
+    double facing = 0.0;  // cosine between the normal and the direction to the camera (>= 0)
+    bool interior = false; // every pixel 2 away (8 directions) is on the part too
+};
+
+/// Renders the part alone at `pose`: every pixel it covers, with its surface
+/// normal. Returns the number of pixels.
+int render_model_surface(const PartModel& model, const Pose& pose, const Intrinsics& cam, std::vector<ModelSurfacePoint>& out);
 
 } // namespace rfcam::pose
