@@ -376,4 +376,18 @@ TEST_CASE("a rendered bin: the shading agrees at a part's true pose, not turned 
     }
     REQUIRE(parts >= 5);
     CHECK(spin_drop / (2 * parts) > 0.1); // measured 0.17 (14 parts)
+    // M1 alone (what rfcamd has): the same shading, with more noise.
+    Plane<std::uint8_t> m1_only;
+    white_image(cap.m1.view(), ColorView{}, m1_only);
+    Matcher m1_matcher;
+    REQUIRE(m1_matcher.add_model(m, bin.cam, MatchParams{}).empty());
+    m1_matcher.set_shading_image(m1_only.view());
+    for (const auto& p : cap.scene.parts) {
+        if (p.visible_fraction < 0.98) continue;
+        const Pose truth{from_row_major(p.rotation), {p.position_mm.x, p.position_mm.y, p.position_mm.z}};
+        const double both = matcher.shading_agreement(0, truth), alone = m1_matcher.shading_agreement(0, truth);
+        CHECK(alone > 0.8);
+        CHECK(alone == doctest::Approx(both).epsilon(0.05));
+        CHECK(m1_matcher.shading_agreement(0, Pose{truth.R * rot_x(20.0 / kDegPerRad), truth.t}) < alone - 0.2);
+    }
 }
