@@ -167,6 +167,12 @@ void parse_extractor(const toml::table& t, ExtractorParams& p) {
                           {"chain_drop", [&](const toml::node& m, const std::string& kk) {
                                s.chains.drop = static_cast<float>(get_range(m, kk, 0.0, 1.0));
                            }},
+                          {"chain_bridge_px", [&](const toml::node& m, const std::string& kk) {
+                               s.chains.bridge_px = get_int(m, kk, 0, kChainBridgeMaxPx);
+                               if (s.chains.bridge_px == 1)
+                                   throw ParseError{kk + ": must be 0 (off) or 2.." + std::to_string(kChainBridgeMaxPx) +
+                                                    " (a 1-pixel reach is the 8 neighbours) (" + where(m) + ")"};
+                           }},
                           {"hs_plane", paper_only},
                           {"normalize", paper_only},
                           {"dark_floor", paper_only}});
@@ -422,7 +428,7 @@ std::string rig_to_toml(const RigFile& r, bool with_params) {
            << "\nchain_min_pixels = " << p.two_shot.chains.min_pixels
            << "\nchain_elongation = " << p.two_shot.chains.elongation
            << "\nchain_fraction = " << p.two_shot.chains.fraction << "\nchain_reach = " << p.two_shot.chains.reach
-           << "\nchain_drop = " << p.two_shot.chains.drop << "\n";
+           << "\nchain_drop = " << p.two_shot.chains.drop << "\nchain_bridge_px = " << p.two_shot.chains.bridge_px << "\n";
         hyst(p.two_shot.hysteresis);
         const TwoShotParams& paper = p.two_shot_paper;
         os << "\n[extractor.two_shot_paper]\nhs_plane = \"" << hs_plane_name(paper.hs_plane)

@@ -147,6 +147,7 @@ struct BandBuffers {
     Candidates candidates;
     std::vector<int> group;    // hysteresis: the group being flooded
     std::vector<int> deferred; // hysteresis: a pixel of each group left for the second step
+    std::vector<int> part;     // hysteresis: an 8-connected part of a group, for the chain rule
 
     void size(int rows, int w) {
         if (rows == ring_rows && w == width) return;
@@ -356,6 +357,7 @@ private:
             group.push_back(i);
             labels[i] |= kVisitBit;
             bool keep = false, edge = false;
+            const int r = chains_.bridge_px();
             for (std::size_t g = 0; g < group.size(); ++g) {
                 const int j = group[g];
                 for (int o : around) {
@@ -369,6 +371,22 @@ private:
                     if (!(v & kMarks)) keep = true;
                     else if (!(v & kVisitBit)) labels[k] = v | kVisitBit, group.push_back(k);
                 }
+                // Across gaps along the edge (ChainRule::bridge_px), as the reference's flood.
+                const int jx = j % w, jy = j / w, lj = labels[j] & ~kMarks;
+                for (int dy = -r; dy <= r; ++dy)
+                    for (int dx = -r; dx <= r; ++dx) {
+                        const int qx = jx + dx, qy = jy + dy;
+                        if (std::max(std::abs(dx), std::abs(dy)) < 2 || qx < 0 || qx >= w) continue;
+                        if (qy < y0 || qy >= y1) {
+                            edge = true;
+                            continue;
+                        }
+                        const int k = qy * w + qx;
+                        const std::uint8_t v = labels[k];
+                        if (v == 0 || !chains_.bridges(dx, dy, lj, v & ~kMarks)) continue;
+                        if (!(v & kMarks)) keep = true;
+                        else if (!(v & kVisitBit)) labels[k] = v | kVisitBit, group.push_back(k);
+                    }
             }
             if (keep) {
                 for (int j : group) labels[j] &= static_cast<std::uint8_t>(~kMarks);
@@ -399,6 +417,7 @@ private:
                 group.push_back(i);
                 labels[i] &= static_cast<std::uint8_t>(~kVisitBit); // in this group: weak bit only
                 bool keep = false;
+                const int r = chains_.bridge_px();
                 for (std::size_t g = 0; g < group.size(); ++g) {
                     const int j = group[g];
                     for (int o : around) {
@@ -407,12 +426,45 @@ private:
                         if (!(v & kMarks)) keep = true;
                         else if ((v & kMarks) == kMarks) labels[j + o] = v & ~kVisitBit, group.push_back(j + o);
                     }
+                    const int jx = j % w, jy = j / w, lj = labels[j] & ~kMarks;
+                    for (int dy = -r; dy <= r; ++dy)
+                        for (int dx = -r; dx <= r; ++dx) {
+                            const int qx = jx + dx, qy = jy + dy;
+                            if (std::max(std::abs(dx), std::abs(dy)) < 2 || qx < 0 || qy < 0 || qx >= w || qy >= out.labels.height())
+                                continue;
+                            const int k = qy * w + qx;
+                            const std::uint8_t v = labels[k];
+                            if (v == 0 || !chains_.bridges(dx, dy, lj, v & ~kMarks)) continue;
+                            if (!(v & kMarks)) keep = true;
+                            else if ((v & kMarks) == kMarks) labels[k] = v & ~kVisitBit, group.push_back(k);
+                        }
                 }
-                if (!keep && chains_.enabled())
-                    keep = chains_.keep(group, out.labels.view(), static_cast<std::uint8_t>(~kMarks), out.confidence.view());
-                for (int j : group) {
-                    if (keep) labels[j] &= static_cast<std::uint8_t>(~kMarks);
-                    else labels[j] = 0, strength[j] = 0.0f;
+                if (keep || !chains_.enabled()) {
+                    for (int j : group) {
+                        if (keep) labels[j] &= static_cast<std::uint8_t>(~kMarks);
+                        else labels[j] = 0, strength[j] = 0.0f;
+                    }
+                    continue;
+                }
+                // No seed reached it: the chain rule decides on each
+                // 8-connected part (the reference's chains are 8-connected).
+                // Visit bit set again: taken into a part.
+                std::vector<int>& part = bands_[0].part;
+                for (int s : group) {
+                    if ((labels[s] & kMarks) != kWeakBit) continue; // in a part already (or settled with it)
+                    part.clear();
+                    part.push_back(s);
+                    labels[s] |= kVisitBit;
+                    for (std::size_t g = 0; g < part.size(); ++g)
+                        for (int o : around) {
+                            const int k = part[g] + o;
+                            if ((labels[k] & kMarks) == kWeakBit) labels[k] |= kVisitBit, part.push_back(k);
+                        }
+                    const bool kept = chains_.keep(part, out.labels.view(), static_cast<std::uint8_t>(~kMarks), out.confidence.view());
+                    for (int j : part) {
+                        if (kept) labels[j] &= static_cast<std::uint8_t>(~kMarks);
+                        else labels[j] = 0, strength[j] = 0.0f;
+                    }
                 }
             }
         }

@@ -9,7 +9,30 @@
 
 namespace rfcam {
 
-ChainTest::ChainTest(const ChainRule& rule, std::span<const Vec2> steps) : rule_(rule), steps_(steps.begin(), steps.end()) {}
+ChainTest::ChainTest(const ChainRule& rule, std::span<const Vec2> steps) : rule_(rule), steps_(steps.begin(), steps.end()) {
+    bridge_ = std::clamp(rule_.bridge_px, 0, kChainBridgeMaxPx);
+    if (bridge_ < 2) {
+        bridge_ = 0;
+        return;
+    }
+    const int r = bridge_, side = 2 * r + 1, n = static_cast<int>(steps_.size());
+    bridge_table_.assign(static_cast<std::size_t>(n) * n * side * side, 0);
+    const double min_cos = std::cos(kChainBridgeDeg * 3.14159265358979323846 / 180.0);
+    for (int a = 0; a < n; ++a)
+        for (int b = 0; b < n; ++b) {
+            const Vec2 na = steps_[static_cast<std::size_t>(a)], nb = steps_[static_cast<std::size_t>(b)];
+            const double la = std::hypot(na.x, na.y), lb = std::hypot(nb.x, nb.y);
+            if (la <= 0.0 || lb <= 0.0 || (na.x * nb.x + na.y * nb.y) / (la * lb) < min_cos) continue;
+            for (int dy = -r; dy <= r; ++dy)
+                for (int dx = -r; dx <= r; ++dx) {
+                    if (std::max(std::abs(dx), std::abs(dy)) < 2) continue; // 8 neighbours join anyway
+                    if (std::abs(dx * na.x + dy * na.y) / la > kChainBridgeAcrossPx ||
+                        std::abs(dx * nb.x + dy * nb.y) / lb > kChainBridgeAcrossPx)
+                        continue;
+                    bridge_table_[((static_cast<std::size_t>(a) * n + b) * side + (dy + r)) * side + (dx + r)] = 1;
+                }
+        }
+}
 
 bool ChainTest::drops(int x, int y, int label, ConstFloatView confidence) const {
     if (label < 1 || label > static_cast<int>(steps_.size())) return false;
@@ -80,6 +103,18 @@ void hysteresis(ByteView labels, FloatView strength, float low, float high, Hyst
                         stack.push_back(k);
                     }
                 }
+                // Across gaps along the edge (ChainRule::bridge_px).
+                const int r = chains ? chains->bridge_px() : 0;
+                for (int dy = -r; dy <= r; ++dy)
+                    for (int dx = -r; dx <= r; ++dx) {
+                        const int qx = jx + dx, qy = jy + dy;
+                        if (std::max(std::abs(dx), std::abs(dy)) < 2 || qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
+                        const int k = qy * w + qx;
+                        if (reached[k] || labels.at(qx, qy) == 0 || !chains->bridges(dx, dy, labels.at(jx, jy), labels.at(qx, qy)))
+                            continue;
+                        reached[k] = 1;
+                        stack.push_back(k);
+                    }
             }
         }
     }

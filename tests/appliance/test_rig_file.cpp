@@ -97,7 +97,7 @@ TEST_CASE("extractor parameters are read and round-trip through rig_to_toml") {
     REQUIRE(parse(kTwoLeds + "[extractor]\nthin = false\n[extractor.two_shot]\nlow = 0.2\nhigh = 0.5\nk = 2\n"
                              "significance = 2.5\nshrink = 1.5\nhue_tolerance_deg = 60\n"
                              "chain_min_pixels = 12\nchain_elongation = 0.5\nchain_fraction = 0.9\nchain_reach = 2\n"
-                             "chain_drop = 0.6\n"
+                             "chain_drop = 0.6\nchain_bridge_px = 3\n"
                              "[extractor.two_shot_paper]\nlow = 0.15\nhigh = 0.4\nk = 3\n"
                              "hs_plane = \"hexagon\"\ndark_floor = 6\nnormalize = true\nhue_tolerance_deg = 80\n"
                              "[extractor.canny]\nlow = 10\nhigh = 20\naperture = 5\n",
@@ -126,6 +126,8 @@ TEST_CASE("extractor parameters are read and round-trip through rig_to_toml") {
     CHECK(again.params.two_shot.chains.fraction == doctest::Approx(0.9));
     CHECK(again.params.two_shot.chains.reach == 2);
     CHECK(again.params.two_shot.chains.drop == doctest::Approx(0.6));
+    CHECK(again.params.two_shot.chains.bridge_px == 3);
+    CHECK(ExtractorParams{}.two_shot.chains.bridge_px == 2); // the default reaches across one-pixel gaps
     CHECK(again.params.canny.low == doctest::Approx(10));
     CHECK(again.params.two_shot_paper.hs_plane == HsPlane::Hexagon);
     CHECK(again.params.two_shot_paper.dark_floor == doctest::Approx(6));
@@ -164,6 +166,8 @@ TEST_CASE("bad rig files give one-line errors naming file, key and problem") {
         {kTwoLeds + "[extractor.two_shot]\nsignificance = -1\n", "extractor.two_shot.significance: -1 is out of range"},
         {kTwoLeds + "[extractor.two_shot]\nchain_reach = 0\n", "extractor.two_shot.chain_reach: 0 is out of range"},
         {kTwoLeds + "[extractor.two_shot]\nchain_drop = 1.5\n", "extractor.two_shot.chain_drop: 1.5 is out of range"},
+        {kTwoLeds + "[extractor.two_shot]\nchain_bridge_px = 5\n", "extractor.two_shot.chain_bridge_px: 5 is out of range"},
+        {kTwoLeds + "[extractor.two_shot]\nchain_bridge_px = 1\n", "extractor.two_shot.chain_bridge_px: must be 0 (off) or 2..4"},
         {kTwoLeds + "[extractor.two_shot]\nchain_min_pixels = 8.5\n", "extractor.two_shot.chain_min_pixels: expected an integer"},
         {kTwoLeds + "[extractor.two_shot_paper]\nchain_drop = 0.5\n", "unknown key 'extractor.two_shot_paper.chain_drop'"},
         {kTwoLeds + "[extractor.two_shot]\nshrink = \"big\"\n", "extractor.two_shot.shrink: expected a number"},

@@ -180,6 +180,50 @@ TEST_CASE("fast two-shot: the chain rule's weak groups are kept as the reference
     }
 }
 
+TEST_CASE("fast two-shot: seeds reach across gaps along an edge as in the reference, across bands") {
+    // Narrow shadows in noise: the edges break into pieces, and the seeds'
+    // reach across one-pixel gaps (ChainRule::bridge_px) keeps some of them.
+    const Rig rig = Rig::regular(8);
+    ExtractorParams p = hexagon_params();
+    REQUIRE(p.two_shot.chains.bridge_px == 2);
+    test::SceneSpec sc;
+    sc.width = 240;
+    sc.height = 180;
+    sc.shadow_px = 1.2;
+    sc.ambient = 0.05;
+    sc.occluder = test::Polygon::regular({120.3, 90.3}, 60.0, 9, 4.0);
+    Pair s{test::render(sc, rig, 0.0), test::render(sc, rig, 180.0)};
+    std::mt19937 rng(11);
+    std::normal_distribution<double> noise(0.0, 3.0);
+    for (ColorImage* im : {&s.m1, &s.m2})
+        for (auto& v : im->pixels) v = static_cast<std::uint8_t>(std::clamp(v + noise(rng), 0.0, 255.0));
+    Frames f;
+    f.m1 = s.m1.view();
+    f.m2 = s.m2.view();
+    const EdgeMap want = reference(Method::TwoShot, rig, p, f);
+    ExtractorParams off = p;
+    off.two_shot.chains.bridge_px = 0;
+    const Diff by_reach = compare(want, reference(Method::TwoShot, rig, off, f));
+    CHECK(by_reach.edge_pixels > 0); // the reach keeps pixels here
+    for (const std::string& isa : available_isas()) {
+        for (int threads : {1, 2, 3, 8}) {
+            CAPTURE(isa);
+            CAPTURE(threads);
+            FastOptions o;
+            o.isa = isa;
+            o.threads = threads;
+            std::string err;
+            auto fast = make_fast_extractor(Method::TwoShot, rig, p, o, err);
+            REQUIRE_MESSAGE(fast, err);
+            EdgeMap got;
+            REQUIRE(fast->extract(f, got).empty());
+            const Diff d = compare(want, got);
+            CHECK(d.label_pixels == 0);
+            CHECK(d.max_strength == 0.0);
+        }
+    }
+}
+
 TEST_CASE("fast path on irregular rigs (fractional traversal steps) and BGR input") {
     const ExtractorParams p = hexagon_params();
     for (int n : {2, 3, 5, 12}) {

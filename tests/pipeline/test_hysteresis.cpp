@@ -135,3 +135,49 @@ TEST_CASE("chain rule: a long weak line beside a narrow shadow is kept, without 
         CHECK(f.labels.at(5, 5) == 0);
     }
 }
+
+TEST_CASE("a seed reaches across a one-pixel gap along its edge, not across it, nor to another direction") {
+    ChainRule rule;
+    rule.min_pixels = 8;
+    rule.bridge_px = 2;
+    // Label 1: direction +x (a vertical edge, its tangent along y); label 2: +y.
+    const Vec2 steps[] = {{1, 0}, {0, 1}};
+    const ChainTest chains(rule, steps);
+    CHECK(chains.bridge_px() == 2);
+    CHECK(chains.bridges(0, 2, 1, 1));        // along the tangent, over one pixel
+    CHECK(chains.bridges(1, 2, 1, 1));        // within a pixel of the tangent line
+    CHECK(chains.bridges(-1, -2, 1, 1));      // symmetric
+    CHECK_FALSE(chains.bridges(2, 0, 1, 1));  // across: a parallel edge two pixels over
+    CHECK_FALSE(chains.bridges(2, 2, 1, 1));
+    CHECK_FALSE(chains.bridges(0, 2, 1, 2));  // directions 90 degrees apart
+    CHECK(chains.bridges(2, 0, 2, 2));        // label 2's tangent is along x
+    CHECK(ChainTest(ChainRule{8, 0.7f, 0.95f, 3, 0.7f, 1}, steps).bridge_px() == 0); // 1 is the 8 neighbours
+    CHECK(ChainTest(ChainRule{0, 0.7f, 0.95f, 3, 0.7f, 2}, steps).bridge_px() == 0); // the chain rule off: no bridges
+
+    auto run = [&](int bridge_px) {
+        Plane<std::uint8_t> labels(12, 12, 0);
+        Plane<float> strength(12, 12, 0.0f), confidence(12, 12, 0.0f);
+        auto set = [&](int x, int y, std::uint8_t l, float s) { labels.at(x, y) = l, strength.at(x, y) = s; };
+        set(5, 2, 1, 0.9f); // the seed
+        set(5, 3, 1, 0.2f);
+        set(5, 5, 1, 0.2f); // beyond a one-pixel gap at (5, 4), along the edge
+        set(5, 6, 1, 0.2f);
+        set(7, 3, 1, 0.2f); // two pixels across: not the same edge
+        set(5, 8, 2, 0.2f); // beyond a gap but of another direction
+        ChainRule r = rule;
+        r.bridge_px = bridge_px;
+        const ChainTest c(r, steps);
+        HysteresisScratch scratch;
+        hysteresis(labels.view(), strength.view(), 0.1f, 0.5f, scratch, &c, confidence.view());
+        return labels;
+    };
+    const Plane<std::uint8_t> on = run(2), off = run(0);
+    CHECK(on.at(5, 3) == 1);
+    CHECK(on.at(5, 5) == 1);
+    CHECK(on.at(5, 6) == 1);
+    CHECK(on.at(7, 3) == 0);
+    CHECK(on.at(5, 8) == 0);
+    CHECK(off.at(5, 3) == 1);
+    CHECK(off.at(5, 5) == 0); // without the reach, the piece beyond the gap is too short for a chain
+    CHECK(off.at(5, 6) == 0);
+}

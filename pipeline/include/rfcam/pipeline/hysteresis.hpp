@@ -29,6 +29,17 @@ public:
 
     [[nodiscard]] bool enabled() const { return rule_.min_pixels > 0; }
     [[nodiscard]] int min_pixels() const { return rule_.min_pixels; }
+    /// How far a seed reaches across a gap (ChainRule::bridge_px; 0 when the rule is off).
+    [[nodiscard]] int bridge_px() const { return enabled() ? bridge_ : 0; }
+    /// Whether a candidate of label `lb` at offset (dx, dy) from one of label
+    /// `la` belongs to its group across a gap (ChainRule: along both
+    /// pixels' tangents, of like directions). Symmetric; |dx|, |dy| <=
+    /// bridge_px() and max(|dx|, |dy|) >= 2, labels 1..N.
+    [[nodiscard]] bool bridges(int dx, int dy, int la, int lb) const {
+        const int r = bridge_, side = 2 * r + 1, n = static_cast<int>(steps_.size());
+        if (la < 1 || lb < 1 || la > n || lb > n) return false;
+        return bridge_table_[((static_cast<std::size_t>(la - 1) * n + (lb - 1)) * side + (dy + r)) * side + (dx + r)] != 0;
+    }
 
     /// `group`: pixel indices (y * width + x) of one 8-connected group;
     /// `labels`: the label plane, of which `label_mask` holds the label
@@ -46,6 +57,8 @@ private:
 
     ChainRule rule_;
     std::vector<Vec2> steps_;
+    int bridge_ = 0;
+    std::vector<std::uint8_t> bridge_table_; // [la - 1][lb - 1][dy + r][dx + r]
 };
 
 /// Keeps the 8-connected components of candidate pixels (label != 0) that

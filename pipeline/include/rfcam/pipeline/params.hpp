@@ -50,13 +50,22 @@ struct Hysteresis {
 ///    to under `drop` times its value from one step to the next, within
 ///    `reach` steps: conf(p + (j + 1) s) < drop conf(p + j s) for some j in
 ///    1..reach.
+/// And a seed reaches across gaps along an edge: besides its 8 neighbours, a
+/// candidate up to `bridge_px` pixels away (Chebyshev) belongs to it when the
+/// offset lies within kChainBridgeAcrossPx of the tangent line of both
+/// pixels' directions and the two directions are within kChainBridgeDeg of
+/// each other (0: 8 neighbours only). Chains themselves stay 8-connected.
 struct ChainRule {
     int min_pixels = 0;
     float elongation = 0.7f;
     float fraction = 0.95f;
     int reach = 3;
     float drop = 0.7f;
+    int bridge_px = 0;
 };
+inline constexpr int kChainBridgeMaxPx = 4;
+inline constexpr double kChainBridgeAcrossPx = 1.0;
+inline constexpr double kChainBridgeDeg = 50.0;
 inline constexpr int kChainElongatedBelow = 3;
 
 /// Algorithm 1: confidence = saturation of M1; the k pixels before the edge
@@ -123,6 +132,7 @@ struct TwoShotParams {
         p.hs_plane = HsPlane::Hexagon; // its own plane (the light's chroma is a hexagon chroma)
         p.hysteresis = {0.04f, 0.12f};
         p.chains.min_pixels = 8;
+        p.chains.bridge_px = 2;
         return p;
     }
 };
