@@ -212,6 +212,19 @@ public:
             for (std::size_t i = 0; i < slot_of_.size(); ++i)
                 slot_of_[i] = static_cast<int>(i) % (2 * k_half_ + 1); // row i - K
         }
+        if (bridge_width_ != w) {
+            bridge_width_ = w;
+            bridge_steps_.assign(static_cast<std::size_t>(256), {});
+            for (int l = 1; l < 256; ++l)
+                for (const ChainTest::Offset o : chains_.bridge_offsets(l)) {
+                    BridgeStep b{o.dy * w + o.dx, o.dx, o.dy, {0, 0, 0}, 0};
+                    for (int my = -1; my <= 1; ++my)
+                        for (int mx = -1; mx <= 1; ++mx)
+                            if ((mx || my) && std::abs(o.dx - mx) <= 1 && std::abs(o.dy - my) <= 1 && b.nvia < 3)
+                                b.via[b.nvia++] = my * w + mx;
+                    bridge_steps_[static_cast<std::size_t>(l)].push_back(b);
+                }
+        }
         // Every thread's buffers are sized here, whichever bands it ends up
         // taking, so a steady stream of frames allocates nothing.
         for (BandBuffers& buf : bands_) {
@@ -229,7 +242,7 @@ public:
                  b = next_band_.fetch_add(1, std::memory_order_relaxed)) {
                 const int y0 = h * b / nb, y1 = h * (b + 1) / nb, first = buf.candidates.count;
                 run_band(in, out, buf, y0, y1);
-                hysteresis_in_band(out, w, y0, y1, first, buf);
+                hysteresis_in_band(out, w, y0, y1, first, buf, nb == 1);
             }
         };
         pool_.run(job);
@@ -341,7 +354,7 @@ private:
     /// those rows), keeps those touching a kept pixel, clears those that
     /// cannot reach another band, and defers the rest (left marked
     /// kWeakBit | kVisitBit).
-    void hysteresis_in_band(EdgeMap& out, int w, int y0, int y1, int first, BandBuffers& buf) {
+    void hysteresis_in_band(EdgeMap& out, int w, int y0, int y1, int first, BandBuffers& buf, bool whole_frame) {
         using fast::kVisitBit;
         using fast::kWeakBit;
         constexpr std::uint8_t kMarks = kWeakBit | kVisitBit;
@@ -371,31 +384,72 @@ private:
                     if (!(v & kMarks)) keep = true;
                     else if (!(v & kVisitBit)) labels[k] = v | kVisitBit, group.push_back(k);
                 }
-                // Across gaps along the edge (ChainRule::bridge_px), as the reference's flood.
-                const int jx = j % w, jy = j / w, lj = labels[j] & ~kMarks;
-                for (int dy = -r; dy <= r; ++dy)
-                    for (int dx = -r; dx <= r; ++dx) {
-                        const int qx = jx + dx, qy = jy + dy;
-                        if (std::max(std::abs(dx), std::abs(dy)) < 2 || qx < 0 || qx >= w) continue;
-                        if (qy < y0 || qy >= y1) {
-                            edge = true;
-                            continue;
-                        }
-                        const int k = qy * w + qx;
-                        const std::uint8_t v = labels[k];
-                        if (v == 0 || !chains_.bridges(dx, dy, lj, v & ~kMarks)) continue;
-                        if (!(v & kMarks)) keep = true;
-                        else if (!(v & kVisitBit)) labels[k] = v | kVisitBit, group.push_back(k);
+                // Across gaps along the edge (ChainRule::bridge_px), as the
+                // reference's flood. Candidates are at least a pixel inside
+                // the frame, so an offset past a side lands on the border
+                // (never a candidate), in this row or the next.
+                // A candidate next to both p and q joins q through its own 8
+                // neighbours: q needs the reach only where none is (a gap).
+                if (r == 0) continue;
+                const int lj = labels[j] & ~kMarks;
+                for (const BridgeStep& o : bridge_steps_[static_cast<std::size_t>(lj)]) {
+                    bool through = false;
+                    for (int t = 0; t < o.nvia && !through; ++t) {
+                        const int m = j + o.via[t];
+                        through = m >= lo && m < hi && labels[m] != 0;
                     }
+                    if (through) continue;
+                    const int k = j + o.index;
+                    if (k < lo || k >= hi) {
+                        edge = edge || !whole_frame; // past the frame's top or bottom: nothing there
+                        continue;
+                    }
+                    const std::uint8_t v = labels[k];
+                    if (v == 0 || !chains_.bridges(o.dx, o.dy, lj, v & ~kMarks)) continue;
+                    if (!(v & kMarks)) keep = true;
+                    else if (!(v & kVisitBit)) labels[k] = v | kVisitBit, group.push_back(k);
+                }
             }
             if (keep) {
                 for (int j : group) labels[j] &= static_cast<std::uint8_t>(~kMarks);
             } else if (!edge && (!chains_.enabled() || static_cast<int>(group.size()) < chains_.min_pixels())) {
                 for (int j : group) labels[j] = 0, strength[j] = 0.0f;
+            } else if (!edge && whole_frame) {
+                // One band: every confidence row is written, the chain rule decides now.
+                for (int j : group) labels[j] &= static_cast<std::uint8_t>(~kVisitBit);
+                settle_unseeded(out, w, group, buf.part);
             } else {
                 // Reaches another band, or the chain rule decides: it reads
                 // confidence rows that other bands may not have written yet.
                 buf.deferred.push_back(i);
+            }
+        }
+    }
+
+    /// A group no seed reached, its pixels marked kWeakBit only: the chain
+    /// rule decides on each 8-connected part (the reference's chains are
+    /// 8-connected), kept or cleared. The visit bit marks a part's pixels.
+    void settle_unseeded(EdgeMap& out, int w, const std::vector<int>& group, std::vector<int>& part) {
+        using fast::kVisitBit;
+        using fast::kWeakBit;
+        constexpr std::uint8_t kMarks = kWeakBit | kVisitBit;
+        std::uint8_t* labels = out.labels.data();
+        float* strength = out.strength.data();
+        const int around[8] = {-w - 1, -w, -w + 1, -1, 1, w - 1, w, w + 1};
+        for (int s : group) {
+            if ((labels[s] & kMarks) != kWeakBit) continue; // in a part already (or settled with it)
+            part.clear();
+            part.push_back(s);
+            labels[s] |= kVisitBit;
+            for (std::size_t g = 0; g < part.size(); ++g)
+                for (int o : around) {
+                    const int k = part[g] + o;
+                    if ((labels[k] & kMarks) == kWeakBit) labels[k] |= kVisitBit, part.push_back(k);
+                }
+            const bool kept = chains_.keep(part, out.labels.view(), static_cast<std::uint8_t>(~kMarks), out.confidence.view());
+            for (int j : part) {
+                if (kept) labels[j] &= static_cast<std::uint8_t>(~kMarks);
+                else labels[j] = 0, strength[j] = 0.0f;
             }
         }
     }
@@ -409,6 +463,7 @@ private:
         std::uint8_t* labels = out.labels.data();
         float* strength = out.strength.data();
         const int around[8] = {-w - 1, -w, -w + 1, -1, 1, w - 1, w, w + 1};
+        const int npix = w * out.labels.height();
         std::vector<int>& group = bands_[0].group;
         for (const BandBuffers& b : bands_) {
             for (int i : b.deferred) {
@@ -426,18 +481,19 @@ private:
                         if (!(v & kMarks)) keep = true;
                         else if ((v & kMarks) == kMarks) labels[j + o] = v & ~kVisitBit, group.push_back(j + o);
                     }
-                    const int jx = j % w, jy = j / w, lj = labels[j] & ~kMarks;
-                    for (int dy = -r; dy <= r; ++dy)
-                        for (int dx = -r; dx <= r; ++dx) {
-                            const int qx = jx + dx, qy = jy + dy;
-                            if (std::max(std::abs(dx), std::abs(dy)) < 2 || qx < 0 || qy < 0 || qx >= w || qy >= out.labels.height())
-                                continue;
-                            const int k = qy * w + qx;
-                            const std::uint8_t v = labels[k];
-                            if (v == 0 || !chains_.bridges(dx, dy, lj, v & ~kMarks)) continue;
-                            if (!(v & kMarks)) keep = true;
-                            else if ((v & kMarks) == kMarks) labels[k] = v & ~kVisitBit, group.push_back(k);
-                        }
+                    if (r == 0) continue;
+                    const int lj = labels[j] & ~kMarks;
+                    for (const BridgeStep& o : bridge_steps_[static_cast<std::size_t>(lj)]) {
+                        bool through = false; // as in the band: a candidate next to both joins q anyway
+                        for (int t = 0; t < o.nvia && !through; ++t) through = labels[j + o.via[t]] != 0;
+                        if (through) continue;
+                        const int k = j + o.index;
+                        if (k < 0 || k >= npix) continue; // past the top or bottom: nothing there
+                        const std::uint8_t v = labels[k];
+                        if (v == 0 || !chains_.bridges(o.dx, o.dy, lj, v & ~kMarks)) continue;
+                        if (!(v & kMarks)) keep = true;
+                        else if ((v & kMarks) == kMarks) labels[k] = v & ~kVisitBit, group.push_back(k);
+                    }
                 }
                 if (keep || !chains_.enabled()) {
                     for (int j : group) {
@@ -446,26 +502,7 @@ private:
                     }
                     continue;
                 }
-                // No seed reached it: the chain rule decides on each
-                // 8-connected part (the reference's chains are 8-connected).
-                // Visit bit set again: taken into a part.
-                std::vector<int>& part = bands_[0].part;
-                for (int s : group) {
-                    if ((labels[s] & kMarks) != kWeakBit) continue; // in a part already (or settled with it)
-                    part.clear();
-                    part.push_back(s);
-                    labels[s] |= kVisitBit;
-                    for (std::size_t g = 0; g < part.size(); ++g)
-                        for (int o : around) {
-                            const int k = part[g] + o;
-                            if ((labels[k] & kMarks) == kWeakBit) labels[k] |= kVisitBit, part.push_back(k);
-                        }
-                    const bool kept = chains_.keep(part, out.labels.view(), static_cast<std::uint8_t>(~kMarks), out.confidence.view());
-                    for (int j : part) {
-                        if (kept) labels[j] &= static_cast<std::uint8_t>(~kMarks);
-                        else labels[j] = 0, strength[j] = 0.0f;
-                    }
-                }
+                settle_unseeded(out, w, group, bands_[0].part);
             }
         }
     }
@@ -479,6 +516,15 @@ private:
     int k_half_ = 2;
     static constexpr int kBandsPerThread = 2;
     std::vector<BandBuffers> bands_; // one per thread
+    /// ChainTest::bridge_offsets() per label (index 0 unused) as pixel index
+    /// steps for the frame width `bridge_width_`.
+    struct BridgeStep {
+        int index, dx, dy;
+        int via[3]; // the pixels next to both ends (index steps), nvia of them
+        int nvia;
+    };
+    std::vector<std::vector<BridgeStep>> bridge_steps_;
+    int bridge_width_ = -1;
     std::atomic<int> next_band_{0};
     std::vector<int> slot_of_; // ring slot of each row, from row -K
     BandPool pool_;

@@ -32,6 +32,14 @@ ChainTest::ChainTest(const ChainRule& rule, std::span<const Vec2> steps) : rule_
                     bridge_table_[((static_cast<std::size_t>(a) * n + b) * side + (dy + r)) * side + (dx + r)] = 1;
                 }
         }
+    bridge_offsets_.assign(static_cast<std::size_t>(n), {});
+    for (int a = 0; a < n; ++a)
+        for (int dy = -r; dy <= r; ++dy)
+            for (int dx = -r; dx <= r; ++dx) {
+                bool any = false;
+                for (int b = 0; b < n && !any; ++b) any = bridges(dx, dy, a + 1, b + 1);
+                if (any) bridge_offsets_[static_cast<std::size_t>(a)].push_back({dx, dy});
+            }
 }
 
 bool ChainTest::drops(int x, int y, int label, ConstFloatView confidence) const {
@@ -104,13 +112,12 @@ void hysteresis(ByteView labels, FloatView strength, float low, float high, Hyst
                     }
                 }
                 // Across gaps along the edge (ChainRule::bridge_px).
-                const int r = chains ? chains->bridge_px() : 0;
-                for (int dy = -r; dy <= r; ++dy)
-                    for (int dx = -r; dx <= r; ++dx) {
-                        const int qx = jx + dx, qy = jy + dy;
-                        if (std::max(std::abs(dx), std::abs(dy)) < 2 || qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
+                if (chains && chains->bridge_px() > 0)
+                    for (const ChainTest::Offset o : chains->bridge_offsets(labels.at(jx, jy))) {
+                        const int qx = jx + o.dx, qy = jy + o.dy;
+                        if (qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
                         const int k = qy * w + qx;
-                        if (reached[k] || labels.at(qx, qy) == 0 || !chains->bridges(dx, dy, labels.at(jx, jy), labels.at(qx, qy)))
+                        if (reached[k] || labels.at(qx, qy) == 0 || !chains->bridges(o.dx, o.dy, labels.at(jx, jy), labels.at(qx, qy)))
                             continue;
                         reached[k] = 1;
                         stack.push_back(k);

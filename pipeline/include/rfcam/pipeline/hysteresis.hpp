@@ -35,6 +35,15 @@ public:
     /// `la` belongs to its group across a gap (ChainRule: along both
     /// pixels' tangents, of like directions). Symmetric; |dx|, |dy| <=
     /// bridge_px() and max(|dx|, |dy|) >= 2, labels 1..N.
+    struct Offset {
+        int dx, dy;
+    };
+    /// The offsets bridges() may accept from a pixel of label `la` (its own
+    /// tangent test passed), for the floods to try; empty for other labels.
+    [[nodiscard]] std::span<const Offset> bridge_offsets(int la) const {
+        if (la < 1 || la > static_cast<int>(bridge_offsets_.size())) return {};
+        return bridge_offsets_[static_cast<std::size_t>(la - 1)];
+    }
     [[nodiscard]] bool bridges(int dx, int dy, int la, int lb) const {
         const int r = bridge_, side = 2 * r + 1, n = static_cast<int>(steps_.size());
         if (la < 1 || lb < 1 || la > n || lb > n) return false;
@@ -59,6 +68,7 @@ private:
     std::vector<Vec2> steps_;
     int bridge_ = 0;
     std::vector<std::uint8_t> bridge_table_; // [la - 1][lb - 1][dy + r][dx + r]
+    std::vector<std::vector<Offset>> bridge_offsets_; // [la - 1]
 };
 
 /// Keeps the 8-connected components of candidate pixels (label != 0) that
