@@ -133,33 +133,31 @@ TEST_CASE("fast two-shot and single-shot equal the reference bit for bit") {
     }
 }
 
-TEST_CASE("fast two-shot: the chain rule's weak groups are kept as the reference keeps them, across bands") {
-    // No seeds at all (high out of reach): every edge pixel kept is kept by
-    // the chain rule, which the fast path applies after all bands.
-    const Rig rig = Rig::regular(8);
-    ExtractorParams p = hexagon_params();
-    p.two_shot.hysteresis.high = 100.0f;
-    // Narrow shadows (1.5 px): the confidence falls back right beyond them.
-    test::SceneSpec sc;
-    sc.width = 240;
-    sc.height = 180;
-    sc.shadow_px = 1.5;
-    sc.ambient = 0.05;
-    sc.occluder = test::Polygon::regular({120.3, 90.3}, 60.0, 7, 10.0);
-    Pair s{test::render(sc, rig, 0.0), test::render(sc, rig, 180.0)};
-    std::mt19937 rng(7);
-    std::normal_distribution<double> noise(0.0, 2.0);
-    for (ColorImage* im : {&s.m1, &s.m2})
-        for (auto& v : im->pixels) v = static_cast<std::uint8_t>(std::clamp(v + noise(rng), 0.0, 255.0));
+namespace {
+
+/// M1 and M2 of a polygon casting narrow shadows, with Gaussian noise (8-bit codes).
+struct NoisyPair {
+    Pair s;
     Frames f;
-    f.m1 = s.m1.view();
-    f.m2 = s.m2.view();
-    const EdgeMap want = reference(Method::TwoShot, rig, p, f);
-    ExtractorParams off = p;
-    off.two_shot.chains.min_pixels = 0;
-    const EdgeMap none = reference(Method::TwoShot, rig, off, f);
-    const Diff by_rule = compare(want, none);
-    CHECK(by_rule.edge_pixels > 100); // the rule keeps edges
+    NoisyPair(const Rig& rig, double shadow_px, int sides, double first_normal_deg, double sigma, unsigned seed) {
+        test::SceneSpec sc;
+        sc.width = 240;
+        sc.height = 180;
+        sc.shadow_px = shadow_px;
+        sc.ambient = 0.05;
+        sc.occluder = test::Polygon::regular({120.3, 90.3}, 60.0, sides, first_normal_deg);
+        s = Pair{test::render(sc, rig, 0.0), test::render(sc, rig, 180.0)};
+        std::mt19937 rng(seed);
+        std::normal_distribution<double> noise(0.0, sigma);
+        for (ColorImage* im : {&s.m1, &s.m2})
+            for (auto& v : im->pixels) v = static_cast<std::uint8_t>(std::clamp(v + noise(rng), 0.0, 255.0));
+        f.m1 = s.m1.view();
+        f.m2 = s.m2.view();
+    }
+};
+
+/// Every ISA at 1, 2, 3 and 8 threads (bands cut differently) gives `want`.
+void check_fast_equals(const EdgeMap& want, const Rig& rig, const ExtractorParams& p, const Frames& f, bool confidence) {
     for (const std::string& isa : available_isas()) {
         for (int threads : {1, 2, 3, 8}) {
             CAPTURE(isa);
@@ -167,7 +165,7 @@ TEST_CASE("fast two-shot: the chain rule's weak groups are kept as the reference
             FastOptions o;
             o.isa = isa;
             o.threads = threads;
-            o.confidence = false; // the rule reads it all the same
+            o.confidence = confidence;
             std::string err;
             auto fast = make_fast_extractor(Method::TwoShot, rig, p, o, err);
             REQUIRE_MESSAGE(fast, err);
@@ -180,48 +178,37 @@ TEST_CASE("fast two-shot: the chain rule's weak groups are kept as the reference
     }
 }
 
+} // namespace
+
+TEST_CASE("fast two-shot: the chain rule's weak groups are kept as the reference keeps them, across bands") {
+    // No seeds at all (high out of reach): every edge pixel kept is kept by
+    // the chain rule, which the fast path applies after all bands.
+    const Rig rig = Rig::regular(8);
+    ExtractorParams p = hexagon_params();
+    p.two_shot.hysteresis.high = 100.0f;
+    // Narrow shadows (1.5 px): the confidence falls back right beyond them.
+    const NoisyPair in(rig, 1.5, 7, 10.0, 2.0, 7);
+    const EdgeMap want = reference(Method::TwoShot, rig, p, in.f);
+    ExtractorParams off = p;
+    off.two_shot.chains.min_pixels = 0;
+    const Diff by_rule = compare(want, reference(Method::TwoShot, rig, off, in.f));
+    CHECK(by_rule.edge_pixels > 100); // the rule keeps edges
+    check_fast_equals(want, rig, p, in.f, false); // the rule reads the confidence all the same
+}
+
 TEST_CASE("fast two-shot: seeds reach across gaps along an edge as in the reference, across bands") {
     // Narrow shadows in noise: the edges break into pieces, and the seeds'
     // reach across one-pixel gaps (ChainRule::bridge_px) keeps some of them.
     const Rig rig = Rig::regular(8);
-    ExtractorParams p = hexagon_params();
+    const ExtractorParams p = hexagon_params();
     REQUIRE(p.two_shot.chains.bridge_px == 2);
-    test::SceneSpec sc;
-    sc.width = 240;
-    sc.height = 180;
-    sc.shadow_px = 1.2;
-    sc.ambient = 0.05;
-    sc.occluder = test::Polygon::regular({120.3, 90.3}, 60.0, 9, 4.0);
-    Pair s{test::render(sc, rig, 0.0), test::render(sc, rig, 180.0)};
-    std::mt19937 rng(11);
-    std::normal_distribution<double> noise(0.0, 3.0);
-    for (ColorImage* im : {&s.m1, &s.m2})
-        for (auto& v : im->pixels) v = static_cast<std::uint8_t>(std::clamp(v + noise(rng), 0.0, 255.0));
-    Frames f;
-    f.m1 = s.m1.view();
-    f.m2 = s.m2.view();
-    const EdgeMap want = reference(Method::TwoShot, rig, p, f);
+    const NoisyPair in(rig, 1.2, 9, 4.0, 3.0, 11);
+    const EdgeMap want = reference(Method::TwoShot, rig, p, in.f);
     ExtractorParams off = p;
     off.two_shot.chains.bridge_px = 0;
-    const Diff by_reach = compare(want, reference(Method::TwoShot, rig, off, f));
+    const Diff by_reach = compare(want, reference(Method::TwoShot, rig, off, in.f));
     CHECK(by_reach.edge_pixels > 0); // the reach keeps pixels here
-    for (const std::string& isa : available_isas()) {
-        for (int threads : {1, 2, 3, 8}) {
-            CAPTURE(isa);
-            CAPTURE(threads);
-            FastOptions o;
-            o.isa = isa;
-            o.threads = threads;
-            std::string err;
-            auto fast = make_fast_extractor(Method::TwoShot, rig, p, o, err);
-            REQUIRE_MESSAGE(fast, err);
-            EdgeMap got;
-            REQUIRE(fast->extract(f, got).empty());
-            const Diff d = compare(want, got);
-            CHECK(d.label_pixels == 0);
-            CHECK(d.max_strength == 0.0);
-        }
-    }
+    check_fast_equals(want, rig, p, in.f, true);
 }
 
 TEST_CASE("fast path on irregular rigs (fractional traversal steps) and BGR input") {

@@ -449,7 +449,14 @@ std::string Matcher::detect(ConstByteView labels, const Rig& rig, std::vector<De
                         q = refine(mi, q, 1);
                         double c, cov;
                         evaluate(mi, q, c, cov);
-                        if (c > std::max(lowest, from_cost) + p_.restart_margin_px) continue;
+                        // Refined on when its first round comes near in cost, or,
+                        // with the shading check, when its shading already agrees
+                        // clearly better than the detection's: a basin the outline
+                        // alone would not look into.
+                        if (c > std::max(lowest, from_cost) + p_.restart_margin_px &&
+                            !(shading && c <= 1.5 * p_.accept_cost_px && std::isfinite(alts[0].rho) &&
+                              shading_agreement(mi, q) > alts[0].rho + p_.shading_gain))
+                            continue;
                         q = refine(mi, q, p_.refine_rounds);
                         evaluate(mi, q, c, cov);
                         if (c > p_.accept_cost_px || cov < p_.min_coverage || !possible(mi, q)) continue;
