@@ -370,7 +370,6 @@ private:
             group.push_back(i);
             labels[i] |= kVisitBit;
             bool keep = false, edge = false;
-            const int r = chains_.bridge_px();
             for (std::size_t g = 0; g < group.size(); ++g) {
                 const int j = group[g];
                 for (int o : around) {
@@ -384,31 +383,14 @@ private:
                     if (!(v & kMarks)) keep = true;
                     else if (!(v & kVisitBit)) labels[k] = v | kVisitBit, group.push_back(k);
                 }
-                // Across gaps along the edge (ChainRule::bridge_px), as the
-                // reference's flood. Candidates are at least a pixel inside
-                // the frame, so an offset past a side lands on the border
-                // (never a candidate), in this row or the next.
-                // A candidate next to both p and q joins q through its own 8
-                // neighbours: q needs the reach only where none is (a gap).
-                if (r == 0) continue;
-                const int lj = labels[j] & ~kMarks;
-                for (const BridgeStep& o : bridge_steps_[static_cast<std::size_t>(lj)]) {
-                    bool through = false;
-                    for (int t = 0; t < o.nvia && !through; ++t) {
-                        const int m = j + o.via[t];
-                        through = m >= lo && m < hi && labels[m] != 0;
-                    }
-                    if (through) continue;
-                    const int k = j + o.index;
-                    if (k < lo || k >= hi) {
-                        edge = edge || !whole_frame; // past the frame's top or bottom: nothing there
-                        continue;
-                    }
+                // Across gaps along the edge; an offset past the band is
+                // another band's (or, with one band, past the frame: nothing there).
+                each_bridged(labels, j, lo, hi, [&](int k) {
                     const std::uint8_t v = labels[k];
-                    if (v == 0 || !chains_.bridges(o.dx, o.dy, lj, v & ~kMarks)) continue;
-                    if (!(v & kMarks)) keep = true;
+                    if (k < 0) edge = edge || !whole_frame;
+                    else if (!(v & kMarks)) keep = true;
                     else if (!(v & kVisitBit)) labels[k] = v | kVisitBit, group.push_back(k);
-                }
+                });
             }
             if (keep) {
                 for (int j : group) labels[j] &= static_cast<std::uint8_t>(~kMarks);
@@ -423,6 +405,34 @@ private:
                 // confidence rows that other bands may not have written yet.
                 buf.deferred.push_back(i);
             }
+        }
+    }
+
+    /// Calls visit(k) for each candidate k that ChainTest::bridges() joins to
+    /// candidate j across a gap (ChainRule::bridge_px), as the reference's
+    /// flood does, and visit(-1) for each offset whose pixel lies outside
+    /// [lo, hi) (not read: another band's rows, or past the frame). An offset
+    /// is skipped where a candidate lies next to both ends: it joins them
+    /// through its own 8 neighbours anyway. Candidates are at least a pixel
+    /// inside the frame, so an offset past a side lands on the border (never
+    /// a candidate), in this row or the next.
+    template <class Visit> void each_bridged(const std::uint8_t* labels, int j, int lo, int hi, Visit&& visit) const {
+        constexpr std::uint8_t kMarks = fast::kWeakBit | fast::kVisitBit;
+        const int lj = labels[j] & ~kMarks;
+        for (const BridgeStep& o : bridge_steps_[static_cast<std::size_t>(lj)]) {
+            bool through = false;
+            for (int t = 0; t < o.nvia && !through; ++t) {
+                const int m = j + o.via[t];
+                through = m >= lo && m < hi && labels[m] != 0;
+            }
+            if (through) continue;
+            const int k = j + o.index;
+            if (k < lo || k >= hi) {
+                visit(-1);
+                continue;
+            }
+            const std::uint8_t v = labels[k];
+            if (v != 0 && chains_.bridges(o.dx, o.dy, lj, v & ~kMarks)) visit(k);
         }
     }
 
@@ -472,7 +482,6 @@ private:
                 group.push_back(i);
                 labels[i] &= static_cast<std::uint8_t>(~kVisitBit); // in this group: weak bit only
                 bool keep = false;
-                const int r = chains_.bridge_px();
                 for (std::size_t g = 0; g < group.size(); ++g) {
                     const int j = group[g];
                     for (int o : around) {
@@ -481,19 +490,12 @@ private:
                         if (!(v & kMarks)) keep = true;
                         else if ((v & kMarks) == kMarks) labels[j + o] = v & ~kVisitBit, group.push_back(j + o);
                     }
-                    if (r == 0) continue;
-                    const int lj = labels[j] & ~kMarks;
-                    for (const BridgeStep& o : bridge_steps_[static_cast<std::size_t>(lj)]) {
-                        bool through = false; // as in the band: a candidate next to both joins q anyway
-                        for (int t = 0; t < o.nvia && !through; ++t) through = labels[j + o.via[t]] != 0;
-                        if (through) continue;
-                        const int k = j + o.index;
-                        if (k < 0 || k >= npix) continue; // past the top or bottom: nothing there
+                    each_bridged(labels, j, 0, npix, [&](int k) { // k < 0: past the frame's top or bottom, nothing there
+                        if (k < 0) return;
                         const std::uint8_t v = labels[k];
-                        if (v == 0 || !chains_.bridges(o.dx, o.dy, lj, v & ~kMarks)) continue;
                         if (!(v & kMarks)) keep = true;
                         else if ((v & kMarks) == kMarks) labels[k] = v & ~kVisitBit, group.push_back(k);
-                    }
+                    });
                 }
                 if (keep || !chains_.enabled()) {
                     for (int j : group) {

@@ -11,7 +11,7 @@ namespace rfcam {
 
 ChainTest::ChainTest(const ChainRule& rule, std::span<const Vec2> steps) : rule_(rule), steps_(steps.begin(), steps.end()) {
     bridge_ = std::clamp(rule_.bridge_px, 0, kChainBridgeMaxPx);
-    if (bridge_ < 2) {
+    if (bridge_ < 2 || !enabled()) { // no reach without the chain rule (ChainRule)
         bridge_ = 0;
         return;
     }
@@ -112,7 +112,7 @@ void hysteresis(ByteView labels, FloatView strength, float low, float high, Hyst
                     }
                 }
                 // Across gaps along the edge (ChainRule::bridge_px).
-                if (chains && chains->bridge_px() > 0)
+                if (chains)
                     for (const ChainTest::Offset o : chains->bridge_offsets(labels.at(jx, jy))) {
                         const int qx = jx + o.dx, qy = jy + o.dy;
                         if (qx < 0 || qy < 0 || qx >= w || qy >= h) continue;

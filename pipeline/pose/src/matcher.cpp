@@ -424,7 +424,8 @@ std::string Matcher::detect(ConstByteView labels, const Rig& rig, std::vector<De
     // other way about one of its axes (a square flange at +20 or -20
     // degrees) or end for end. Each survivor restarts turned about its own
     // axes (and by a half turn); a restart is refined further only when its first
-    // round comes near, and the best pose stays.
+    // round comes near (or, with the shading check, agrees better), and the
+    // best pose stays: the lowest cost, or one the shading check picks (below).
     if (p_.restart_deg > 0.0) {
         struct Alt {
             Pose pose;

@@ -30,7 +30,7 @@ public:
     [[nodiscard]] bool enabled() const { return rule_.min_pixels > 0; }
     [[nodiscard]] int min_pixels() const { return rule_.min_pixels; }
     /// How far a seed reaches across a gap (ChainRule::bridge_px; 0 when the rule is off).
-    [[nodiscard]] int bridge_px() const { return enabled() ? bridge_ : 0; }
+    [[nodiscard]] int bridge_px() const { return bridge_; }
     /// Whether a candidate of label `lb` at offset (dx, dy) from one of label
     /// `la` belongs to its group across a gap (ChainRule: along both
     /// pixels' tangents, of like directions). Symmetric; |dx|, |dy| <=
