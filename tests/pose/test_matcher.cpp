@@ -236,6 +236,28 @@ TEST_CASE("depth_under: how far a part reaches under the plane it rests on") {
     CHECK(depth_under(box, Pose{M3{}, {0, 0, 505}}, tilted) > 0.0);
 }
 
+TEST_CASE("rest_on: a part turned through the floor is set back on it along its ray") {
+    PartModel box;
+    box.name = "box";
+    box.prims.push_back({Primitive::Kind::Box, {0, 0, 0}, M3{}, {30, 15, 4}});
+    const SupportPlane floor = SupportPlane::at_depth(505.0);
+    // Off the axis and tilted 30 degrees about y: an edge 13.5 mm through the floor.
+    const Pose through{rot_y(kPi / 6), {40, -25, 500}};
+    REQUIRE(depth_under(box, through, floor) > 10.0);
+    const Pose set = rest_on(box, through, floor);
+    CHECK(depth_under(box, set, floor) == doctest::Approx(0.0).epsilon(1e-9));
+    CHECK(set.t.z < through.t.z);
+    // Along the ray: the origin's image does not move, the rotation stays.
+    CHECK(set.t.x / set.t.z == doctest::Approx(through.t.x / through.t.z));
+    CHECK(set.t.y / set.t.z == doctest::Approx(through.t.y / through.t.z));
+    CHECK(rotation_error_deg(box, set.R, through.R) == doctest::Approx(0.0));
+    // Above the floor, or resting on it: unchanged.
+    const Pose above{M3{}, {40, -25, 480}};
+    const Pose same = rest_on(box, above, floor);
+    CHECK(same.t.z == above.t.z);
+    CHECK(same.t.x == above.t.x);
+}
+
 TEST_CASE("a rendered bin: the topmost parts are found from the two-shot edges") {
     const RenderedBin bin(4);
     const sim::CaptureSet& cap = bin.cap;

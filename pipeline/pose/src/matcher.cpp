@@ -188,6 +188,10 @@ Pose Matcher::refine(int model, Pose pose, int rounds) const {
     return pose;
 }
 
+Pose Matcher::lifted(int model, const Pose& pose) const {
+    return p_.use_support ? rest_on(models_[static_cast<std::size_t>(model)], pose, p_.support) : pose;
+}
+
 int Matcher::model_index(const std::string& name) const {
     const auto it = std::find_if(models_.begin(), models_.end(), [&](const PartModel& m) { return m.name == name; });
     return it == models_.end() ? -1 : static_cast<int>(it - models_.begin());
@@ -446,7 +450,9 @@ std::string Matcher::detect(ConstByteView labels, const Rig& rig, std::vector<De
                 for (int axis = 0; axis < 3; ++axis)
                     for (double deg : degs) {
                         if (cancelled()) return;
-                        Pose q{orthonormalized(from.R * rot_vec(about_axis(axis, deg / kDegPerRad))), from.t};
+                        // Turned about its own centre, a part lying on the floor
+                        // reaches through it: the start is set back on it.
+                        Pose q = lifted(mi, Pose{orthonormalized(from.R * rot_vec(about_axis(axis, deg / kDegPerRad))), from.t});
                         q = refine(mi, q, 1);
                         double c, cov;
                         evaluate(mi, q, c, cov);
@@ -466,7 +472,10 @@ std::string Matcher::detect(ConstByteView labels, const Rig& rig, std::vector<De
                     }
             };
             const double r = p_.restart_deg;
-            restart(d.pose, d.cost_px, {-2.0 * r, -r, r, 2.0 * r, 180.0});
+            // With the shading check, also at half the angle: a tilt of about
+            // 10 degrees changes the outline little and the shading clearly.
+            if (shading) restart(d.pose, d.cost_px, {-2.0 * r, -r, -0.5 * r, 0.5 * r, r, 2.0 * r, 180.0});
+            else restart(d.pose, d.cost_px, {-2.0 * r, -r, r, 2.0 * r, 180.0});
             if (cancelled()) return kCancelled;
             auto lowest_cost = [&] {
                 std::size_t best = 0;
@@ -500,6 +509,17 @@ std::string Matcher::detect(ConstByteView labels, const Rig& rig, std::vector<De
                     restart(from.pose, from.cost, {-0.5 * r, 0.5 * r});
                     if (cancelled()) return kCancelled;
                     best = lowest_cost();
+                }
+                // Within the margin, the outline's cost less shading_weight_px
+                // per unit of agreement decides; then a pose that agrees better
+                // by more than the gain still wins.
+                if (p_.shading_weight_px > 0.0 && std::isfinite(alts[best].rho)) {
+                    const double top = alts[best].cost + p_.shading_margin_px;
+                    auto value = [&](const Alt& a) { return a.cost - p_.shading_weight_px * a.rho; };
+                    std::size_t pick = best;
+                    for (std::size_t i = 0; i < alts.size(); ++i)
+                        if (alts[i].cost <= top && std::isfinite(alts[i].rho) && value(alts[i]) < value(alts[pick])) pick = i;
+                    best = pick;
                 }
                 if (const std::size_t pick = agreeing(best, p_.shading_margin_px); pick < alts.size()) best = pick;
             }

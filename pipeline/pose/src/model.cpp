@@ -163,6 +163,17 @@ double depth_under(const PartModel& model, const Pose& pose, const SupportPlane&
     return under;
 }
 
+Pose rest_on(const PartModel& model, Pose pose, const SupportPlane& plane) {
+    const double under = depth_under(model, pose, plane);
+    // Scaling t by f moves every point of the part by (f - 1) t, which raises
+    // it along the normal by (f - 1) dot(normal, t).
+    const double along = dot(plane.normal, pose.t);
+    if (!(under > 0.0) || !(std::abs(along) > 1e-6)) return pose;
+    const double f = 1.0 + under / along;
+    if (f > 0.0) pose.t = pose.t * f;
+    return pose;
+}
+
 bool raycast(const PartModel& model, const Pose& pose, V3 ray, double& depth_mm, V3* normal) {
     // Into part coordinates: o = R^T (0 - t), d = R^T ray.
     const V3 o = pose.R.apply_t(-pose.t), d = pose.R.apply_t(ray);

@@ -43,13 +43,16 @@ struct MatchParams {
     double accept_cost_px = 2.0;  // a detection's mean cost after refinement
     double min_coverage = 0.7;    // fraction of its edge points matched
     double nms_mm = 25.0;         // detections whose origins are nearer: the better one stays
-    double restart_deg = 20.0;    // each detection restarts turned by +-1 and +-2 times this and 180 degrees about each own axis (0: none)
+    double restart_deg = 20.0;    // each detection restarts turned by +-1 and +-2 times this (and +-1/2, with the shading check) and 180 degrees about each own axis (0: none)
     double restart_margin_px = 0.5; // a restart is refined to the end when its first round is within this of the best
     /// Of the restarts within this of the best cost, one whose shading agrees
     /// with the white-light image by more than shading_gain (rank correlation)
     /// replaces it (0: off; needs set_shading_image()).
     double shading_margin_px = 0.3;
     double shading_gain = 0.1;
+    /// Within shading_margin_px of the lowest cost, the pose of lowest
+    /// cost - shading_weight_px x agreement is chosen first (0: the lowest cost).
+    double shading_weight_px = 1.0;
     double min_score = 0.4;       // detections scoring below are dropped (near both the cost and the coverage limit)
     double claim_px = 2.0;        // an edge point within this of a better detection's outline is not matched again: coverage recounted (0: off)
     int max_detections = 40;
@@ -160,6 +163,8 @@ private:
     /// How far the part at `pose` reaches under the support plane (depth_under), or
     /// -infinity without one; a pose reaching more than support_margin_mm is not possible.
     [[nodiscard]] double under_support(int model, const Pose& pose) const;
+    /// rest_on() the support plane, when there is one.
+    [[nodiscard]] Pose lifted(int model, const Pose& pose) const;
 
     std::vector<PartModel> models_;
     std::vector<View> views_;

@@ -61,6 +61,12 @@ struct SupportPlane {
 /// offset_mm - dot(normal, p) over its points (negative when it is all above).
 double depth_under(const PartModel& model, const Pose& pose, const SupportPlane& plane);
 
+/// The pose moved along the ray through its origin (so its image keeps its
+/// place and only its scale changes) until the part no longer reaches under
+/// `plane`: a part turned about its own centre through the floor, set back on
+/// it. Unchanged when it is above the plane, or when the ray runs along it.
+Pose rest_on(const PartModel& model, Pose pose, const SupportPlane& plane);
+
 /// The smallest rotation error (degrees) between an estimate and the truth
 /// over the model's symmetries.
 double rotation_error_deg(const PartModel& model, const M3& estimate, const M3& truth);
