@@ -12,6 +12,7 @@
 
 #include <pthread.h>
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -251,6 +252,11 @@ public:
     }
 
 private:
+    /// The marks the hysteresis passes put on a candidate's label.
+    static constexpr std::uint8_t kMarks = fast::kWeakBit | fast::kVisitBit;
+    /// The offsets of a pixel's 8 neighbours in a plane w pixels wide.
+    static std::array<int, 8> neighbours8(int w) { return {-w - 1, -w, -w + 1, -1, 1, w - 1, w, w + 1}; }
+
     void run_band(const Frames& in, EdgeMap& out, BandBuffers& buf, int y0, int y1) {
         const int w = in.m1.width, h = in.m1.height, K = k_half_;
         const bool two = is_two_shot(method_);
@@ -357,10 +363,9 @@ private:
     void hysteresis_in_band(EdgeMap& out, int w, int y0, int y1, int first, BandBuffers& buf, bool whole_frame) {
         using fast::kVisitBit;
         using fast::kWeakBit;
-        constexpr std::uint8_t kMarks = kWeakBit | kVisitBit;
         std::uint8_t* labels = out.labels.data();
         float* strength = out.strength.data();
-        const int around[8] = {-w - 1, -w, -w + 1, -1, 1, w - 1, w, w + 1};
+        const std::array<int, 8> around = neighbours8(w);
         const int lo = y0 * w, hi = y1 * w; // the band's pixel indices
         std::vector<int>& group = buf.group;
         for (int c = first; c < buf.candidates.count; ++c) {
@@ -417,7 +422,6 @@ private:
     /// inside the frame, so an offset past a side lands on the border (never
     /// a candidate), in this row or the next.
     template <class Visit> void each_bridged(const std::uint8_t* labels, int j, int lo, int hi, Visit&& visit) const {
-        constexpr std::uint8_t kMarks = fast::kWeakBit | fast::kVisitBit;
         const int lj = labels[j] & ~kMarks;
         for (const BridgeStep& o : bridge_steps_[static_cast<std::size_t>(lj)]) {
             bool through = false;
@@ -442,10 +446,9 @@ private:
     void settle_unseeded(EdgeMap& out, int w, const std::vector<int>& group, std::vector<int>& part) {
         using fast::kVisitBit;
         using fast::kWeakBit;
-        constexpr std::uint8_t kMarks = kWeakBit | kVisitBit;
         std::uint8_t* labels = out.labels.data();
         float* strength = out.strength.data();
-        const int around[8] = {-w - 1, -w, -w + 1, -1, 1, w - 1, w, w + 1};
+        const std::array<int, 8> around = neighbours8(w);
         for (int s : group) {
             if ((labels[s] & kMarks) != kWeakBit) continue; // in a part already (or settled with it)
             part.clear();
@@ -469,10 +472,9 @@ private:
     void hysteresis_across_bands(EdgeMap& out, int w) {
         using fast::kVisitBit;
         using fast::kWeakBit;
-        constexpr std::uint8_t kMarks = kWeakBit | kVisitBit;
         std::uint8_t* labels = out.labels.data();
         float* strength = out.strength.data();
-        const int around[8] = {-w - 1, -w, -w + 1, -1, 1, w - 1, w, w + 1};
+        const std::array<int, 8> around = neighbours8(w);
         const int npix = w * out.labels.height();
         std::vector<int>& group = bands_[0].group;
         for (const BandBuffers& b : bands_) {

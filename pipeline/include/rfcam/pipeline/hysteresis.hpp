@@ -31,10 +31,6 @@ public:
     [[nodiscard]] int min_pixels() const { return rule_.min_pixels; }
     /// How far a seed reaches across a gap (ChainRule::bridge_px; 0 when the rule is off).
     [[nodiscard]] int bridge_px() const { return bridge_; }
-    /// Whether a candidate of label `lb` at offset (dx, dy) from one of label
-    /// `la` belongs to its group across a gap (ChainRule: along both
-    /// pixels' tangents, of like directions). Symmetric; |dx|, |dy| <=
-    /// bridge_px() and max(|dx|, |dy|) >= 2, labels 1..N.
     struct Offset {
         int dx, dy;
     };
@@ -44,6 +40,10 @@ public:
         if (la < 1 || la > static_cast<int>(bridge_offsets_.size())) return {};
         return bridge_offsets_[static_cast<std::size_t>(la - 1)];
     }
+    /// Whether a candidate of label `lb` at offset (dx, dy) from one of label
+    /// `la` belongs to its group across a gap (ChainRule: along both
+    /// pixels' tangents, of like directions). Symmetric; |dx|, |dy| <=
+    /// bridge_px() and max(|dx|, |dy|) >= 2, labels 1..N.
     [[nodiscard]] bool bridges(int dx, int dy, int la, int lb) const {
         const int r = bridge_, side = 2 * r + 1, n = static_cast<int>(steps_.size());
         if (la < 1 || lb < 1 || la > n || lb > n) return false;
