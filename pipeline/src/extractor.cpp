@@ -218,7 +218,7 @@ private:
             hp->model = HsPlane::Hexagon;
         }
         const NoiseAware k = NoiseAware::from(p_.two_shot);
-        for (Plane<float>* p : {&ra_, &rb_, &rnv_})
+        for (Plane<float>* p : {&ra_, &rb_, &rv_[0], &rv_[1], &rv_[2]})
             if (p->width() != w || p->height() != h) p->resize(w, h);
         for (int y = 0; y < h; ++y)
             for (int x = 0; x < w; ++x) {
@@ -228,9 +228,10 @@ private:
                 float f1[3], f2[3];
                 for (int c = 0; c < 3; ++c) f1[c] = static_cast<float>(a[c]), f2[c] = static_cast<float>(b[c]);
                 const LightChroma c = light_chroma(f1, f2, k);
-                ra_.at(x, y) = c.a, rb_.at(x, y) = c.b, rnv_.at(x, y) = c.nv;
+                ra_.at(x, y) = c.a, rb_.at(x, y) = c.b;
+                for (int i = 0; i < 3; ++i) rv_[i].at(x, y) = c.rv[i];
             }
-        // The (1 2 1) x (1 2 1) sums (nv: (1 4 1) x (1 4 1)), rows first, borders replicated; light_sharper()
+        // The (1 2 1) x (1 2 1) sums (variances: (1 4 1) x (1 4 1)), rows first, borders replicated; light_sharper()
         // adds the centre pixel's own values for its sharp estimate.
         auto sum3 = [&](const Plane<float>& p, int x, int y, float mid) {
             auto col = [&](int xx) {
@@ -241,9 +242,10 @@ private:
         };
         for (int y = 0; y < h; ++y)
             for (int x = 0; x < w; ++x) {
+                float sv[3], vc[3];
+                for (int i = 0; i < 3; ++i) sv[i] = sum3(rv_[i], x, y, 4.0f), vc[i] = rv_[i].at(x, y);
                 const LightEstimate e =
-                    light_sharper(sum3(ra_, x, y, 2.0f), sum3(rb_, x, y, 2.0f), sum3(rnv_, x, y, 4.0f), ra_.at(x, y),
-                                  rb_.at(x, y), rnv_.at(x, y), k);
+                    light_sharper(sum3(ra_, x, y, 2.0f), sum3(rb_, x, y, 2.0f), sv, ra_.at(x, y), rb_.at(x, y), vc, k);
                 m1_.x.at(x, y) = e.a, m1_.y.at(x, y) = e.b;
                 m2_.x.at(x, y) = -e.a, m2_.y.at(x, y) = -e.b;
                 conf.at(x, y) = e.confidence;
@@ -256,7 +258,8 @@ private:
     DirectionalCore core_;
     ChainTest chains_; // two-shot methods: weak groups kept as narrow shadows' edges
     HsvPlanes m1_, m2_;
-    Plane<float> ra_, rb_, rnv_; // Method::TwoShot: the light's chroma and its variance per pixel
+    Plane<float> ra_, rb_;  // Method::TwoShot: the light's chroma per pixel
+    Plane<float> rv_[3];    // and its channels' variances
 };
 
 /// Mean of the three channels in [0, 1].

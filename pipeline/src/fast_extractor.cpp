@@ -144,7 +144,7 @@ struct BandBuffers {
     int ring_rows = 0, width = 0, stride = 0;
     std::vector<float> hs;    // ring_rows records of 4 planes
     std::vector<float> lines; // ring_rows confidence rows, then 3 records of 3 gradient planes
-    std::vector<float> raw;   // Method::TwoShot: 3 records of the raw light chroma (a, b, nv), by row mod 3, then scratch
+    std::vector<float> raw;   // Method::TwoShot: 3 records of the raw light chroma (a, b, 3 channel variances), by row mod 3, then scratch
     Candidates candidates;
     std::vector<int> group;    // hysteresis: the group being flooded
     std::vector<int> deferred; // hysteresis: a pixel of each group left for the second step
@@ -157,11 +157,14 @@ struct BandBuffers {
         if (stride == 0) stride = (w * 4 + 4095) / 4096 * 1024 + 32;
         hs.assign(static_cast<std::size_t>(4) * rows * stride, 0.0f);
         lines.assign(static_cast<std::size_t>(rows + 9) * stride, 0.0f);
-        raw.assign(static_cast<std::size_t>(12) * stride, 0.0f);
+        raw.assign(static_cast<std::size_t>(4 * kRawPlanes) * stride, 0.0f);
     }
-    float* raw_row(int plane, int row) { return raw.data() + (static_cast<std::size_t>(row % 3) * 3 + plane) * stride; }
-    /// The light kernel's scratch: 3 rows of column sums after the 3 raw records.
-    float* raw_scratch() { return raw.data() + static_cast<std::size_t>(9) * stride; }
+    float* raw_row(int plane, int row) {
+        return raw.data() + (static_cast<std::size_t>(row % 3) * kRawPlanes + plane) * stride;
+    }
+    /// The light kernel's scratch: a record of column sums after the 3 raw records.
+    float* raw_scratch() { return raw.data() + static_cast<std::size_t>(3 * kRawPlanes) * stride; }
+    static constexpr int kRawPlanes = 5;
     float* hs_row(int plane, int slot) {
         return hs.data() + (static_cast<std::size_t>(slot) * 4 + plane) * stride;
     }
@@ -276,7 +279,7 @@ private:
         // costs more).
         auto conf_of = [&](int r) { return buf.conf_row(slot(r)); };
         // Method::TwoShot: the raw light chroma is computed one row ahead
-        // (rows of 3, by row mod 3), and each row's estimate pools its 3x3
+        // (records of 3 rows, by row mod 3), and each row's estimate pools its 3x3
         // neighbourhood (rows clamped at the image's border).
         int raw_next = std::max(0, y0 - K - 1);
         auto compute_light = [&](int r) {
@@ -284,14 +287,16 @@ private:
                 const int q = raw_next;
                 kernels_.hs(cfg_, in.m1.row(q), in.m1.order == ChannelOrder::BGR, in.m2.row(q),
                             in.m2.order == ChannelOrder::BGR, w, buf.raw_row(0, q), buf.raw_row(1, q),
-                            buf.raw_row(2, q), nullptr, nullptr);
+                            buf.raw_row(2, q), buf.raw_row(3, q), buf.raw_row(4, q));
             }
             const int rows[3] = {std::max(r - 1, 0), r, std::min(r + 1, h - 1)};
             const float* pa[3];
             const float* pb[3];
-            const float* pv[3];
-            for (int i = 0; i < 3; ++i)
-                pa[i] = buf.raw_row(0, rows[i]), pb[i] = buf.raw_row(1, rows[i]), pv[i] = buf.raw_row(2, rows[i]);
+            const float* pv[9]; // channel c, row i at 3 c + i
+            for (int i = 0; i < 3; ++i) {
+                pa[i] = buf.raw_row(0, rows[i]), pb[i] = buf.raw_row(1, rows[i]);
+                for (int c = 0; c < 3; ++c) pv[3 * c + i] = buf.raw_row(2 + c, rows[i]);
+            }
             const int s = slot(r);
             kernels_.light(cfg_, pa, pb, pv, w, buf.raw_scratch(), buf.stride, buf.hs_row(0, s), buf.hs_row(1, s), buf.hs_row(2, s), buf.hs_row(3, s),
                            conf_of(r));

@@ -45,7 +45,7 @@ void hs_row(const Config& cfg, const std::uint8_t* rgb1, bool bgr1, const std::u
         typename T::F r2, g2, b2;
         T::load_rgb(rgb2 + 3 * i, bgr2, r2, g2, b2);
         if (cfg.noise_aware) {
-            // light_chroma(), lane by lane, into x1 (a), y1 (b) and x2 (nv).
+            // light_chroma(), lane by lane, into x1 (a), y1 (b) and the channels' variances x2, y2, conf.
             using F = typename T::F;
             const NoiseAware& k = cfg.na;
             const F m1[3] = {r1, g1, b1}, m2[3] = {r2, g2, b2};
@@ -70,10 +70,10 @@ void hs_row(const Config& cfg, const std::uint8_t* rgb1, bool bgr1, const std::u
                 r[c] = T::mul(d[c], q[c]);
                 rv[c] = T::mul(T::mul(var[c], q[c]), q[c]);
             }
-            // Raw chroma and its variance; light_row() pools and gates them.
+            // Raw chroma and its channels' variances; light_row() pools and gates them.
             T::store(x1 + i, T::sub(r[0], T::mul(T::add(r[1], r[2]), T::set(0.5f))));
             T::store(y1 + i, T::mul(T::set(0.8660254f), T::sub(r[1], r[2])));
-            T::store(x2 + i, T::add(T::add(rv[0], rv[1]), rv[2]));
+            T::store(x2 + i, rv[0]), T::store(y2 + i, rv[1]), T::store(conf + i, rv[2]);
             return;
         }
         if (normalize) {
@@ -106,23 +106,31 @@ void hs_row(const Config& cfg, const std::uint8_t* rgb1, bool bgr1, const std::u
 
 /// Method::TwoShot's second step, light_sharper() of one row: the
 /// (1 2 1) x (1 2 1) sums of the raw chroma rows a, b (up, mid, down) and the
-/// (1 4 1) x (1 4 1) sum of nv, borders replicated, rows first (into the
-/// scratch rows `vs`, 3 planes `stride` floats apart), then columns; the
-/// sharp sums from them and the centre pixels; then both significance tests,
-/// the larger margin kept, and the debiased confidence. M2's chroma is M1's
-/// negated (x2, y2: the kernels that test M2 as well read it).
+/// (1 4 1) x (1 4 1) sums of the channels' variances (v[3 c + i]: channel c,
+/// row i), borders replicated, rows first (into the scratch rows `vs`, 5
+/// planes `stride` floats apart), then columns; the sharp sums from them and
+/// the centre pixels; then light_margin() of both, the larger margin kept,
+/// and the debiased confidence. M2's chroma is M1's negated (x2, y2: the
+/// kernels that test M2 as well read it).
 template <class V>
-void light_row(const Config& cfg, const float* const a[3], const float* const b[3], const float* const nv[3], int w,
+void light_row(const Config& cfg, const float* const a[3], const float* const b[3], const float* const v[9], int w,
                float* vs, int stride, float* x1, float* y1, float* x2, float* y2, float* conf) {
-    float* va = vs;
-    float* vb = vs + stride;
-    float* vv = vs + 2 * stride;
+    float* const va = vs;
+    float* const vb = vs + stride;
+    float* const vv[3] = {vs + 2 * stride, vs + 3 * stride, vs + 4 * stride};
+    // The row pointers as locals: the stores below cannot change them, so
+    // they are not reloaded from the callers' arrays after every store.
+    const float* const ar[3] = {a[0], a[1], a[2]};
+    const float* const br[3] = {b[0], b[1], b[2]};
+    const float* const vr[9] = {v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8]};
     {
         auto col = [&]<class T>(T, int x) {
             const auto t2 = T::set(2.0f), t4 = T::set(4.0f);
-            T::store(va + x, T::add(T::add(T::load(a[0] + x), T::mul(t2, T::load(a[1] + x))), T::load(a[2] + x)));
-            T::store(vb + x, T::add(T::add(T::load(b[0] + x), T::mul(t2, T::load(b[1] + x))), T::load(b[2] + x)));
-            T::store(vv + x, T::add(T::add(T::load(nv[0] + x), T::mul(t4, T::load(nv[1] + x))), T::load(nv[2] + x)));
+            T::store(va + x, T::add(T::add(T::load(ar[0] + x), T::mul(t2, T::load(ar[1] + x))), T::load(ar[2] + x)));
+            T::store(vb + x, T::add(T::add(T::load(br[0] + x), T::mul(t2, T::load(br[1] + x))), T::load(br[2] + x)));
+            for (int c = 0; c < 3; ++c)
+                T::store(vv[c] + x, T::add(T::add(T::load(vr[3 * c] + x), T::mul(t4, T::load(vr[3 * c + 1] + x))),
+                                           T::load(vr[3 * c + 2] + x)));
         };
         int x = 0;
         for (; x + V::kLanes <= w; x += V::kLanes) col(V{}, x);
@@ -130,8 +138,11 @@ void light_row(const Config& cfg, const float* const a[3], const float* const b[
         else
             for (; x < w; ++x) col(simd::Scalar{}, x);
     }
+    const float two_sig2 = 2.0f * cfg.na.sig2;
+    const float t_broad = two_sig2 * (1.0f / 256.0f), t_sharp = two_sig2 * kSharpNorm2;
     auto block = [&]<class T>(T, int x, bool border) __attribute__((always_inline)) {
         using F = typename T::F;
+        using M = typename T::M;
         auto load = [&](const float* r, int xx) {
             if (border) return T::set(r[std::clamp(xx, 0, w - 1)]);
             return T::load(r + xx);
@@ -139,25 +150,40 @@ void light_row(const Config& cfg, const float* const a[3], const float* const b[
         auto sum = [&](const float* p, float mid) {
             return T::add(T::add(load(p, x - 1), T::mul(T::set(mid), load(p, x))), load(p, x + 1));
         };
-        const F sa = sum(va, 2.0f), sb = sum(vb, 2.0f), snv = sum(vv, 4.0f);
-        const F ea = T::mul(sa, T::set(1.0f / 16.0f)), eb = T::mul(sb, T::set(1.0f / 16.0f));
-        const F v = T::mul(snv, T::set(1.0f / 256.0f));
-        const F e = T::sub(T::add(T::mul(ea, ea), T::mul(eb, eb)), T::mul(T::set(cfg.na.sig2), v));
         const F zero = T::set(0.0f);
-        const auto sig = T::gt(e, zero);
-        const F ca = T::select(sig, ea, zero), cb = T::select(sig, eb, zero);
-        // The sharp pooling's estimate (the sums plus L times the centre) where its margin over the noise is larger.
+        // margin_parts() of light_sharper(), lane by lane: n, q and x > 0.
+        auto margin = [&](F ca, F cb, const F s[3], float t, F& n, F& q, M& valid) {
+            const F bb = T::mul(cb, cb);
+            const F c2 = T::add(T::mul(ca, ca), bb);
+            const F ha = T::mul(T::set(0.8660254f), ca), hb = T::mul(T::set(0.5f), cb);
+            const F u1 = T::add(ha, hb), u2 = T::sub(ha, hb);
+            q = T::add(T::add(T::mul(s[0], bb), T::mul(s[1], T::mul(u1, u1))), T::mul(s[2], T::mul(u2, u2)));
+            const F xs = T::add(T::mul(s[0], T::add(s[1], s[2])), T::mul(s[1], s[2]));
+            n = T::mul(c2, T::sub(q, T::mul(T::set(0.75f * t), xs)));
+            valid = T::gt(xs, zero);
+        };
+        const F sa = sum(va, 2.0f), sb = sum(vb, 2.0f);
+        F sv[3], ss[3];
+        for (int c = 0; c < 3; ++c) {
+            sv[c] = sum(vv[c], 4.0f);
+            ss[c] = T::add(sv[c], T::mul(T::set(kSharpVarCentre), load(vr[3 * c + 1], x)));
+        }
+        const F ea = T::mul(sa, T::set(1.0f / 16.0f)), eb = T::mul(sb, T::set(1.0f / 16.0f));
         const F tl = T::set(kSharpCentre), tn = T::set(kSharpNorm);
-        const F as = T::mul(T::add(sa, T::mul(tl, load(a[1], x))), tn);
-        const F bs = T::mul(T::add(sb, T::mul(tl, load(b[1], x))), tn);
-        const F vsh = T::mul(T::add(snv, T::mul(T::set(kSharpVarCentre), load(nv[1], x))), T::set(kSharpNorm2));
-        const F es = T::sub(T::add(T::mul(as, as), T::mul(bs, bs)), T::mul(T::set(cfg.na.sig2), vsh));
-        const F e0 = T::select(sig, e, zero);
-        const auto sharp = T::gt(es, e0);
-        const F oa = T::select(sharp, as, ca), ob = T::select(sharp, bs, cb);
+        const F as = T::mul(T::add(sa, T::mul(tl, load(ar[1], x))), tn);
+        const F bs = T::mul(T::add(sb, T::mul(tl, load(br[1], x))), tn);
+        F nb, qb, ns, qs;
+        M vb_ok, vs_ok;
+        margin(ea, eb, sv, t_broad, nb, qb, vb_ok);
+        margin(as, bs, ss, t_sharp, ns, qs, vs_ok);
+        const M sig = T::land(vb_ok, T::gt(nb, zero));
+        const F n = T::select(sig, nb, zero), q = T::select(sig, qb, T::set(1.0f));
+        // The sharp pooling's estimate where its margin over the noise is larger (compared without a division).
+        const M sharp = T::land(vs_ok, T::gt(T::mul(ns, q), T::mul(n, qs)));
+        const F oa = T::select(sharp, as, T::select(sig, ea, zero)), ob = T::select(sharp, bs, T::select(sig, eb, zero));
         T::store(x1 + x, oa), T::store(y1 + x, ob);
         T::store(x2 + x, T::neg(oa)), T::store(y2 + x, T::neg(ob));
-        T::store(conf + x, T::sqrt(T::select(sharp, es, e0)));
+        T::store(conf + x, T::sqrt(T::div(T::select(sharp, ns, n), T::select(sharp, qs, q))));
     };
     block(simd::Scalar{}, 0, true);
     int x = 1;

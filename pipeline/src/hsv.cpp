@@ -88,22 +88,48 @@ LightChroma light_chroma(const float m1[3], const float m2[3], const NoiseAware&
     LightChroma out;
     out.a = r[0] - (r[1] + r[2]) * 0.5f;
     out.b = 0.8660254f * (r[1] - r[2]);
-    out.nv = (rv[0] + rv[1]) + rv[2];
+    for (int c = 0; c < 3; ++c) out.rv[c] = rv[c];
     return out;
 }
 
-LightEstimate light_sharper(float sa, float sb, float snv, float ac, float bc, float nvc, const NoiseAware& k) {
-    const float a = sa * (1.0f / 16.0f), b = sb * (1.0f / 16.0f), v = snv * (1.0f / 256.0f);
-    const float e = (a * a + b * b) - k.sig2 * v;
+namespace {
+
+/// n and q of a chroma's margin (light_sharper()), det > 0 in `valid`.
+struct MarginParts {
+    float n, q;
+    bool valid;
+};
+MarginParts margin_parts(float a, float b, const float s[3], float t) {
+    const float c2 = a * a + b * b;
+    const float u1 = 0.8660254f * a + 0.5f * b, u2 = 0.8660254f * a - 0.5f * b;
+    const float q = (s[0] * (b * b) + s[1] * (u1 * u1)) + s[2] * (u2 * u2);
+    const float x = s[0] * (s[1] + s[2]) + s[1] * s[2]; // det(S) / 0.75
+    return {c2 * (q - (0.75f * t) * x), q, x > 0.0f};
+}
+
+} // namespace
+
+float light_margin(float a, float b, const float p[3], const NoiseAware& k) {
+    const MarginParts m = margin_parts(a, b, p, 2.0f * k.sig2);
+    return m.valid && m.q > 0.0f ? m.n / m.q : 0.0f;
+}
+
+LightEstimate light_sharper(float sa, float sb, const float sv[3], float ac, float bc, const float vc[3],
+                            const NoiseAware& k) {
+    const float a = sa * (1.0f / 16.0f), b = sb * (1.0f / 16.0f);
     const float as = (sa + kSharpCentre * ac) * kSharpNorm, bs = (sb + kSharpCentre * bc) * kSharpNorm;
-    const float vs = (snv + kSharpVarCentre * nvc) * kSharpNorm2;
-    const float es = (as * as + bs * bs) - k.sig2 * vs;
-    const float eb = e > 0.0f ? e : 0.0f;
-    const bool sharp = es > eb;
+    float ss[3];
+    for (int c = 0; c < 3; ++c) ss[c] = sv[c] + kSharpVarCentre * vc[c];
+    const float two_sig2 = 2.0f * k.sig2;
+    const MarginParts mb = margin_parts(a, b, sv, two_sig2 * (1.0f / 256.0f));
+    const MarginParts ms = margin_parts(as, bs, ss, two_sig2 * kSharpNorm2);
+    const bool sig = mb.valid && mb.n > 0.0f;
+    const float n = sig ? mb.n : 0.0f, q = sig ? mb.q : 1.0f;
+    const bool sharp = ms.valid && ms.n * q > n * ms.q;
     LightEstimate out;
-    out.confidence = std::sqrt(sharp ? es : eb);
+    out.confidence = std::sqrt(sharp ? ms.n / ms.q : n / q);
     if (sharp) out.a = as, out.b = bs;
-    else if (e > 0.0f) out.a = a, out.b = b;
+    else if (sig) out.a = a, out.b = b;
     return out;
 }
 

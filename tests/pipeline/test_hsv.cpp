@@ -50,18 +50,23 @@ TEST_CASE("HsvPlanes reads both channel orders") {
 
 TEST_CASE("light_sharper: the broad pooling on a uniform field, the sharp one on a strong one-pixel shadow") {
     const NoiseAware k; // significance 3: sig2 = 9
+    // Each channel's variance nv / 3: the chroma's noise is then the same in every direction,
+    // nv / 2 per axis (the trace nv), and the margin is |c|^2 - 9 nv.
     const float nv = 0.01f;
-    // The 3x3 sums as the extractor takes them: (1 2 1) x (1 2 1) of a and b, (1 4 1) x (1 4 1) of nv.
+    const float cv[3] = {nv / 3.0f, nv / 3.0f, nv / 3.0f};
+    // The 3x3 sums as the extractor takes them: (1 2 1) x (1 2 1) of a and b, (1 4 1) x (1 4 1) of the variances.
     auto sums = [](const float p[3][3], float mid) {
         float col[3];
         for (int x = 0; x < 3; ++x) col[x] = (p[0][x] + mid * p[1][x]) + p[2][x];
         return (col[0] + mid * col[1]) + col[2];
     };
-    const float flat_nv[3][3] = {{nv, nv, nv}, {nv, nv, nv}, {nv, nv, nv}};
+    const float flat[3][3] = {{1, 1, 1}, {1, 1, 1}, {1, 1, 1}};
+    float sv[3];
+    for (int c = 0; c < 3; ++c) sv[c] = sums(flat, 4.0f) * cv[c];
     SUBCASE("uniform chroma: the broad pooling, its lower noise the larger margin") {
         const float a = 0.3f;
         const float pa[3][3] = {{a, a, a}, {a, a, a}, {a, a, a}};
-        const LightEstimate e = light_sharper(sums(pa, 2.0f), 0.0f, sums(flat_nv, 4.0f), a, 0.0f, nv, k);
+        const LightEstimate e = light_sharper(sums(pa, 2.0f), 0.0f, sv, a, 0.0f, cv, k);
         CHECK(e.a == doctest::Approx(a));
         CHECK(e.b == 0.0f);
         CHECK(e.confidence == doctest::Approx(std::sqrt(a * a - 9.0f * nv * 36.0f / 256.0f)));
@@ -71,7 +76,7 @@ TEST_CASE("light_sharper: the broad pooling on a uniform field, the sharp one on
     // (e) once a^2 > 8.1 nv, the broad one is significant from a^2 > 5.1 nv.
     auto ridge = [&](float a) {
         const float pa[3][3] = {{0, a, 0}, {0, a, 0}, {0, a, 0}};
-        return light_sharper(sums(pa, 2.0f), 0.0f, sums(flat_nv, 4.0f), a, 0.0f, nv, k);
+        return light_sharper(sums(pa, 2.0f), 0.0f, sv, a, 0.0f, cv, k);
     };
     const float vb = nv * 36.0f / 256.0f, vs = nv * 596.0f / 1296.0f;
     SUBCASE("a one-pixel shadow well above the noise: the sharp pooling keeps 7/9 of it") {
@@ -91,9 +96,44 @@ TEST_CASE("light_sharper: the broad pooling on a uniform field, the sharp one on
     SUBCASE("nothing significant: no chroma, confidence 0") {
         const float a = 0.01f;
         const float pa[3][3] = {{0, a, 0}, {0, a, 0}, {0, a, 0}};
-        const LightEstimate e = light_sharper(sums(pa, 2.0f), 0.0f, sums(flat_nv, 4.0f), a, 0.0f, nv, k);
+        const LightEstimate e = light_sharper(sums(pa, 2.0f), 0.0f, sv, a, 0.0f, cv, k);
         CHECK(e.a == 0.0f);
         CHECK(e.b == 0.0f);
         CHECK(e.confidence == 0.0f);
+    }
+}
+
+TEST_CASE("light_margin: the noise of each direction of the chroma plane, from the channels' variances") {
+    const NoiseAware k; // sig2 = 9
+    SUBCASE("equal channel variances: |c|^2 - sig2 trace, in every direction") {
+        const float p[3] = {0.004f, 0.004f, 0.004f}; // trace 0.012
+        for (float deg : {0.0f, 40.0f, 90.0f, 200.0f}) {
+            const float a = 0.5f * std::cos(deg * 0.0174533f), b = 0.5f * std::sin(deg * 0.0174533f);
+            CHECK(light_margin(a, b, p, k) == doctest::Approx(0.25f - 9.0f * 0.012f).epsilon(1e-5));
+        }
+    }
+    // A saturated red surface: R bright and precise, G and B dark and noisy. The chroma's
+    // variance is p + P / 2 along a (red) and 3 P / 2 along b; the trace p + 2 P.
+    const float p = 0.001f, P = 0.01f;
+    const float pv[3] = {p, P, P};
+    SUBCASE("along the precise direction a smaller chroma is significant") {
+        const float a = 0.35f;
+        CHECK(light_margin(a, 0.0f, pv, k) == doctest::Approx(a * a - 18.0f * (p + P / 2.0f)).epsilon(1e-5));
+        CHECK(light_margin(a, 0.0f, pv, k) > 0.0f);
+        CHECK(a * a - 9.0f * (p + 2.0f * P) < 0.0f); // the trace alone would call it noise
+    }
+    SUBCASE("along the noisy direction the same chroma is not") {
+        const float b = 0.35f;
+        CHECK(light_margin(0.0f, b, pv, k) == doctest::Approx(b * b - 18.0f * 1.5f * P).epsilon(1e-5));
+        CHECK(light_margin(0.0f, b, pv, k) < 0.0f);
+    }
+    SUBCASE("two channels clipped (no variance, no information): no margin") {
+        const float one[3] = {0.002f, 0.0f, 0.0f};
+        CHECK(light_margin(0.4f, 0.0f, one, k) == 0.0f);
+        const float none[3] = {0.0f, 0.0f, 0.0f};
+        CHECK(light_margin(0.4f, 0.3f, none, k) == 0.0f);
+    }
+    SUBCASE("no chroma: no margin") {
+        CHECK(light_margin(0.0f, 0.0f, pv, k) <= 0.0f);
     }
 }

@@ -75,28 +75,50 @@ struct NoiseAware {
 ///   q_r = s_r (den_g den_b) inv, q_g = s_g (den_r den_b) inv, q_b = s_b (den_r den_g) inv,
 ///   q = 0 where m1 or m2 is 255 (clipped: the channel says nothing);
 ///   r = d q (the light's contrast, pulled to neutral where s is weak), rv = (var q) q (its variance);
-///   a = r_r - (r_g + r_b) 0.5, b = 0.8660254 (r_g - r_b) (the light's chroma),
-///   nv = rv_r + rv_g + rv_b (the variance of that chroma: trace of its covariance).
+///   a = r_r - (r_g + r_b) 0.5, b = 0.8660254 (r_g - r_b) (the light's chroma);
+///   rv_r, rv_g, rv_b are the channels' variances, from which the chroma's
+///   covariance follows (light_sharper()).
 struct LightChroma {
-    float a = 0.0f, b = 0.0f, nv = 0.0f;
+    float a = 0.0f, b = 0.0f;
+    float rv[3] = {};
 };
 LightChroma light_chroma(const float m1[3], const float m2[3], const NoiseAware& k);
 
 /// Method::TwoShot, second step: the light's chroma averaged over the 3x3
-/// neighbourhood twice. The broad pooling has weights (1 2 1) x (1 2 1) / 16
-/// (its variance then (1 4 1) x (1 4 1) / 256 of the pixels'), from the sums
-///   sa, sb = sum w a, sum w b  (w = (1 2 1) x (1 2 1)),  snv = sum w^2 nv,
-/// each taken rows first, (up + 2 mid) + down (nv: (up + 4 mid) + down), then
-/// columns the same way, borders replicated. The sharp one adds kSharpCentre
-/// (L = 20) times the centre pixel (ac, bc, nvc: its own a, b, nv), weights
-/// (1 2 1; 2 4 + L 2; 1 2 1) / (16 + L):
-///   A = sa / 16, B = sb / 16, V = snv / 256, e = (A A + B B) - sig2 V, E = max(e, 0);
-///   As = (sa + L ac) kSharpNorm, Bs = (sb + L bc) kSharpNorm,
-///   Vs = (snv + kSharpVarCentre nvc) kSharpNorm2  (kSharpVarCentre = L (8 + L): the
-///   centre's weight (4 + L)^2 less the 16 in snv), es = (As As + Bs Bs) - sig2 Vs;
-///   where es > E: chroma (As, Bs), confidence sqrt(es);
-///   else confidence sqrt(E), chroma (A, B) where e > 0 (significant), else
-///   (0, 0) (neutral: no hue).
+/// neighbourhood twice and tested against its own noise. The chroma c is a
+/// linear map H of the three channels' contrasts, so its covariance is
+/// H diag(var_r, var_g, var_b) H^T, and its margin over the noise is
+///   e = |c|^2 (1 - 2 sig2 / m^2),  m^2 = c^T cov^-1 c (the squared Mahalanobis length):
+/// where the noise is the same in every direction of the chroma plane this is
+/// |c|^2 - sig2 trace(cov); on a saturated surface, whose dark channels are
+/// noisy and bright one precise, a chroma along the noisy direction needs
+/// more, one along the precise direction less. With S the channels'
+/// variances up to a scale t (cov = S / t'), m^2 = q / (det t') with
+///   q = (S_r (B B) + S_g (u1 u1)) + S_b (u2 u2)  (c^T adj(S) c; u1 = 0.8660254 A + 0.5 B,
+///       u2 = 0.8660254 A - 0.5 B: c's components across each channel's axis),
+///   det = 0.75 x, x = S_r (S_g + S_b) + S_g S_b   (det(S): a sum of products, never a cancellation),
+/// so e = n / q with n = c2 (q - (0.75 t) x), c2 = A A + B B, t = 2 sig2 t'.
+/// Where x is 0 (at most one channel unclipped) the light's hue cannot be
+/// judged: no margin. q is 0 only where c is (then n is 0 as well).
+///
+/// The broad pooling has weights (1 2 1) x (1 2 1) / 16 (the variances then
+/// (1 4 1) x (1 4 1) / 256 of the pixels'), from the sums
+///   sa, sb = sum w a, sum w b  (w = (1 2 1) x (1 2 1)),  sv[c] = sum w^2 rv_c,
+/// each taken rows first, (up + 2 mid) + down (variances: (up + 4 mid) + down),
+/// then columns the same way, borders replicated. The sharp one adds
+/// kSharpCentre (L = 20) times the centre pixel (ac, bc, vc: its own a, b,
+/// rv), weights (1 2 1; 2 4 + L 2; 1 2 1) / (16 + L). In exactly this order:
+///   broad: A = sa / 16, B = sb / 16, S_c = sv[c], t = 2 sig2 / 256;
+///   sharp: As = (sa + L ac) kSharpNorm, Bs = (sb + L bc) kSharpNorm,
+///          S_c = sv[c] + kSharpVarCentre vc[c] (kSharpVarCentre = L (8 + L): the centre's
+///          weight (4 + L)^2 less the 16 in sv), t = 2 sig2 kSharpNorm2;
+///   each: c2, u1, u2, q, x, n as above;
+///   sig = x_b > 0 and n_b > 0 (the broad estimate is significant; then q_b > 0);
+///   N = sig ? n_b : 0, Q = sig ? q_b : 1;
+///   sharp = x_s > 0 and n_s Q > N q_s (its margin is larger, compared without a
+///   division; it implies n_s > 0, so q_s > 0);
+///   where sharp: chroma (As, Bs), confidence sqrt(n_s / q_s);
+///   else confidence sqrt(N / Q), chroma (A, B) where sig, else (0, 0) (neutral: no hue).
 /// A shadow one pixel wide keeps 7/9 of its chroma in the sharp pooling and
 /// 1/2 in the broad one; where the noise is high the broad one, with about
 /// 1/3 of its variance, is the significant one: the larger margin over the
@@ -109,7 +131,12 @@ inline constexpr float kSharpCentre = 20.0f;
 inline constexpr float kSharpNorm = 1.0f / (16.0f + kSharpCentre);
 inline constexpr float kSharpNorm2 = kSharpNorm * kSharpNorm;
 inline constexpr float kSharpVarCentre = kSharpCentre * (8.0f + kSharpCentre);
-LightEstimate light_sharper(float sa, float sb, float snv, float ac, float bc, float nvc, const NoiseAware& k);
+/// The margin n / q of a chroma (a, b) whose channels' variances are p
+/// (the scale t' = 1: t = 2 sig2), 0 where x or q is 0. light_sharper() uses
+/// the same n and q without the division.
+float light_margin(float a, float b, const float p[3], const NoiseAware& k);
+LightEstimate light_sharper(float sa, float sb, const float sv[3], float ac, float bc, const float vc[3],
+                            const NoiseAware& k);
 
 /// HSV planes of an image plus its hue-saturation plane coordinates.
 /// With HsPlane::Hexagon, x and y hold the raw chroma (a, b), v the value
