@@ -109,28 +109,24 @@ void hs_row(const Config& cfg, const std::uint8_t* rgb1, bool bgr1, const std::u
 /// (1 4 1) x (1 4 1) sums of the channels' variances (v[3 c + i]: channel c,
 /// row i), borders replicated, rows first (into the scratch rows `vs`, 5
 /// planes `stride` floats apart), then columns; the sharp sums from them and
-/// the centre pixels; then light_margin() of both, the larger margin kept,
-/// and the debiased confidence. M2's chroma is M1's negated (x2, y2: the
-/// kernels that test M2 as well read it).
+/// the centre pixels; then the margins of both (light_sharper()), the larger
+/// kept, and the debiased confidence. M2's chroma is M1's negated, so no
+/// kernel tests it for this method (its test is M1's): its rows are not
+/// written.
 template <class V>
 void light_row(const Config& cfg, const float* const a[3], const float* const b[3], const float* const v[9], int w,
-               float* vs, int stride, float* x1, float* y1, float* x2, float* y2, float* conf) {
+               float* vs, int stride, float* x1, float* y1, float*, float*, float* conf) {
     float* const va = vs;
     float* const vb = vs + stride;
     float* const vv[3] = {vs + 2 * stride, vs + 3 * stride, vs + 4 * stride};
-    // The row pointers as locals: the stores below cannot change them, so
-    // they are not reloaded from the callers' arrays after every store.
-    const float* const ar[3] = {a[0], a[1], a[2]};
-    const float* const br[3] = {b[0], b[1], b[2]};
-    const float* const vr[9] = {v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8]};
     {
         auto col = [&]<class T>(T, int x) {
             const auto t2 = T::set(2.0f), t4 = T::set(4.0f);
-            T::store(va + x, T::add(T::add(T::load(ar[0] + x), T::mul(t2, T::load(ar[1] + x))), T::load(ar[2] + x)));
-            T::store(vb + x, T::add(T::add(T::load(br[0] + x), T::mul(t2, T::load(br[1] + x))), T::load(br[2] + x)));
+            T::store(va + x, T::add(T::add(T::load(a[0] + x), T::mul(t2, T::load(a[1] + x))), T::load(a[2] + x)));
+            T::store(vb + x, T::add(T::add(T::load(b[0] + x), T::mul(t2, T::load(b[1] + x))), T::load(b[2] + x)));
             for (int c = 0; c < 3; ++c)
-                T::store(vv[c] + x, T::add(T::add(T::load(vr[3 * c] + x), T::mul(t4, T::load(vr[3 * c + 1] + x))),
-                                           T::load(vr[3 * c + 2] + x)));
+                T::store(vv[c] + x, T::add(T::add(T::load(v[3 * c] + x), T::mul(t4, T::load(v[3 * c + 1] + x))),
+                                           T::load(v[3 * c + 2] + x)));
         };
         int x = 0;
         for (; x + V::kLanes <= w; x += V::kLanes) col(V{}, x);
@@ -166,12 +162,12 @@ void light_row(const Config& cfg, const float* const a[3], const float* const b[
         F sv[3], ss[3];
         for (int c = 0; c < 3; ++c) {
             sv[c] = sum(vv[c], 4.0f);
-            ss[c] = T::add(sv[c], T::mul(T::set(kSharpVarCentre), load(vr[3 * c + 1], x)));
+            ss[c] = T::add(sv[c], T::mul(T::set(kSharpVarCentre), load(v[3 * c + 1], x)));
         }
         const F ea = T::mul(sa, T::set(1.0f / 16.0f)), eb = T::mul(sb, T::set(1.0f / 16.0f));
         const F tl = T::set(kSharpCentre), tn = T::set(kSharpNorm);
-        const F as = T::mul(T::add(sa, T::mul(tl, load(ar[1], x))), tn);
-        const F bs = T::mul(T::add(sb, T::mul(tl, load(br[1], x))), tn);
+        const F as = T::mul(T::add(sa, T::mul(tl, load(a[1], x))), tn);
+        const F bs = T::mul(T::add(sb, T::mul(tl, load(b[1], x))), tn);
         F nb, qb, ns, qs;
         M vb_ok, vs_ok;
         margin(ea, eb, sv, t_broad, nb, qb, vb_ok);
@@ -182,7 +178,6 @@ void light_row(const Config& cfg, const float* const a[3], const float* const b[
         const M sharp = T::land(vs_ok, T::gt(T::mul(ns, q), T::mul(n, qs)));
         const F oa = T::select(sharp, as, T::select(sig, ea, zero)), ob = T::select(sharp, bs, T::select(sig, eb, zero));
         T::store(x1 + x, oa), T::store(y1 + x, ob);
-        T::store(x2 + x, T::neg(oa)), T::store(y2 + x, T::neg(ob));
         T::store(conf + x, T::sqrt(T::div(T::select(sharp, ns, n), T::select(sharp, qs, q))));
     };
     block(simd::Scalar{}, 0, true);
@@ -642,9 +637,13 @@ void ring8_row(const Config& cfg, const RowSet& rs, int y, int w, std::uint8_t* 
                Candidates& out) {
     if (w < V::kLanes + 2) return axis_row<V>(cfg, rs, y, w, labels, strength, out);
     auto with_stride = [&]<int P>() {
-        if (cfg.noise_aware && cfg.thin) {
-            if (cfg.aligned_hues) return ring8_impl<V, true, true, P, true>(cfg, rs, y, w, labels, strength, out);
-            return ring8_impl<V, true, false, P, true>(cfg, rs, y, w, labels, strength, out);
+        if (cfg.noise_aware) { // M1's chroma tested only (light_row() writes no M2 rows)
+            if (cfg.thin) {
+                if (cfg.aligned_hues) return ring8_impl<V, true, true, P, true>(cfg, rs, y, w, labels, strength, out);
+                return ring8_impl<V, true, false, P, true>(cfg, rs, y, w, labels, strength, out);
+            }
+            if (cfg.aligned_hues) return ring8_impl<V, false, true, P, true>(cfg, rs, y, w, labels, strength, out);
+            return ring8_impl<V, false, false, P, true>(cfg, rs, y, w, labels, strength, out);
         }
         if (cfg.aligned_hues) {
             if (cfg.thin) return ring8_impl<V, true, true, P>(cfg, rs, y, w, labels, strength, out);
