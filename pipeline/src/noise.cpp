@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 
 namespace rfcam {
@@ -124,6 +125,117 @@ double NoiseModel::max_relative_error(const NoiseCurve& curve) const {
             worst = std::max(worst, std::abs(std::sqrt(variance(c, curve.level[i])) / s - 1.0));
         }
     return worst;
+}
+
+NoiseCurve estimate_noise_curve(const ColorView& m1, const ColorView& m2, std::string& why,
+                                const NoiseEstimateOptions& o) {
+    why.clear();
+    NoiseCurve curve;
+    if (m1.empty() || m2.empty() || m1.width != m2.width || m1.height != m2.height) {
+        why = "the noise estimate needs two frames of one size";
+        return curve;
+    }
+    if (m1.width < 3 || m1.height < 3) {
+        why = "the noise estimate needs frames of at least 3x3 pixels";
+        return curve;
+    }
+    const int bin_codes = std::clamp(o.bin_codes, 1, 128);
+    const int bins = (255 + bin_codes) / bin_codes;
+    // |r| histogram per channel and level bin, in steps of 1/64 code up to 32 codes (larger ones in the last step).
+    constexpr int kSteps = 32 * 64;
+    std::vector<std::uint32_t> hist(static_cast<std::size_t>(3 * bins * kSteps), 0u);
+    std::vector<double> level_sum(static_cast<std::size_t>(3 * bins), 0.0);
+    std::vector<std::uint32_t> count(static_cast<std::size_t>(3 * bins), 0u);
+    const double max_ratio = std::max(1.0, o.max_ratio);
+    const int ca[3] = {m1.order == ChannelOrder::BGR ? 2 : 0, 1, m1.order == ChannelOrder::BGR ? 0 : 2};
+    const int cb[3] = {m2.order == ChannelOrder::BGR ? 2 : 0, 1, m2.order == ChannelOrder::BGR ? 0 : 2};
+    static constexpr int kLap[9] = {1, -2, 1, -2, 4, -2, 1, -2, 1};
+    for (int y = 1; y + 1 < m1.height; ++y) {
+        const std::uint8_t* a[3] = {m1.row(y - 1), m1.row(y), m1.row(y + 1)};
+        const std::uint8_t* b[3] = {m2.row(y - 1), m2.row(y), m2.row(y + 1)};
+        for (int x = 1; x + 1 < m1.width; ++x)
+            for (int c = 0; c < 3; ++c) {
+                int sa = 0, sb = 0, la = 0, lb = 0, lo = 255, hi = 0;
+                for (int dy = 0, k = 0; dy < 3; ++dy)
+                    for (int dx = -1; dx <= 1; ++dx, ++k) {
+                        const int va = a[dy][3 * (x + dx) + ca[c]], vb = b[dy][3 * (x + dx) + cb[c]];
+                        sa += va, sb += vb, la += kLap[k] * va, lb += kLap[k] * vb;
+                        lo = std::min({lo, va, vb}), hi = std::max({hi, va, vb});
+                    }
+                if (lo <= 0 || hi >= 255) continue; // clipped: its noise is not the sensor's
+                const double alpha = static_cast<double>(sa) / sb;
+                if (alpha > max_ratio || alpha * max_ratio < 1.0) continue; // a shadow or a colour step
+                const double r = std::abs(la - alpha * lb) / (6.0 * std::sqrt(1.0 + alpha * alpha));
+                const int bin = std::min(bins - 1, (sa + sb) / (18 * bin_codes));
+                const std::size_t cell = static_cast<std::size_t>(c * bins + bin);
+                const int step = std::min(kSteps - 1, static_cast<int>(r * 64.0));
+                ++hist[cell * kSteps + static_cast<std::size_t>(step)];
+                level_sum[cell] += (sa + sb) / 18.0;
+                ++count[cell];
+            }
+    }
+    const std::uint32_t need = static_cast<std::uint32_t>(std::max(1, o.min_samples));
+    // Per channel, sigma at each level bin with enough windows: the median of |r| (interpolated within its
+    // histogram step) over the Gaussian's 0.6745.
+    std::array<std::vector<double>, 3> lv, sg;
+    std::vector<char> used(static_cast<std::size_t>(bins), 0);
+    std::vector<double> bin_level(static_cast<std::size_t>(bins), 0.0), bin_weight(static_cast<std::size_t>(bins), 0.0);
+    for (int c = 0; c < 3; ++c)
+        for (int bin = 0; bin < bins; ++bin) {
+            const std::size_t cell = static_cast<std::size_t>(c * bins + bin);
+            if (count[cell] < need) continue;
+            const std::uint32_t* h = &hist[cell * kSteps];
+            const double half = count[cell] / 2.0;
+            double below = 0.0, median = 0.0;
+            for (int k = 0; k < kSteps; ++k) {
+                if (below + h[k] >= half) {
+                    median = (k + (half - below) / std::max<std::uint32_t>(h[k], 1u)) / 64.0;
+                    break;
+                }
+                below += h[k];
+            }
+            const double level = level_sum[cell] / count[cell];
+            lv[static_cast<std::size_t>(c)].push_back(level);
+            sg[static_cast<std::size_t>(c)].push_back(std::clamp(median / 0.6744898, 0.05, 128.0));
+            used[static_cast<std::size_t>(bin)] = 1;
+            bin_level[static_cast<std::size_t>(bin)] += level;
+            bin_weight[static_cast<std::size_t>(bin)] += 1.0;
+        }
+    static const char* const kChannel[3] = {"red", "green", "blue"};
+    for (int c = 0; c < 3; ++c)
+        if (lv[static_cast<std::size_t>(c)].size() < 2) {
+            why = std::string("too few unclipped, unshadowed pixels in the ") + kChannel[c] +
+                  " channel to estimate the noise (" + std::to_string(lv[static_cast<std::size_t>(c)].size()) +
+                  " level bin" + (lv[static_cast<std::size_t>(c)].size() == 1 ? "" : "s") + " of " +
+                  std::to_string(need) + " windows; 2 needed)";
+            return curve;
+        }
+    // One level per bin any channel sampled (the mean of the channels' mean levels there, so within the
+    // bin); a channel without samples in a bin interpolated between its own bins, held beyond its ends.
+    auto channel_at = [&](int c, double level) {
+        const auto& l = lv[static_cast<std::size_t>(c)];
+        const auto& v = sg[static_cast<std::size_t>(c)];
+        if (level <= l.front()) return v.front();
+        if (level >= l.back()) return v.back();
+        const std::size_t k = static_cast<std::size_t>(std::upper_bound(l.begin(), l.end(), level) - l.begin());
+        const double t = (level - l[k - 1]) / (l[k] - l[k - 1]);
+        return v[k - 1] + t * (v[k] - v[k - 1]);
+    };
+    std::vector<double> levels;
+    for (int bin = 0; bin < bins; ++bin)
+        if (used[static_cast<std::size_t>(bin)])
+            levels.push_back(bin_level[static_cast<std::size_t>(bin)] / bin_weight[static_cast<std::size_t>(bin)]);
+    // Beyond the frames' levels, each end held every 16 codes out to 0 and 255 (as sigma_at() holds a curve's
+    // ends), so that the quadratic fit does not extrapolate.
+    std::vector<double> all;
+    for (double l = levels.front() - 16.0; l > 0.0; l -= 16.0) all.insert(all.begin(), l);
+    all.insert(all.end(), levels.begin(), levels.end());
+    for (double l = levels.back() + 16.0; l < 255.0; l += 16.0) all.push_back(l);
+    for (double l : all) {
+        curve.level.push_back(static_cast<float>(l));
+        for (int c = 0; c < 3; ++c) curve.sigma[static_cast<std::size_t>(c)].push_back(static_cast<float>(channel_at(c, l)));
+    }
+    return curve;
 }
 
 } // namespace rfcam

@@ -6,6 +6,7 @@ rfcam_add_test_suite(test_rig
   test_scenes.cpp
   test_cli.cpp
   test_sensor.cpp
+  test_noise_estimate.cpp
 )
 target_link_libraries(test_rig PRIVATE rfcam_drivers_rig)
 # The CLI tests run the built tool.

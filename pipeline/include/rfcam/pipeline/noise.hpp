@@ -4,6 +4,8 @@
 // variance model the noise-aware two-shot extractor evaluates per pixel.
 #pragma once
 
+#include "rfcam/pipeline/image.hpp"
+
 #include <array>
 #include <string>
 #include <vector>
@@ -34,6 +36,41 @@ struct NoiseCurve {
     /// gives a curve.
     static NoiseCurve default_sensor();
 };
+
+/// The noise curve estimated from a flash pair itself (M1 and M2 of one
+/// scene, same exposure), for frames that come without a measured curve: a
+/// photograph pair, a camera not calibrated yet. Both frames see the same
+/// surfaces lit by the whole ring, so per channel M1 ~ alpha M2 with the
+/// ratio alpha smooth wherever no shadow or highlight falls (texture and
+/// surface color are factors common to both, which a tone curve that is a
+/// power keeps as factors). In each 3x3 window the residual
+///   r = (L(M1) - alpha L(M2)) / (6 sqrt(1 + alpha^2)),
+/// with L the Laplacian-like kernel (1 -2 1; -2 4 -2; 1 -2 1), which is
+/// zero on a linear ramp, and alpha the ratio of the window's sums, then
+/// holds only the two frames' temporal noise: for independent pixel noise
+/// of sigma in both frames its spread is sigma. sigma per channel and level
+/// bin (`bin_codes` wide, by the window's mean over both frames) is the
+/// median |r| / 0.6745 (Gaussian), robust to the windows a shadow edge or a
+/// highlight spoils. Windows with a clipped code (0 or 255) or with alpha
+/// outside [1 / max_ratio, max_ratio] are skipped. A channel's bin needs
+/// `min_samples` windows and each channel two such bins; where a channel
+/// has too few in a bin another channel sampled (a coloured surface: bright
+/// red, dark blue), its sigma is interpolated between its own bins.
+///
+/// Returns the curve (levels: the bins' mean levels; beyond the lowest and
+/// the highest, the end's sigma held every 16 codes out to 0 and 255, so
+/// that NoiseModel::fit() does not extrapolate a quadratic) or, when a
+/// channel has fewer than two bins, an empty curve and the reason in `why`. Assumes noise
+/// independent between pixels: a camera whose ISP denoises or whose
+/// demosaic correlates neighbours gives a lower sigma than its frames'
+/// temporal noise.
+struct NoiseEstimateOptions {
+    int bin_codes = 8;
+    double max_ratio = 1.25;
+    int min_samples = 500;
+};
+[[nodiscard]] NoiseCurve estimate_noise_curve(const ColorView& m1, const ColorView& m2, std::string& why,
+                                              const NoiseEstimateOptions& options = {});
 
 /// Variance of a code value at mean level v, per channel:
 ///   var_c(v) = c0[c] + c1[c] v + c2[c] v^2   (code values squared),

@@ -1,0 +1,51 @@
+// SPDX-License-Identifier: MIT
+// The noise curve estimated from a rendered flash pair against the virtual sensor's truth.
+#include "rfcam/pipeline/noise.hpp"
+#include "rfcam/rig/capture.hpp"
+
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <string>
+
+using namespace rfcam;
+
+namespace {
+
+/// Renders M1 and M2 of `scene` (640x480) at `low_light` and returns the
+/// worst relative error of the estimate's fitted sigma against the sensor's
+/// true sigma (CaptureSet::noise) over levels lo..hi.
+double worst_error(const char* scene, double low_light, float lo, float hi) {
+    sim::SimConfig cfg = sim::default_config(scene, 1);
+    cfg.low_light_gain = low_light;
+    sim::CaptureOptions only_pair;
+    only_pair.flashes = only_pair.white = only_pair.ambient = false;
+    sim::CaptureSet cap;
+    REQUIRE(sim::render_capture_set(cfg, cap, only_pair).empty());
+    std::string why;
+    const NoiseCurve est = estimate_noise_curve(cap.m1.view(), cap.m2.view(), why);
+    REQUIRE_MESSAGE(!est.empty(), why);
+    REQUIRE(est.validate().empty());
+    const NoiseModel fit = NoiseModel::fit(est);
+    double worst = 0.0;
+    for (float v = lo; v <= hi; v += 8.0f)
+        for (int c = 0; c < 3; ++c) {
+            const double rel = std::sqrt(fit.variance(c, v)) / cap.noise.sigma_at(c, v) - 1.0;
+            CAPTURE(scene);
+            CAPTURE(v);
+            CAPTURE(c);
+            CHECK(std::abs(rel) <= 0.10);
+            worst = std::max(worst, std::abs(rel));
+        }
+    return worst;
+}
+
+} // namespace
+
+TEST_CASE("noise estimate: a textured scene at gain 1 (checker), within 10 % of the true sigma at levels 56..224") {
+    MESSAGE("checker, worst relative error " << worst_error("checker", 1.0, 56.0f, 224.0f));
+}
+
+TEST_CASE("noise estimate: the bin at gain 8 (low light), within 10 % at levels 56..232") {
+    MESSAGE("bin-g8, worst relative error " << worst_error("bin", 8.0, 56.0f, 232.0f));
+}
