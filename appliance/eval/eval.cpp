@@ -66,6 +66,7 @@ std::string fmt(double v, int digits = 3) {
 
 std::vector<MethodSpec> all_methods() {
     return {{"two-shot", Method::TwoShot, HsPlane::Hexagon},
+            {"two-shot-estimated", Method::TwoShot, HsPlane::Hexagon, false, true},
             {"two-shot-paper", Method::TwoShotPaper, HsPlane::Hsv},
             {"two-shot-hexagon", Method::TwoShotPaper, HsPlane::Hexagon},
             {"two-shot-normalized", Method::TwoShotPaper, HsPlane::Hsv, true},
@@ -156,8 +157,14 @@ std::string run(const std::vector<sim::SimConfig>& suite, const std::vector<Meth
                 p.two_shot_paper.hs_plane = m.hs_plane;
                 p.single_shot.hs_plane = m.hs_plane;
                 p.two_shot_paper.normalize = m.normalize;
-                // The camera's own noise curve, as a calibration measures it.
+                // The camera's own noise curve, as a calibration measures it, or the frames' own estimate.
                 p.two_shot.noise = NoiseModel::fit(cap.noise);
+                if (m.estimate_noise) {
+                    std::string why;
+                    const NoiseCurve est = estimate_noise_curve(cap.m1.view(), cap.m2.view(), why);
+                    if (est.empty()) return id + ": " + m.name + ": " + why;
+                    p.two_shot.noise = NoiseModel::fit(est);
+                }
                 std::string err;
                 auto ex = make_extractor(m.method, ring, p, err);
                 if (!ex) return id + ": " + m.name + ": " + err;

@@ -19,6 +19,10 @@ struct MethodSpec {
     Method method = Method::TwoShot;
     HsPlane hs_plane = HsPlane::Hsv;
     bool normalize = false; // TwoShotParams::normalize
+    /// Method::TwoShot: the noise curve estimated from M1 and M2 themselves
+    /// (estimate_noise_curve(), as `rfcam extract` does for a rig file
+    /// without [noise]) instead of the camera's own curve.
+    bool estimate_noise = false;
 };
 
 /// Every method `rfcam eval` knows, in report order.

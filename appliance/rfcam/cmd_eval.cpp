@@ -61,7 +61,8 @@ void register_eval(CLI::App& app, int& exit_code) {
     CLI::App* cmd = app.add_subcommand("eval", "Score every method on a suite of virtual-rig scenes");
     cmd->add_option("--suite", opts->suite, "default or quick")->capture_default_str();
     cmd->add_option("--methods", opts->methods,
-                    "all, or a comma-separated list of two-shot, two-shot-hexagon, single-shot, conventional, feris, canny")
+                    "all, or a comma-separated list of two-shot, two-shot-estimated (the noise curve estimated from M1 and M2), "
+                    "two-shot-paper, two-shot-hexagon, two-shot-normalized, single-shot, conventional, feris, canny")
         ->capture_default_str();
     cmd->add_option("--out", opts->out, "Output folder (report.md, report.json, one montage per scene)")->required();
     cmd->add_flag("--picking", opts->picking, "Bin picking instead: part poses on seeded bins (picking.md, picking.json)");

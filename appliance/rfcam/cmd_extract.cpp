@@ -7,6 +7,7 @@
 #include "rig_file.hpp"
 
 #include <cstdio>
+#include <fstream>
 #include <memory>
 #include <optional>
 #include <string>
@@ -17,7 +18,7 @@ namespace rfcam::cli {
 namespace {
 
 struct ExtractOptions {
-    std::string rig, method, m1, m2, white, ambient, out, vis, confidence;
+    std::string rig, method, m1, m2, white, ambient, out, vis, confidence, noise = "auto", noise_out;
     std::vector<std::string> flashes;
 };
 
@@ -65,6 +66,11 @@ int run_extract(const ExtractOptions& o) {
     if (wants_white && o.white.empty()) return fail("--method feris needs --white");
     if (wants_flash && o.flashes.empty()) return fail("--method conventional needs --flash images");
     if (method != Method::Canny && o.rig.empty()) return fail("--method " + o.method + " needs --rig");
+    if (o.noise != "auto" && o.noise != "rig" && o.noise != "estimate")
+        return fail("--noise: unknown source '" + o.noise + "' (auto, rig or estimate)");
+    const bool noise_aware = method == Method::TwoShot;
+    if (!noise_aware && (o.noise != "auto" || !o.noise_out.empty()))
+        return fail(std::string(o.noise != "auto" ? "--noise" : "--noise-out") + " is not used by --method " + o.method);
 
     RigFile rig;
     if (!o.rig.empty())
@@ -90,6 +96,36 @@ int run_extract(const ExtractOptions& o) {
     for (auto err : {load(o.m1, m1, frames.m1), load(o.m2, m2, frames.m2), load(o.white, white, frames.white),
                      load(o.ambient, ambient, frames.ambient)})
         if (!err.empty()) return fail(err);
+
+    // The noise-aware method's noise curve: the rig file's [noise] (a calibration's), else the frames' own
+    // estimate, else the default sensor's.
+    NoiseCurve noise = rig.noise;
+    if (noise_aware && (o.noise == "estimate" || (o.noise == "auto" && rig.noise.empty()))) {
+        std::string why;
+        NoiseCurve est = estimate_noise_curve(frames.m1, frames.m2, why);
+        if (!est.empty()) {
+            noise = std::move(est);
+            rig.params.two_shot.noise = NoiseModel::fit(noise);
+        } else if (o.noise == "estimate") {
+            return fail("--noise estimate: " + o.m1 + ", " + o.m2 + ": " + why);
+        } else {
+            std::fprintf(stderr, "rfcam extract: %s, %s: %s; the default sensor's noise curve instead\n", o.m1.c_str(),
+                         o.m2.c_str(), why.c_str());
+            noise = NoiseCurve::default_sensor();
+        }
+    } else if (noise_aware && noise.empty()) {
+        noise = NoiseCurve::default_sensor();
+    }
+    if (!o.noise_out.empty()) {
+        std::ofstream f(o.noise_out);
+        f << "# The noise curve `rfcam extract` used (sigma of the 8-bit code at each mean level, per channel):\n"
+          << "# " << (noise_aware && (o.noise == "estimate" || (o.noise == "auto" && rig.noise.empty()))
+                          ? "estimated from " + o.m1 + " and " + o.m2
+                          : (rig.noise.empty() ? std::string("the default sensor's") : "from " + o.rig))
+          << ". A rig file takes it as its [noise] table.\n"
+          << noise_to_toml(noise);
+        if (!f.good()) return fail(o.noise_out + ": cannot write");
+    }
 
     std::string error;
     std::unique_ptr<Extractor> ex = make_extractor(method, rig.rig, rig.params, error);
@@ -128,6 +164,11 @@ void register_extract(CLI::App& app, int& exit_code) {
     cmd->add_option("--out", opts->out, "Output label map PNG: 0 none, k = LED k-1 (canny: 255)")->required();
     cmd->add_option("--vis", opts->vis, "Also write a color picture of the edges on the dimmed M1");
     cmd->add_option("--confidence", opts->confidence, "Also write the shadow confidence map as 8-bit PNG");
+    cmd->add_option("--noise", opts->noise,
+                    "two-shot: the sensor noise curve: auto (the rig file's [noise], else estimated from M1 and M2), "
+                    "rig (the rig file's, else the default sensor's) or estimate (from M1 and M2)")
+        ->capture_default_str();
+    cmd->add_option("--noise-out", opts->noise_out, "two-shot: also write the noise curve used, as a [noise] table");
     cmd->callback([opts, &exit_code] { exit_code = run_extract(*opts); });
 }
 

@@ -3,6 +3,7 @@
 #include "image_io.hpp"
 #include "image_io_cv.hpp"
 #include "pipeline/synthetic.hpp"
+#include "rig_file.hpp"
 #include "run_tool.hpp"
 
 #include <doctest/doctest.h>
@@ -11,7 +12,9 @@
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
+#include <fstream>
 #include <span>
+#include <sstream>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -129,6 +132,109 @@ TEST_CASE("the extractor accepts 450x375 up to 1280x960") {
         CHECK(l.width() == w);
         CHECK(l.height() == h);
     }
+}
+
+namespace {
+
+std::string read_file_text(const std::string& path) {
+    std::ifstream f(path);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    return ss.str();
+}
+
+int edge_pixels(const std::string& path) {
+    const auto h = histogram(path);
+    int n = 0;
+    for (int k = 1; k < 256; ++k) n += h[static_cast<std::size_t>(k)];
+    return n;
+}
+
+} // namespace
+
+TEST_CASE("--noise: a rig file without [noise] gets the frames' own estimate; --noise-out writes the curve used") {
+    TempDir d;
+    // A camera at analog gain 4 on a dark scene: the default sensor's curve (gain 1) is half its noise.
+    auto r = run_tool("sim render --scene dark --size 320x240 --low-light 4 --out " + d.path.string());
+    REQUIRE_MESSAGE(r.exit_code == 0, r.output);
+    const std::string rig_text = read_file_text(d / "rig.toml");
+    const auto at = rig_text.find("[noise]");
+    REQUIRE(at != std::string::npos);
+    write_text(d / "bare.toml", rig_text.substr(0, at)); // the LEDs only, as a user writes a rig file
+    const std::string common = " --method two-shot --m1 " + (d / "m1.png") + " --m2 " + (d / "m2.png");
+    auto extract = [&](const std::string& rig, const std::string& noise, const std::string& out) {
+        auto x = run_tool("extract --rig " + rig + common + " --out " + (d / (out + ".png")) + noise + " --noise-out " +
+                          (d / (out + ".toml")));
+        REQUIRE_MESSAGE(x.exit_code == 0, x.output);
+        CHECK(x.output.empty());
+        return edge_pixels(d / (out + ".png"));
+    };
+    const int truth = extract(d / "rig.toml", "", "truth");         // the camera's own curve (auto: the rig file's)
+    const int est = extract(d / "bare.toml", "", "auto");            // auto without [noise]: estimated
+    const int est2 = extract(d / "bare.toml", " --noise estimate", "estimate");
+    const int est3 = extract(d / "rig.toml", " --noise estimate", "estimate3"); // estimate even with a [noise]
+    const int def = extract(d / "bare.toml", " --noise rig", "default"); // the old fallback: the default sensor's
+    CHECK(est == est2);
+    CHECK(est == est3);
+    CHECK(read_file_text(d / "auto.png") == read_file_text(d / "estimate.png"));
+    // The estimate finds about the edges the true curve does; the default curve, half the noise, finds
+    // edges in the noise of the black velvet.
+    CAPTURE(truth);
+    CAPTURE(est);
+    CAPTURE(def);
+    CHECK(truth >= 100);
+    CHECK(std::abs(est - truth) <= truth / 7);
+    CHECK(def > 3 * truth);
+    // --noise-out: a [noise] table a rig file takes, with the gain-4 noise (over 2 codes everywhere).
+    for (const char* name : {"auto", "truth", "default"}) {
+        CAPTURE(name);
+        write_text(d / "with.toml", rig_text.substr(0, at) + read_file_text(d / (std::string(name) + ".toml")));
+        RigFile rf;
+        REQUIRE(load_rig_file(d / "with.toml", rf).empty());
+        REQUIRE(!rf.noise.empty());
+        const double s128 = rf.noise.sigma_at(1, 128.0f);
+        if (std::string(name) == "default") CHECK(s128 < 1.5);
+        else CHECK(s128 > 2.2);
+    }
+}
+
+TEST_CASE("--noise: bad values and frames without usable pixels are one line, exit code 2") {
+    TempDir d;
+    write_scene(d, Rig::regular(8));
+    ColorImage white(160, 120);
+    for (int y = 0; y < 120; ++y)
+        for (int x = 0; x < 160; ++x) std::fill(white.at(x, y), white.at(x, y) + 3, std::uint8_t{255});
+    REQUIRE(save_color_png(d / "white.png", white).empty());
+    const std::string m1 = d / "m1.png", m2 = d / "m2.png", out = d / "l.png";
+    struct Case {
+        std::string args, expect;
+    } cases[] = {
+        {"--rig " + kRig8 + " --method two-shot --m1 " + m1 + " --m2 " + m2 + " --out " + out + " --noise bogus",
+         "--noise: unknown source 'bogus'"},
+        {"--rig " + kRig8 + " --method single-shot --m1 " + m1 + " --out " + out + " --noise estimate",
+         "--noise is not used by --method single-shot"},
+        {"--method canny --m1 " + m1 + " --out " + out + " --noise-out " + (d / "n.toml"),
+         "--noise-out is not used by --method canny"},
+        {"--rig " + kRig8 + " --method two-shot --m1 " + (d / "white.png") + " --m2 " + (d / "white.png") + " --out " +
+             out + " --noise estimate",
+         "too few unclipped, unshadowed pixels"},
+        {"--rig " + kRig8 + " --method two-shot --m1 " + m1 + " --m2 " + m2 + " --out " + out +
+             " --noise-out /nonexistent/dir/n.toml",
+         "/nonexistent/dir/n.toml: cannot write"},
+    };
+    for (const Case& c : cases) {
+        CAPTURE(c.args);
+        const ToolResult r = run_tool("extract " + c.args);
+        CHECK(r.exit_code == 2);
+        CHECK(r.output.find(c.expect) != std::string::npos);
+        CHECK(r.output.find('\n') == r.output.size() - 1); // one line
+    }
+    // auto on frames it cannot estimate from: one warning line, the default sensor's curve, and a result.
+    const ToolResult r = run_tool("extract --rig " + kRig8 + " --method two-shot --m1 " + (d / "white.png") + " --m2 " +
+                                  (d / "white.png") + " --out " + out);
+    CHECK(r.exit_code == 0);
+    CHECK(r.output.find("the default sensor's noise curve instead") != std::string::npos);
+    CHECK(r.output.find('\n') == r.output.size() - 1);
 }
 
 TEST_CASE("bad input: one line naming the file and the problem, exit code 2") {
