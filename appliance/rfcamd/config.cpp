@@ -242,6 +242,7 @@ std::string parse_daemon_config(std::string_view text, const std::string& source
         s.integer("threads", c.pipeline.threads, 1, 64);
         s.boolean("confidence", c.pipeline.confidence);
         s.str("isa", c.pipeline.isa, {"auto", "avx512", "avx2", "neon", "scalar"});
+        s.boolean("estimate_noise", c.pipeline.estimate_noise);
         s.finish();
     }
     {
@@ -517,12 +518,14 @@ std::string check_startup(DaemonConfig& c) {
 
 std::string select_noise_curve(DaemonConfig& c) {
     c.noise_warning.clear();
+    c.noise_is_default = false;
     const std::string& cal = c.calibration.file;
     std::error_code ec;
     if (!cal.empty() && std::filesystem::exists(cal, ec)) {
         calib::CalibrationData data;
         if (auto e = calib::load_calibration_file(cal, data); !e.empty()) return c.source + ": calibration.file: " + e;
         c.noise = calib::calibration_noise(data, cal, c.rig.noise, c.noise_warning);
+        c.noise_is_default = data.noise.empty() && c.rig.noise.empty();
         if (!data.noise.empty()) {
             c.noise_source = "calibration file " + cal + " (" + describe_curve(c.noise) + ", measured " + data.created_utc + ")";
             return {};
@@ -531,6 +534,7 @@ std::string select_noise_curve(DaemonConfig& c) {
         c.noise = c.rig.noise;
     } else {
         c.noise = NoiseCurve::default_sensor();
+        c.noise_is_default = true;
     }
     c.noise_source = !c.rig.noise.empty()
                          ? "rig file " + c.rig_file + " [noise] (" + describe_curve(c.noise) + ")"

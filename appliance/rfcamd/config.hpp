@@ -69,6 +69,10 @@ struct PipelineSettings {
     int threads = 2;
     bool confidence = true;
     std::string isa = "auto";
+    /// Where neither the calibration nor the rig file gives a noise curve:
+    /// estimate it from the first frame pair (estimate_noise_curve()) instead
+    /// of assuming the default sensor's.
+    bool estimate_noise = true;
 };
 
 struct ServerSettings {
@@ -152,6 +156,7 @@ struct DaemonConfig {
     NoiseCurve noise;
     std::string noise_source;  // one line for the log: which curve, from where
     std::string noise_warning; // non-empty: the calibration file has no [noise] (logged as a warning)
+    bool noise_is_default = false; // neither file gave a curve: noise is NoiseCurve::default_sensor()
     std::string log_level = "info";
     std::vector<std::pair<std::string, std::string>> log_categories; // category -> level
 };

@@ -77,6 +77,13 @@ struct Daemon::Impl {
     std::unique_ptr<PoseWorker> poses; // bin picking (docs/picking.md); null when [picking] is off
     std::unique_ptr<Extractor> extractor;
     std::string extractor_impl;
+    ExtractorParams extractor_params; // as the extractor was made
+    FastOptions extractor_options;
+    // pipeline.estimate_noise with no curve configured: pairs until the noise
+    // curve is estimated from one (0: done or off), and pairs to skip before
+    // the next try.
+    bool estimate_noise = false;
+    int estimate_skip = 0;
     std::int64_t exposure_us = 0;
 
     // Frame pool: pixels copied out of the camera's buffer so it recycles at once.
@@ -154,6 +161,7 @@ struct Daemon::Impl {
     int start_console();
     void capture_loop();
     void extract_loop();
+    void estimate_noise_from(const Frames& frames, const Pair& pair);
     void replay_tag_loop();
     void stall_loop();
     [[nodiscard]] std::uint64_t stall_limit_ns() const {
@@ -379,6 +387,13 @@ int Daemon::start() {
         return -EINVAL;
     }
     s.extractor_impl = s.extractor->implementation();
+    s.extractor_params = params;
+    s.extractor_options = fo;
+    s.estimate_noise = s.config.pipeline.estimate_noise && s.config.noise_is_default;
+    s.estimate_skip = 0;
+    if (s.estimate_noise) {
+        RFCAM_LOG(Pipeline, Info) << "noise curve: to be estimated from the first frame pair (pipeline.estimate_noise)";
+    }
 
     if (int r = s.open_camera(); r < 0) return r;
     if (int r = s.open_gpio(); r < 0) return r;
@@ -726,6 +741,44 @@ bool Daemon::Impl::offer_to_grab(const camera::CameraFrame& f, FrameTagger& tagg
     return true;
 }
 
+/// No noise curve configured: the first pair's own estimate replaces the
+/// default sensor's (docs/daemon.md, "Noise curve"); the extractor is made
+/// again with it, once. Where a pair gives none (too dark, clipped), the
+/// next try is 30 pairs later.
+void Daemon::Impl::estimate_noise_from(const Frames& frames, const Pair& pair) {
+    if (estimate_skip > 0) {
+        --estimate_skip;
+        return;
+    }
+    std::string why;
+    const NoiseCurve est = estimate_noise_curve(frames.m1, frames.m2, why);
+    if (est.empty()) {
+        RFCAM_LOG(Pipeline, Warn) << "noise curve: not estimated from frames " << pair.m1.sequence << "/"
+                                  << pair.m2.sequence << " (" << why << "); the default sensor's until a later pair";
+        estimate_skip = 30;
+        return;
+    }
+    ExtractorParams params = extractor_params;
+    params.two_shot.noise = NoiseModel::fit(est);
+    std::string err;
+    auto ex = make_fast_extractor(Method::TwoShot, config.rig.rig, params, extractor_options, err);
+    if (!ex) {
+        RFCAM_LOG(Pipeline, Error) << "noise curve: the estimate was refused (" << err << "); the default sensor's stays";
+        estimate_noise = false;
+        return;
+    }
+    float lo = 1e9f, hi = 0.0f;
+    for (const auto& ch : est.sigma)
+        for (float v : ch) lo = std::min(lo, v), hi = std::max(hi, v);
+    char b[160];
+    std::snprintf(b, sizeof b, "sigma %.2f..%.2f codes", static_cast<double>(lo), static_cast<double>(hi));
+    RFCAM_LOG(Pipeline, Info) << "noise curve: estimated from frames " << pair.m1.sequence << "/" << pair.m2.sequence
+                              << " (" << b << "), in place of the default sensor's";
+    extractor = std::move(ex);
+    extractor_params = params;
+    estimate_noise = false;
+}
+
 void Daemon::Impl::extract_loop() {
     pthread_setname_np(pthread_self(), "rfcamd-extract");
     EdgeMap edges;
@@ -743,6 +796,7 @@ void Daemon::Impl::extract_loop() {
         Frames frames;
         frames.m1 = m1.view();
         frames.m2 = m2.view();
+        if (estimate_noise) estimate_noise_from(frames, job.pair);
         const std::uint64_t t0 = camera::boottime_ns();
         const std::string err = extractor->extract(frames, edges);
         const std::uint64_t t1 = camera::boottime_ns();

@@ -137,5 +137,9 @@ TEST_CASE("e2e: rfcamd on the virtual rig under faults serves only verified pair
     MESSAGE("F1 over " << f1.size() << " frames: mean " << mean << ", worst " << worst << "; dropped "
                        << metas.back().dropped_frames << ", rig lost " << lost << ", pattern repeats " << repeats);
     CHECK(worst >= 0.85);
+    // Neither a calibration nor the rig file has a noise curve: the first pair's estimate replaced the default's.
+    const std::string log = dtest::slurp(dir + "/log.txt");
+    CHECK(log.find("noise curve: to be estimated from the first frame pair") != std::string::npos);
+    CHECK(log.find("noise curve: estimated from frames") != std::string::npos);
     std::system(("rm -rf " + dir).c_str());
 }
