@@ -66,7 +66,7 @@ std::string fmt(double v, int digits = 3) {
 
 std::vector<MethodSpec> all_methods() {
     return {{"two-shot", Method::TwoShot, HsPlane::Hexagon},
-            {"two-shot-estimated", Method::TwoShot, HsPlane::Hexagon, false, true},
+            {"two-shot-estimated", Method::TwoShot, HsPlane::Hexagon, false, MethodSpec::Noise::Estimated},
             {"two-shot-paper", Method::TwoShotPaper, HsPlane::Hsv},
             {"two-shot-hexagon", Method::TwoShotPaper, HsPlane::Hexagon},
             {"two-shot-normalized", Method::TwoShotPaper, HsPlane::Hsv, true},
@@ -76,10 +76,15 @@ std::vector<MethodSpec> all_methods() {
             {"canny", Method::Canny, HsPlane::Hsv}};
 }
 
+std::vector<MethodSpec> extra_methods() {
+    return {{"two-shot-default-noise", Method::TwoShot, HsPlane::Hexagon, false, MethodSpec::Noise::DefaultSensor}};
+}
+
 std::string parse_methods(const std::string& list, std::vector<MethodSpec>& out) {
     out.clear();
-    const auto all = all_methods();
+    auto all = all_methods();
     if (list == "all") return out = all, std::string{};
+    for (auto& m : extra_methods()) all.push_back(m);
     std::stringstream ss(list);
     std::string name;
     while (std::getline(ss, name, ',')) {
@@ -159,11 +164,13 @@ std::string run(const std::vector<sim::SimConfig>& suite, const std::vector<Meth
                 p.two_shot_paper.normalize = m.normalize;
                 // The camera's own noise curve, as a calibration measures it, or the frames' own estimate.
                 p.two_shot.noise = NoiseModel::fit(cap.noise);
-                if (m.estimate_noise) {
+                if (m.noise == MethodSpec::Noise::Estimated) {
                     std::string why;
                     const NoiseCurve est = estimate_noise_curve(cap.m1.view(), cap.m2.view(), why);
                     if (est.empty()) return id + ": " + m.name + ": " + why;
                     p.two_shot.noise = NoiseModel::fit(est);
+                } else if (m.noise == MethodSpec::Noise::DefaultSensor) {
+                    p.two_shot.noise = NoiseModel::fit(NoiseCurve::default_sensor());
                 }
                 std::string err;
                 auto ex = make_extractor(m.method, ring, p, err);

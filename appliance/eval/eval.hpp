@@ -19,14 +19,18 @@ struct MethodSpec {
     Method method = Method::TwoShot;
     HsPlane hs_plane = HsPlane::Hsv;
     bool normalize = false; // TwoShotParams::normalize
-    /// Method::TwoShot: the noise curve estimated from M1 and M2 themselves
+    /// Method::TwoShot's noise curve: the camera's own (as a calibration
+    /// measures it), the one estimated from M1 and M2 themselves
     /// (estimate_noise_curve(), as `rfcam extract` does for a rig file
-    /// without [noise]) instead of the camera's own curve.
-    bool estimate_noise = false;
+    /// without [noise]), or the default sensor's (IMX296 class at gain 1,
+    /// what an uncalibrated camera got before the estimate).
+    enum class Noise { Camera, Estimated, DefaultSensor } noise = Noise::Camera;
 };
 
-/// Every method `rfcam eval` knows, in report order.
+/// The methods of "all", in report order.
 std::vector<MethodSpec> all_methods();
+/// Methods scored only when named: "two-shot-default-noise".
+std::vector<MethodSpec> extra_methods();
 /// Parses "all" or a comma-separated list of names. Returns empty on success.
 std::string parse_methods(const std::string& list, std::vector<MethodSpec>& out);
 

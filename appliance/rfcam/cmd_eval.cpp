@@ -4,6 +4,7 @@
 #include "eval.hpp"
 #include "picking_eval.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <memory>
@@ -14,6 +15,7 @@ namespace {
 
 struct EvalOptions {
     std::string suite = "default", methods = "all", out;
+    double low_light = 1.0; // every scene at least at this analog gain (SimConfig::low_light_gain)
     bool picking = false; // rfcam eval --picking: bin picking (picking_eval.hpp)
     int seeds = 20, first_seed = 1;
     double min_score = pose::MatchParams{}.min_score;
@@ -28,6 +30,7 @@ int run_eval(const EvalOptions& o) {
         std::fprintf(stderr, "rfcam eval: --suite: %s\n", err.c_str());
         return kBadInput;
     }
+    for (auto& cfg : suite) cfg.low_light_gain = std::max(cfg.low_light_gain, o.low_light);
     std::vector<eval::MethodSpec> methods;
     if (auto err = eval::parse_methods(o.methods, methods); !err.empty()) {
         std::fprintf(stderr, "rfcam eval: --methods: %s\n", err.c_str());
@@ -62,9 +65,14 @@ void register_eval(CLI::App& app, int& exit_code) {
     cmd->add_option("--suite", opts->suite, "default or quick")->capture_default_str();
     cmd->add_option("--methods", opts->methods,
                     "all, or a comma-separated list of two-shot, two-shot-estimated (the noise curve estimated from M1 and M2), "
-                    "two-shot-paper, two-shot-hexagon, two-shot-normalized, single-shot, conventional, feris, canny")
+                    "two-shot-paper, two-shot-hexagon, two-shot-normalized, single-shot, conventional, feris, canny; and, "
+                    "not in all, two-shot-default-noise (the default sensor's noise curve)")
         ->capture_default_str();
     cmd->add_option("--out", opts->out, "Output folder (report.md, report.json, one montage per scene)")->required();
+    cmd->add_option("--low-light", opts->low_light,
+                    "Every scene at least at this analog gain: 1/G of the light, auto exposure raising the gain")
+        ->check(CLI::Range(1.0, 16.0))
+        ->capture_default_str();
     cmd->add_flag("--picking", opts->picking, "Bin picking instead: part poses on seeded bins (picking.md, picking.json)");
     cmd->add_option("--seeds", opts->seeds, "--picking: number of seeded bin scenes")->capture_default_str();
     cmd->add_option("--scene", opts->picking_scene, "--picking: bin or bin-mixed")->capture_default_str();

@@ -63,4 +63,25 @@ TEST_CASE("rfcam eval: reports on disk, bad arguments exit 2") {
     CHECK(r.output.find("unknown method 'magic'") != std::string::npos);
     r = test::run_tool("eval --suite quick --out /proc/rfcam-not-here");
     CHECK(r.exit_code == 2);
+    r = test::run_tool("eval --suite quick --low-light 0.5 --out " + (d / "x"));
+    CHECK(r.exit_code == 2);
+    CHECK(r.output.find("--low-light") != std::string::npos);
+}
+
+TEST_CASE("rfcam eval --low-light: the noise curve from the camera, the pair's own estimate, the default sensor's") {
+    test::TempDir d;
+    std::vector<eval::MethodSpec> all;
+    REQUIRE(eval::parse_methods("all", all).empty());
+    for (const auto& m : all) CHECK(m.name != "two-shot-default-noise"); // named only
+    auto r = test::run_tool("eval --suite quick --low-light 4 --methods two-shot,two-shot-estimated,two-shot-default-noise "
+                            "--out " + (d / "out"));
+    REQUIRE_MESSAGE(r.exit_code == 0, r.output);
+    CHECK(r.output.find("shapes-g4:") != std::string::npos); // every scene at gain 4
+    std::ifstream f(d / "out/report.json");
+    std::stringstream ss;
+    ss << f.rdbuf();
+    const std::string json = ss.str();
+    for (const char* m : {"\"two-shot\"", "\"two-shot-estimated\"", "\"two-shot-default-noise\""})
+        CHECK(json.find(m) != std::string::npos);
+    CHECK(json.find("\"bin-g4\"") != std::string::npos);
 }
