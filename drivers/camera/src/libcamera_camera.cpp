@@ -144,6 +144,14 @@ int LibcameraCamera::start() {
     controls.set(lc::controls::AwbEnable, false);
     controls.set(lc::controls::ExposureTime, static_cast<std::int32_t>(config_.exposure_us));
     controls.set(lc::controls::AnalogueGain, config_.analogue_gain);
+    // Temporal denoise would blend each frame into the next (M1 into M2, opposite hues), and spatial denoise
+    // and sharpening change the pixel noise the two-shot extractor is given (a calibration's or the pair's
+    // own estimate): off wherever the pipeline handler offers them.
+    const lc::ControlInfoMap& offered = s.camera->controls();
+    if (offered.count(&lc::controls::draft::NoiseReductionMode))
+        controls.set(lc::controls::draft::NoiseReductionMode,
+                     static_cast<std::int32_t>(lc::controls::draft::NoiseReductionModeOff));
+    if (offered.count(&lc::controls::Sharpness)) controls.set(lc::controls::Sharpness, 0.0f);
     if (int ret = s.camera->start(&controls); ret < 0)
         return fail(ret, std::string("start failed: ") + std::strerror(-ret));
     s.running = true;
