@@ -16,6 +16,7 @@ namespace {
 struct EvalOptions {
     std::string suite = "default", methods = "all", out;
     double low_light = 1.0; // every scene at least at this analog gain (SimConfig::low_light_gain)
+    bool demosaic = false;  // every scene through an RGGB mosaic and a bilinear demosaic (SensorModel::demosaic)
     bool picking = false; // rfcam eval --picking: bin picking (picking_eval.hpp)
     int seeds = 20, first_seed = 1;
     double min_score = pose::MatchParams{}.min_score;
@@ -30,7 +31,10 @@ int run_eval(const EvalOptions& o) {
         std::fprintf(stderr, "rfcam eval: --suite: %s\n", err.c_str());
         return kBadInput;
     }
-    for (auto& cfg : suite) cfg.low_light_gain = std::max(cfg.low_light_gain, o.low_light);
+    for (auto& cfg : suite) {
+        cfg.low_light_gain = std::max(cfg.low_light_gain, o.low_light);
+        if (o.demosaic) cfg.sensor.demosaic = true;
+    }
     std::vector<eval::MethodSpec> methods;
     if (auto err = eval::parse_methods(o.methods, methods); !err.empty()) {
         std::fprintf(stderr, "rfcam eval: --methods: %s\n", err.c_str());
@@ -73,6 +77,8 @@ void register_eval(CLI::App& app, int& exit_code) {
                     "Every scene at least at this analog gain: 1/G of the light, auto exposure raising the gain")
         ->check(CLI::Range(1.0, 16.0))
         ->capture_default_str();
+    cmd->add_flag("--demosaic", opts->demosaic,
+                  "Every scene through an RGGB colour filter array and a bilinear demosaic (noise correlated between neighbours)");
     cmd->add_flag("--picking", opts->picking, "Bin picking instead: part poses on seeded bins (picking.md, picking.json)");
     cmd->add_option("--seeds", opts->seeds, "--picking: number of seeded bin scenes")->capture_default_str();
     cmd->add_option("--scene", opts->picking_scene, "--picking: bin or bin-mixed")->capture_default_str();

@@ -159,7 +159,8 @@ std::string config_to_toml(const SimConfig& c, const CaptureSet* r) {
       << "\nblack_level_dn = " << toml_float(s.black_level_dn)
       << "\ntone_curve = " << toml_string(tone_curve_name(s.tone))
       << "\ngamma = " << toml_float(s.gamma) << "\nnoise = " << (s.noise ? "true" : "false")
-      << "\nblur_sigma_px = " << toml_float(s.blur_sigma_px) << "\nflash_exposure_scale = " << toml_float(c.flash_exposure_scale)
+      << "\nblur_sigma_px = " << toml_float(s.blur_sigma_px) << "\ndemosaic = " << (s.demosaic ? "true" : "false")
+      << "\nflash_exposure_scale = " << toml_float(c.flash_exposure_scale)
       << "\n";
     if (r) {
         int edges = 0;
@@ -347,6 +348,7 @@ std::string parse_config_toml(std::string_view text, const std::string& source_n
                              {"black_level_dn", rd.number(s.black_level_dn, 0.0, 128.0)},
                              {"noise", rd.boolean(s.noise)},
                              {"blur_sigma_px", rd.number(s.blur_sigma_px, 0.0, 10.0)},
+                             {"demosaic", rd.boolean(s.demosaic)},
                              {"flash_exposure_scale", rd.number(c.flash_exposure_scale, 0.0, 1000.0)}});
          }},
         {"derived", [](const toml::node&, const std::string&) {}},

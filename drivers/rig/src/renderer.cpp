@@ -74,6 +74,10 @@ double SensorModel::decode(double code) const {
 }
 
 double SensorModel::noise_sigma(double code, double gain, double exposure) const {
+    return noise_sigma(code, gain, exposure, -1);
+}
+
+double SensorModel::noise_sigma(double code, double gain, double exposure, int channel) const {
     const double x = decode(code);
     const double per_e = gain / full_well_e; // linear signal per electron
     const double e = x / per_e;
@@ -83,6 +87,11 @@ double SensorModel::noise_sigma(double code, double gain, double exposure) const
         const double q = 1.0 / ((1 << adc_bits) - 1);
         var_x += q * q / 12.0;
     }
+    // Bilinear demosaic of RGGB: the noise the extractor sees is that of its 3x3 pooling, (1 2 1) x (1 2 1) / 16,
+    // over the pooling's gain for independent pixels (36 / 256): a site's variance times 1.4236 for G and
+    // 2.1267 for R and B (exact, from the demosaic's and the pooling's weights, averaged over the mosaic's four
+    // phases), though each pixel's own variance is only 0.625 and 0.5625 of a site's.
+    if (demosaic && channel >= 0) var_x *= channel == 1 ? 1.4236111 : 2.1267361;
     const double slope = encode_slope(x);
     return std::sqrt(slope * slope * var_x + 1.0 / 12.0);
 }
@@ -91,9 +100,10 @@ NoiseCurve SensorModel::noise_curve(const std::vector<float>& levels, double gai
     NoiseCurve c;
     c.level = levels;
     c.analog_gain = gain;
-    for (auto& s : c.sigma) {
+    for (int ch = 0; ch < 3; ++ch) {
+        auto& s = c.sigma[static_cast<std::size_t>(ch)];
         s.clear();
-        for (float l : levels) s.push_back(static_cast<float>(noise_sigma(l, gain, exposure)));
+        for (float l : levels) s.push_back(static_cast<float>(noise_sigma(l, gain, exposure, ch)));
     }
     return c;
 }
@@ -476,6 +486,55 @@ std::string VirtualRig::render(const FrameRequest& request, ColorImage& out) {
     const std::uint64_t key = mix64(request.noise_seed ^ 0x6E6F697365ull);
     const std::size_t npix = static_cast<std::size_t>(width_) * height_;
     std::uint8_t* o = out.pixels.data();
+    if (sensor_.demosaic) {
+        // One channel per photosite (RGGB), its noise and ADC code; then each pixel's missing channels
+        // from the nearest sites of theirs (bilinear), and the tone curve.
+        const int w = width_, h = height_;
+        auto site = [](int x, int y) { return (x & 1) + (y & 1); }; // 0 R, 1 G, 2 B
+        if (raw_.size() != npix) raw_.assign(npix, 0.0f);
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                const std::size_t p = static_cast<std::size_t>(y) * w + x;
+                const int c = site(x, y);
+                float v = linear_[static_cast<std::size_t>(c)].data()[p];
+                if (noise) {
+                    float e = v * to_e;
+                    if (prnu > 0.0f) e *= 1.0f + prnu * fixed_gauss(p * 3 + c);
+                    e = std::clamp(e, 0.0f, fw) + dark;
+                    const float sigma = std::sqrt(e + rn2);
+                    v = (e - dark + sigma * gauss(key, p * 3 + c)) * to_v;
+                }
+                raw_[p] = std::floor(std::clamp(v, 0.0f, 1.0f) * lut_max + 0.5f); // the ADC's code
+            }
+        auto at = [&](int x, int y) {
+            // Mirrored at the borders, which keeps the mosaic's phase.
+            x = x < 0 ? -x : (x >= w ? 2 * w - 2 - x : x);
+            y = y < 0 ? -y : (y >= h ? 2 * h - 2 - y : y);
+            return raw_[static_cast<std::size_t>(std::clamp(y, 0, h - 1)) * w + std::clamp(x, 0, w - 1)];
+        };
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                const int c0 = site(x, y);
+                float rgb[3];
+                const float cross = 0.25f * (at(x - 1, y) + at(x + 1, y) + at(x, y - 1) + at(x, y + 1));
+                const float diag = 0.25f * (at(x - 1, y - 1) + at(x + 1, y - 1) + at(x - 1, y + 1) + at(x + 1, y + 1));
+                const float horiz = 0.5f * (at(x - 1, y) + at(x + 1, y)), vert = 0.5f * (at(x, y - 1) + at(x, y + 1));
+                if (c0 == 1) { // G site: R and B from the two sites beside it (R's row or column by phase)
+                    rgb[1] = at(x, y);
+                    const bool red_row = (y & 1) == 0;
+                    rgb[0] = red_row ? horiz : vert;
+                    rgb[2] = red_row ? vert : horiz;
+                } else { // R or B site: G from the 4 beside it, the other from the 4 diagonal
+                    rgb[c0] = at(x, y);
+                    rgb[1] = cross;
+                    rgb[2 - c0] = diag;
+                }
+                const std::size_t p = static_cast<std::size_t>(y) * w + x;
+                for (int c = 0; c < 3; ++c)
+                    o[p * 3 + static_cast<std::size_t>(c)] = lut_[static_cast<std::size_t>(rgb[c] + 0.5f)];
+            }
+        return {};
+    }
     for (std::size_t c = 0; c < 3; ++c) {
         const float* l = linear_[c].data();
         for (std::size_t p = 0; p < npix; ++p) {

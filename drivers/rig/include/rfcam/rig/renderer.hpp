@@ -126,6 +126,15 @@ struct SensorModel {
     double gamma = 2.2;            // ToneCurve::Gamma's exponent
     bool noise = true;
     double blur_sigma_px = 0.5;    // lens and demosaic blur; 0 disables it
+    /// A colour filter array and the ISP's demosaic: each photosite samples
+    /// one channel of an RGGB mosaic (R at even x and y, B at odd x and y)
+    /// with its own noise, and the missing two channels are bilinear
+    /// averages of the nearest 2 or 4 sites of that channel, as a simple
+    /// ISP interpolates. The output's noise is then correlated between
+    /// neighbours: lower per pixel (on average 0.625 (G) and 0.5625 (R, B)
+    /// of a site's variance), higher once pooled (noise_sigma() with a
+    /// channel). Off by default.
+    bool demosaic = false;
 
     /// The tone curve: linear signal x in [0, 1] -> output code (unrounded).
     [[nodiscard]] double encode(double x) const;
@@ -139,6 +148,13 @@ struct SensorModel {
     /// quantization, propagated through the tone curve. The same for every
     /// channel (the channels share the pixel design).
     [[nodiscard]] double noise_sigma(double code, double gain, double exposure) const;
+    /// The same for one channel (0 R, 1 G, 2 B) as a noise curve means it
+    /// (NoiseCurve: the spread of the code pooled over 3x3 with weights
+    /// (1 2 1) x (1 2 1) / 16, over that pooling's gain for independent
+    /// pixels): with `demosaic`, 1.42 (G) and 2.13 (R, B) times a site's
+    /// variance, since the interpolated pixels share their sites' noise;
+    /// without it, noise_sigma().
+    [[nodiscard]] double noise_sigma(double code, double gain, double exposure, int channel) const;
     /// noise_sigma() sampled at `levels`, as a NoiseCurve.
     [[nodiscard]] NoiseCurve noise_curve(const std::vector<float>& levels, double gain, double exposure) const;
     [[nodiscard]] std::string validate() const;
@@ -207,6 +223,7 @@ private:
     std::array<Plane<float>, 3> ambient_; // albedo * ambient shading
     std::array<Plane<float>, 3> linear_;  // per-frame scratch
     Plane<float> blur_tmp_;
+    std::vector<float> raw_; // SensorModel::demosaic: the mosaic's ADC codes
     std::vector<float> blur_kernel_;
     std::vector<float> mix_;       // per-frame N x 3 weights
     std::vector<std::uint8_t> lut_; // ADC code (or a fine linear step without ADC) -> output code
