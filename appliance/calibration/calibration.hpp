@@ -111,11 +111,15 @@ RegionStats region_stats(const ColorImage& image, const std::array<int, 4>& roi,
                          const std::array<double, 256>* decode = nullptr);
 
 /// Temporal noise of a pair of frames of the same light (EMVA 1288): per
-/// channel, the mean code of both over the region and sqrt(var(a - b) / 2)
-/// (the difference removes PRNU and shading), and the largest share of a
-/// channel's pixels at code 0 or 255 in either frame.
+/// channel, the mean code of both over the region; sigma at the
+/// extractor's scale (NoiseCurve): sqrt(var(P(a - b)) / (2 x 36 / 256)) with
+/// P the (1 2 1) x (1 2 1) / 16 pooling over the region's interior (the
+/// difference removes PRNU and shading; for independent pixel noise this is
+/// the pixel's sigma, after a demosaic more); the pixel's own
+/// sqrt(var(a - b) / 2); and the largest share of a channel's pixels at code
+/// 0 or 255 in either frame.
 struct PairNoise {
-    Vec3d mean{}, sigma{};
+    Vec3d mean{}, sigma{}, pixel_sigma{};
     double clipped = 0.0;
 };
 PairNoise pair_noise(const ColorImage& a, const ColorImage& b, const std::array<int, 4>& roi);

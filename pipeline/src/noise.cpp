@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <limits>
 
 namespace rfcam {
 
@@ -135,13 +136,16 @@ NoiseCurve estimate_noise_curve(const ColorView& m1, const ColorView& m2, std::s
         why = "the noise estimate needs two frames of one size";
         return curve;
     }
-    if (m1.width < 3 || m1.height < 3) {
-        why = "the noise estimate needs frames of at least 3x3 pixels";
+    constexpr int kLag = 5, kBlock = 8;
+    const double local_ratio = std::max(1.0, o.local_ratio);
+    if (m1.width < 2 * kLag + 3 || m1.height < 2 * kLag + 3) {
+        why = "the noise estimate needs frames of at least 13x13 pixels";
         return curve;
     }
+    const int w = m1.width, h = m1.height;
     const int bin_codes = std::clamp(o.bin_codes, 1, 128);
     const int bins = (255 + bin_codes) / bin_codes;
-    // |r| histogram per channel and level bin, in steps of 1/64 code up to 32 codes (larger ones in the last step).
+    // |b| histogram per channel and level bin, in steps of 1/64 code up to 32 codes (larger ones in the last step).
     constexpr int kSteps = 32 * 64;
     std::vector<std::uint32_t> hist(static_cast<std::size_t>(3 * bins * kSteps), 0u);
     std::vector<double> level_sum(static_cast<std::size_t>(3 * bins), 0.0);
@@ -149,29 +153,87 @@ NoiseCurve estimate_noise_curve(const ColorView& m1, const ColorView& m2, std::s
     const double max_ratio = std::max(1.0, o.max_ratio);
     const int ca[3] = {m1.order == ChannelOrder::BGR ? 2 : 0, 1, m1.order == ChannelOrder::BGR ? 0 : 2};
     const int cb[3] = {m2.order == ChannelOrder::BGR ? 2 : 0, 1, m2.order == ChannelOrder::BGR ? 0 : 2};
-    static constexpr int kLap[9] = {1, -2, 1, -2, 4, -2, 1, -2, 1};
-    for (int y = 1; y + 1 < m1.height; ++y) {
-        const std::uint8_t* a[3] = {m1.row(y - 1), m1.row(y), m1.row(y + 1)};
-        const std::uint8_t* b[3] = {m2.row(y - 1), m2.row(y), m2.row(y + 1)};
-        for (int x = 1; x + 1 < m1.width; ++x)
-            for (int c = 0; c < 3; ++c) {
-                int sa = 0, sb = 0, la = 0, lb = 0, lo = 255, hi = 0;
+    static constexpr float kPool[9] = {1 / 16.0f, 2 / 16.0f, 1 / 16.0f, 2 / 16.0f, 4 / 16.0f,
+                                       2 / 16.0f, 1 / 16.0f, 2 / 16.0f, 1 / 16.0f};
+    constexpr double kPoolGain2 = 36.0 / 256.0; // sum of the pooling's squared weights
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    const int bw = (w + kBlock - 1) / kBlock, bh = (h + kBlock - 1) / kBlock;
+    std::vector<double> bs1(static_cast<std::size_t>(bw * bh)), bs2(bs1.size());
+    std::vector<float> ratio(bs1.size()), pooled(static_cast<std::size_t>(w) * h);
+    std::vector<std::uint8_t> level_at(pooled.size());
+    for (int c = 0; c < 3; ++c) {
+        // The light's ratio M1 / M2 per 8x8 block (unclipped pixels), bilinear between block centres: smooth
+        // like the illumination, and with negligible noise of its own.
+        std::fill(bs1.begin(), bs1.end(), 0.0);
+        std::fill(bs2.begin(), bs2.end(), 0.0);
+        for (int y = 0; y < h; ++y) {
+            const std::uint8_t* a = m1.row(y);
+            const std::uint8_t* b = m2.row(y);
+            for (int x = 0; x < w; ++x) {
+                const int va = a[3 * x + ca[c]], vb = b[3 * x + cb[c]];
+                if (va == 0 || va == 255 || vb == 0 || vb == 255) continue;
+                const std::size_t k = static_cast<std::size_t>((y / kBlock) * bw + x / kBlock);
+                bs1[k] += va, bs2[k] += vb;
+            }
+        }
+        for (std::size_t k = 0; k < ratio.size(); ++k) ratio[k] = bs2[k] > 0.0 ? static_cast<float>(bs1[k] / bs2[k]) : nan;
+        auto ratio_at = [&](int x, int y) {
+            const float fx = std::clamp((static_cast<float>(x) + 0.5f) / kBlock - 0.5f, 0.0f, static_cast<float>(bw - 1));
+            const float fy = std::clamp((static_cast<float>(y) + 0.5f) / kBlock - 0.5f, 0.0f, static_cast<float>(bh - 1));
+            const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
+            const int x1 = std::min(x0 + 1, bw - 1), y1 = std::min(y0 + 1, bh - 1);
+            const float tx = fx - static_cast<float>(x0), ty = fy - static_cast<float>(y0);
+            auto r = [&](int bx, int by) { return ratio[static_cast<std::size_t>(by * bw + bx)]; };
+            return (1 - ty) * ((1 - tx) * r(x0, y0) + tx * r(x1, y0)) + ty * ((1 - tx) * r(x0, y1) + tx * r(x1, y1));
+        };
+        // e = M1 - alpha M2 pooled (1 2 1) x (1 2 1) / 16, over sqrt(1 + alpha^2): texture and surface colour
+        // cancel, and its spread is the pooling's gain times sigma. NaN where a code is clipped, where alpha
+        // leaves [1 / max_ratio, max_ratio], or where the window's own ratio leaves alpha by more than
+        // local_ratio (a shadow, a colour step, a highlight of one LED's hue).
+        std::fill(pooled.begin(), pooled.end(), nan);
+        for (int y = 1; y + 1 < h; ++y) {
+            const std::uint8_t* a[3] = {m1.row(y - 1), m1.row(y), m1.row(y + 1)};
+            const std::uint8_t* b[3] = {m2.row(y - 1), m2.row(y), m2.row(y + 1)};
+            for (int x = 1; x + 1 < w; ++x) {
+                const float alpha = ratio_at(x, y);
+                int sa = 0, sb = 0, lo = 255, hi = 0;
+                float e = 0.0f;
                 for (int dy = 0, k = 0; dy < 3; ++dy)
                     for (int dx = -1; dx <= 1; ++dx, ++k) {
                         const int va = a[dy][3 * (x + dx) + ca[c]], vb = b[dy][3 * (x + dx) + cb[c]];
-                        sa += va, sb += vb, la += kLap[k] * va, lb += kLap[k] * vb;
+                        sa += va, sb += vb;
                         lo = std::min({lo, va, vb}), hi = std::max({hi, va, vb});
+                        e += kPool[k] * (static_cast<float>(va) - alpha * static_cast<float>(vb));
                     }
-                if (lo <= 0 || hi >= 255) continue; // clipped: its noise is not the sensor's
-                const double alpha = static_cast<double>(sa) / sb;
-                if (alpha > max_ratio || alpha * max_ratio < 1.0) continue; // a shadow or a colour step
-                const double r = std::abs(la - alpha * lb) / (6.0 * std::sqrt(1.0 + alpha * alpha));
-                const int bin = std::min(bins - 1, (sa + sb) / (18 * bin_codes));
+                const std::size_t p = static_cast<std::size_t>(y) * w + x;
+                level_at[p] = static_cast<std::uint8_t>((sa + sb + 9) / 18);
+                if (lo <= 0 || hi >= 255 || !(alpha > 0.0f)) continue; // clipped: its noise is not the sensor's
+                const double local = static_cast<double>(sa) / sb / alpha;
+                if (alpha > max_ratio || alpha * max_ratio < 1.0 || local > local_ratio || local * local_ratio < 1.0)
+                    continue;
+                pooled[p] = e / std::sqrt(1.0f + alpha * alpha);
+            }
+        }
+        // b = P(x) - (P(x - 5) + P(x + 5)) / 2 along rows and columns: zero on a ramp, and for the pooled values
+        // 5 px apart independent (their windows share no pixel, nor a demosaic's neighbours), 1.5 times P's
+        // variance.
+        const double norm = 1.0 / std::sqrt(1.5 * kPoolGain2);
+        for (int y = kLag + 1; y + kLag + 1 < h; ++y)
+            for (int x = kLag + 1; x + kLag + 1 < w; ++x) {
+                const std::size_t p = static_cast<std::size_t>(y) * w + x;
+                const float v = pooled[p];
+                if (std::isnan(v)) continue;
+                const int bin = std::min(bins - 1, level_at[p] / bin_codes);
                 const std::size_t cell = static_cast<std::size_t>(c * bins + bin);
-                const int step = std::min(kSteps - 1, static_cast<int>(r * 64.0));
-                ++hist[cell * kSteps + static_cast<std::size_t>(step)];
-                level_sum[cell] += (sa + sb) / 18.0;
-                ++count[cell];
+                for (const std::size_t off : {std::size_t{kLag}, static_cast<std::size_t>(kLag) * w}) {
+                    const float u = pooled[p - off], d = pooled[p + off];
+                    if (std::isnan(u) || std::isnan(d)) continue;
+                    const double r = std::abs(v - 0.5 * (u + d)) * norm;
+                    const int step = std::min(kSteps - 1, static_cast<int>(r * 64.0));
+                    ++hist[cell * kSteps + static_cast<std::size_t>(step)];
+                    level_sum[cell] += level_at[p];
+                    ++count[cell];
+                }
             }
     }
     const std::uint32_t need = static_cast<std::uint32_t>(std::max(1, o.min_samples));
@@ -184,15 +246,15 @@ NoiseCurve estimate_noise_curve(const ColorView& m1, const ColorView& m2, std::s
         for (int bin = 0; bin < bins; ++bin) {
             const std::size_t cell = static_cast<std::size_t>(c * bins + bin);
             if (count[cell] < need) continue;
-            const std::uint32_t* h = &hist[cell * kSteps];
+            const std::uint32_t* hc = &hist[cell * kSteps];
             const double half = count[cell] / 2.0;
             double below = 0.0, median = 0.0;
             for (int k = 0; k < kSteps; ++k) {
-                if (below + h[k] >= half) {
-                    median = (k + (half - below) / std::max<std::uint32_t>(h[k], 1u)) / 64.0;
+                if (below + hc[k] >= half) {
+                    median = (k + (half - below) / std::max<std::uint32_t>(hc[k], 1u)) / 64.0;
                     break;
                 }
-                below += h[k];
+                below += hc[k];
             }
             const double level = level_sum[cell] / count[cell];
             lv[static_cast<std::size_t>(c)].push_back(level);

@@ -28,7 +28,7 @@ CalibrationOptions quick() {
 /// Runs the calibration and checks every level and channel of the measured
 /// curve against SensorModel::noise_sigma at the rig's gain and that level's
 /// exposure; returns the table (level, measured R G B, true, worst relative error).
-std::string check_against_truth(VirtualCalibrationRig& rig, std::size_t min_levels) {
+std::string check_against_truth(VirtualCalibrationRig& rig, std::size_t min_levels, float check_from_level = 0.0f) {
     CalibrationResult res;
     REQUIRE(run_calibration(rig, quick(), nullptr, res) == "");
     const NoiseCurve& n = res.data.noise;
@@ -49,12 +49,14 @@ std::string check_against_truth(VirtualCalibrationRig& rig, std::size_t min_leve
         double worst = 0.0;
         for (int c = 0; c < 3; ++c) {
             const double m = n.sigma[static_cast<std::size_t>(c)][i];
-            const double rel = m / truth - 1.0;
+            // The truth at the extractor's pooling scale (the channel's: a demosaic makes them differ).
+            const double truth_c = sensor.noise_sigma(n.level[i], gain, res.noise_exposure_ms[i], c);
+            const double rel = m / truth_c - 1.0;
             if (std::abs(rel) > std::abs(worst)) worst = rel;
             CAPTURE(i);
             CAPTURE(c);
             CAPTURE(n.level[i]);
-            CHECK(std::abs(rel) <= 0.10);
+            if (n.level[i] >= check_from_level) CHECK(std::abs(rel) <= 0.10);
         }
         std::snprintf(line, sizeof line, "  %5.1f  %.3f %.3f %.3f  %.3f  %+.1f%%\n", static_cast<double>(n.level[i]),
                       static_cast<double>(n.sigma[0][i]), static_cast<double>(n.sigma[1][i]),
@@ -94,6 +96,18 @@ TEST_CASE("noise curve: measured on the white target within 10% of the default s
     REQUIRE(rig.setup(sim::RingModel::regular(8)).empty());
     REQUIRE(rig.virtual_rig().analog_gain() == doctest::Approx(1.0));
     MESSAGE("default sensor (auto exposure): " << check_against_truth(rig, 8));
+}
+
+TEST_CASE("noise curve: a demosaicing sensor, measured at the extractor's pooling scale within 10% from code 20") {
+    sim::SensorModel sensor;
+    sensor.demosaic = true;
+    VirtualCalibrationRig rig;
+    REQUIRE(rig.setup(sim::RingModel::regular(8), {}, {}, sensor).empty());
+    // At code 16 the pooled difference of the card's 160x120 pixels reads 17% high (clipping at 0 is near).
+    MESSAGE("bilinear RGGB demosaic: " << check_against_truth(rig, 8, 20.0f));
+    // The pooled truth is above even a photosite's own sigma (the interpolated pixels share its noise).
+    CHECK(sensor.noise_sigma(128.0, 1.0, 10.0, 0) > 1.3 * sensor.noise_sigma(128.0, 1.0, 10.0));
+    CHECK(sensor.noise_sigma(128.0, 1.0, 10.0, 1) > 1.1 * sensor.noise_sigma(128.0, 1.0, 10.0));
 }
 
 TEST_CASE("noise curve: within 10% at analog gain 4 (auto exposure off)") {

@@ -112,7 +112,7 @@ TEST_CASE("estimate_noise_curve: channel order is honoured") {
 
 TEST_CASE("estimate_noise_curve: frames it cannot use give an empty curve and the reason") {
     std::string why;
-    ColorImage a(64, 48), b(64, 40), white(64, 48), tiny(2, 2);
+    ColorImage a(64, 48), b(64, 40), white(64, 48), tiny(12, 12);
     SUBCASE("sizes differ") {
         CHECK(estimate_noise_curve(a.view(), b.view(), why).empty());
         CHECK(why.find("one size") != std::string::npos);
@@ -123,7 +123,7 @@ TEST_CASE("estimate_noise_curve: frames it cannot use give an empty curve and th
     }
     SUBCASE("smaller than a window") {
         CHECK(estimate_noise_curve(tiny.view(), tiny.view(), why).empty());
-        CHECK(why.find("3x3") != std::string::npos);
+        CHECK(why.find("13x13") != std::string::npos);
     }
     SUBCASE("all clipped: white, black") {
         for (int y = 0; y < 48; ++y)

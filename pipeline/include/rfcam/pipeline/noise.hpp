@@ -16,6 +16,13 @@ namespace rfcam {
 /// value between frames at each mean code level (EMVA 1288's temporal
 /// noise, after the camera's tone curve): what the calibration routine
 /// measures on its white-target frames and what a rig file may carry.
+/// Measured at the scale the extractor pools at: the spread of the code
+/// pooled over 3x3 with weights (1 2 1) x (1 2 1) / 16, divided by that
+/// pooling's gain for independent pixels (sqrt(36 / 256)). For noise
+/// independent between pixels this is the pixel's own sigma; after a
+/// demosaic, which shares each photosite's noise among its neighbours, it
+/// is larger than the pixel's own, and it is what the extractor's pooled
+/// statistics see.
 /// Levels strictly increase within 0..255; sigmas are positive.
 struct NoiseCurve {
     std::vector<float> level;
@@ -42,31 +49,37 @@ struct NoiseCurve {
 /// photograph pair, a camera not calibrated yet. Both frames see the same
 /// surfaces lit by the whole ring, so per channel M1 ~ alpha M2 with the
 /// ratio alpha smooth wherever no shadow or highlight falls (texture and
-/// surface color are factors common to both, which a tone curve that is a
-/// power keeps as factors). In each 3x3 window the residual
-///   r = (L(M1) - alpha L(M2)) / (6 sqrt(1 + alpha^2)),
-/// with L the Laplacian-like kernel (1 -2 1; -2 4 -2; 1 -2 1), which is
-/// zero on a linear ramp, and alpha the ratio of the window's sums, then
-/// holds only the two frames' temporal noise: for independent pixel noise
-/// of sigma in both frames its spread is sigma. sigma per channel and level
-/// bin (`bin_codes` wide, by the window's mean over both frames) is the
-/// median |r| / 0.6745 (Gaussian), robust to the windows a shadow edge or a
-/// highlight spoils. Windows with a clipped code (0 or 255) or with alpha
-/// outside [1 / max_ratio, max_ratio] are skipped. A channel's bin needs
-/// `min_samples` windows and each channel two such bins; where a channel
-/// has too few in a bin another channel sampled (a coloured surface: bright
-/// red, dark blue), its sigma is interpolated between its own bins.
+/// surface colour are factors common to both, which a tone curve that is a
+/// power keeps as factors). With alpha the ratio of 8x8 blocks' sums
+/// (bilinear between block centres), e = M1 - alpha M2 holds the two frames'
+/// noise and none of the texture; pooled as the extractor pools,
+/// P = (1 2 1) x (1 2 1) / 16 of e over sqrt(1 + alpha^2), and compared with
+/// the pooled values 5 px away on either side, b = P(x) - (P(x - 5) +
+/// P(x + 5)) / 2 (along rows and columns; zero on a ramp), whose windows
+/// share no pixel nor a demosaic's neighbours: b's spread is
+/// sqrt(1.5 x 36 / 256) times the curve's sigma (NoiseCurve: at the pooling's
+/// scale), whether the pixel noise is independent or correlated by a
+/// demosaic. sigma per channel and level bin (`bin_codes` wide, by the
+/// window's mean over both frames) is the median |b| / 0.6745 over that,
+/// robust to the windows a shadow edge or a highlight spoils. Windows with a
+/// clipped code (0 or 255), with alpha outside [1 / max_ratio, max_ratio],
+/// or whose own 3x3 ratio leaves alpha by more than `local_ratio` (a shadow,
+/// a colour step, a highlight of one LED's hue) are skipped. A channel's bin needs `min_samples` values and each
+/// channel two such bins; where a channel has too few in a bin another
+/// channel sampled (a coloured surface: bright red, dark blue), its sigma is
+/// interpolated between its own bins.
 ///
 /// Returns the curve (levels: the bins' mean levels; beyond the lowest and
 /// the highest, the end's sigma held every 16 codes out to 0 and 255, so
 /// that NoiseModel::fit() does not extrapolate a quadratic) or, when a
-/// channel has fewer than two bins, an empty curve and the reason in `why`. Assumes noise
-/// independent between pixels: a camera whose ISP denoises or whose
-/// demosaic correlates neighbours gives a lower sigma than its frames'
-/// temporal noise.
+/// channel has fewer than two bins, an empty curve and the reason in `why`.
+/// An ISP's spatial denoising lowers what it measures, as it lowers the
+/// noise the extractor sees; a temporal denoiser across M1 and M2 breaks
+/// the method itself (the libcamera backend turns both off).
 struct NoiseEstimateOptions {
     int bin_codes = 8;
     double max_ratio = 1.25;
+    double local_ratio = 1.1;
     int min_samples = 500;
 };
 [[nodiscard]] NoiseCurve estimate_noise_curve(const ColorView& m1, const ColorView& m2, std::string& why,
