@@ -79,11 +79,17 @@ struct Daemon::Impl {
     std::string extractor_impl;
     ExtractorParams extractor_params; // as the extractor was made
     FastOptions extractor_options;
-    // pipeline.estimate_noise with no curve configured: pairs until the noise
-    // curve is estimated from one (0: done or off), and pairs to skip before
-    // the next try.
-    bool estimate_noise = false;
-    int estimate_skip = 0;
+    // pipeline.estimate_noise with no curve configured: the noise curve is
+    // estimated from a pair on its own thread (the extraction must not stall:
+    // the capture would fill more pool slots meanwhile), which leaves the new
+    // extractor in `estimated` for the extraction thread to take.
+    bool estimate_noise = false;                 // extraction thread: still to do
+    int estimate_skip = 0;                       // extraction thread: pairs before the next try
+    std::atomic<bool> estimate_running{false};
+    std::atomic<bool> estimate_failed{false};    // the last try found too few usable pixels
+    std::thread estimate_thread;
+    std::mutex estimate_mutex;
+    std::unique_ptr<Extractor> estimated;        // guarded by estimate_mutex
     std::int64_t exposure_us = 0;
 
     // Frame pool: pixels copied out of the camera's buffer so it recycles at once.
@@ -161,7 +167,8 @@ struct Daemon::Impl {
     int start_console();
     void capture_loop();
     void extract_loop();
-    void estimate_noise_from(const Frames& frames, const Pair& pair);
+    void estimate_noise_step(const Pair& pair);
+    void estimate_noise_from(int m1_buffer, int m2_buffer, Pair pair, ExtractorParams base);
     void replay_tag_loop();
     void stall_loop();
     [[nodiscard]] std::uint64_t stall_limit_ns() const {
@@ -391,6 +398,7 @@ int Daemon::start() {
     s.extractor_options = fo;
     s.estimate_noise = s.config.pipeline.estimate_noise && s.config.noise_is_default;
     s.estimate_skip = 0;
+    s.estimate_failed = false;
     if (s.estimate_noise) {
         RFCAM_LOG(Pipeline, Info) << "noise curve: to be estimated from the first frame pair (pipeline.estimate_noise)";
     }
@@ -526,6 +534,11 @@ void Daemon::stop() {
     if (s.poses) s.poses->stop(); // cancels the frame being matched
     s.capture_thread.join();
     s.extract_thread.join();
+    if (s.estimate_thread.joinable()) s.estimate_thread.join();
+    {
+        std::lock_guard lock(s.estimate_mutex);
+        s.estimated.reset();
+    }
     if (s.tag_thread.joinable()) s.tag_thread.join();
     if (s.gpio_thread.joinable()) s.gpio_thread.join();
     if (s.stall_thread.joinable()) s.stall_thread.join();
@@ -743,28 +756,50 @@ bool Daemon::Impl::offer_to_grab(const camera::CameraFrame& f, FrameTagger& tagg
 
 /// No noise curve configured: the first pair's own estimate replaces the
 /// default sensor's (docs/daemon.md, "Noise curve"); the extractor is made
-/// again with it, once. Where a pair gives none (too dark, clipped), the
-/// next try is 30 pairs later.
-void Daemon::Impl::estimate_noise_from(const Frames& frames, const Pair& pair) {
+/// again with it, once. On the extraction thread: takes a finished estimate's
+/// extractor, or starts one on a pair (its buffers held until done); where a
+/// pair gives none (too dark, clipped), the next try is 30 pairs later.
+void Daemon::Impl::estimate_noise_step(const Pair& pair) {
+    {
+        std::lock_guard lock(estimate_mutex);
+        if (estimated) {
+            extractor = std::move(estimated);
+            estimate_noise = false;
+        }
+    }
+    if (!estimate_noise || estimate_running) return;
+    if (estimate_failed.exchange(false)) estimate_skip = 30;
     if (estimate_skip > 0) {
         --estimate_skip;
         return;
     }
+    if (estimate_thread.joinable()) estimate_thread.join();
+    ref(pair.m1.buffer);
+    ref(pair.m2.buffer);
+    estimate_running = true;
+    estimate_thread = std::thread(&Impl::estimate_noise_from, this, pair.m1.buffer, pair.m2.buffer, pair, extractor_params);
+}
+
+void Daemon::Impl::estimate_noise_from(int m1_buffer, int m2_buffer, Pair pair, ExtractorParams params) {
+    pthread_setname_np(pthread_self(), "rfcamd-noise");
     std::string why;
-    const NoiseCurve est = estimate_noise_curve(frames.m1, frames.m2, why);
+    const NoiseCurve est = estimate_noise_curve(pool[static_cast<std::size_t>(m1_buffer)].view(),
+                                                pool[static_cast<std::size_t>(m2_buffer)].view(), why);
+    unref(m1_buffer);
+    unref(m2_buffer);
     if (est.empty()) {
         RFCAM_LOG(Pipeline, Warn) << "noise curve: not estimated from frames " << pair.m1.sequence << "/"
                                   << pair.m2.sequence << " (" << why << "); the default sensor's until a later pair";
-        estimate_skip = 30;
+        estimate_failed = true;
+        estimate_running = false;
         return;
     }
-    ExtractorParams params = extractor_params;
     params.two_shot.noise = NoiseModel::fit(est);
     std::string err;
     auto ex = make_fast_extractor(Method::TwoShot, config.rig.rig, params, extractor_options, err);
     if (!ex) {
         RFCAM_LOG(Pipeline, Error) << "noise curve: the estimate was refused (" << err << "); the default sensor's stays";
-        estimate_noise = false;
+        estimate_running = false; // estimate_noise stays on: the next try is the next pair
         return;
     }
     float lo = 1e9f, hi = 0.0f;
@@ -774,9 +809,11 @@ void Daemon::Impl::estimate_noise_from(const Frames& frames, const Pair& pair) {
     std::snprintf(b, sizeof b, "sigma %.2f..%.2f codes", static_cast<double>(lo), static_cast<double>(hi));
     RFCAM_LOG(Pipeline, Info) << "noise curve: estimated from frames " << pair.m1.sequence << "/" << pair.m2.sequence
                               << " (" << b << "), in place of the default sensor's";
-    extractor = std::move(ex);
-    extractor_params = params;
-    estimate_noise = false;
+    {
+        std::lock_guard lock(estimate_mutex);
+        estimated = std::move(ex);
+    }
+    estimate_running = false;
 }
 
 void Daemon::Impl::extract_loop() {
@@ -796,7 +833,7 @@ void Daemon::Impl::extract_loop() {
         Frames frames;
         frames.m1 = m1.view();
         frames.m2 = m2.view();
-        if (estimate_noise) estimate_noise_from(frames, job.pair);
+        if (estimate_noise) estimate_noise_step(job.pair);
         const std::uint64_t t0 = camera::boottime_ns();
         const std::string err = extractor->extract(frames, edges);
         const std::uint64_t t1 = camera::boottime_ns();
