@@ -143,6 +143,20 @@ std::string read_file_text(const std::string& path) {
     return ss.str();
 }
 
+/// Each bad invocation: exit code 2 and one line that says `expect`.
+struct BadCase {
+    std::string args, expect;
+};
+void check_one_line_errors(std::span<const BadCase> cases) {
+    for (const BadCase& c : cases) {
+        CAPTURE(c.args);
+        const ToolResult r = run_tool("extract " + c.args);
+        CHECK(r.exit_code == 2);
+        CHECK(r.output.find(c.expect) != std::string::npos);
+        CHECK(r.output.find('\n') == r.output.size() - 1); // one line
+    }
+}
+
 int edge_pixels(const std::string& path) {
     const auto h = histogram(path);
     int n = 0;
@@ -206,9 +220,7 @@ TEST_CASE("--noise: bad values and frames without usable pixels are one line, ex
         for (int x = 0; x < 160; ++x) std::fill(white.at(x, y), white.at(x, y) + 3, std::uint8_t{255});
     REQUIRE(save_color_png(d / "white.png", white).empty());
     const std::string m1 = d / "m1.png", m2 = d / "m2.png", out = d / "l.png";
-    struct Case {
-        std::string args, expect;
-    } cases[] = {
+    const BadCase cases[] = {
         {"--rig " + kRig8 + " --method two-shot --m1 " + m1 + " --m2 " + m2 + " --out " + out + " --noise bogus",
          "--noise: unknown source 'bogus'"},
         {"--rig " + kRig8 + " --method single-shot --m1 " + m1 + " --out " + out + " --noise estimate",
@@ -222,13 +234,7 @@ TEST_CASE("--noise: bad values and frames without usable pixels are one line, ex
              " --noise-out /nonexistent/dir/n.toml",
          "/nonexistent/dir/n.toml: cannot write"},
     };
-    for (const Case& c : cases) {
-        CAPTURE(c.args);
-        const ToolResult r = run_tool("extract " + c.args);
-        CHECK(r.exit_code == 2);
-        CHECK(r.output.find(c.expect) != std::string::npos);
-        CHECK(r.output.find('\n') == r.output.size() - 1); // one line
-    }
+    check_one_line_errors(cases);
     // auto on frames it cannot estimate from: one warning line, the default sensor's curve, and a result.
     const ToolResult r = run_tool("extract --rig " + kRig8 + " --method two-shot --m1 " + (d / "white.png") + " --m2 " +
                                   (d / "white.png") + " --out " + out);
@@ -255,9 +261,7 @@ TEST_CASE("bad input: one line naming the file and the problem, exit code 2") {
         s.occluder = Polygon::regular({50, 40}, 20, 4, 0);
         REQUIRE(save_color_png(d / "small.png", render(s, Rig::regular(8), 180.0)).empty());
     }
-    struct Case {
-        std::string args, expect;
-    } cases[] = {
+    const BadCase cases[] = {
         {"--rig " + kRig8 + " --method two-shot --m1 " + m1 + " --m2 /nonexistent.png --out " + out,
          "/nonexistent.png: cannot open"},
         {"--rig " + kRig8 + " --method two-shot --m1 " + (d / "junk.png") + " --m2 " + m2 + " --out " + out,
@@ -285,13 +289,7 @@ TEST_CASE("bad input: one line naming the file and the problem, exit code 2") {
         {"--rig " + kRig8 + " --method two-shot --m1 " + m1 + " --m2 " + m2, "--out is required"},
         {"--rig " + kRig8 + " --method two-shot --m1 " + m1 + " --m2 " + m2 + " --out " + out + " --bogus", "bogus"},
     };
-    for (const Case& c : cases) {
-        CAPTURE(c.args);
-        const ToolResult r = run_tool("extract " + c.args);
-        CHECK(r.exit_code == 2);
-        CHECK(r.output.find(c.expect) != std::string::npos);
-        CHECK(r.output.find('\n') == r.output.size() - 1); // one line
-    }
+    check_one_line_errors(cases);
 }
 
 TEST_CASE("a corrupt BMP: one line from rfcam, none from OpenCV, exit code 2") {

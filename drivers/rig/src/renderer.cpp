@@ -486,6 +486,18 @@ std::string VirtualRig::render(const FrameRequest& request, ColorImage& out) {
     const std::uint64_t key = mix64(request.noise_seed ^ 0x6E6F697365ull);
     const std::size_t npix = static_cast<std::size_t>(width_) * height_;
     std::uint8_t* o = out.pixels.data();
+    // Electrons at the photosite: the signal with the pixel's own response
+    // (PRNU), clipped at full well, plus dark current; then shot noise
+    // (Poisson ~ Gaussian, var = e) and read noise; the mean dark signal is
+    // removed with the black level. `k` keys the pixel and channel.
+    auto photosite = [&](float v, std::size_t k) {
+        if (!noise) return v;
+        float e = v * to_e;
+        if (prnu > 0.0f) e *= 1.0f + prnu * fixed_gauss(k);
+        e = std::clamp(e, 0.0f, fw) + dark;
+        const float sigma = std::sqrt(e + rn2);
+        return (e - dark + sigma * gauss(key, k)) * to_v;
+    };
     if (sensor_.demosaic) {
         // One channel per photosite (RGGB), its noise and ADC code; then each pixel's missing channels
         // from the nearest sites of theirs (bilinear), and the tone curve.
@@ -496,14 +508,7 @@ std::string VirtualRig::render(const FrameRequest& request, ColorImage& out) {
             for (int x = 0; x < w; ++x) {
                 const std::size_t p = static_cast<std::size_t>(y) * w + x;
                 const int c = site(x, y);
-                float v = linear_[static_cast<std::size_t>(c)].data()[p];
-                if (noise) {
-                    float e = v * to_e;
-                    if (prnu > 0.0f) e *= 1.0f + prnu * fixed_gauss(p * 3 + c);
-                    e = std::clamp(e, 0.0f, fw) + dark;
-                    const float sigma = std::sqrt(e + rn2);
-                    v = (e - dark + sigma * gauss(key, p * 3 + c)) * to_v;
-                }
+                const float v = photosite(linear_[static_cast<std::size_t>(c)].data()[p], p * 3 + static_cast<std::size_t>(c));
                 raw_[p] = std::floor(std::clamp(v, 0.0f, 1.0f) * lut_max + 0.5f); // the ADC's code
             }
         auto at = [&](int x, int y) {
@@ -538,18 +543,7 @@ std::string VirtualRig::render(const FrameRequest& request, ColorImage& out) {
     for (std::size_t c = 0; c < 3; ++c) {
         const float* l = linear_[c].data();
         for (std::size_t p = 0; p < npix; ++p) {
-            float v = l[p];
-            if (noise) {
-                // Electrons at the photosite: the signal with the pixel's own
-                // response (PRNU), clipped at full well, plus dark current;
-                // then shot noise (Poisson ~ Gaussian, var = e) and read
-                // noise; the mean dark signal is removed with the black level.
-                float e = v * to_e;
-                if (prnu > 0.0f) e *= 1.0f + prnu * fixed_gauss(p * 3 + c);
-                e = std::clamp(e, 0.0f, fw) + dark;
-                const float sigma = std::sqrt(e + rn2);
-                v = (e - dark + sigma * gauss(key, p * 3 + c)) * to_v;
-            }
+            const float v = photosite(l[p], p * 3 + c);
             // ADC (clipped at 0 and full scale), then the ISP's tone curve.
             const float f = std::clamp(v, 0.0f, 1.0f) * lut_max + 0.5f;
             o[p * 3 + c] = lut_[static_cast<std::size_t>(f)];
