@@ -86,7 +86,8 @@ struct Daemon::Impl {
     bool estimate_noise = false;                 // extraction thread: still to do
     int estimate_skip = 0;                       // extraction thread: pairs before the next try
     std::atomic<bool> estimate_running{false};
-    std::atomic<bool> estimate_failed{false};    // the last try found too few usable pixels
+    std::atomic<bool> estimate_failed{false};    // the last try found too few usable pixels (or was refused)
+    bool estimate_first = false;                 // extraction thread: the first try is still running
     std::thread estimate_thread;
     std::mutex estimate_mutex;
     std::unique_ptr<Extractor> estimated;        // guarded by estimate_mutex
@@ -399,6 +400,7 @@ int Daemon::start() {
     s.estimate_noise = s.config.pipeline.estimate_noise && s.config.noise_is_default;
     s.estimate_skip = 0;
     s.estimate_failed = false;
+    s.estimate_first = s.estimate_noise;
     if (s.estimate_noise) {
         RFCAM_LOG(Pipeline, Info) << "noise curve: to be estimated from the first frame pair (pipeline.estimate_noise)";
     }
@@ -764,11 +766,14 @@ void Daemon::Impl::estimate_noise_step(const Pair& pair) {
         std::lock_guard lock(estimate_mutex);
         if (estimated) {
             extractor = std::move(estimated);
-            estimate_noise = false;
+            estimate_noise = estimate_first = false;
         }
     }
     if (!estimate_noise || estimate_running) return;
-    if (estimate_failed.exchange(false)) estimate_skip = 30;
+    if (estimate_failed.exchange(false)) {
+        estimate_skip = 30;
+        estimate_first = false; // the default sensor's until a later pair gives one
+    }
     if (estimate_skip > 0) {
         --estimate_skip;
         return;
@@ -799,7 +804,8 @@ void Daemon::Impl::estimate_noise_from(int m1_buffer, int m2_buffer, Pair pair, 
     auto ex = make_fast_extractor(Method::TwoShot, config.rig.rig, params, extractor_options, err);
     if (!ex) {
         RFCAM_LOG(Pipeline, Error) << "noise curve: the estimate was refused (" << err << "); the default sensor's stays";
-        estimate_running = false; // estimate_noise stays on: the next try is the next pair
+        estimate_failed = true; // tried again 30 pairs later
+        estimate_running = false;
         return;
     }
     float lo = 1e9f, hi = 0.0f;
@@ -833,7 +839,17 @@ void Daemon::Impl::extract_loop() {
         Frames frames;
         frames.m1 = m1.view();
         frames.m2 = m2.view();
-        if (estimate_noise) estimate_noise_step(job.pair);
+        if (estimate_noise) {
+            estimate_noise_step(job.pair);
+            if (estimate_first) {
+                // The first edges published wait for the first estimate (a few pairs; the extraction
+                // never stalls): pairs meanwhile are skipped as when the extraction is busy.
+                unref(job.pair.m1.buffer);
+                unref(job.pair.m2.buffer);
+                ++health.pairs_skipped_busy;
+                continue;
+            }
+        }
         const std::uint64_t t0 = camera::boottime_ns();
         const std::string err = extractor->extract(frames, edges);
         const std::uint64_t t1 = camera::boottime_ns();
