@@ -100,11 +100,13 @@ int run_extract(const ExtractOptions& o) {
     // The noise-aware method's noise curve: the rig file's [noise] (a calibration's), else the frames' own
     // estimate, else the default sensor's.
     NoiseCurve noise = rig.noise;
+    std::string source = rig.noise.empty() ? "the default sensor's" : "from " + o.rig;
     if (noise_aware && (o.noise == "estimate" || (o.noise == "auto" && rig.noise.empty()))) {
         std::string why;
         NoiseCurve est = estimate_noise_curve(frames.m1, frames.m2, why);
         if (!est.empty()) {
             noise = std::move(est);
+            source = "estimated from " + o.m1 + " and " + o.m2;
             rig.params.two_shot.noise = NoiseModel::fit(noise);
         } else if (o.noise == "estimate") {
             return fail("--noise estimate: " + o.m1 + ", " + o.m2 + ": " + why);
@@ -112,6 +114,7 @@ int run_extract(const ExtractOptions& o) {
             std::fprintf(stderr, "rfcam extract: %s, %s: %s; the default sensor's noise curve instead\n", o.m1.c_str(),
                          o.m2.c_str(), why.c_str());
             noise = NoiseCurve::default_sensor();
+            source = "the default sensor's";
         }
     } else if (noise_aware && noise.empty()) {
         noise = NoiseCurve::default_sensor();
@@ -119,10 +122,7 @@ int run_extract(const ExtractOptions& o) {
     if (!o.noise_out.empty()) {
         std::ofstream f(o.noise_out);
         f << "# The noise curve `rfcam extract` used (sigma of the 8-bit code at each mean level, per channel):\n"
-          << "# " << (noise_aware && (o.noise == "estimate" || (o.noise == "auto" && rig.noise.empty()))
-                          ? "estimated from " + o.m1 + " and " + o.m2
-                          : (rig.noise.empty() ? std::string("the default sensor's") : "from " + o.rig))
-          << ". A rig file takes it as its [noise] table.\n"
+          << "# " << source << ". A rig file takes it as its [noise] table.\n"
           << noise_to_toml(noise);
         if (!f.good()) return fail(o.noise_out + ": cannot write");
     }
