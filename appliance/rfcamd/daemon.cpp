@@ -91,6 +91,7 @@ struct Daemon::Impl {
     std::thread estimate_thread;
     std::mutex estimate_mutex;
     std::unique_ptr<Extractor> estimated;        // guarded by estimate_mutex
+    std::atomic<bool> noise_estimated{false};    // the extractor runs on the pair's own estimate (INFO)
     std::int64_t exposure_us = 0;
 
     // Frame pool: pixels copied out of the camera's buffer so it recycles at once.
@@ -401,6 +402,7 @@ int Daemon::start() {
     s.estimate_skip = 0;
     s.estimate_failed = false;
     s.estimate_first = s.estimate_noise;
+    s.noise_estimated = false;
     if (s.estimate_noise) {
         RFCAM_LOG(Pipeline, Info) << "noise curve: to be estimated from the first frame pair (pipeline.estimate_noise)";
     }
@@ -767,6 +769,7 @@ void Daemon::Impl::estimate_noise_step(const Pair& pair) {
         if (estimated) {
             extractor = std::move(estimated);
             estimate_noise = estimate_first = false;
+            noise_estimated = true;
         }
     }
     if (!estimate_noise || estimate_running) return;
@@ -925,6 +928,11 @@ std::string Daemon::Impl::info_json() const {
         {"mcu", leds ? leds->identity() : ""},
         {"rig", {{"name", config.rig.name}, {"radius_mm", config.rig.radius_mm.value_or(0.0)}, {"leds", ring}}},
         {"labels", "0 none, k = LED k-1, the LED on the shadow side of the edge"},
+        // Where the two-shot extractor's noise curve comes from (docs/daemon.md, "Noise curve").
+        {"noise_curve", !config.noise_is_default ? (config.noise_source.rfind("calibration", 0) == 0 ? "calibration" : "rig")
+                        : noise_estimated        ? "estimated"
+                        : config.pipeline.estimate_noise ? "estimating"
+                                                         : "default"},
     };
     return json_text(j);
 }

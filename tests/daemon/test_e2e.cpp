@@ -89,6 +89,14 @@ TEST_CASE("e2e: rfcamd on the virtual rig under faults serves only verified pair
         f1.push_back(s.f1);
     }
     CHECK(best_run >= kFrames);
+    {
+        // INFO says where the noise curve came from: the first pair's estimate (no curve configured).
+        proto::StreamClient info;
+        REQUIRE(info.connect("127.0.0.1", port, 500) == "");
+        std::string text;
+        REQUIRE(info.request_json(proto::GET_INFO, text, 3000) == "");
+        CHECK(text.find("\"noise_curve\": \"estimated\"") != std::string::npos);
+    }
 
     // Stop: SIGTERM ends it within 3 s.
     const auto t0 = std::chrono::steady_clock::now();
