@@ -528,11 +528,10 @@ PairNoise pair_noise(const ColorImage& a, const ColorImage& b, const std::array<
         r.clipped = std::max(r.clipped, static_cast<double>(clip[c]) / n);
     }
     // At the extractor's scale (NoiseCurve): the difference pooled (1 2 1) x (1 2 1) / 16 over the region's
-    // interior, its variance over the pooling's gain for independent pixels (36 / 256).
+    // interior, its variance over the pooling's gain for independent pixels (kPoolGain2, 36 / 256).
     if (roi[2] >= 3 && roi[3] >= 3) {
         double psum[3] = {0.0, 0.0, 0.0}, psq[3] = {0.0, 0.0, 0.0};
         long pn = 0;
-        static constexpr int kW[3] = {1, 2, 1};
         for (int y = roi[1] + 1; y + 1 < roi[1] + roi[3]; ++y)
             for (int x = roi[0] + 1; x + 1 < roi[0] + roi[2]; ++x) {
                 for (std::size_t c = 0; c < 3; ++c) {
@@ -540,9 +539,9 @@ PairNoise pair_noise(const ColorImage& a, const ColorImage& b, const std::array<
                     for (int dy = -1; dy <= 1; ++dy)
                         for (int dx = -1; dx <= 1; ++dx) {
                             const std::size_t i = (static_cast<std::size_t>(y + dy) * a.width + (x + dx)) * 3 + c;
-                            acc += kW[dy + 1] * kW[dx + 1] * (a.pixels[i] - b.pixels[i]);
+                            acc += kPoolTaps[dy + 1] * kPoolTaps[dx + 1] * (a.pixels[i] - b.pixels[i]);
                         }
-                    const double d = acc / 16.0;
+                    const double d = acc / static_cast<double>(kPoolSum);
                     psum[c] += d;
                     psq[c] += d * d;
                 }
@@ -553,7 +552,7 @@ PairNoise pair_noise(const ColorImage& a, const ColorImage& b, const std::array<
             for (std::size_t c = 0; c < 3; ++c) {
                 const double md = psum[c] / m;
                 const double var_p = std::max(0.0, (psq[c] - m * md * md) / (m - 1.0));
-                r.sigma[c] = std::sqrt(var_p / (2.0 * 36.0 / 256.0));
+                r.sigma[c] = std::sqrt(var_p / (2.0 * kPoolGain2));
             }
         }
     }

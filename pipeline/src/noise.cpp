@@ -153,9 +153,9 @@ NoiseCurve estimate_noise_curve(const ColorView& m1, const ColorView& m2, std::s
     const double max_ratio = std::max(1.0, o.max_ratio);
     const int ca[3] = {m1.order == ChannelOrder::BGR ? 2 : 0, 1, m1.order == ChannelOrder::BGR ? 0 : 2};
     const int cb[3] = {m2.order == ChannelOrder::BGR ? 2 : 0, 1, m2.order == ChannelOrder::BGR ? 0 : 2};
-    static constexpr float kPool[9] = {1 / 16.0f, 2 / 16.0f, 1 / 16.0f, 2 / 16.0f, 4 / 16.0f,
-                                       2 / 16.0f, 1 / 16.0f, 2 / 16.0f, 1 / 16.0f};
-    constexpr double kPoolGain2 = 36.0 / 256.0; // sum of the pooling's squared weights
+    float pool_w[9];
+    for (int k = 0; k < 9; ++k)
+        pool_w[k] = static_cast<float>(kPoolTaps[k / 3] * kPoolTaps[k % 3]) / static_cast<float>(kPoolSum);
     const float nan = std::numeric_limits<float>::quiet_NaN();
     const int bw = (w + kBlock - 1) / kBlock, bh = (h + kBlock - 1) / kBlock;
     std::vector<double> bs1(static_cast<std::size_t>(bw * bh)), bs2(bs1.size());
@@ -203,7 +203,7 @@ NoiseCurve estimate_noise_curve(const ColorView& m1, const ColorView& m2, std::s
                         const int va = a[dy][3 * (x + dx) + ca[c]], vb = b[dy][3 * (x + dx) + cb[c]];
                         sa += va, sb += vb;
                         lo = std::min({lo, va, vb}), hi = std::max({hi, va, vb});
-                        e += kPool[k] * (static_cast<float>(va) - alpha * static_cast<float>(vb));
+                        e += pool_w[k] * (static_cast<float>(va) - alpha * static_cast<float>(vb));
                     }
                 const std::size_t p = static_cast<std::size_t>(y) * w + x;
                 level_at[p] = static_cast<std::uint8_t>((sa + sb + 9) / 18);

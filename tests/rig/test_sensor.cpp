@@ -182,3 +182,16 @@ TEST_CASE("scene.toml keeps the new sensor keys; old files without tone_curve re
     const std::string err = parse_config_toml("[sensor]\ntone_curve = \"log\"\n", "bad.toml", old);
     CHECK(err.find("bad.toml: sensor.tone_curve") != std::string::npos);
 }
+
+TEST_CASE("the demosaic's pooled noise factors follow from its taps and the extractor's pooling") {
+    // Bilinear RGGB and (1 2 1) x (1 2 1) / 16, averaged over the mosaic's four phases.
+    CHECK(rfcam::sim::SensorModel::demosaic_pooled_factor(1) == doctest::Approx(205.0 / 144.0).epsilon(1e-12));
+    CHECK(rfcam::sim::SensorModel::demosaic_pooled_factor(0) == doctest::Approx(1225.0 / 576.0).epsilon(1e-12));
+    CHECK(rfcam::sim::SensorModel::demosaic_pooled_factor(2) == doctest::Approx(1225.0 / 576.0).epsilon(1e-12));
+    rfcam::sim::SensorModel s;
+    s.demosaic = true;
+    const double white = [&] { rfcam::sim::SensorModel w = s; w.demosaic = false; return w.noise_sigma(120.0, 2.0, 10.0, 1); }();
+    // The 8-bit output's own quantization (1/12 code^2) is not shared by the demosaic.
+    const double g = s.noise_sigma(120.0, 2.0, 10.0, 1);
+    CHECK(g * g - 1.0 / 12.0 == doctest::Approx((white * white - 1.0 / 12.0) * 205.0 / 144.0).epsilon(1e-9));
+}

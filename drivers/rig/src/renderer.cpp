@@ -77,6 +77,62 @@ double SensorModel::noise_sigma(double code, double gain, double exposure) const
     return noise_sigma(code, gain, exposure, -1);
 }
 
+namespace {
+
+/// Site of an RGGB mosaic: 0 R (even x and y), 1 G, 2 B (odd x and y).
+constexpr int mosaic_site(int x, int y) { return (x & 1) + (y & 1); }
+
+/// The bilinear demosaic's taps for channel c at pixel (x, y): the sites of
+/// that channel it averages (offsets and weights), exactly as render() reads
+/// them. Returns their number.
+int bilinear_taps(int x, int y, int c, int dx[4], int dy[4], double wt[4]) {
+    const int c0 = mosaic_site(x, y);
+    auto set = [&](int n, const int (*o)[2], double w) {
+        for (int i = 0; i < n; ++i) dx[i] = o[i][0], dy[i] = o[i][1], wt[i] = w;
+        return n;
+    };
+    static constexpr int self[1][2] = {{0, 0}}, horiz[2][2] = {{-1, 0}, {1, 0}}, vert[2][2] = {{0, -1}, {0, 1}};
+    static constexpr int cross[4][2] = {{-1, 0}, {1, 0}, {0, -1}, {0, 1}};
+    static constexpr int diag[4][2] = {{-1, -1}, {1, -1}, {-1, 1}, {1, 1}};
+    if (c == c0) return set(1, self, 1.0);
+    if (c0 == 1) { // G site: R from its row's (or column's) two neighbours, B from the other pair
+        const bool red_row = (y & 1) == 0;
+        return (c == 0) == red_row ? set(2, horiz, 0.5) : set(2, vert, 0.5);
+    }
+    return c == 1 ? set(4, cross, 0.25) : set(4, diag, 0.25);
+}
+
+/// The variance of channel c after the bilinear demosaic and the
+/// extractor's pooling (kPoolTaps), in units of a site's variance, over the
+/// pooling's gain for independent pixels (kPoolGain2); averaged over the
+/// mosaic's four phases. Each site's coefficient is the sum over the pooled
+/// pixels of the pooling weight times the demosaic tap.
+double pooled_factor_of(int c) {
+    double total = 0.0;
+    for (int py = 0; py < 2; ++py)
+        for (int px = 0; px < 2; ++px) {
+            double coef[5][5] = {};
+            for (int j = -1; j <= 1; ++j)
+                for (int i = -1; i <= 1; ++i) {
+                    const double w = kPoolTaps[j + 1] * kPoolTaps[i + 1] / static_cast<double>(kPoolSum);
+                    int dx[4], dy[4];
+                    double wt[4];
+                    const int n = bilinear_taps(px + i + 2, py + j + 2, c, dx, dy, wt); // + 2 keeps the phase
+                    for (int t = 0; t < n; ++t) coef[j + dy[t] + 2][i + dx[t] + 2] += w * wt[t];
+                }
+            for (const auto& row : coef)
+                for (double v : row) total += v * v;
+        }
+    return total / 4.0 / kPoolGain2;
+}
+
+} // namespace
+
+double SensorModel::demosaic_pooled_factor(int channel) {
+    static const double factor[3] = {pooled_factor_of(0), pooled_factor_of(1), pooled_factor_of(2)};
+    return factor[std::clamp(channel, 0, 2)];
+}
+
 double SensorModel::noise_sigma(double code, double gain, double exposure, int channel) const {
     const double x = decode(code);
     const double per_e = gain / full_well_e; // linear signal per electron
@@ -87,11 +143,10 @@ double SensorModel::noise_sigma(double code, double gain, double exposure, int c
         const double q = 1.0 / ((1 << adc_bits) - 1);
         var_x += q * q / 12.0;
     }
-    // Bilinear demosaic of RGGB: the noise the extractor sees is that of its 3x3 pooling, (1 2 1) x (1 2 1) / 16,
-    // over the pooling's gain for independent pixels (36 / 256): a site's variance times 1.4236 for G and
-    // 2.1267 for R and B (exact, from the demosaic's and the pooling's weights, averaged over the mosaic's four
-    // phases), though each pixel's own variance is only 0.625 and 0.5625 of a site's.
-    if (demosaic && channel >= 0) var_x *= channel == 1 ? 1.4236111 : 2.1267361;
+    // Bilinear demosaic of RGGB: the noise the extractor sees is that of its 3x3 pooling over the pooling's
+    // gain for independent pixels (NoiseCurve): a site's variance times 1.4236 for G and 2.1267 for R and B,
+    // though each pixel's own variance is only 0.625 and 0.5625 of a site's.
+    if (demosaic && channel >= 0) var_x *= demosaic_pooled_factor(channel);
     const double slope = encode_slope(x);
     return std::sqrt(slope * slope * var_x + 1.0 / 12.0);
 }
@@ -500,14 +555,13 @@ std::string VirtualRig::render(const FrameRequest& request, ColorImage& out) {
     };
     if (sensor_.demosaic) {
         // One channel per photosite (RGGB), its noise and ADC code; then each pixel's missing channels
-        // from the nearest sites of theirs (bilinear), and the tone curve.
+        // from the nearest sites of theirs (bilinear_taps()), and the tone curve.
         const int w = width_, h = height_;
-        auto site = [](int x, int y) { return (x & 1) + (y & 1); }; // 0 R, 1 G, 2 B
         if (raw_.size() != npix) raw_.assign(npix, 0.0f);
         for (int y = 0; y < h; ++y)
             for (int x = 0; x < w; ++x) {
                 const std::size_t p = static_cast<std::size_t>(y) * w + x;
-                const int c = site(x, y);
+                const int c = mosaic_site(x, y);
                 const float v = photosite(linear_[static_cast<std::size_t>(c)].data()[p], p * 3 + static_cast<std::size_t>(c));
                 raw_[p] = std::floor(std::clamp(v, 0.0f, 1.0f) * lut_max + 0.5f); // the ADC's code
             }
@@ -519,20 +573,14 @@ std::string VirtualRig::render(const FrameRequest& request, ColorImage& out) {
         };
         for (int y = 0; y < h; ++y)
             for (int x = 0; x < w; ++x) {
-                const int c0 = site(x, y);
                 float rgb[3];
-                const float cross = 0.25f * (at(x - 1, y) + at(x + 1, y) + at(x, y - 1) + at(x, y + 1));
-                const float diag = 0.25f * (at(x - 1, y - 1) + at(x + 1, y - 1) + at(x - 1, y + 1) + at(x + 1, y + 1));
-                const float horiz = 0.5f * (at(x - 1, y) + at(x + 1, y)), vert = 0.5f * (at(x, y - 1) + at(x, y + 1));
-                if (c0 == 1) { // G site: R and B from the two sites beside it (R's row or column by phase)
-                    rgb[1] = at(x, y);
-                    const bool red_row = (y & 1) == 0;
-                    rgb[0] = red_row ? horiz : vert;
-                    rgb[2] = red_row ? vert : horiz;
-                } else { // R or B site: G from the 4 beside it, the other from the 4 diagonal
-                    rgb[c0] = at(x, y);
-                    rgb[1] = cross;
-                    rgb[2 - c0] = diag;
+                for (int c = 0; c < 3; ++c) {
+                    int dx[4], dy[4];
+                    double wt[4];
+                    const int n = bilinear_taps(x, y, c, dx, dy, wt);
+                    float v = 0.0f; // sums of integer codes times 1, 1/2 or 1/4: exact in any order
+                    for (int t = 0; t < n; ++t) v += static_cast<float>(wt[t]) * at(x + dx[t], y + dy[t]);
+                    rgb[c] = v;
                 }
                 const std::size_t p = static_cast<std::size_t>(y) * w + x;
                 for (int c = 0; c < 3; ++c)

@@ -12,6 +12,19 @@
 
 namespace rfcam {
 
+/// The extractor's 3x3 pooling of the light's chroma, whose scale a
+/// NoiseCurve is measured at: weights kPoolTaps[i] kPoolTaps[j] / kPoolSum,
+/// (1 2 1) x (1 2 1) / 16. The calibration, the estimate and the virtual
+/// rig's true curve all take their factors from here.
+inline constexpr int kPoolTaps[3] = {1, 2, 1};
+inline constexpr int kPoolSum = (kPoolTaps[0] + kPoolTaps[1] + kPoolTaps[2]) * (kPoolTaps[0] + kPoolTaps[1] + kPoolTaps[2]);
+/// The pooling's variance gain for independent pixels, the sum of its
+/// squared weights (36 / 256).
+inline constexpr double kPoolGain2 =
+    static_cast<double>((kPoolTaps[0] * kPoolTaps[0] + kPoolTaps[1] * kPoolTaps[1] + kPoolTaps[2] * kPoolTaps[2]) *
+                        (kPoolTaps[0] * kPoolTaps[0] + kPoolTaps[1] * kPoolTaps[1] + kPoolTaps[2] * kPoolTaps[2])) /
+    (static_cast<double>(kPoolSum) * kPoolSum);
+
 /// Per channel (R, G, B), the standard deviation of a pixel's 8-bit code
 /// value between frames at each mean code level (EMVA 1288's temporal
 /// noise, after the camera's tone curve): what the calibration routine

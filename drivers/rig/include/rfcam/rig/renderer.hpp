@@ -155,6 +155,11 @@ struct SensorModel {
     /// variance, since the interpolated pixels share their sites' noise;
     /// without it, noise_sigma().
     [[nodiscard]] double noise_sigma(double code, double gain, double exposure, int channel) const;
+    /// With `demosaic`, the variance of a channel (0 R, 1 G, 2 B) at the
+    /// extractor's pooling scale in units of a photosite's: the bilinear
+    /// demosaic's and the pooling's (kPoolTaps) weights combined, averaged
+    /// over the mosaic's four phases (205/144 for G, 1225/576 for R and B).
+    [[nodiscard]] static double demosaic_pooled_factor(int channel);
     /// noise_sigma() sampled at `levels`, as a NoiseCurve.
     [[nodiscard]] NoiseCurve noise_curve(const std::vector<float>& levels, double gain, double exposure) const;
     [[nodiscard]] std::string validate() const;
