@@ -151,6 +151,11 @@ void parse_extractor(const toml::table& t, ExtractorParams& p) {
                           {"shrink", [&](const toml::node& m, const std::string& kk) {
                                s.shrink = static_cast<float>(get_range(m, kk, 0.0, 100.0));
                            }},
+                          {"line_pooling", [&](const toml::node& m, const std::string& kk) {
+                               const auto v = m.value<bool>();
+                               if (!v || !m.is_boolean()) throw ParseError{kk + ": expected true or false (" + where(m) + ")"};
+                               s.line_pooling = *v;
+                           }},
                           // ChainRule (docs/pipeline.md, "Chains of weak candidates")
                           {"chain_min_pixels", [&](const toml::node& m, const std::string& kk) {
                                s.chains.min_pixels = get_int(m, kk, 0, 1 << 20);
@@ -425,6 +430,7 @@ std::string rig_to_toml(const RigFile& r, bool with_params) {
         hyst(p.single_shot.hysteresis);
         os << "\n[extractor.two_shot]\nk = " << p.two_shot.k << "\nhue_tolerance_deg = " << p.two_shot.hue_tolerance_deg
            << "\nsignificance = " << p.two_shot.significance << "\nshrink = " << p.two_shot.shrink
+           << "\nline_pooling = " << (p.two_shot.line_pooling ? "true" : "false")
            << "\nchain_min_pixels = " << p.two_shot.chains.min_pixels
            << "\nchain_elongation = " << p.two_shot.chains.elongation
            << "\nchain_fraction = " << p.two_shot.chains.fraction << "\nchain_reach = " << p.two_shot.chains.reach

@@ -7,7 +7,7 @@
 //   angle_deg = 0.0             # image direction from the lens center to the LED
 //   hue_deg = 0.0               # the LED's hue in M1 (M2: hue_deg + 180)
 //   [extractor.two_shot]        # optional, see ExtractorParams: the noise-aware method
-//   low = 0.04                  #   (k, hue_tolerance_deg, low, high, significance, shrink,
+//   low = 0.04                  #   (k, hue_tolerance_deg, low, high, significance, shrink, line_pooling,
 //                               #   chain_min_pixels, chain_elongation, chain_fraction, chain_bridge_px,
 //                               #   chain_reach, chain_drop)
 //   [extractor.two_shot_paper]  # the paper's Equation 1 (also hs_plane, normalize, dark_floor)

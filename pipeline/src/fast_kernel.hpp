@@ -110,7 +110,8 @@ void hs_row(const Config& cfg, const std::uint8_t* rgb1, bool bgr1, const std::u
 /// row i), borders replicated, rows first (into the scratch rows `vs`, 5
 /// planes `stride` floats apart), then columns; the sharp sums from them and
 /// the centre pixels; then the margins of both (light_sharper()), the larger
-/// kept, and the debiased confidence. M2's chroma is M1's negated, so no
+/// kept, then the four three-pixel lines' (NoiseAware::lines), and the
+/// debiased confidence. M2's chroma is M1's negated, so no
 /// kernel tests it for this method (its test is M1's): its rows are not
 /// written.
 template <class V>
@@ -135,11 +136,12 @@ void light_row(const Config& cfg, const float* const a[3], const float* const b[
             for (; x < w; ++x) col(simd::Scalar{}, x);
     }
     const float two_sig2 = 2.0f * cfg.na.sig2;
-    const float t_broad = two_sig2 * (1.0f / 256.0f), t_sharp = two_sig2 * kSharpNorm2;
+    const float t_broad = two_sig2 * (1.0f / 256.0f), t_sharp = two_sig2 * kSharpNorm2, t_line = (2.0f * cfg.na.line_sig2) * kLineNorm2;
+    const bool lines = cfg.na.lines;
     auto block = [&]<class T>(T, int x, bool border) __attribute__((always_inline)) {
         using F = typename T::F;
         using M = typename T::M;
-        auto load = [&](const float* r, int xx) {
+        auto load = [&](const float* r, int xx) __attribute__((always_inline)) {
             if (border) return T::set(r[std::clamp(xx, 0, w - 1)]);
             return T::load(r + xx);
         };
@@ -176,9 +178,41 @@ void light_row(const Config& cfg, const float* const a[3], const float* const b[
         const F n = T::select(sig, nb, zero), q = T::select(sig, qb, T::set(1.0f));
         // The sharp pooling's estimate where its margin over the noise is larger (compared without a division).
         const M sharp = T::land(vs_ok, T::gt(T::mul(ns, q), T::mul(n, qs)));
-        const F oa = T::select(sharp, as, T::select(sig, ea, zero)), ob = T::select(sharp, bs, T::select(sig, eb, zero));
+        F oa = T::select(sharp, as, T::select(sig, ea, zero)), ob = T::select(sharp, bs, T::select(sig, eb, zero));
+        F bn = T::select(sharp, ns, n), bq = T::select(sharp, qs, q);
+        if (lines) {
+            // The four three-pixel lines, in light_sharper()'s order: rows (of up, mid, down) and column
+            // offsets of p- and p+; each sum (p- + centre) + p+. The one whose chroma sum is the longest
+            // (ties: the earlier) is tested.
+            static constexpr int kRow[4][2] = {{1, 1}, {0, 2}, {0, 2}, {2, 0}};
+            static constexpr int kCol[4][2] = {{-1, 1}, {0, 0}, {-1, 1}, {-1, 1}};
+            auto line = [&](int i, const float* const* r) __attribute__((always_inline)) {
+                return T::add(T::add(load(r[kRow[i][0]], x + kCol[i][0]), load(r[1], x)), load(r[kRow[i][1]], x + kCol[i][1]));
+            };
+            const float* const vr[3][3] = {{v[0], v[1], v[2]}, {v[3], v[4], v[5]}, {v[6], v[7], v[8]}};
+            F la = line(0, a), lb = line(0, b);
+            F best_c2 = T::add(T::mul(la, la), T::mul(lb, lb));
+            F lv[3] = {line(0, vr[0]), line(0, vr[1]), line(0, vr[2])};
+#pragma GCC unroll 4
+            for (int i = 1; i < 4; ++i) {
+                const F ia = line(i, a), ib = line(i, b);
+                const F c2 = T::add(T::mul(ia, ia), T::mul(ib, ib));
+                const M longer = T::gt(c2, best_c2);
+                best_c2 = T::select(longer, c2, best_c2);
+                la = T::select(longer, ia, la), lb = T::select(longer, ib, lb);
+                for (int c = 0; c < 3; ++c) lv[c] = T::select(longer, line(i, vr[c]), lv[c]);
+            }
+            const F third = T::set(kLineNorm);
+            la = T::mul(la, third), lb = T::mul(lb, third);
+            F nl, ql;
+            M ok;
+            margin(la, lb, lv, t_line, nl, ql, ok);
+            const M better = T::land(ok, T::gt(T::mul(nl, bq), T::mul(bn, ql)));
+            bn = T::select(better, nl, bn), bq = T::select(better, ql, bq);
+            oa = T::select(better, la, oa), ob = T::select(better, lb, ob);
+        }
         T::store(x1 + x, oa), T::store(y1 + x, ob);
-        T::store(conf + x, T::sqrt(T::div(T::select(sharp, ns, n), T::select(sharp, qs, q))));
+        T::store(conf + x, T::sqrt(T::div(bn, bq)));
     };
     block(simd::Scalar{}, 0, true);
     int x = 1;

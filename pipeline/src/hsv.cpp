@@ -63,6 +63,10 @@ NoiseAware NoiseAware::from(const TwoShotParams& p) {
     k.vfloor = 2.0f * p.noise.floor;
     k.shrink2 = p.shrink * p.shrink;
     k.sig2 = p.significance * p.significance;
+    k.lines = p.line_pooling;
+    // The longest of four lines is tested: under the noise alone its m^2 (chi-square, 2 degrees of freedom)
+    // passes 2 sig2 about four times as often as one line's; 2 ln 4 more keeps the single test's rate.
+    k.line_sig2 = k.sig2 + static_cast<float>(std::numbers::ln2) * 2.0f;
     return k;
 }
 
@@ -115,7 +119,7 @@ float light_margin(float a, float b, const float p[3], const NoiseAware& k) {
 }
 
 LightEstimate light_sharper(float sa, float sb, const float sv[3], float ac, float bc, const float vc[3],
-                            const NoiseAware& k) {
+                            const NoiseAware& k, const LightLines* lines) {
     const float a = sa * (1.0f / 16.0f), b = sb * (1.0f / 16.0f);
     const float as = (sa + kSharpCentre * ac) * kSharpNorm, bs = (sb + kSharpCentre * bc) * kSharpNorm;
     float ss[3];
@@ -127,9 +131,22 @@ LightEstimate light_sharper(float sa, float sb, const float sv[3], float ac, flo
     const float n = sig ? mb.n : 0.0f, q = sig ? mb.q : 1.0f;
     const bool sharp = ms.valid && ms.n * q > n * ms.q;
     LightEstimate out;
-    out.confidence = std::sqrt(sharp ? ms.n / ms.q : n / q);
+    float bn = sharp ? ms.n : n, bq = sharp ? ms.q : q;
     if (sharp) out.a = as, out.b = bs;
     else if (sig) out.a = a, out.b = b;
+    if (lines && k.lines) {
+        // The line whose chroma sum is the longest (ties: the earlier), then its margin.
+        int best = 0;
+        float best_c2 = lines->la[0] * lines->la[0] + lines->lb[0] * lines->lb[0];
+        for (int i = 1; i < 4; ++i) {
+            const float c2 = lines->la[i] * lines->la[i] + lines->lb[i] * lines->lb[i];
+            if (c2 > best_c2) best_c2 = c2, best = i;
+        }
+        const float la = lines->la[best] * kLineNorm, lb = lines->lb[best] * kLineNorm;
+        const MarginParts ml = margin_parts(la, lb, lines->lv[best], (2.0f * k.line_sig2) * kLineNorm2);
+        if (ml.valid && ml.n * bq > bn * ml.q) bn = ml.n, bq = ml.q, out.a = la, out.b = lb;
+    }
+    out.confidence = std::sqrt(bn / bq);
     return out;
 }
 

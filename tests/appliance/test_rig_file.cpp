@@ -95,7 +95,7 @@ TEST_CASE("[noise]: read, fitted for the two-shot extractor, and written back ex
 TEST_CASE("extractor parameters are read and round-trip through rig_to_toml") {
     RigFile r;
     REQUIRE(parse(kTwoLeds + "[extractor]\nthin = false\n[extractor.two_shot]\nlow = 0.2\nhigh = 0.5\nk = 2\n"
-                             "significance = 2.5\nshrink = 1.5\nhue_tolerance_deg = 60\n"
+                             "significance = 2.5\nshrink = 1.5\nhue_tolerance_deg = 60\nline_pooling = false\n"
                              "chain_min_pixels = 12\nchain_elongation = 0.5\nchain_fraction = 0.9\nchain_reach = 2\n"
                              "chain_drop = 0.6\nchain_bridge_px = 3\n"
                              "[extractor.two_shot_paper]\nlow = 0.15\nhigh = 0.4\nk = 3\n"
@@ -107,6 +107,8 @@ TEST_CASE("extractor parameters are read and round-trip through rig_to_toml") {
     CHECK(r.params.two_shot.k == 2);
     CHECK(r.params.two_shot.significance == doctest::Approx(2.5));
     CHECK(r.params.two_shot.shrink == doctest::Approx(1.5));
+    CHECK_FALSE(r.params.two_shot.line_pooling);
+    CHECK(ExtractorParams{}.two_shot.line_pooling);
     CHECK(r.params.two_shot.hue_tolerance_deg == doctest::Approx(60));
     CHECK(r.params.two_shot.hs_plane == ExtractorParams{}.two_shot.hs_plane); // not the file's to set
     CHECK(r.params.two_shot.normalize == ExtractorParams{}.two_shot.normalize);
@@ -127,6 +129,7 @@ TEST_CASE("extractor parameters are read and round-trip through rig_to_toml") {
     CHECK(again.params.two_shot.chains.reach == 2);
     CHECK(again.params.two_shot.chains.drop == doctest::Approx(0.6));
     CHECK(again.params.two_shot.chains.bridge_px == 3);
+    CHECK_FALSE(again.params.two_shot.line_pooling);
     CHECK(ExtractorParams{}.two_shot.chains.bridge_px == 2); // the default reaches across one-pixel gaps
     CHECK(again.params.canny.low == doctest::Approx(10));
     CHECK(again.params.two_shot_paper.hs_plane == HsPlane::Hexagon);
@@ -171,6 +174,8 @@ TEST_CASE("bad rig files give one-line errors naming file, key and problem") {
         {kTwoLeds + "[extractor.two_shot]\nchain_min_pixels = 8.5\n", "extractor.two_shot.chain_min_pixels: expected an integer"},
         {kTwoLeds + "[extractor.two_shot_paper]\nchain_drop = 0.5\n", "unknown key 'extractor.two_shot_paper.chain_drop'"},
         {kTwoLeds + "[extractor.two_shot]\nshrink = \"big\"\n", "extractor.two_shot.shrink: expected a number"},
+        {kTwoLeds + "[extractor.two_shot]\nline_pooling = 1\n", "extractor.two_shot.line_pooling: expected true or false"},
+        {kTwoLeds + "[extractor.two_shot_paper]\nline_pooling = true\n", "unknown key 'extractor.two_shot_paper.line_pooling'"},
         {kTwoLeds + "[extractor.two_shot_paper]\nlow = 0.5\nhigh = 0.1\n", "extractor.two_shot_paper: low (0.5) must not exceed"},
         {kTwoLeds + "[noise]\nsigma = [1]\n", "noise.level: missing"},
         {kTwoLeds + "[noise]\nlevel = [16]\n", "noise.sigma: missing"},

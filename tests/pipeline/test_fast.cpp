@@ -258,6 +258,8 @@ TEST_CASE("fast path: the 8-LED kernel's variants equal the reference") {
     ExtractorParams zero_low = hexagon_params();
     zero_low.two_shot.hysteresis.low = 0.0f;
     zero_low.two_shot_paper.hysteresis.low = 0.0f;
+    ExtractorParams no_lines = hexagon_params();
+    no_lines.two_shot.line_pooling = false;
     struct Case {
         const char* what;
         Rig rig;
@@ -266,6 +268,7 @@ TEST_CASE("fast path: the 8-LED kernel's variants equal the reference") {
     };
     for (const Case& c : {Case{"rotated hues", rotated, hexagon_params(), 203, 90},
                           Case{"low = 0", Rig::regular(8), zero_low, 130, 70},
+                          Case{"line pooling off", Rig::regular(8), no_lines, 150, 60},
                           Case{"wider than 4096", Rig::regular(8), hexagon_params(), 4133, 9}}) {
         const Pair s = noisy_scene(c.rig, c.w, c.h, 8, 5);
         Frames f;

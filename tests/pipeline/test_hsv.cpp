@@ -93,6 +93,57 @@ TEST_CASE("light_sharper: the broad pooling on a uniform field, the sharp one on
         CHECK(e.a == doctest::Approx(a / 2.0f));
         CHECK(e.confidence == doctest::Approx(std::sqrt(a * a / 4.0f - 9.0f * vb)));
     }
+    // The lines through the centre of the same ridge: the vertical one holds it whole, a with
+    // variance nv / 3 (margin a^2 - line_sig2 nv / 3, line_sig2 = 9 + ln 4: the longest of four lines
+    // is tested); the horizontal and diagonal ones a / 3.
+    REQUIRE(k.line_sig2 == doctest::Approx(9.0 + std::log(4.0)));
+    const float lv = k.line_sig2 * nv / 3.0f;
+    auto ridge_sum = [&](float a) {
+        const float pa[3][3] = {{0, a, 0}, {0, a, 0}, {0, a, 0}};
+        return sums(pa, 2.0f);
+    };
+    auto lines_of = [&](float a) {
+        LightLines l;
+        for (int i = 0; i < 4; ++i) {
+            l.la[i] = i == 1 ? 3.0f * a : a;
+            for (int c = 0; c < 3; ++c) l.lv[i][c] = 3.0f * cv[c];
+        }
+        return l;
+    };
+    SUBCASE("lines: the one along a one-pixel shadow keeps all of it, at a third of the variance") {
+        const float a = 0.6f;
+        const LightLines l = lines_of(a);
+        const LightEstimate e = light_sharper(ridge_sum(a), 0.0f,
+                                              sv, a, 0.0f, cv, k, &l);
+        CHECK(e.a == doctest::Approx(a));
+        CHECK(e.b == 0.0f);
+        CHECK(e.confidence == doctest::Approx(std::sqrt(a * a - lv)));
+        CHECK(e.confidence > ridge(a).confidence);
+    }
+    SUBCASE("lines: a one-pixel shadow that no 3x3 pooling finds significant") {
+        const float a = std::sqrt(4.0f * nv);
+        const LightLines l = lines_of(a);
+        REQUIRE(ridge(a).confidence == 0.0f); // neither the broad nor the sharp estimate
+        const LightEstimate e = light_sharper(ridge_sum(a), 0.0f,
+                                              sv, a, 0.0f, cv, k, &l);
+        CHECK(e.a == doctest::Approx(a));
+        CHECK(e.confidence == doctest::Approx(std::sqrt(4.0f * nv - lv)).epsilon(1e-4));
+        NoiseAware off = k;
+        off.lines = false; // TwoShotParams::line_pooling
+        CHECK(light_sharper(ridge_sum(a), 0.0f, sv, a, 0.0f, cv, off, &l)
+                  .confidence == 0.0f);
+    }
+    SUBCASE("lines: a uniform field keeps the broad pooling (its variance is the lowest)") {
+        const float a = 0.3f;
+        const float pa[3][3] = {{a, a, a}, {a, a, a}, {a, a, a}};
+        LightLines l;
+        for (int i = 0; i < 4; ++i) {
+            l.la[i] = 3.0f * a;
+            for (int c = 0; c < 3; ++c) l.lv[i][c] = 3.0f * cv[c];
+        }
+        const LightEstimate e = light_sharper(sums(pa, 2.0f), 0.0f, sv, a, 0.0f, cv, k, &l);
+        CHECK(e.confidence == doctest::Approx(std::sqrt(a * a - 9.0f * nv * 36.0f / 256.0f)));
+    }
     SUBCASE("nothing significant: no chroma, confidence 0") {
         const float a = 0.01f;
         const float pa[3][3] = {{0, a, 0}, {0, a, 0}, {0, a, 0}};
@@ -136,4 +187,15 @@ TEST_CASE("light_margin: the noise of each direction of the chroma plane, from t
     SUBCASE("no chroma: no margin") {
         CHECK(light_margin(0.0f, 0.0f, pv, k) <= 0.0f);
     }
+}
+
+TEST_CASE("NoiseAware::from: the lines' threshold is the significance's, corrected for the longest of four") {
+    TwoShotParams p = TwoShotParams::noise_aware();
+    p.significance = 2.5f;
+    const NoiseAware k = NoiseAware::from(p);
+    CHECK(k.sig2 == doctest::Approx(6.25));
+    CHECK(k.line_sig2 == doctest::Approx(6.25 + std::log(4.0)));
+    CHECK(k.lines);
+    p.line_pooling = false;
+    CHECK_FALSE(NoiseAware::from(p).lines);
 }

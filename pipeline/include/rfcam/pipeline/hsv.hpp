@@ -64,6 +64,8 @@ struct NoiseAware {
     float k0[3] = {}, k1[3] = {}, k2[3] = {};
     float vfloor = 1.0f / 6.0f;
     float shrink2 = 4.0f, sig2 = 9.0f;
+    bool lines = true;      // TwoShotParams::line_pooling
+    float line_sig2 = 10.386294f; // sig2 + ln 4 (light_sharper(), the lines)
     static NoiseAware from(const TwoShotParams& p);
 };
 
@@ -124,9 +126,32 @@ LightChroma light_chroma(const float m1[3], const float m2[3], const NoiseAware&
 /// 1/3 of its variance, is the significant one: the larger margin over the
 /// noise of the two is kept. M2's chroma is the negated one (the
 /// complement's hue), so the color check of Algorithm 2 applies unchanged.
+///
+/// With `lines` (NoiseAware::lines, TwoShotParams::line_pooling), a third
+/// estimate: the mean of the three pixels on a line through the centre. A
+/// shadow one pixel wide that runs along the line keeps all of its chroma
+/// there at a third of a pixel's variance: the matched filter of a thin
+/// straight shadow. Of the four lines, horizontal, vertical, down-right
+/// (x - 1, y - 1 .. x + 1, y + 1) and up-right (x - 1, y + 1 .. x + 1, y - 1)
+/// in that order (LightLines: sums la, lb and lv[c], each (p- + centre) + p+),
+/// the one whose chroma sum is the longest, la la + lb lb, is taken (strictly:
+/// ties keep the earlier); A = la kLineNorm, B = lb kLineNorm, S_c = lv[c],
+/// t = (2 line_sig2) kLineNorm2, n and q as above. line_sig2 = sig2 + ln 4:
+/// under the noise alone the longest of four lines passes m^2 > 2 sig2
+/// (chi-square with 2 degrees of freedom, exceeded with probability
+/// exp(-sig2)) about four times as often as one line, and 2 ln 4 more on
+/// m^2 restores the single test's rate. With (N, Q) the estimate kept so
+/// far (where sharp (n_s, q_s), else (N, Q) as above), the line's replaces
+/// it where x > 0 and n Q > N q. The confidence is then sqrt(N / Q) of the
+/// one kept, its chroma that one's ((0, 0) where none is significant).
 struct LightEstimate {
     float a = 0.0f, b = 0.0f, confidence = 0.0f;
 };
+struct LightLines {
+    float la[4] = {}, lb[4] = {}, lv[4][3] = {};
+};
+inline constexpr float kLineNorm = 1.0f / 3.0f;
+inline constexpr float kLineNorm2 = kLineNorm * kLineNorm;
 inline constexpr float kSharpCentre = 20.0f;
 inline constexpr float kSharpNorm = 1.0f / (16.0f + kSharpCentre);
 inline constexpr float kSharpNorm2 = kSharpNorm * kSharpNorm;
@@ -136,7 +161,7 @@ inline constexpr float kSharpVarCentre = kSharpCentre * (8.0f + kSharpCentre);
 /// the same n and q without the division.
 float light_margin(float a, float b, const float p[3], const NoiseAware& k);
 LightEstimate light_sharper(float sa, float sb, const float sv[3], float ac, float bc, const float vc[3],
-                            const NoiseAware& k);
+                            const NoiseAware& k, const LightLines* lines = nullptr);
 
 /// HSV planes of an image plus its hue-saturation plane coordinates.
 /// With HsPlane::Hexagon, x and y hold the raw chroma (a, b), v the value
