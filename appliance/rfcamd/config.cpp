@@ -517,29 +517,34 @@ std::string check_startup(DaemonConfig& c) {
 }
 
 std::string select_noise_curve(DaemonConfig& c) {
+    using Origin = DaemonConfig::NoiseOrigin;
     c.noise_warning.clear();
-    c.noise_is_default = false;
     const std::string& cal = c.calibration.file;
+    std::string measured; // the calibration's date
     std::error_code ec;
     if (!cal.empty() && std::filesystem::exists(cal, ec)) {
         calib::CalibrationData data;
         if (auto e = calib::load_calibration_file(cal, data); !e.empty()) return c.source + ": calibration.file: " + e;
         c.noise = calib::calibration_noise(data, cal, c.rig.noise, c.noise_warning);
-        c.noise_is_default = data.noise.empty() && c.rig.noise.empty();
-        if (!data.noise.empty()) {
-            c.noise_source = "calibration file " + cal + " (" + describe_curve(c.noise) + ", measured " + data.created_utc + ")";
-            return {};
-        }
+        c.noise_origin = !data.noise.empty() ? Origin::Calibration : !c.rig.noise.empty() ? Origin::Rig : Origin::Default;
+        measured = data.created_utc;
     } else if (!c.rig.noise.empty()) {
         c.noise = c.rig.noise;
+        c.noise_origin = Origin::Rig;
     } else {
         c.noise = NoiseCurve::default_sensor();
-        c.noise_is_default = true;
+        c.noise_origin = Origin::Default;
     }
-    c.noise_source = !c.rig.noise.empty()
-                         ? "rig file " + c.rig_file + " [noise] (" + describe_curve(c.noise) + ")"
-                         : "the default sensor's (IMX296 class behind sRGB, " + describe_curve(c.noise) +
-                               "): neither the calibration nor the rig file has a [noise]";
+    switch (c.noise_origin) {
+    case Origin::Calibration:
+        c.noise_source = "calibration file " + cal + " (" + describe_curve(c.noise) + ", measured " + measured + ")";
+        break;
+    case Origin::Rig: c.noise_source = "rig file " + c.rig_file + " [noise] (" + describe_curve(c.noise) + ")"; break;
+    case Origin::Default:
+        c.noise_source = "the default sensor's (IMX296 class behind sRGB, " + describe_curve(c.noise) +
+                         "): neither the calibration nor the rig file has a [noise]";
+        break;
+    }
     return {};
 }
 

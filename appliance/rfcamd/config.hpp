@@ -156,7 +156,11 @@ struct DaemonConfig {
     NoiseCurve noise;
     std::string noise_source;  // one line for the log: which curve, from where
     std::string noise_warning; // non-empty: the calibration file has no [noise] (logged as a warning)
-    bool noise_is_default = false; // neither file gave a curve: noise is NoiseCurve::default_sensor()
+    /// Which file gave `noise`; Default: neither, noise is NoiseCurve::default_sensor() (rfcamd then
+    /// estimates it from the first pair, pipeline.estimate_noise).
+    enum class NoiseOrigin { Calibration, Rig, Default };
+    NoiseOrigin noise_origin = NoiseOrigin::Default;
+    [[nodiscard]] bool noise_is_default() const { return noise_origin == NoiseOrigin::Default; }
     std::string log_level = "info";
     std::vector<std::pair<std::string, std::string>> log_categories; // category -> level
 };

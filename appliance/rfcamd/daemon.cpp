@@ -81,17 +81,26 @@ struct Daemon::Impl {
     FastOptions extractor_options;
     // pipeline.estimate_noise with no curve configured: the noise curve is
     // estimated from a pair on its own thread (the extraction must not stall:
-    // the capture would fill more pool slots meanwhile), which leaves the new
-    // extractor in `estimated` for the extraction thread to take.
-    bool estimate_noise = false;                 // extraction thread: still to do
-    int estimate_skip = 0;                       // extraction thread: pairs before the next try
-    std::atomic<bool> estimate_running{false};
-    std::atomic<bool> estimate_failed{false};    // the last try found too few usable pixels (or was refused)
-    bool estimate_first = false;                 // extraction thread: the first try is still running
-    std::thread estimate_thread;
-    std::mutex estimate_mutex;
-    std::unique_ptr<Extractor> estimated;        // guarded by estimate_mutex
-    std::atomic<bool> noise_estimated{false};    // the extractor runs on the pair's own estimate (INFO)
+    // the capture would fill more pool slots meanwhile). The extraction
+    // thread alone moves `state` (estimate_noise_step()); the worker hands
+    // back its result under `mutex`.
+    struct NoiseEstimation {
+        enum class State {
+            Off,     // a curve is configured, the estimate is done, or pipeline.estimate_noise is off
+            Idle,    // to start on the next pair
+            Running, // the worker has a pair
+            Waiting, // the last try gave no curve: `wait` more pairs before the next
+        };
+        State state = State::Off;
+        bool first = true; // no try has finished yet: pairs are skipped while it runs
+        int wait = 0;
+        std::thread worker;
+        std::mutex mutex;
+        bool finished = false;               // guarded by mutex: the worker is done
+        std::unique_ptr<Extractor> result;   // guarded by mutex: its extractor (null: no curve)
+        std::atomic<bool> estimated{false};  // the extractor runs on a pair's own estimate (INFO)
+    } noise_estimation;
+    static constexpr int kNoiseRetryPairs = 30;
     std::int64_t exposure_us = 0;
 
     // Frame pool: pixels copied out of the camera's buffer so it recycles at once.
@@ -169,7 +178,7 @@ struct Daemon::Impl {
     int start_console();
     void capture_loop();
     void extract_loop();
-    void estimate_noise_step(const Pair& pair);
+    bool estimate_noise_step(const Pair& pair);
     void estimate_noise_from(int m1_buffer, int m2_buffer, Pair pair, ExtractorParams base);
     void replay_tag_loop();
     void stall_loop();
@@ -398,12 +407,16 @@ int Daemon::start() {
     s.extractor_impl = s.extractor->implementation();
     s.extractor_params = params;
     s.extractor_options = fo;
-    s.estimate_noise = s.config.pipeline.estimate_noise && s.config.noise_is_default;
-    s.estimate_skip = 0;
-    s.estimate_failed = false;
-    s.estimate_first = s.estimate_noise;
-    s.noise_estimated = false;
-    if (s.estimate_noise) {
+    {
+        auto& ne = s.noise_estimation;
+        const bool on = s.config.pipeline.estimate_noise && s.config.noise_is_default();
+        ne.state = on ? Impl::NoiseEstimation::State::Idle : Impl::NoiseEstimation::State::Off;
+        ne.first = true;
+        ne.wait = 0;
+        ne.finished = false;
+        ne.estimated = false;
+    }
+    if (s.noise_estimation.state != Impl::NoiseEstimation::State::Off) {
         RFCAM_LOG(Pipeline, Info) << "noise curve: to be estimated from the first frame pair (pipeline.estimate_noise)";
     }
 
@@ -538,10 +551,11 @@ void Daemon::stop() {
     if (s.poses) s.poses->stop(); // cancels the frame being matched
     s.capture_thread.join();
     s.extract_thread.join();
-    if (s.estimate_thread.joinable()) s.estimate_thread.join();
+    if (s.noise_estimation.worker.joinable()) s.noise_estimation.worker.join();
     {
-        std::lock_guard lock(s.estimate_mutex);
-        s.estimated.reset();
+        std::lock_guard lock(s.noise_estimation.mutex);
+        s.noise_estimation.result.reset();
+        s.noise_estimation.finished = false;
     }
     if (s.tag_thread.joinable()) s.tag_thread.join();
     if (s.gpio_thread.joinable()) s.gpio_thread.join();
@@ -760,32 +774,45 @@ bool Daemon::Impl::offer_to_grab(const camera::CameraFrame& f, FrameTagger& tagg
 
 /// No noise curve configured: the first pair's own estimate replaces the
 /// default sensor's (docs/daemon.md, "Noise curve"); the extractor is made
-/// again with it, once. On the extraction thread: takes a finished estimate's
-/// extractor, or starts one on a pair (its buffers held until done); where a
-/// pair gives none (too dark, clipped), the next try is 30 pairs later.
-void Daemon::Impl::estimate_noise_step(const Pair& pair) {
-    {
-        std::lock_guard lock(estimate_mutex);
-        if (estimated) {
-            extractor = std::move(estimated);
-            estimate_noise = estimate_first = false;
-            noise_estimated = true;
+/// again with it, once. On the extraction thread, for every pair while the
+/// estimation is on: takes a finished try's extractor (Off from then on), or
+/// after a try that gave none (too dark, clipped) waits kNoiseRetryPairs pairs,
+/// or starts a try on this pair (its buffers held until the worker is done).
+/// Returns true when the pair is to be skipped: the first try still runs, and
+/// the first edges published are to use its curve.
+bool Daemon::Impl::estimate_noise_step(const Pair& pair) {
+    using State = NoiseEstimation::State;
+    NoiseEstimation& ne = noise_estimation;
+    if (ne.state == State::Running) {
+        std::unique_ptr<Extractor> ex;
+        {
+            std::lock_guard lock(ne.mutex);
+            if (!ne.finished) return ne.first;
+            ne.finished = false;
+            ex = std::move(ne.result);
         }
+        ne.first = false;
+        if (ex) {
+            extractor = std::move(ex);
+            ne.estimated = true;
+            ne.state = State::Off;
+            return false;
+        }
+        ne.state = State::Waiting; // the default sensor's until a later pair gives one
+        ne.wait = kNoiseRetryPairs;
     }
-    if (!estimate_noise || estimate_running) return;
-    if (estimate_failed.exchange(false)) {
-        estimate_skip = 30;
-        estimate_first = false; // the default sensor's until a later pair gives one
+    if (ne.state == State::Waiting) {
+        if (--ne.wait > 0) return false;
+        ne.state = State::Idle;
+        return false; // this pair is the 30th the retry waits; the next one is tried
     }
-    if (estimate_skip > 0) {
-        --estimate_skip;
-        return;
-    }
-    if (estimate_thread.joinable()) estimate_thread.join();
+    if (ne.state != State::Idle) return false;
+    if (ne.worker.joinable()) ne.worker.join();
     ref(pair.m1.buffer);
     ref(pair.m2.buffer);
-    estimate_running = true;
-    estimate_thread = std::thread(&Impl::estimate_noise_from, this, pair.m1.buffer, pair.m2.buffer, pair, extractor_params);
+    ne.state = State::Running;
+    ne.worker = std::thread(&Impl::estimate_noise_from, this, pair.m1.buffer, pair.m2.buffer, pair, extractor_params);
+    return ne.first;
 }
 
 void Daemon::Impl::estimate_noise_from(int m1_buffer, int m2_buffer, Pair pair, ExtractorParams params) {
@@ -795,34 +822,31 @@ void Daemon::Impl::estimate_noise_from(int m1_buffer, int m2_buffer, Pair pair, 
                                                 pool[static_cast<std::size_t>(m2_buffer)].view(), why);
     unref(m1_buffer);
     unref(m2_buffer);
+    std::unique_ptr<Extractor> ex;
     if (est.empty()) {
         RFCAM_LOG(Pipeline, Warn) << "noise curve: not estimated from frames " << pair.m1.sequence << "/"
                                   << pair.m2.sequence << " (" << why << "); the default sensor's until a later pair";
-        estimate_failed = true;
-        estimate_running = false;
-        return;
+    } else {
+        params.two_shot.noise = NoiseModel::fit(est);
+        std::string err;
+        ex = make_fast_extractor(Method::TwoShot, config.rig.rig, params, extractor_options, err);
+        if (!ex) {
+            RFCAM_LOG(Pipeline, Error) << "noise curve: the estimate was refused (" << err
+                                       << "); the default sensor's stays, tried again " << kNoiseRetryPairs
+                                       << " pairs later";
+        } else {
+            float lo = 1e9f, hi = 0.0f;
+            for (const auto& ch : est.sigma)
+                for (float v : ch) lo = std::min(lo, v), hi = std::max(hi, v);
+            char b[160];
+            std::snprintf(b, sizeof b, "sigma %.2f..%.2f codes", static_cast<double>(lo), static_cast<double>(hi));
+            RFCAM_LOG(Pipeline, Info) << "noise curve: estimated from frames " << pair.m1.sequence << "/"
+                                      << pair.m2.sequence << " (" << b << "), in place of the default sensor's";
+        }
     }
-    params.two_shot.noise = NoiseModel::fit(est);
-    std::string err;
-    auto ex = make_fast_extractor(Method::TwoShot, config.rig.rig, params, extractor_options, err);
-    if (!ex) {
-        RFCAM_LOG(Pipeline, Error) << "noise curve: the estimate was refused (" << err << "); the default sensor's stays";
-        estimate_failed = true; // tried again 30 pairs later
-        estimate_running = false;
-        return;
-    }
-    float lo = 1e9f, hi = 0.0f;
-    for (const auto& ch : est.sigma)
-        for (float v : ch) lo = std::min(lo, v), hi = std::max(hi, v);
-    char b[160];
-    std::snprintf(b, sizeof b, "sigma %.2f..%.2f codes", static_cast<double>(lo), static_cast<double>(hi));
-    RFCAM_LOG(Pipeline, Info) << "noise curve: estimated from frames " << pair.m1.sequence << "/" << pair.m2.sequence
-                              << " (" << b << "), in place of the default sensor's";
-    {
-        std::lock_guard lock(estimate_mutex);
-        estimated = std::move(ex);
-    }
-    estimate_running = false;
+    std::lock_guard lock(noise_estimation.mutex);
+    noise_estimation.result = std::move(ex);
+    noise_estimation.finished = true;
 }
 
 void Daemon::Impl::extract_loop() {
@@ -842,16 +866,13 @@ void Daemon::Impl::extract_loop() {
         Frames frames;
         frames.m1 = m1.view();
         frames.m2 = m2.view();
-        if (estimate_noise) {
-            estimate_noise_step(job.pair);
-            if (estimate_first) {
-                // The first edges published wait for the first estimate (a few pairs; the extraction
-                // never stalls): pairs meanwhile are skipped as when the extraction is busy.
-                unref(job.pair.m1.buffer);
-                unref(job.pair.m2.buffer);
-                ++health.pairs_skipped_busy;
-                continue;
-            }
+        if (noise_estimation.state != NoiseEstimation::State::Off && estimate_noise_step(job.pair)) {
+            // The first edges published wait for the first estimate (a few pairs; the extraction
+            // never stalls): pairs meanwhile are skipped as when the extraction is busy.
+            unref(job.pair.m1.buffer);
+            unref(job.pair.m2.buffer);
+            ++health.pairs_skipped_busy;
+            continue;
         }
         const std::uint64_t t0 = camera::boottime_ns();
         const std::string err = extractor->extract(frames, edges);
@@ -929,10 +950,11 @@ std::string Daemon::Impl::info_json() const {
         {"rig", {{"name", config.rig.name}, {"radius_mm", config.rig.radius_mm.value_or(0.0)}, {"leds", ring}}},
         {"labels", "0 none, k = LED k-1, the LED on the shadow side of the edge"},
         // Where the two-shot extractor's noise curve comes from (docs/daemon.md, "Noise curve").
-        {"noise_curve", !config.noise_is_default ? (config.noise_source.rfind("calibration", 0) == 0 ? "calibration" : "rig")
-                        : noise_estimated        ? "estimated"
-                        : config.pipeline.estimate_noise ? "estimating"
-                                                         : "default"},
+        {"noise_curve", config.noise_origin == DaemonConfig::NoiseOrigin::Calibration ? "calibration"
+                        : config.noise_origin == DaemonConfig::NoiseOrigin::Rig       ? "rig"
+                        : noise_estimation.estimated                                  ? "estimated"
+                        : config.pipeline.estimate_noise                              ? "estimating"
+                                                                                      : "default"},
     };
     return json_text(j);
 }

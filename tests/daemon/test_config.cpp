@@ -128,7 +128,7 @@ TEST_CASE("config: the noise curve comes from the calibration file, else the rig
     CHECK(c.noise.level == rfcam::NoiseCurve::default_sensor().level);
     CHECK(c.noise_source.find("default sensor") != std::string::npos);
     CHECK(c.noise_warning.empty());
-    CHECK(c.noise_is_default); // rfcamd estimates it from the first pair (pipeline.estimate_noise, on by default)
+    CHECK(c.noise_is_default()); // rfcamd estimates it from the first pair (pipeline.estimate_noise, on by default)
     CHECK(c.pipeline.estimate_noise);
 
     // The rig file's [noise].
@@ -137,8 +137,9 @@ TEST_CASE("config: the noise curve comes from the calibration file, else the rig
     CHECK(c.noise.level == std::vector<float>{20.0f, 120.0f, 220.0f});
     CHECK(c.noise.analog_gain == 2.0);
     CHECK(c.noise_source.find("rig file " + f.rig) == 0);
+    CHECK(c.noise_origin == DaemonConfig::NoiseOrigin::Rig);
     CHECK(c.noise_warning.empty());
-    CHECK_FALSE(c.noise_is_default);
+    CHECK_FALSE(c.noise_is_default());
 
     // A calibration file with [noise] takes precedence.
     f.write_calibration("[noise]\nanalog_gain = 1.0\nlevel = [16, 64, 224]\nsigma_r = [2.1, 1.5, 1.2]\n"
@@ -147,8 +148,9 @@ TEST_CASE("config: the noise curve comes from the calibration file, else the rig
     CHECK(c.noise.level == std::vector<float>{16.0f, 64.0f, 224.0f});
     CHECK(c.noise.sigma[2][0] == 2.2f);
     CHECK(c.noise_source.find("calibration file " + f.calibration) == 0);
+    CHECK(c.noise_origin == DaemonConfig::NoiseOrigin::Calibration);
     CHECK(c.noise_warning.empty());
-    CHECK_FALSE(c.noise_is_default);
+    CHECK_FALSE(c.noise_is_default());
 
     // A calibration file without [noise] (from before the noise measurement): the rig file's, with a warning.
     f.write_calibration("");
@@ -157,13 +159,13 @@ TEST_CASE("config: the noise curve comes from the calibration file, else the rig
     CHECK(c.noise_warning.find(f.calibration + " has no [noise]") == 0);
     CHECK(c.noise_warning.find("rig file") != std::string::npos);
     CHECK(c.noise_warning.find('\n') == std::string::npos);
-    CHECK_FALSE(c.noise_is_default);
+    CHECK_FALSE(c.noise_is_default());
     // ... and without the rig's either: the default sensor's, with a warning.
     spit(f.rig, dtest::slurp(RFCAM_SOURCE_DIR "/config/rig-8.toml"));
     REQUIRE(load_daemon_config(f.config, c) == "");
     CHECK(c.noise.level == rfcam::NoiseCurve::default_sensor().level);
     CHECK(c.noise_warning.find("default sensor") != std::string::npos);
-    CHECK(c.noise_is_default);
+    CHECK(c.noise_is_default());
     // pipeline.estimate_noise = false keeps the default sensor's.
     spit(f.config, dtest::slurp(f.config) + "[pipeline]\nestimate_noise = false\n");
     REQUIRE(load_daemon_config(f.config, c) == "");
