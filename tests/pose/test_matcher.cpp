@@ -280,9 +280,9 @@ TEST_CASE("a rendered bin: the topmost parts are found from the two-shot edges")
     MESSAGE("topmost " << top << " found " << found << " detections " << det.size() << " false " << false_det);
     REQUIRE(top >= 1);
     CHECK(found * 4 >= top * 3);
-    // 2 of 13 on this seed: poses 11 and 23 mm off a topmost part (slid along the shaft). Over 30 seeds at
-    // 1024x768 (`rfcam eval --picking --variants two-shot/directed`) 5 of 350 detections are false, as
-    // many as without the line pooling of the light's chroma (4 of 345; docs/picking.md).
+    // 2 of 13 on this seed: poses 11 and 23 mm off a topmost part (slid along the shaft). The suite's
+    // figure is the judge: `rfcam eval --picking` (20 seeds, 1024x768), two-shot/directed 3 false of 231
+    // detections, 0.15 an image (0.10 before the line pooling of the light's chroma; docs/picking.md).
     CHECK(false_det <= 2);
 }
 
