@@ -287,9 +287,10 @@ TEST_CASE("a rendered bin: the topmost parts are found from the two-shot edges")
 }
 
 TEST_CASE("a rendered bin: edges already explained by a better detection do not make another") {
-    // Seed 6 at 640x480: without the claim two more poses are returned, each
-    // matched mostly on the outline of a better detection.
-    const RenderedBin bin(6);
+    // Seed 2 at 640x480: without the claim two more poses are returned, each
+    // matched mostly on the outline of a better detection. (Seed 6 was such a
+    // bin before the line pooling of the light's chroma moved its edges.)
+    const RenderedBin bin(2);
     const sim::CaptureSet& cap = bin.cap;
     const EdgeMap& e = bin.edges;
     const Intrinsics& cam = bin.cam;
