@@ -247,15 +247,16 @@ private:
                 // The lines through (x, y): horizontal, vertical, down-right, up-right; (p- + centre) + p+.
                 static constexpr int kLineStep[4][2] = {{1, 0}, {0, 1}, {1, 1}, {1, -1}};
                 LightLines lines;
-                for (int i = 0; i < 4; ++i) {
-                    const int xm = std::clamp(x - kLineStep[i][0], 0, w - 1), ym = std::clamp(y - kLineStep[i][1], 0, h - 1);
-                    const int xp = std::clamp(x + kLineStep[i][0], 0, w - 1), yp = std::clamp(y + kLineStep[i][1], 0, h - 1);
-                    lines.la[i] = (ra_.at(xm, ym) + ra_.at(x, y)) + ra_.at(xp, yp);
-                    lines.lb[i] = (rb_.at(xm, ym) + rb_.at(x, y)) + rb_.at(xp, yp);
-                    for (int c = 0; c < 3; ++c) lines.lv[i][c] = (rv_[c].at(xm, ym) + rv_[c].at(x, y)) + rv_[c].at(xp, yp);
-                }
+                if (k.lines)
+                    for (int i = 0; i < 4; ++i) {
+                        const int xm = std::clamp(x - kLineStep[i][0], 0, w - 1), ym = std::clamp(y - kLineStep[i][1], 0, h - 1);
+                        const int xp = std::clamp(x + kLineStep[i][0], 0, w - 1), yp = std::clamp(y + kLineStep[i][1], 0, h - 1);
+                        lines.la[i] = (ra_.at(xm, ym) + ra_.at(x, y)) + ra_.at(xp, yp);
+                        lines.lb[i] = (rb_.at(xm, ym) + rb_.at(x, y)) + rb_.at(xp, yp);
+                        for (int c = 0; c < 3; ++c) lines.lv[i][c] = (rv_[c].at(xm, ym) + rv_[c].at(x, y)) + rv_[c].at(xp, yp);
+                    }
                 const LightEstimate e = light_sharper(sum3(ra_, x, y, 2.0f), sum3(rb_, x, y, 2.0f), sv, ra_.at(x, y),
-                                                      rb_.at(x, y), vc, k, &lines);
+                                                      rb_.at(x, y), vc, k, k.lines ? &lines : nullptr);
                 m1_.x.at(x, y) = e.a, m1_.y.at(x, y) = e.b;
                 m2_.x.at(x, y) = -e.a, m2_.y.at(x, y) = -e.b;
                 conf.at(x, y) = e.confidence;

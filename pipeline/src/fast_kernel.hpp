@@ -136,7 +136,7 @@ void light_row(const Config& cfg, const float* const a[3], const float* const b[
             for (; x < w; ++x) col(simd::Scalar{}, x);
     }
     const float two_sig2 = 2.0f * cfg.na.sig2;
-    const float t_broad = two_sig2 * (1.0f / 256.0f), t_sharp = two_sig2 * kSharpNorm2, t_line = (2.0f * cfg.na.line_sig2) * kLineNorm2;
+    const float t_broad = two_sig2 * (1.0f / 256.0f), t_sharp = two_sig2 * kSharpNorm2, t_line = (2.0f * cfg.na.line_sig2()) * kLineNorm2;
     const bool lines = cfg.na.lines;
     auto block = [&]<class T>(T, int x, bool border) __attribute__((always_inline)) {
         using F = typename T::F;

@@ -64,9 +64,6 @@ NoiseAware NoiseAware::from(const TwoShotParams& p) {
     k.shrink2 = p.shrink * p.shrink;
     k.sig2 = p.significance * p.significance;
     k.lines = p.line_pooling;
-    // The longest of four lines is tested: under the noise alone its m^2 (chi-square, 2 degrees of freedom)
-    // passes 2 sig2 about four times as often as one line's; 2 ln 4 more keeps the single test's rate.
-    k.line_sig2 = k.sig2 + static_cast<float>(std::numbers::ln2) * 2.0f;
     return k;
 }
 
@@ -143,7 +140,7 @@ LightEstimate light_sharper(float sa, float sb, const float sv[3], float ac, flo
             if (c2 > best_c2) best_c2 = c2, best = i;
         }
         const float la = lines->la[best] * kLineNorm, lb = lines->lb[best] * kLineNorm;
-        const MarginParts ml = margin_parts(la, lb, lines->lv[best], (2.0f * k.line_sig2) * kLineNorm2);
+        const MarginParts ml = margin_parts(la, lb, lines->lv[best], (2.0f * k.line_sig2()) * kLineNorm2);
         if (ml.valid && ml.n * bq > bn * ml.q) bn = ml.n, bq = ml.q, out.a = la, out.b = lb;
     }
     out.confidence = std::sqrt(bn / bq);

@@ -96,8 +96,8 @@ TEST_CASE("light_sharper: the broad pooling on a uniform field, the sharp one on
     // The lines through the centre of the same ridge: the vertical one holds it whole, a with
     // variance nv / 3 (margin a^2 - line_sig2 nv / 3, line_sig2 = 9 + ln 4: the longest of four lines
     // is tested); the horizontal and diagonal ones a / 3.
-    REQUIRE(k.line_sig2 == doctest::Approx(9.0 + std::log(4.0)));
-    const float lv = k.line_sig2 * nv / 3.0f;
+    REQUIRE(k.line_sig2() == doctest::Approx(9.0 + std::log(4.0)));
+    const float lv = k.line_sig2() * nv / 3.0f;
     auto ridge_sum = [&](float a) {
         const float pa[3][3] = {{0, a, 0}, {0, a, 0}, {0, a, 0}};
         return sums(pa, 2.0f);
@@ -194,7 +194,7 @@ TEST_CASE("NoiseAware::from: the lines' threshold is the significance's, correct
     p.significance = 2.5f;
     const NoiseAware k = NoiseAware::from(p);
     CHECK(k.sig2 == doctest::Approx(6.25));
-    CHECK(k.line_sig2 == doctest::Approx(6.25 + std::log(4.0)));
+    CHECK(k.line_sig2() == doctest::Approx(6.25 + std::log(4.0)));
     CHECK(k.lines);
     p.line_pooling = false;
     CHECK_FALSE(NoiseAware::from(p).lines);

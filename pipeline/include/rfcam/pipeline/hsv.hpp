@@ -5,6 +5,8 @@
 #include "rfcam/pipeline/image.hpp"
 #include "rfcam/pipeline/params.hpp"
 
+#include <numbers>
+
 namespace rfcam {
 
 struct Hsv {
@@ -64,9 +66,10 @@ struct NoiseAware {
     float k0[3] = {}, k1[3] = {}, k2[3] = {};
     float vfloor = 1.0f / 6.0f;
     float shrink2 = 4.0f, sig2 = 9.0f;
-    bool lines = true;      // TwoShotParams::line_pooling
-    float line_sig2 = 10.386294f; // sig2 + ln 4 (light_sharper(), the lines)
+    bool lines = true; // TwoShotParams::line_pooling
     static NoiseAware from(const TwoShotParams& p);
+    /// The lines' threshold (light_sharper()): sig2 + ln 4, from sig2 so the two never disagree.
+    [[nodiscard]] float line_sig2() const { return sig2 + static_cast<float>(std::numbers::ln2) * 2.0f; }
 };
 
 /// Method::TwoShot, first step, at one pixel: M1 and M2 as 8-bit code
@@ -136,7 +139,7 @@ LightChroma light_chroma(const float m1[3], const float m2[3], const NoiseAware&
 /// in that order (LightLines: sums la, lb and lv[c], each (p- + centre) + p+),
 /// the one whose chroma sum is the longest, la la + lb lb, is taken (strictly:
 /// ties keep the earlier); A = la kLineNorm, B = lb kLineNorm, S_c = lv[c],
-/// t = (2 line_sig2) kLineNorm2, n and q as above. line_sig2 = sig2 + ln 4:
+/// t = (2 line_sig2()) kLineNorm2, n and q as above. line_sig2() = sig2 + ln 4:
 /// under the noise alone the longest of four lines passes m^2 > 2 sig2
 /// (chi-square with 2 degrees of freedom, exceeded with probability
 /// exp(-sig2)) about four times as often as one line, and 2 ln 4 more on

@@ -118,10 +118,10 @@ struct TwoShotParams {
     /// contrast is pulled to neutral.
     float shrink = 2.0f;
     /// Method::TwoShot: besides the 3x3 poolings, the light's chroma averaged
-    /// along the four three-pixel lines through each pixel, the one with the
-    /// largest margin over its noise kept (light_sharper()): a shadow one
-    /// pixel wide along an edge keeps its whole chroma at a third of the
-    /// noise variance.
+    /// along the longest of the four three-pixel lines through each pixel,
+    /// kept where its margin over its noise is the larger (light_sharper()):
+    /// a shadow one pixel wide along an edge keeps its whole chroma at a
+    /// third of the noise variance.
     bool line_pooling = true;
     /// Method::TwoShot: weak groups kept as narrow shadows' edges (off here;
     /// on in noise_aware()).
