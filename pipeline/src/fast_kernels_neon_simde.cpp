@@ -8,7 +8,7 @@
 namespace rfcam::fast {
 
 const Kernels* neon_simde_kernels() {
-    static const Kernels k{"neon-simde", &hs_row<simd::Neon>, &light_row<simd::Neon>, &sobel_row<simd::Neon>,
+    static const Kernels k{"neon-simde", &hs_row<simd::Neon>, &light_row<simd::Neon4>, &sobel_row<simd::Neon>,
                            &direction_row<simd::Neon>, &axis_row<simd::Neon>, &ring8_row<simd::Neon>,
                            &stream_row<simd::Neon>, &stream_fence<simd::Neon>};
     return __builtin_cpu_supports("sse4.1") ? &k : nullptr;

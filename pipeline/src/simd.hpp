@@ -367,6 +367,33 @@ struct Neon {
         return {vcgtq_s32(nn, vld1q_s32(lo)), vcgtq_s32(nn, vld1q_s32(hi))};
     }
 };
+
+/// NEON, one float32x4_t: for the kernels with the most values live at once
+/// (light_row()), whose eight-lane pairs would not fit the 32 registers and
+/// spill to the stack. The same operations lane by lane.
+struct Neon4 {
+    static constexpr int kLanes = 4;
+    using F = float32x4_t;
+    using M = uint32x4_t;
+    static F load(const float* p) { return vld1q_f32(p); }
+    static void store(float* p, F v) { vst1q_f32(p, v); }
+    static F set(float v) { return vdupq_n_f32(v); }
+    static F add(F x, F y) { return vaddq_f32(x, y); }
+    static F sub(F x, F y) { return vsubq_f32(x, y); }
+    static F mul(F x, F y) { return vmulq_f32(x, y); }
+    static F div(F x, F y) { return vdivq_f32(x, y); }
+    static F sqrt(F x) { return vsqrtq_f32(x); }
+    static F max(F x, F y) { return vmaxq_f32(x, y); }
+    static F abs(F x) { return vabsq_f32(x); }
+    static M gt(F x, F y) { return vcgtq_f32(x, y); }
+    static M ge(F x, F y) { return vcgeq_f32(x, y); }
+    static M land(M x, M y) { return vandq_u32(x, y); }
+    static M lor(M x, M y) { return vorrq_u32(x, y); }
+    static M lnot(M x) { return vmvnq_u32(x); }
+    static F select(M m, F x, F y) { return vbslq_f32(m, x, y); }
+    static bool any(M m) { return vmaxvq_u32(m) != 0; }
+    static M none_mask() { return vdupq_n_u32(0); }
+};
 #endif
 
 } // namespace
