@@ -44,11 +44,33 @@ void hs_row(const Config& cfg, const std::uint8_t* rgb1, bool bgr1, const std::u
         }
         typename T::F r2, g2, b2;
         T::load_rgb(rgb2 + 3 * i, bgr2, r2, g2, b2);
-        if (cfg.noise_aware) {
-            // light_chroma(), lane by lane, into x1 (a), y1 (b) and the channels' variances x2, y2, conf.
+        if (normalize) {
+            // HsvPlanes::compute_normalized(): n = a * (255 / max(a + b, floor)).
+            auto norm = [&](typename T::F& p, typename T::F& q) {
+                const auto inv = T::div(T::set(255.0f), T::max(T::add(p, q), T::set(HsvPlanes::kNormalizeFloor)));
+                p = T::mul(p, inv);
+                q = T::mul(q, inv);
+            };
+            norm(r1, r2), norm(g1, g2), norm(b1, b2);
+        }
+        chroma_of(tag, r1, g1, b1, a1, c1, v1);
+        T::store(x1 + i, a1), T::store(y1 + i, c1);
+        typename T::F a2, c2, v2;
+        chroma_of(tag, r2, g2, b2, a2, c2, v2);
+        T::store(x2 + i, a2), T::store(y2 + i, c2);
+        const auto inv = T::div(T::set(1.0f), T::mul(v1, v2));
+        const auto ex = T::sub(T::mul(a1, v2), T::mul(a2, v1));
+        const auto ey = T::sub(T::mul(c1, v2), T::mul(c2, v1));
+        T::store(conf + i, T::mul(T::sqrt(T::add(T::mul(ex, ex), T::mul(ey, ey))), inv));
+    };
+    // Pure per-pixel work: the row's tail is one more vector overlapping
+    // the last, recomputing the same values. Method::TwoShot's first step is
+    // a loop of its own.
+    if (two && cfg.noise_aware) {
+        const NoiseAware& k = cfg.na;
+        // light_chroma(), lane by lane, into x1 (a), y1 (b) and the channels' variances x2, y2, conf.
+        auto light = [&]<class T>(T, int i, const typename T::F m1[3], const typename T::F m2[3]) __attribute__((always_inline)) {
             using F = typename T::F;
-            const NoiseAware& k = cfg.na;
-            const F m1[3] = {r1, g1, b1}, m2[3] = {r2, g2, b2};
             F s[3], d[3], var[3], den[3];
             typename T::M clip[3];
             for (int c = 0; c < 3; ++c) {
@@ -74,29 +96,31 @@ void hs_row(const Config& cfg, const std::uint8_t* rgb1, bool bgr1, const std::u
             T::store(x1 + i, T::sub(r[0], T::mul(T::add(r[1], r[2]), T::set(0.5f))));
             T::store(y1 + i, T::mul(T::set(0.8660254f), T::sub(r[1], r[2])));
             T::store(x2 + i, rv[0]), T::store(y2 + i, rv[1]), T::store(conf + i, rv[2]);
-            return;
-        }
-        if (normalize) {
-            // HsvPlanes::compute_normalized(): n = a * (255 / max(a + b, floor)).
-            auto norm = [&](typename T::F& p, typename T::F& q) {
-                const auto inv = T::div(T::set(255.0f), T::max(T::add(p, q), T::set(HsvPlanes::kNormalizeFloor)));
-                p = T::mul(p, inv);
-                q = T::mul(q, inv);
-            };
-            norm(r1, r2), norm(g1, g2), norm(b1, b2);
-        }
-        chroma_of(tag, r1, g1, b1, a1, c1, v1);
-        T::store(x1 + i, a1), T::store(y1 + i, c1);
-        typename T::F a2, c2, v2;
-        chroma_of(tag, r2, g2, b2, a2, c2, v2);
-        T::store(x2 + i, a2), T::store(y2 + i, c2);
-        const auto inv = T::div(T::set(1.0f), T::mul(v1, v2));
-        const auto ex = T::sub(T::mul(a1, v2), T::mul(a2, v1));
-        const auto ey = T::sub(T::mul(c1, v2), T::mul(c2, v1));
-        T::store(conf + i, T::mul(T::sqrt(T::add(T::mul(ex, ex), T::mul(ey, ey))), inv));
-    };
-    // Pure per-pixel work: the row's tail is one more vector overlapping
-    // the last, recomputing the same values.
+        };
+        // A layer whose vector is a pair (NEON: two float32x4_t) computes
+        // each half on its own, so half as many values are live at once.
+        auto at = [&]<class T>(T tag, int i) __attribute__((always_inline)) {
+            if constexpr (requires { typename T::Half; }) {
+                using H = typename T::Half;
+                typename H::F m1[2][3], m2[2][3];
+                T::load_rgb_halves(rgb1 + 3 * i, bgr1, m1);
+                T::load_rgb_halves(rgb2 + 3 * i, bgr2, m2);
+                light(H{}, i, m1[0], m2[0]);
+                light(H{}, i + H::kLanes, m1[1], m2[1]);
+            } else {
+                typename T::F c1[3], c2[3];
+                T::load_rgb(rgb1 + 3 * i, bgr1, c1[0], c1[1], c1[2]);
+                T::load_rgb(rgb2 + 3 * i, bgr2, c2[0], c2[1], c2[2]);
+                light(tag, i, c1, c2);
+            }
+        };
+        int i = 0;
+        for (; i + V::kLanes <= w; i += V::kLanes) at(V{}, i);
+        if (i < w && w >= V::kLanes) at(V{}, w - V::kLanes);
+        else
+            for (; i < w; ++i) at(simd::Scalar{}, i);
+        return;
+    }
     int i = 0;
     for (; i + V::kLanes <= w; i += V::kLanes) block(V{}, i);
     if (i < w && w >= V::kLanes) block(V{}, w - V::kLanes);

@@ -81,7 +81,7 @@ struct Scalar {
 
 };
 
-#if defined(__AVX2__)
+#if defined(__AVX2__) || (defined(RFCAM_NEON_SIMDE) && !defined(__aarch64__))
 /// pshufb masks picking channel c of eight packed pixels: `lo` from the
 /// first 16 bytes, `hi` from the last 8 (-1 selects zero).
 struct AvxRgbMasks {
@@ -103,6 +103,9 @@ constexpr AvxRgbMasks make_avx_rgb_masks() {
     return m;
 }
 
+#endif
+
+#if defined(__AVX2__)
 /// For each 8-lane mask, its set lanes in order, 3 bits each.
 struct CompressOrder {
     std::uint32_t order[256];
@@ -290,9 +293,54 @@ inline float32x4_t vdivq_f32(float32x4_t a, float32x4_t b) {
 inline float32x4_t vsqrtq_f32(float32x4_t a) {
     return simde_float32x4_from_m128(_mm_sqrt_ps(simde_float32x4_to_m128(a)));
 }
+/// LD3 of eight RGB pixels (one instruction on the board), as three pshufb
+/// pairs: SIMDe 0.7's vld3_u8 is a loop of 24 byte moves, which timed the
+/// emulation rather than the kernels. Exactly 24 bytes read.
+inline uint8x8x3_t ld3_u8(const std::uint8_t* p) {
+    static constexpr AvxRgbMasks kMasks = make_avx_rgb_masks();
+    const __m128i lo = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
+    const __m128i hi = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(p + 16));
+    uint8x8x3_t out;
+    for (int c = 0; c < 3; ++c) {
+        const __m128i ml = _mm_load_si128(reinterpret_cast<const __m128i*>(kMasks.lo[c]));
+        const __m128i mh = _mm_load_si128(reinterpret_cast<const __m128i*>(kMasks.hi[c]));
+        out.val[c] = vget_low_u8(simde_uint8x16_from_m128i(_mm_or_si128(_mm_shuffle_epi8(lo, ml), _mm_shuffle_epi8(hi, mh))));
+    }
+    return out;
+}
+#elif defined(__aarch64__)
+inline uint8x8x3_t ld3_u8(const std::uint8_t* p) { return vld3_u8(p); }
 #endif
 
 #if defined(__aarch64__) || defined(RFCAM_NEON_SIMDE)
+/// NEON, one float32x4_t: for the kernels with the most values live at once
+/// (light_row(), and hs_row()'s light per half of Neon's pair), whose
+/// eight-lane pairs would not fit the 32 registers and spill to the stack.
+/// The same operations lane by lane.
+struct Neon4 {
+    static constexpr int kLanes = 4;
+    using F = float32x4_t;
+    using M = uint32x4_t;
+    static F load(const float* p) { return vld1q_f32(p); }
+    static void store(float* p, F v) { vst1q_f32(p, v); }
+    static F set(float v) { return vdupq_n_f32(v); }
+    static F add(F x, F y) { return vaddq_f32(x, y); }
+    static F sub(F x, F y) { return vsubq_f32(x, y); }
+    static F mul(F x, F y) { return vmulq_f32(x, y); }
+    static F div(F x, F y) { return vdivq_f32(x, y); }
+    static F sqrt(F x) { return vsqrtq_f32(x); }
+    static F max(F x, F y) { return vmaxq_f32(x, y); }
+    static F abs(F x) { return vabsq_f32(x); }
+    static M gt(F x, F y) { return vcgtq_f32(x, y); }
+    static M ge(F x, F y) { return vcgeq_f32(x, y); }
+    static M land(M x, M y) { return vandq_u32(x, y); }
+    static M lor(M x, M y) { return vorrq_u32(x, y); }
+    static M lnot(M x) { return vmvnq_u32(x); }
+    static F select(M m, F x, F y) { return vbslq_f32(m, x, y); }
+    static bool any(M m) { return vmaxvq_u32(m) != 0; }
+    static M none_mask() { return vdupq_n_u32(0); }
+};
+
 /// NEON: eight floats as two float32x4_t.
 struct Neon {
     static constexpr int kLanes = 8;
@@ -321,7 +369,7 @@ struct Neon {
     static bool any(M m) { return vmaxvq_u32(vorrq_u32(m.a, m.b)) != 0; }
     static M none_mask() { return {vdupq_n_u32(0), vdupq_n_u32(0)}; }
     static void load_rgb(const std::uint8_t* p, bool bgr, F& r, F& g, F& b) {
-        const uint8x8x3_t px = vld3_u8(p); // exactly 24 bytes
+        const uint8x8x3_t px = ld3_u8(p); // exactly 24 bytes
         auto to_f = [](uint8x8_t v) {
             // Bytes widen to non-negative int32: the signed conversion is
             // exact and as fast as the unsigned one on NEON (SSE, under
@@ -332,6 +380,14 @@ struct Neon {
         r = to_f(px.val[bgr ? 2 : 0]);
         g = to_f(px.val[1]);
         b = to_f(px.val[bgr ? 0 : 2]);
+    }
+    /// The same 8 pixels as load_rgb(), per channel (R, G, B) as two halves
+    /// of 4 lanes: m[half][channel].
+    using Half = Neon4;
+    static void load_rgb_halves(const std::uint8_t* p, bool bgr, float32x4_t m[2][3]) {
+        F r, g, b;
+        load_rgb(p, bgr, r, g, b);
+        m[0][0] = r.a, m[1][0] = r.b, m[0][1] = g.a, m[1][1] = g.b, m[0][2] = b.a, m[1][2] = b.b;
     }
     static void store_lanes(float* dst, F v) { store(dst, v); }
     static F neg(F x) { return {vnegq_f32(x.a), vnegq_f32(x.b)}; }
@@ -366,33 +422,6 @@ struct Neon {
         const int32x4_t nn = vdupq_n_s32(n);
         return {vcgtq_s32(nn, vld1q_s32(lo)), vcgtq_s32(nn, vld1q_s32(hi))};
     }
-};
-
-/// NEON, one float32x4_t: for the kernels with the most values live at once
-/// (light_row()), whose eight-lane pairs would not fit the 32 registers and
-/// spill to the stack. The same operations lane by lane.
-struct Neon4 {
-    static constexpr int kLanes = 4;
-    using F = float32x4_t;
-    using M = uint32x4_t;
-    static F load(const float* p) { return vld1q_f32(p); }
-    static void store(float* p, F v) { vst1q_f32(p, v); }
-    static F set(float v) { return vdupq_n_f32(v); }
-    static F add(F x, F y) { return vaddq_f32(x, y); }
-    static F sub(F x, F y) { return vsubq_f32(x, y); }
-    static F mul(F x, F y) { return vmulq_f32(x, y); }
-    static F div(F x, F y) { return vdivq_f32(x, y); }
-    static F sqrt(F x) { return vsqrtq_f32(x); }
-    static F max(F x, F y) { return vmaxq_f32(x, y); }
-    static F abs(F x) { return vabsq_f32(x); }
-    static M gt(F x, F y) { return vcgtq_f32(x, y); }
-    static M ge(F x, F y) { return vcgeq_f32(x, y); }
-    static M land(M x, M y) { return vandq_u32(x, y); }
-    static M lor(M x, M y) { return vorrq_u32(x, y); }
-    static M lnot(M x) { return vmvnq_u32(x); }
-    static F select(M m, F x, F y) { return vbslq_f32(m, x, y); }
-    static bool any(M m) { return vmaxvq_u32(m) != 0; }
-    static M none_mask() { return vdupq_n_u32(0); }
 };
 #endif
 
