@@ -28,6 +28,7 @@ size_t qemu_plugin_tb_n_insns(const struct qemu_plugin_tb* tb);
 struct qemu_plugin_insn* qemu_plugin_tb_get_insn(const struct qemu_plugin_tb* tb, size_t idx);
 const void* qemu_plugin_insn_data(const struct qemu_plugin_insn* insn);
 size_t qemu_plugin_insn_size(const struct qemu_plugin_insn* insn);
+uint64_t qemu_plugin_tb_vaddr(const struct qemu_plugin_tb* tb);
 
 QEMU_PLUGIN_EXPORT int qemu_plugin_version = 1;
 
@@ -55,9 +56,32 @@ static int classify(uint32_t w) {
     return C_OTHER;
 }
 
+// With tbs=PATH: every translated block's guest address, instruction count
+// and executions, for a breakdown by function (count-instructions
+// --by-function maps the addresses to the binary's symbols).
+struct Block {
+    uint64_t vaddr, insns, execs;
+};
+static struct Block** blocks; // stable addresses: the inline counters point into them
+static size_t n_blocks, cap_blocks;
+static const char* tbs_path;
+
 static void on_translate(qemu_plugin_id_t id, struct qemu_plugin_tb* tb) {
     (void)id;
     uint64_t n[C_N] = {0};
+    if (tbs_path) {
+        if (n_blocks == cap_blocks) {
+            cap_blocks = cap_blocks ? 2 * cap_blocks : 4096;
+            blocks = realloc(blocks, cap_blocks * sizeof *blocks);
+            if (!blocks) abort();
+        }
+        struct Block* b = calloc(1, sizeof *b);
+        if (!b) abort();
+        b->vaddr = qemu_plugin_tb_vaddr(tb);
+        b->insns = qemu_plugin_tb_n_insns(tb);
+        blocks[n_blocks++] = b;
+        qemu_plugin_register_vcpu_tb_exec_inline(tb, QEMU_PLUGIN_INLINE_ADD_U64, &b->execs, 1);
+    }
     const size_t k = qemu_plugin_tb_n_insns(tb);
     for (size_t i = 0; i < k; ++i) {
         const struct qemu_plugin_insn* insn = qemu_plugin_tb_get_insn(tb, i);
@@ -82,12 +106,20 @@ static void on_exit_cb(qemu_plugin_id_t id, void* userdata) {
     for (int c = 0; c < C_N; ++c) fprintf(f, ", \"%s\": %" PRIu64, kName[c], counts[c]);
     fprintf(f, "}\n");
     if (f != stderr) fclose(f);
+    if (!tbs_path) return;
+    FILE* t = fopen(tbs_path, "w");
+    if (!t) return;
+    for (size_t i = 0; i < n_blocks; ++i)
+        if (blocks[i]->execs)
+            fprintf(t, "%" PRIx64 " %" PRIu64 " %" PRIu64 "\n", blocks[i]->vaddr, blocks[i]->insns, blocks[i]->execs);
+    fclose(t);
 }
 
 QEMU_PLUGIN_EXPORT int qemu_plugin_install(qemu_plugin_id_t id, const qemu_info_t* info, int argc, char** argv) {
     (void)info;
     for (int i = 0; i < argc; ++i)
         if (!strncmp(argv[i], "out=", 4)) out_path = argv[i] + 4;
+        else if (!strncmp(argv[i], "tbs=", 4)) tbs_path = argv[i] + 4;
     qemu_plugin_register_vcpu_tb_trans_cb(id, on_translate);
     qemu_plugin_register_atexit_cb(id, on_exit_cb, NULL);
     return 0;

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
 // A small float vector layer for the fast extractor: 16 lanes on AVX-512
 // and 8 on AVX2 (x86-64, chosen at run time), 8 as pairs of float32x4_t on
-// NEON (aarch64), and a 1-lane scalar twin. The kernels are written once against it, so every path does
+// NEON (aarch64; 4 in single registers, Neon4, where a pair's values would
+// not fit the registers), and a 1-lane scalar twin. The kernels are written once against it, so every path does
 // the same IEEE operations in the same order and agrees with the scalar
 // reference bit for bit (no fused multiply-add anywhere).
 #pragma once
