@@ -289,16 +289,10 @@ private:
                             in.m2.order == ChannelOrder::BGR, w, buf.raw_row(0, q), buf.raw_row(1, q),
                             buf.raw_row(2, q), buf.raw_row(3, q), buf.raw_row(4, q));
             }
-            const int rows[3] = {std::max(r - 1, 0), r, std::min(r + 1, h - 1)};
-            const float* pa[3];
-            const float* pb[3];
-            const float* pv[9]; // channel c, row i at 3 c + i
-            for (int i = 0; i < 3; ++i) {
-                pa[i] = buf.raw_row(0, rows[i]), pb[i] = buf.raw_row(1, rows[i]);
-                for (int c = 0; c < 3; ++c) pv[3 * c + i] = buf.raw_row(2 + c, rows[i]);
-            }
+            const float* const rows[3] = {buf.raw_row(0, std::max(r - 1, 0)), buf.raw_row(0, r),
+                                          buf.raw_row(0, std::min(r + 1, h - 1))};
             const int s = slot(r);
-            kernels_.light(cfg_, pa, pb, pv, w, buf.raw_scratch(), buf.stride, buf.hs_row(0, s), buf.hs_row(1, s), buf.hs_row(2, s), buf.hs_row(3, s),
+            kernels_.light(cfg_, rows, w, buf.raw_scratch(), buf.stride, buf.hs_row(0, s), buf.hs_row(1, s), buf.hs_row(2, s), buf.hs_row(3, s),
                            conf_of(r));
         };
         auto compute_hs = [&](int r) {

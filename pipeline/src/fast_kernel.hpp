@@ -131,25 +131,26 @@ void hs_row(const Config& cfg, const std::uint8_t* rgb1, bool bgr1, const std::u
 /// Method::TwoShot's second step, light_sharper() of one row: the
 /// (1 2 1) x (1 2 1) sums of the raw chroma rows a, b (up, mid, down) and the
 /// (1 4 1) x (1 4 1) sums of the channels' variances (v[3 c + i]: channel c,
-/// row i), borders replicated, rows first (into the scratch rows `vs`, 5
-/// planes `stride` floats apart), then columns; the sharp sums from them and
+/// row i; every plane of a row is the row's record plus a multiple of the
+/// stride, P when it is known at compile time), borders replicated, rows
+/// first (into the scratch rows `vs`, 5 planes `stride` floats apart), then
+/// columns; the sharp sums from them and
 /// the centre pixels; then the margins of both (light_sharper()), the larger
 /// kept, then the four three-pixel lines' (NoiseAware::lines), and the
 /// debiased confidence. M2's chroma is M1's negated, so no
 /// kernel tests it for this method (its test is M1's): its rows are not
 /// written.
 template <class V, int P>
-void light_impl(const Config& cfg, const float* const a_in[3], const float* const b_in[3], const float* const v_in[9],
-                int w, float* vs, int stride_in, float* x1, float* y1, float* conf) {
-    // With P > 0 every plane of a row is its row's first plus a multiple of
-    // P floats (the records of fast_types.hpp), so the loop keeps three row
-    // pointers, not 15, and reloads none of them.
+void light_impl(const Config& cfg, const float* const rows[3], int w, float* vs, int stride_in, float* x1, float* y1,
+                float* conf) {
+    // With P > 0 the planes' offsets are constants, so the loop keeps three
+    // row pointers, not 15, and reloads none of them.
     const int stride = P > 0 ? P : stride_in;
-    const float* const a[3] = {a_in[0], a_in[1], a_in[2]};
-    const float* const b[3] = {P > 0 ? a[0] + P : b_in[0], P > 0 ? a[1] + P : b_in[1], P > 0 ? a[2] + P : b_in[2]};
+    const float* const a[3] = {rows[0], rows[1], rows[2]};
+    const float* const b[3] = {a[0] + stride, a[1] + stride, a[2] + stride};
     const float* v[9];
     for (int c = 0; c < 3; ++c)
-        for (int i = 0; i < 3; ++i) v[3 * c + i] = P > 0 ? a[i] + (2 + c) * P : v_in[3 * c + i];
+        for (int i = 0; i < 3; ++i) v[3 * c + i] = a[i] + (2 + c) * stride;
     float* const va = vs;
     float* const vb = vs + stride;
     float* const vv[3] = {vs + 2 * stride, vs + 3 * stride, vs + 4 * stride};
@@ -255,23 +256,17 @@ void light_impl(const Config& cfg, const float* const a_in[3], const float* cons
     for (; x < w; ++x) block(simd::Scalar{}, x, true);
 }
 
-/// light_impl() for the record strides when the planes lie in records (the
-/// extractor's raw rows and scratch do), else with run-time pointers.
+/// light_impl() with the record stride at compile time where it is one of
+/// fast_types.hpp's, as ring8_row() does.
 template <class V>
-void light_row(const Config& cfg, const float* const a[3], const float* const b[3], const float* const v[9], int w,
-               float* vs, int stride, float* x1, float* y1, float*, float*, float* conf) {
-    auto records = [&](int p) {
-        for (int i = 0; i < 3; ++i) {
-            if (b[i] != a[i] + p) return false;
-            for (int c = 0; c < 3; ++c)
-                if (v[3 * c + i] != a[i] + (2 + c) * p) return false;
-        }
-        return stride == p;
-    };
-    if (records(kPlaneStrides[0])) return light_impl<V, kPlaneStrides[0]>(cfg, a, b, v, w, vs, stride, x1, y1, conf);
-    if (records(kPlaneStrides[1])) return light_impl<V, kPlaneStrides[1]>(cfg, a, b, v, w, vs, stride, x1, y1, conf);
-    if (records(kPlaneStrides[2])) return light_impl<V, kPlaneStrides[2]>(cfg, a, b, v, w, vs, stride, x1, y1, conf);
-    light_impl<V, 0>(cfg, a, b, v, w, vs, stride, x1, y1, conf);
+void light_row(const Config& cfg, const float* const rows[3], int w, float* vs, int stride, float* x1, float* y1, float*,
+               float*, float* conf) {
+    switch (stride) {
+    case kPlaneStrides[0]: return light_impl<V, kPlaneStrides[0]>(cfg, rows, w, vs, stride, x1, y1, conf);
+    case kPlaneStrides[1]: return light_impl<V, kPlaneStrides[1]>(cfg, rows, w, vs, stride, x1, y1, conf);
+    case kPlaneStrides[2]: return light_impl<V, kPlaneStrides[2]>(cfg, rows, w, vs, stride, x1, y1, conf);
+    default: return light_impl<V, 0>(cfg, rows, w, vs, stride, x1, y1, conf);
+    }
 }
 
 /// 3x3 Sobel of one row (divided by 4), border replicated, and M = gx^2 + gy^2.

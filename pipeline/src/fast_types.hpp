@@ -117,8 +117,11 @@ struct Kernels {
     const char* name;
     void (*hs)(const Config&, const std::uint8_t*, bool, const std::uint8_t*, bool, int, float*, float*, float*,
                float*, float*);
-    void (*light)(const Config&, const float* const*, const float* const*, const float* const*, int, float*, int,
-                  float*, float*, float*, float*, float*);
+    /// Method::TwoShot's second step: `rows` are the raw records of the rows
+    /// above, at and below (a, b and the 3 channel variances, `stride`
+    /// floats apart), `vs` a scratch record of as many planes.
+    void (*light)(const Config&, const float* const* rows, int, float*, int stride, float*, float*, float*, float*,
+                  float*);
     void (*sobel)(const float*, const float*, const float*, int, float*, float*, float*);
     void (*directions)(const Config&, const RowSet&, int, int, std::uint8_t*, float*, Candidates&);
     void (*axes)(const Config&, const RowSet&, int, int, std::uint8_t*, float*, Candidates&);
