@@ -126,7 +126,8 @@ std::vector<float> numbers(const toml::node& n, const std::string& key) {
 }
 
 /// [noise]: the same keys as the rig file's (rig_file.hpp): analog_gain,
-/// level, and sigma or sigma_r, sigma_g and sigma_b.
+/// level, and sigma or sigma_r, sigma_g and sigma_b; optionally sharp_ratio,
+/// line_ratio and diagonal_ratio (PoolingRatios).
 NoiseCurve parse_noise(const toml::table& t, const std::string& k) {
     NoiseCurve c;
     std::vector<float> sigma;
@@ -136,6 +137,14 @@ NoiseCurve parse_noise(const toml::table& t, const std::string& k) {
         return [&, i](const toml::node& m, const std::string& kk) {
             c.sigma[i] = numbers(m, kk);
             have[i] = true;
+        };
+    };
+    // A PoolingRatios key: three numbers, R, G, B (range checked with the curve).
+    auto ratios = [&](std::array<float, 3>& dst) -> Setter {
+        return [&dst](const toml::node& m, const std::string& kk) {
+            const std::vector<float> v = numbers(m, kk);
+            if (v.size() != 3) throw ParseError{kk + ": expected 3 numbers (R, G, B) (" + where(m) + ")"};
+            std::copy(v.begin(), v.end(), dst.begin());
         };
     };
     apply(t, k + ".",
@@ -148,7 +157,10 @@ NoiseCurve parse_noise(const toml::table& t, const std::string& k) {
             }},
            {"sigma_r", channel(0)},
            {"sigma_g", channel(1)},
-           {"sigma_b", channel(2)}},
+           {"sigma_b", channel(2)},
+           {PoolingRatios::kKeys[0], ratios(c.pooling.sharp)},
+           {PoolingRatios::kKeys[1], ratios(c.pooling.line)},
+           {PoolingRatios::kKeys[2], ratios(c.pooling.diagonal)}},
           {"level"}, " in [" + k + "] (" + where(t) + ")");
     const bool any = have[0] || have[1] || have[2];
     if (have_sigma && any)

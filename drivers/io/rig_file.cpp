@@ -247,7 +247,8 @@ std::vector<float> float_array(const toml::node& n, const std::string& key) {
     return v;
 }
 
-/// The [noise] table: analog_gain, level, and sigma or sigma_r/sigma_g/sigma_b.
+/// The [noise] table: analog_gain, level, and sigma or sigma_r/sigma_g/sigma_b;
+/// optionally sharp_ratio, line_ratio and diagonal_ratio (PoolingRatios, 3 numbers each).
 NoiseCurve parse_noise(const toml::table& t, const std::string& table) {
     NoiseCurve c;
     bool have_level = false, have_sigma = false;
@@ -257,6 +258,14 @@ NoiseCurve parse_noise(const toml::table& t, const std::string& table) {
         return [&, i](const toml::node& n, const std::string& k) {
             c.sigma[i] = float_array(n, k);
             have_channel[i] = true;
+        };
+    };
+    // A PoolingRatios key: three numbers, R, G, B (range checked with the curve).
+    auto ratios = [&](std::array<float, 3>& dst) -> Setter {
+        return [&dst](const toml::node& n, const std::string& k) {
+            const std::vector<float> v = float_array(n, k);
+            if (v.size() != 3) throw ParseError{k + ": expected 3 numbers (R, G, B) (" + where(n) + ")"};
+            std::copy(v.begin(), v.end(), dst.begin());
         };
     };
     apply_table(t, table + ".", {
@@ -272,6 +281,9 @@ NoiseCurve parse_noise(const toml::table& t, const std::string& table) {
         {"sigma_r", channel(0)},
         {"sigma_g", channel(1)},
         {"sigma_b", channel(2)},
+        {PoolingRatios::kKeys[0], ratios(c.pooling.sharp)},
+        {PoolingRatios::kKeys[1], ratios(c.pooling.line)},
+        {PoolingRatios::kKeys[2], ratios(c.pooling.diagonal)},
     });
     const bool any_channel = have_channel[0] || have_channel[1] || have_channel[2];
     if (!have_level) throw ParseError{table + ".level: missing (" + where(t) + ")"};
@@ -331,6 +343,7 @@ std::string noise_curve_error(const NoiseCurve& c, bool one_sigma, const std::st
                 if (!std::isfinite(s) || s <= 0.0f || s > 128.0f) key = sigma_key(ch), found = true;
             }
         }
+        if (!found && c.pooling.invalid_key()) key = table + "." + c.pooling.invalid_key(), found = true;
         if (!found) key = table + ".analog_gain";
     }
     return key + ": " + problem;
@@ -339,9 +352,17 @@ std::string noise_curve_error(const NoiseCurve& c, bool one_sigma, const std::st
 std::string noise_to_toml(const NoiseCurve& c, const std::string& table) {
     if (c.empty()) return {};
     std::string s = "[" + table + "]\nanalog_gain = " + toml_float(c.analog_gain) + "\nlevel = " + float_list(c.level) + "\n";
-    if (c.sigma[0] == c.sigma[1] && c.sigma[0] == c.sigma[2]) return s + "sigma = " + float_list(c.sigma[0]) + "\n";
-    static const char* kKey[3] = {"sigma_r", "sigma_g", "sigma_b"};
-    for (std::size_t ch = 0; ch < 3; ++ch) s += std::string(kKey[ch]) + " = " + float_list(c.sigma[ch]) + "\n";
+    if (c.sigma[0] == c.sigma[1] && c.sigma[0] == c.sigma[2]) {
+        s += "sigma = " + float_list(c.sigma[0]) + "\n";
+    } else {
+        static const char* kKey[3] = {"sigma_r", "sigma_g", "sigma_b"};
+        for (std::size_t ch = 0; ch < 3; ++ch) s += std::string(kKey[ch]) + " = " + float_list(c.sigma[ch]) + "\n";
+    }
+    if (!c.pooling.independent()) {
+        const std::array<float, 3>* const all[3] = {&c.pooling.sharp, &c.pooling.line, &c.pooling.diagonal};
+        for (int k = 0; k < 3; ++k)
+            s += std::string(PoolingRatios::kKeys[k]) + " = " + float_list({all[k]->begin(), all[k]->end()}) + "\n";
+    }
     return s;
 }
 

@@ -171,7 +171,7 @@ void light_impl(const Config& cfg, const float* const rows[3], int w, float* vs,
     }
     const float two_sig2 = 2.0f * cfg.na.sig2;
     const float t_broad = two_sig2 * (1.0f / 256.0f), t_sharp = two_sig2 * kSharpNorm2, t_line = (2.0f * cfg.na.line_sig2()) * kLineNorm2;
-    const bool lines = cfg.na.lines;
+    const bool lines = cfg.na.lines, correlated = cfg.na.correlated;
     auto block = [&]<class T>(T, int x, bool border) __attribute__((always_inline)) {
         using F = typename T::F;
         using M = typename T::M;
@@ -199,6 +199,7 @@ void light_impl(const Config& cfg, const float* const rows[3], int w, float* vs,
         for (int c = 0; c < 3; ++c) {
             sv[c] = sum(vv[c], 4.0f);
             ss[c] = T::add(sv[c], T::mul(T::set(kSharpVarCentre), load(v[3 * c + 1], x)));
+            if (correlated) ss[c] = T::mul(ss[c], T::set(cfg.na.sharp_ratio[c]));
         }
         const F ea = T::mul(sa, T::set(1.0f / 16.0f)), eb = T::mul(sb, T::set(1.0f / 16.0f));
         const F tl = T::set(kSharpCentre), tn = T::set(kSharpNorm);
@@ -227,6 +228,7 @@ void light_impl(const Config& cfg, const float* const rows[3], int w, float* vs,
             F la = line(0, a), lb = line(0, b);
             F best_c2 = T::add(T::mul(la, la), T::mul(lb, lb));
             F lv[3] = {line(0, vr[0]), line(0, vr[1]), line(0, vr[2])};
+            F diagonal = zero; // 1 where a diagonal line is the longest (its variance ratios apply)
 #pragma GCC unroll 4
             for (int i = 1; i < 4; ++i) {
                 const F ia = line(i, a), ib = line(i, b);
@@ -235,6 +237,12 @@ void light_impl(const Config& cfg, const float* const rows[3], int w, float* vs,
                 best_c2 = T::select(longer, c2, best_c2);
                 la = T::select(longer, ia, la), lb = T::select(longer, ib, lb);
                 for (int c = 0; c < 3; ++c) lv[c] = T::select(longer, line(i, vr[c]), lv[c]);
+                if (correlated) diagonal = T::select(longer, T::set(i >= 2 ? 1.0f : 0.0f), diagonal);
+            }
+            if (correlated) {
+                const M diag = T::gt(diagonal, T::set(0.5f));
+                for (int c = 0; c < 3; ++c)
+                    lv[c] = T::mul(lv[c], T::select(diag, T::set(cfg.na.line_ratio[1][c]), T::set(cfg.na.line_ratio[0][c])));
             }
             const F third = T::set(kLineNorm);
             la = T::mul(la, third), lb = T::mul(lb, third);

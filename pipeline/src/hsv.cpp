@@ -64,6 +64,13 @@ NoiseAware NoiseAware::from(const TwoShotParams& p) {
     k.shrink2 = p.shrink * p.shrink;
     k.sig2 = p.significance * p.significance;
     k.lines = p.line_pooling;
+    const PoolingRatios& r = p.noise.pooling;
+    for (std::size_t c = 0; c < 3; ++c) {
+        k.sharp_ratio[c] = r.sharp[c];
+        k.line_ratio[0][c] = r.line[c];
+        k.line_ratio[1][c] = r.diagonal[c];
+    }
+    k.correlated = !r.independent();
     return k;
 }
 
@@ -120,7 +127,7 @@ LightEstimate light_sharper(float sa, float sb, const float sv[3], float ac, flo
     const float a = sa * (1.0f / 16.0f), b = sb * (1.0f / 16.0f);
     const float as = (sa + kSharpCentre * ac) * kSharpNorm, bs = (sb + kSharpCentre * bc) * kSharpNorm;
     float ss[3];
-    for (int c = 0; c < 3; ++c) ss[c] = sv[c] + kSharpVarCentre * vc[c];
+    for (int c = 0; c < 3; ++c) ss[c] = (sv[c] + kSharpVarCentre * vc[c]) * k.sharp_ratio[c];
     const float two_sig2 = 2.0f * k.sig2;
     const MarginParts mb = margin_parts(a, b, sv, two_sig2 * (1.0f / 256.0f));
     const MarginParts ms = margin_parts(as, bs, ss, two_sig2 * kSharpNorm2);
@@ -140,7 +147,10 @@ LightEstimate light_sharper(float sa, float sb, const float sv[3], float ac, flo
             if (c2 > best_c2) best_c2 = c2, best = i;
         }
         const float la = lines->la[best] * kLineNorm, lb = lines->lb[best] * kLineNorm;
-        const MarginParts ml = margin_parts(la, lb, lines->lv[best], (2.0f * k.line_sig2()) * kLineNorm2);
+        // Its channels' variances times the ratio of its orientation (rows and columns, or diagonals).
+        float lv[3];
+        for (int c = 0; c < 3; ++c) lv[c] = lines->lv[best][c] * k.line_ratio[best / 2][c];
+        const MarginParts ml = margin_parts(la, lb, lv, (2.0f * k.line_sig2()) * kLineNorm2);
         if (ml.valid && ml.n * bq > bn * ml.q) bn = ml.n, bq = ml.q, out.a = la, out.b = lb;
     }
     out.confidence = std::sqrt(bn / bq);

@@ -2,6 +2,8 @@
 // Noise curves (photon transfer in output code values) and their quadratic fit.
 #include "rfcam/pipeline/noise.hpp"
 
+#include "rfcam/pipeline/hsv.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -9,6 +11,27 @@
 #include <limits>
 
 namespace rfcam {
+
+bool PoolingRatios::independent() const {
+    return *this == PoolingRatios{};
+}
+
+const char* PoolingRatios::invalid_key() const {
+    const std::array<float, 3>* const all[3] = {&sharp, &line, &diagonal};
+    for (int k = 0; k < 3; ++k)
+        for (const float r : *all[k])
+            if (!std::isfinite(r) || r < kMin || r > kMax) return kKeys[k];
+    return nullptr;
+}
+
+std::string PoolingRatios::validate() const {
+    const char* key = invalid_key();
+    if (!key) return {};
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "noise curve: the %s must be 3 numbers (R, G, B) in [%g, %g]", key,
+                  static_cast<double>(kMin), static_cast<double>(kMax));
+    return buf;
+}
 
 std::string NoiseCurve::validate() const {
     if (level.empty()) return "noise curve has no levels";
@@ -27,7 +50,7 @@ std::string NoiseCurve::validate() const {
         }
     }
     if (!std::isfinite(analog_gain) || analog_gain <= 0.0) return "noise curve: analog_gain must be > 0";
-    return {};
+    return pooling.validate();
 }
 
 float NoiseCurve::sigma_at(int channel, float v) const {
@@ -85,6 +108,7 @@ bool solve3(double a[3][3], double b[3], double x[3]) {
 NoiseModel NoiseModel::fit(const NoiseCurve& curve) {
     NoiseModel m;
     if (!curve.validate().empty()) return m;
+    m.pooling = curve.pooling;
     const std::size_t n = curve.level.size();
     const int terms = n >= 3 ? 3 : static_cast<int>(n);
     for (int c = 0; c < 3; ++c) {
@@ -128,6 +152,21 @@ double NoiseModel::max_relative_error(const NoiseCurve& curve) const {
     return worst;
 }
 
+namespace {
+
+/// The median of a histogram of `total` values in steps of 1/64 (interpolated within its step).
+double histogram_median(const std::uint32_t* h, int steps, std::uint32_t total) {
+    const double half = total / 2.0;
+    double below = 0.0;
+    for (int k = 0; k < steps; ++k) {
+        if (below + h[k] >= half) return (k + (half - below) / std::max<std::uint32_t>(h[k], 1u)) / 64.0;
+        below += h[k];
+    }
+    return steps / 64.0;
+}
+
+} // namespace
+
 NoiseCurve estimate_noise_curve(const ColorView& m1, const ColorView& m2, std::string& why,
                                 const NoiseEstimateOptions& o) {
     why.clear();
@@ -150,6 +189,34 @@ NoiseCurve estimate_noise_curve(const ColorView& m1, const ColorView& m2, std::s
     std::vector<std::uint32_t> hist(static_cast<std::size_t>(3 * bins * kSteps), 0u);
     std::vector<double> level_sum(static_cast<std::size_t>(3 * bins), 0.0);
     std::vector<std::uint32_t> count(static_cast<std::size_t>(3 * bins), 0u);
+    // The PoolingRatios: per channel, |b| along rows of the broad pooling and of the other estimates (the
+    // sharp pooling, the lines along rows and columns, the diagonal ones), each over its own gain for
+    // independent pixels, on one set of windows; a ratio is the square of two medians' ratio.
+    enum { kBroad, kSharp, kLine, kDiagonal, kEstimates };
+    std::vector<std::uint32_t> ratio_hist(static_cast<std::size_t>(3 * kEstimates * kSteps), 0u);
+    std::array<std::uint32_t, 3> ratio_count{};
+    // Each estimate's weights over the 3x3 window (row-major) and the norm 1 / sqrt(1.5 sum w^2) of its b.
+    float est_w[kEstimates - 1][2][9] = {};
+    double est_norm[kEstimates] = {};
+    {
+        double w2[kEstimates] = {};
+        for (int k = 0; k < 9; ++k) {
+            const float broad = static_cast<float>(kPoolTaps[k / 3] * kPoolTaps[k % 3]);
+            const float sharp = (broad + (k == 4 ? kSharpCentre : 0.0f)) / (kPoolSum + kSharpCentre);
+            w2[kBroad] += static_cast<double>(broad) * broad / (kPoolSum * kPoolSum);
+            est_w[kSharp - 1][0][k] = est_w[kSharp - 1][1][k] = sharp;
+            w2[kSharp] += static_cast<double>(sharp) * sharp;
+            const int r = k / 3, col = k % 3;
+            est_w[kLine - 1][0][k] = r == 1 ? 1.0f : 0.0f;             // along the row
+            est_w[kLine - 1][1][k] = col == 1 ? 1.0f : 0.0f;           // along the column
+            est_w[kDiagonal - 1][0][k] = r == col ? 1.0f : 0.0f;       // down-right
+            est_w[kDiagonal - 1][1][k] = r + col == 2 ? 1.0f : 0.0f;   // up-right
+        }
+        w2[kLine] = w2[kDiagonal] = 3.0;
+        for (int e = 0; e < kEstimates; ++e) est_norm[e] = 1.0 / std::sqrt(1.5 * w2[e]);
+    }
+    // One row of the other estimates (two orientations each for the lines).
+    std::vector<float> est_row(static_cast<std::size_t>(5 * m1.width));
     const double max_ratio = std::max(1.0, o.max_ratio);
     const int ca[3] = {m1.order == ChannelOrder::BGR ? 2 : 0, 1, m1.order == ChannelOrder::BGR ? 0 : 2};
     const int cb[3] = {m2.order == ChannelOrder::BGR ? 2 : 0, 1, m2.order == ChannelOrder::BGR ? 0 : 2};
@@ -235,6 +302,70 @@ NoiseCurve estimate_noise_curve(const ColorView& m1, const ColorView& m2, std::s
                     ++count[cell];
                 }
             }
+        // The PoolingRatios' statistic, a second pass: where the window is flat, b along rows of the broad
+        // pooling and of the other estimates. Flat: the spread of s = M1 + M2 over the window no more than
+        // the noise gives it (8 var(s), var(s) = 2 sigma^2 at the bin's sigma), so that little of the
+        // texture the ratio alpha leaves in e (which would weigh more in the broad pooling than in the
+        // others, as a correlation between pixels) remains. s's noise is uncorrelated with e's (M1 + M2
+        // and M1 - alpha M2 for alpha near 1), so the selection does not bias e's statistics.
+        std::vector<double> bin_sigma(static_cast<std::size_t>(bins), 0.0);
+        for (int bin = 0; bin < bins; ++bin) {
+            const std::size_t cell = static_cast<std::size_t>(c * bins + bin);
+            if (count[cell] >= static_cast<std::uint32_t>(std::max(1, o.min_samples)))
+                bin_sigma[static_cast<std::size_t>(bin)] = histogram_median(&hist[cell * kSteps], kSteps, count[cell]) / 0.6744898;
+        }
+        std::uint32_t* rh = &ratio_hist[static_cast<std::size_t>(c * kEstimates * kSteps)];
+        auto add = [&](int e, double r) {
+            ++rh[static_cast<std::size_t>(e * kSteps + std::min(kSteps - 1, static_cast<int>(r * est_norm[e] * 64.0)))];
+        };
+        std::vector<char> flat(static_cast<std::size_t>(w));
+        for (int y = 1; y + 1 < h; ++y) {
+            const std::uint8_t* a[3] = {m1.row(y - 1), m1.row(y), m1.row(y + 1)};
+            const std::uint8_t* b[3] = {m2.row(y - 1), m2.row(y), m2.row(y + 1)};
+            const float* pr = &pooled[static_cast<std::size_t>(y) * w];
+            std::fill(flat.begin(), flat.end(), 0);
+            for (int x = 1; x + 1 < w; ++x) {
+                if (std::isnan(pr[x])) continue;
+                const std::size_t p = static_cast<std::size_t>(y) * w + x;
+                const double sig = bin_sigma[static_cast<std::size_t>(std::min(bins - 1, level_at[p] / bin_codes))];
+                if (!(sig > 0.0)) continue;
+                const float alpha = ratio_at(x, y);
+                float ek[9], sk[9], smean = 0.0f;
+                for (int dy = 0, k = 0; dy < 3; ++dy)
+                    for (int dx = -1; dx <= 1; ++dx, ++k) {
+                        const int va = a[dy][3 * (x + dx) + ca[c]], vb = b[dy][3 * (x + dx) + cb[c]];
+                        ek[k] = static_cast<float>(va) - alpha * static_cast<float>(vb);
+                        sk[k] = static_cast<float>(va + vb);
+                        smean += sk[k];
+                    }
+                smean /= 9.0f;
+                double spread = 0.0;
+                for (float v : sk) spread += (v - smean) * (v - smean);
+                if (spread > 16.0 * sig * sig) continue;
+                flat[static_cast<std::size_t>(x)] = 1;
+                const float unit = 1.0f / std::sqrt(1.0f + alpha * alpha);
+                for (int e = 0; e < 5; ++e) {
+                    const float* wt = e == 0 ? est_w[kSharp - 1][0] : est_w[(e + 1) / 2][(e + 1) % 2];
+                    float sum = 0.0f;
+                    for (int k = 0; k < 9; ++k) sum += wt[k] * ek[k];
+                    est_row[static_cast<std::size_t>(e * w + x)] = sum * unit;
+                }
+            }
+            for (int x = kLag + 1; x + kLag + 1 < w; ++x) {
+                if (!flat[static_cast<std::size_t>(x)] || !flat[static_cast<std::size_t>(x - kLag)] ||
+                    !flat[static_cast<std::size_t>(x + kLag)])
+                    continue;
+                add(kBroad, std::abs(pr[x] - 0.5 * (pr[x - kLag] + pr[x + kLag])));
+                auto bk = [&](int k) {
+                    const float* q = &est_row[static_cast<std::size_t>(k * w)];
+                    return std::abs(q[x] - 0.5 * (q[x - kLag] + q[x + kLag]));
+                };
+                add(kSharp, bk(0));
+                add(kLine, bk(1)), add(kLine, bk(2));
+                add(kDiagonal, bk(3)), add(kDiagonal, bk(4));
+                ++ratio_count[static_cast<std::size_t>(c)];
+            }
+        }
     }
     const std::uint32_t need = static_cast<std::uint32_t>(std::max(1, o.min_samples));
     // Per channel, sigma at each level bin with enough windows: the median of |r| (interpolated within its
@@ -246,16 +377,7 @@ NoiseCurve estimate_noise_curve(const ColorView& m1, const ColorView& m2, std::s
         for (int bin = 0; bin < bins; ++bin) {
             const std::size_t cell = static_cast<std::size_t>(c * bins + bin);
             if (count[cell] < need) continue;
-            const std::uint32_t* hc = &hist[cell * kSteps];
-            const double half = count[cell] / 2.0;
-            double below = 0.0, median = 0.0;
-            for (int k = 0; k < kSteps; ++k) {
-                if (below + hc[k] >= half) {
-                    median = (k + (half - below) / std::max<std::uint32_t>(hc[k], 1u)) / 64.0;
-                    break;
-                }
-                below += hc[k];
-            }
+            const double median = histogram_median(&hist[cell * kSteps], kSteps, count[cell]);
             const double level = level_sum[cell] / count[cell];
             lv[static_cast<std::size_t>(c)].push_back(level);
             sg[static_cast<std::size_t>(c)].push_back(std::clamp(median / 0.6744898, 0.05, 128.0));
@@ -296,6 +418,23 @@ NoiseCurve estimate_noise_curve(const ColorView& m1, const ColorView& m2, std::s
     for (double l : all) {
         curve.level.push_back(static_cast<float>(l));
         for (int c = 0; c < 3; ++c) curve.sigma[static_cast<std::size_t>(c)].push_back(static_cast<float>(channel_at(c, l)));
+    }
+    // The PoolingRatios where a channel has enough windows (else 1: independent pixels), held in range.
+    for (int c = 0; c < 3; ++c) {
+        const std::uint32_t n = ratio_count[static_cast<std::size_t>(c)];
+        if (n < 4 * need) continue;
+        const std::uint32_t* rh = &ratio_hist[static_cast<std::size_t>(c * kEstimates * kSteps)];
+        const double broad = histogram_median(rh, kSteps, n);
+        if (!(broad > 0.0)) continue;
+        auto ratio_of = [&](int e, std::uint32_t total) {
+            const double m = histogram_median(rh + static_cast<std::size_t>(e * kSteps), kSteps, total) / broad;
+            return static_cast<float>(std::clamp(m * m, static_cast<double>(PoolingRatios::kMin),
+                                                 static_cast<double>(PoolingRatios::kMax)));
+        };
+        const std::size_t k = static_cast<std::size_t>(c);
+        curve.pooling.sharp[k] = ratio_of(kSharp, n);
+        curve.pooling.line[k] = ratio_of(kLine, 2 * n);
+        curve.pooling.diagonal[k] = ratio_of(kDiagonal, 2 * n);
     }
     return curve;
 }

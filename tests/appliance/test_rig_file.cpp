@@ -78,6 +78,18 @@ TEST_CASE("[noise]: read, fitted for the two-shot extractor, and written back ex
         CHECK(again.params.two_shot.noise.c2 == fit.c2);
         CHECK(rig_to_toml(again, with_params) == text);
     }
+    // The pooling ratios (a demosaic's correlation): read, carried into the extractor's model, written back.
+    REQUIRE(parse(kTwoLeds + "[noise]\nlevel = [10, 100]\nsigma = [2.5, 1.25]\nsharp_ratio = [0.44, 0.58, 0.44]\n"
+                             "line_ratio = [0.53, 0.69, 0.53]\ndiagonal_ratio = [0.43, 0.5, 0.43]\n",
+                  r) == "");
+    CHECK(r.noise.pooling.sharp[1] == 0.58f);
+    CHECK(r.noise.pooling.diagonal[2] == 0.43f);
+    CHECK(r.params.two_shot.noise.pooling == r.noise.pooling);
+    {
+        RigFile again;
+        REQUIRE(parse(rig_to_toml(r, false), again) == "");
+        CHECK(again.noise.pooling == r.noise.pooling);
+    }
     // One curve for all three channels is written as `sigma`.
     REQUIRE(parse(kTwoLeds + "[noise]\nlevel = [10, 100]\nsigma = [2.5, 1.25]\n", r) == "");
     for (const auto& s : r.noise.sigma) CHECK(s == std::vector<float>{2.5f, 1.25f});
@@ -195,6 +207,10 @@ TEST_CASE("bad rig files give one-line errors naming file, key and problem") {
         {kTwoLeds + "[noise]\nlevel = 16\nsigma = [1]\n", "noise.level: expected an array of numbers"},
         {kTwoLeds + "[noise]\nlevel = [16]\nsigma = [1]\nanalog_gain = 0\n", "noise.analog_gain: 0 is out of range"},
         {kTwoLeds + "[noise]\nlevel = [16]\nsigma = [1]\ngain = 2\n", "unknown key 'noise.gain'"},
+        {kTwoLeds + "[noise]\nlevel = [16]\nsigma = [1]\nsharp_ratio = [0.5, 0.5]\n", "noise.sharp_ratio: expected 3 numbers"},
+        {kTwoLeds + "[noise]\nlevel = [16]\nsigma = [1]\nline_ratio = [0.5, 0.0, 0.5]\n",
+         "noise.line_ratio: noise curve: the line_ratio must be 3 numbers (R, G, B) in [0.05, 4]"},
+        {kTwoLeds + "[noise]\nlevel = [16]\nsigma = [1]\ndiagonal_ratio = [0.5, 0.5, 9]\n", "noise.diagonal_ratio: noise curve"},
         {"noise = 1\n" + kTwoLeds, "noise: expected a table"},
         {kTwoLeds + "[extractor]\nthin = 1\n", "extractor.thin: expected true or false"},
         {kTwoLeds + "[extractor.two_shot_paper]\ndark_floor = 0\n", "dark_floor: 0 is out of range"},

@@ -361,3 +361,21 @@ TEST_CASE("reference with hs_plane = hexagon finds what hsv finds on the octagon
     // relative to the tolerances; the suite-level F1 comparison is rfcam eval.
     CHECK(d.label_pixels <= d.edge_pixels / 20);
 }
+
+TEST_CASE("fast two-shot with correlated noise (PoolingRatios not 1) equals the reference bit for bit") {
+    const Rig rig = Rig::regular(8);
+    ExtractorParams p = hexagon_params();
+    // A bilinear demosaic's ratios (SensorModel::demosaic_pooling_ratios()), one channel each way off.
+    p.two_shot.noise.pooling.sharp = {0.435f, 0.579f, 0.41f};
+    p.two_shot.noise.pooling.line = {0.529f, 0.688f, 0.55f};
+    p.two_shot.noise.pooling.diagonal = {0.426f, 0.498f, 0.47f};
+    const NoisyPair in(rig, 1.5, 7, 5.0, 3.0, 11);
+    const EdgeMap want = reference(Method::TwoShot, rig, p, in.f);
+    // The ratios change what is found: fewer sigmas of noise on the sharp and line estimates.
+    const EdgeMap plain = reference(Method::TwoShot, rig, hexagon_params(), in.f);
+    int differ = 0;
+    for (int y = 0; y < want.confidence.height(); ++y)
+        for (int x = 0; x < want.confidence.width(); ++x) differ += want.confidence.at(x, y) != plain.confidence.at(x, y);
+    CHECK(differ > 100);
+    check_fast_equals(want, rig, p, in.f, true);
+}

@@ -55,3 +55,45 @@ TEST_CASE("noise estimate: the fitted curve against the true sigma, with and wit
     SUBCASE("print at gain 8") { MESSAGE("worst " << worst_error("print", 8.0, 56.0f, 200.0f, 0.12)); }
     SUBCASE("print at gain 8, demosaiced") { MESSAGE("worst " << worst_error("print", 8.0, 56.0f, 200.0f, 0.35, true)); }
 }
+
+namespace {
+
+/// The PoolingRatios estimated from a rendered pair and the sensor's truth (CaptureSet::noise).
+void check_ratios(const char* scene, bool demosaic, double tolerance) {
+    sim::SimConfig cfg = sim::default_config(scene, 1);
+    cfg.sensor.demosaic = demosaic;
+    sim::CaptureOptions only_pair;
+    only_pair.flashes = only_pair.white = only_pair.ambient = false;
+    sim::CaptureSet cap;
+    REQUIRE(sim::render_capture_set(cfg, cap, only_pair).empty());
+    std::string why;
+    const NoiseCurve est = estimate_noise_curve(cap.m1.view(), cap.m2.view(), why);
+    REQUIRE_MESSAGE(!est.empty(), why);
+    const PoolingRatios& want = cap.noise.pooling;
+    CHECK(want.independent() == !demosaic);
+    const std::array<float, 3>* const got[3] = {&est.pooling.sharp, &est.pooling.line, &est.pooling.diagonal};
+    const std::array<float, 3>* const truth[3] = {&want.sharp, &want.line, &want.diagonal};
+    for (int k = 0; k < 3; ++k)
+        for (std::size_t c = 0; c < 3; ++c) {
+            CAPTURE(scene);
+            CAPTURE(PoolingRatios::kKeys[k]);
+            CAPTURE(c);
+            CHECK((*got[k])[c] == doctest::Approx((*truth[k])[c]).epsilon(tolerance));
+        }
+}
+
+} // namespace
+
+TEST_CASE("noise estimate: the pooling ratios against the sensor's, with and without a demosaic") {
+    // The bilinear demosaic's ratios (the sharp pooling 0.435 for R and B, 0.579 for G; the lines 0.43-0.69).
+    const PoolingRatios d = sim::SensorModel::demosaic_pooling_ratios();
+    CHECK(d.sharp[0] == doctest::Approx(0.435).epsilon(0.01));
+    CHECK(d.sharp[1] == doctest::Approx(0.579).epsilon(0.01));
+    CHECK(d.line[1] == doctest::Approx(0.688).epsilon(0.01));
+    CHECK(d.diagonal[2] == doctest::Approx(0.426).epsilon(0.01));
+    SUBCASE("bin, demosaiced") { check_ratios("bin", true, 0.05); }
+    SUBCASE("checker, demosaiced") { check_ratios("checker", true, 0.05); }
+    // White pixel noise: 1 within the estimate's bias (what texture the ratio alpha leaves, about 4%).
+    SUBCASE("bin") { check_ratios("bin", false, 0.08); }
+    SUBCASE("checker") { check_ratios("checker", false, 0.08); }
+}

@@ -4,6 +4,7 @@
 
 #include "rfcam/rig/ground_truth.hpp"
 #include "rfcam/rig/patterns.hpp"
+#include "rfcam/pipeline/hsv.hpp"
 #include "sim_math.hpp"
 
 #include <algorithm>
@@ -102,35 +103,72 @@ int bilinear_taps(int x, int y, int c, int dx[4], int dy[4], double wt[4]) {
     return c == 1 ? set(4, cross, 0.25) : set(4, diag, 0.25);
 }
 
-/// The variance of channel c after the bilinear demosaic and the
-/// extractor's pooling (kPoolTaps), in units of a site's variance, over the
-/// pooling's gain for independent pixels (kPoolGain2); averaged over the
-/// mosaic's four phases. Each site's coefficient is the sum over the pooled
-/// pixels of the pooling weight times the demosaic tap.
-double pooled_factor_of(int c) {
+/// The variance of channel c after the bilinear demosaic of a sum of pixels
+/// with weights w[j][i] (offsets j - 1, i - 1), in units of a site's
+/// variance, averaged over the mosaic's four phases. Each site's coefficient
+/// is the sum over the pixels of the weight times the demosaic tap.
+double demosaic_variance(int c, const double (&w)[3][3]) {
     double total = 0.0;
     for (int py = 0; py < 2; ++py)
         for (int px = 0; px < 2; ++px) {
             double coef[5][5] = {};
             for (int j = -1; j <= 1; ++j)
                 for (int i = -1; i <= 1; ++i) {
-                    const double w = kPoolTaps[j + 1] * kPoolTaps[i + 1] / static_cast<double>(kPoolSum);
                     int dx[4], dy[4];
                     double wt[4];
                     const int n = bilinear_taps(px + i + 2, py + j + 2, c, dx, dy, wt); // + 2 keeps the phase
-                    for (int t = 0; t < n; ++t) coef[j + dy[t] + 2][i + dx[t] + 2] += w * wt[t];
+                    for (int t = 0; t < n; ++t) coef[j + dy[t] + 2][i + dx[t] + 2] += w[j + 1][i + 1] * wt[t];
                 }
             for (const auto& row : coef)
                 for (double v : row) total += v * v;
         }
-    return total / 4.0 / kPoolGain2;
+    return total / 4.0;
 }
+
+/// The same over what independent pixels of a site's variance give the sum (the sum of w^2).
+double demosaic_ratio(int c, const double (&w)[3][3]) {
+    double w2 = 0.0;
+    for (const auto& row : w)
+        for (double v : row) w2 += v * v;
+    return demosaic_variance(c, w) / w2;
+}
+
+/// The extractor's estimates as weights: its 3x3 pooling (kPoolTaps), its
+/// sharp pooling (the centre's weight 4 + kSharpCentre) and its three-pixel
+/// lines along a row and a diagonal.
+struct Estimates {
+    double broad[3][3] = {}, sharp[3][3] = {}, line[3][3] = {}, diagonal[3][3] = {};
+    Estimates() {
+        for (int j = 0; j < 3; ++j)
+            for (int i = 0; i < 3; ++i) broad[j][i] = sharp[j][i] = kPoolTaps[j] * kPoolTaps[i];
+        sharp[1][1] += kSharpCentre;
+        line[1][0] = line[1][1] = line[1][2] = 1.0;
+        diagonal[0][0] = diagonal[1][1] = diagonal[2][2] = 1.0;
+    }
+};
 
 } // namespace
 
 double SensorModel::demosaic_pooled_factor(int channel) {
-    static const double factor[3] = {pooled_factor_of(0), pooled_factor_of(1), pooled_factor_of(2)};
+    static const double factor[3] = {demosaic_ratio(0, Estimates{}.broad), demosaic_ratio(1, Estimates{}.broad),
+                                     demosaic_ratio(2, Estimates{}.broad)};
     return factor[std::clamp(channel, 0, 2)];
+}
+
+PoolingRatios SensorModel::demosaic_pooling_ratios() {
+    static const PoolingRatios r = [] {
+        const Estimates e;
+        PoolingRatios out;
+        for (int c = 0; c < 3; ++c) {
+            const double broad = demosaic_ratio(c, e.broad);
+            const std::size_t k = static_cast<std::size_t>(c);
+            out.sharp[k] = static_cast<float>(demosaic_ratio(c, e.sharp) / broad);
+            out.line[k] = static_cast<float>(demosaic_ratio(c, e.line) / broad);
+            out.diagonal[k] = static_cast<float>(demosaic_ratio(c, e.diagonal) / broad);
+        }
+        return out;
+    }();
+    return r;
 }
 
 double SensorModel::noise_sigma(double code, double gain, double exposure, int channel) const {
@@ -155,6 +193,7 @@ NoiseCurve SensorModel::noise_curve(const std::vector<float>& levels, double gai
     NoiseCurve c;
     c.level = levels;
     c.analog_gain = gain;
+    if (demosaic) c.pooling = demosaic_pooling_ratios();
     for (int ch = 0; ch < 3; ++ch) {
         auto& s = c.sigma[static_cast<std::size_t>(ch)];
         s.clear();

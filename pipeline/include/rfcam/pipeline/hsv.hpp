@@ -67,6 +67,12 @@ struct NoiseAware {
     float vfloor = 1.0f / 6.0f;
     float shrink2 = 4.0f, sig2 = 9.0f;
     bool lines = true; // TwoShotParams::line_pooling
+    /// The sharp pooling's and the lines' variances times these per channel
+    /// (PoolingRatios of the noise model: sharp; lines along rows and columns,
+    /// [0]; along diagonals, [1]); `correlated` where any is not 1.
+    float sharp_ratio[3] = {1.0f, 1.0f, 1.0f};
+    float line_ratio[2][3] = {{1.0f, 1.0f, 1.0f}, {1.0f, 1.0f, 1.0f}};
+    bool correlated = false;
     static NoiseAware from(const TwoShotParams& p);
     /// The lines' threshold (light_sharper()): sig2 + ln 4, from sig2 so the two never disagree.
     [[nodiscard]] float line_sig2() const { return sig2 + static_cast<float>(std::numbers::ln2) * 2.0f; }
@@ -115,8 +121,9 @@ LightChroma light_chroma(const float m1[3], const float m2[3], const NoiseAware&
 /// rv), weights (1 2 1; 2 4 + L 2; 1 2 1) / (16 + L). In exactly this order:
 ///   broad: A = sa / 16, B = sb / 16, S_c = sv[c], t = 2 sig2 / 256;
 ///   sharp: As = (sa + L ac) kSharpNorm, Bs = (sb + L bc) kSharpNorm,
-///          S_c = sv[c] + kSharpVarCentre vc[c] (kSharpVarCentre = L (8 + L): the centre's
-///          weight (4 + L)^2 less the 16 in sv), t = 2 sig2 kSharpNorm2;
+///          S_c = (sv[c] + kSharpVarCentre vc[c]) sharp_ratio[c] (kSharpVarCentre = L (8 + L): the
+///          centre's weight (4 + L)^2 less the 16 in sv; the ratio 1 for independent pixels),
+///          t = 2 sig2 kSharpNorm2;
 ///   each: c2, u1, u2, q, x, n as above;
 ///   sig = x_b > 0 and n_b > 0 (the broad estimate is significant; then q_b > 0);
 ///   N = sig ? n_b : 0, Q = sig ? q_b : 1;
@@ -138,7 +145,8 @@ LightChroma light_chroma(const float m1[3], const float m2[3], const NoiseAware&
 /// (x - 1, y - 1 .. x + 1, y + 1) and up-right (x - 1, y + 1 .. x + 1, y - 1)
 /// in that order (LightLines: sums la, lb and lv[c], each (p- + centre) + p+),
 /// the one whose chroma sum is the longest, la la + lb lb, is taken (strictly:
-/// ties keep the earlier); A = la kLineNorm, B = lb kLineNorm, S_c = lv[c],
+/// ties keep the earlier); A = la kLineNorm, B = lb kLineNorm,
+/// S_c = lv[c] line_ratio[o][c] (o = 0 for the first two lines, 1 for the diagonals),
 /// t = (2 line_sig2()) kLineNorm2, n and q as above. line_sig2() = sig2 + ln 4:
 /// under the noise alone the longest of four lines passes m^2 > 2 sig2
 /// (chi-square with 2 degrees of freedom, exceeded with probability

@@ -25,6 +25,36 @@ inline constexpr double kPoolGain2 =
                         (kPoolTaps[0] * kPoolTaps[0] + kPoolTaps[1] * kPoolTaps[1] + kPoolTaps[2] * kPoolTaps[2])) /
     (static_cast<double>(kPoolSum) * kPoolSum);
 
+/// How the noise of the extractor's other two estimates relates to a
+/// NoiseCurve, per channel (R, G, B): the variance of each estimate of the
+/// light's chroma over what independent pixels at the curve's sigma would
+/// give it. 1 for noise independent between pixels. A demosaic correlates
+/// neighbours, so the 3x3 pooling's variance (the curve's scale) grows while
+/// a pixel's own shrinks, and estimates that weigh few pixels (the sharp
+/// pooling's centre, a three-pixel line) see less noise than the curve
+/// implies: bilinear RGGB gives 0.44 (R, B) and 0.58 (G) for the sharp
+/// pooling, 0.53 and 0.69 for a line along a row or a column, 0.43 and 0.50
+/// for a diagonal one (SensorModel::noise_curve()).
+///   sharp: the sharp pooling, weights (1 2 1; 2 24 2; 1 2 1) / 36;
+///   line: the sum of three pixels along a row or a column;
+///   diagonal: the sum of three pixels along a diagonal.
+struct PoolingRatios {
+    std::array<float, 3> sharp{1.0f, 1.0f, 1.0f};
+    std::array<float, 3> line{1.0f, 1.0f, 1.0f};
+    std::array<float, 3> diagonal{1.0f, 1.0f, 1.0f};
+    /// All 1: noise independent between pixels.
+    [[nodiscard]] bool independent() const;
+    /// Empty when every ratio is finite and in [kMin, kMax]; else what is wrong (one line).
+    [[nodiscard]] std::string validate() const;
+    /// The file key of the first ratio out of range ("sharp_ratio", "line_ratio",
+    /// "diagonal_ratio"), or nullptr.
+    [[nodiscard]] const char* invalid_key() const;
+    /// The file keys, in the order sharp, line, diagonal.
+    static constexpr const char* kKeys[3] = {"sharp_ratio", "line_ratio", "diagonal_ratio"};
+    static constexpr float kMin = 0.05f, kMax = 4.0f;
+    bool operator==(const PoolingRatios&) const = default;
+};
+
 /// Per channel (R, G, B), the standard deviation of a pixel's 8-bit code
 /// value between frames at each mean code level (EMVA 1288's temporal
 /// noise, after the camera's tone curve): what the calibration routine
@@ -42,6 +72,9 @@ struct NoiseCurve {
     std::array<std::vector<float>, 3> sigma;
     /// The analog gain the curve was taken at (informational).
     double analog_gain = 1.0;
+    /// The other estimates' noise relative to the curve (all 1 when the
+    /// pixels' noise is independent).
+    PoolingRatios pooling;
 
     [[nodiscard]] bool empty() const { return level.empty(); }
     /// Empty when usable; otherwise what is wrong (one line).
@@ -82,6 +115,13 @@ struct NoiseCurve {
 /// channel sampled (a coloured surface: bright red, dark blue), its sigma is
 /// interpolated between its own bins.
 ///
+/// The curve's PoolingRatios come from a second pass over the windows whose
+/// M1 + M2 is flat (its spread over the window no more than its noise at
+/// the first pass's sigma): b of the broad pooling and of the other
+/// estimates along rows, each over its own gain for independent pixels; a
+/// ratio is the square of their medians' ratio (1 where a channel has fewer
+/// than 4 `min_samples` such windows).
+///
 /// Returns the curve (levels: the bins' mean levels; beyond the lowest and
 /// the highest, the end's sigma held every 16 codes out to 0 and 255, so
 /// that NoiseModel::fit() does not extrapolate a quadratic) or, when a
@@ -107,6 +147,8 @@ struct NoiseModel {
     std::array<float, 3> c1{0.0f, 0.0f, 0.0f};
     std::array<float, 3> c2{0.0f, 0.0f, 0.0f};
     float floor = 1.0f / 12.0f;
+    /// The curve's PoolingRatios, carried to the extractor unchanged.
+    PoolingRatios pooling;
 
     /// Least-squares fit of sigma^2 (weighted by 1/sigma^4, so relative
     /// errors count) over the curve's levels; a curve of one or two levels

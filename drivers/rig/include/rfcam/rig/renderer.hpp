@@ -160,6 +160,10 @@ struct SensorModel {
     /// demosaic's and the pooling's (kPoolTaps) weights combined, averaged
     /// over the mosaic's four phases (205/144 for G, 1225/576 for R and B).
     [[nodiscard]] static double demosaic_pooled_factor(int channel);
+    /// The bilinear RGGB demosaic's PoolingRatios (the sharp pooling's and the
+    /// lines' variance over what the curve implies for independent pixels):
+    /// what noise_curve() carries when `demosaic` is on.
+    [[nodiscard]] static PoolingRatios demosaic_pooling_ratios();
     /// noise_sigma() sampled at `levels`, as a NoiseCurve.
     [[nodiscard]] NoiseCurve noise_curve(const std::vector<float>& levels, double gain, double exposure) const;
     [[nodiscard]] std::string validate() const;
