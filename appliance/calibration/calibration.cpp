@@ -2,6 +2,7 @@
 // The calibration routine: sweep every sub-LED, fit each LED's response, solve the duties, verify.
 #include "calibration.hpp"
 
+#include "rfcam/pipeline/hsv.hpp"
 #include "rfcam/rig/patterns.hpp"
 
 #include <algorithm>
@@ -169,7 +170,7 @@ struct Runner {
                 skip(target, pct(p.clipped) + " clipped");
                 continue;
             }
-            samples.push_back({e, p.mean, p.sigma});
+            samples.push_back({e, p.mean, p.sigma, p.sharp_ratio, p.line_ratio, p.diagonal_ratio});
             say("noise level " + fmt(target, 0) + ": exposure " + fmt(e, 3) + " ms, LEDs at " + fmt(100.0 * f, 0) +
                 "%, mean " + fmt(p.mean[0], 1) + " " + fmt(p.mean[1], 1) + " " + fmt(p.mean[2], 1) + ", sigma " +
                 fmt(p.sigma[0], 2) + " " + fmt(p.sigma[1], 2) + " " + fmt(p.sigma[2], 2));
@@ -184,8 +185,12 @@ struct Runner {
             res.noise_exposure_ms.clear();
             return {};
         }
+        const PoolingRatios& pr = res.data.noise.pooling;
         say("noise: " + std::to_string(res.data.noise.level.size()) + " levels " + fmt(res.data.noise.level.front(), 0) +
-            ".." + fmt(res.data.noise.level.back(), 0) + " at gain " + fmt(res.data.noise.analog_gain, 2) + note);
+            ".." + fmt(res.data.noise.level.back(), 0) + " at gain " + fmt(res.data.noise.analog_gain, 2) +
+            ", pooling ratios sharp " + fmt(pr.sharp[0], 2) + " " + fmt(pr.sharp[1], 2) + " " + fmt(pr.sharp[2], 2) +
+            ", lines " + fmt(pr.line[0], 2) + " " + fmt(pr.line[1], 2) + " " + fmt(pr.line[2], 2) + ", diagonals " +
+            fmt(pr.diagonal[0], 2) + " " + fmt(pr.diagonal[1], 2) + " " + fmt(pr.diagonal[2], 2) + note);
         return {};
     }
 
@@ -529,30 +534,48 @@ PairNoise pair_noise(const ColorImage& a, const ColorImage& b, const std::array<
     }
     // At the extractor's scale (NoiseCurve): the difference pooled (1 2 1) x (1 2 1) / 16 over the region's
     // interior, its variance over the pooling's gain for independent pixels (kPoolGain2, 36 / 256).
+    // The same for the extractor's other estimates (PoolingRatios): the sharp pooling (the centre's weight
+    // 4 + kSharpCentre) and the three-pixel lines, each variance over its sum of squared weights, over the 3x3
+    // pooling's. The frames' difference is noise alone, so nothing else enters.
     if (roi[2] >= 3 && roi[3] >= 3) {
-        double psum[3] = {0.0, 0.0, 0.0}, psq[3] = {0.0, 0.0, 0.0};
+        enum { kBroad, kSharp, kRow, kColumn, kDown, kUp, kSums };
+        static constexpr double kW2[kSums] = {36.0, 4.0 + 16.0 + (4.0 + kSharpCentre) * (4.0 + kSharpCentre), 3.0, 3.0, 3.0, 3.0};
+        double psum[3][kSums] = {}, psq[3][kSums] = {};
         long pn = 0;
         for (int y = roi[1] + 1; y + 1 < roi[1] + roi[3]; ++y)
             for (int x = roi[0] + 1; x + 1 < roi[0] + roi[2]; ++x) {
                 for (std::size_t c = 0; c < 3; ++c) {
-                    int acc = 0;
+                    int acc = 0, d[3][3];
                     for (int dy = -1; dy <= 1; ++dy)
                         for (int dx = -1; dx <= 1; ++dx) {
                             const std::size_t i = (static_cast<std::size_t>(y + dy) * a.width + (x + dx)) * 3 + c;
-                            acc += kPoolTaps[dy + 1] * kPoolTaps[dx + 1] * (a.pixels[i] - b.pixels[i]);
+                            d[dy + 1][dx + 1] = a.pixels[i] - b.pixels[i];
+                            acc += kPoolTaps[dy + 1] * kPoolTaps[dx + 1] * d[dy + 1][dx + 1];
                         }
-                    const double d = acc / static_cast<double>(kPoolSum);
-                    psum[c] += d;
-                    psq[c] += d * d;
+                    const double v[kSums] = {static_cast<double>(acc), acc + static_cast<double>(kSharpCentre) * d[1][1],
+                                             static_cast<double>(d[1][0] + d[1][1] + d[1][2]),
+                                             static_cast<double>(d[0][1] + d[1][1] + d[2][1]),
+                                             static_cast<double>(d[0][0] + d[1][1] + d[2][2]),
+                                             static_cast<double>(d[2][0] + d[1][1] + d[0][2])};
+                    for (int k = 0; k < kSums; ++k) psum[c][k] += v[k], psq[c][k] += v[k] * v[k];
                 }
                 ++pn;
             }
         if (pn >= 2) {
             const double m = static_cast<double>(pn);
             for (std::size_t c = 0; c < 3; ++c) {
-                const double md = psum[c] / m;
-                const double var_p = std::max(0.0, (psq[c] - m * md * md) / (m - 1.0));
-                r.sigma[c] = std::sqrt(var_p / (2.0 * kPoolGain2));
+                double var[kSums];
+                for (int k = 0; k < kSums; ++k) {
+                    const double md = psum[c][k] / m;
+                    var[k] = std::max(0.0, (psq[c][k] - m * md * md) / (m - 1.0)) / kW2[k];
+                }
+                // var[kBroad] is the pooled difference's variance over 36, i.e. (pooled / 16)^2 over 36 / 256.
+                r.sigma[c] = std::sqrt(var[kBroad] / 2.0);
+                if (var[kBroad] > 0.0) {
+                    r.sharp_ratio[c] = var[kSharp] / var[kBroad];
+                    r.line_ratio[c] = 0.5 * (var[kRow] + var[kColumn]) / var[kBroad];
+                    r.diagonal_ratio[c] = 0.5 * (var[kDown] + var[kUp]) / var[kBroad];
+                }
             }
         }
     }
@@ -618,6 +641,30 @@ NoiseCurve noise_curve_of(const std::vector<NoiseSample>& samples, double analog
     for (const Level& l : merged) {
         curve.level.push_back(static_cast<float>(std::round(100.0 * l.level) / 100.0)); // to 0.01 code
         if (exposure_ms) exposure_ms->push_back(l.exposure);
+    }
+    // The PoolingRatios: per channel the mean of the samples' whose channels are all at code 20 or more (the
+    // difference is clipped at 0 below; all samples where none is), to 0.001.
+    for (int pass = 0; pass < 2; ++pass) {
+        Vec3d sum[3] = {};
+        int used = 0;
+        for (const NoiseSample& s : samples) {
+            if (pass == 0 && std::min({s.mean[0], s.mean[1], s.mean[2]}) < 20.0) continue;
+            bool ok = true;
+            for (const Vec3d* r : {&s.sharp_ratio, &s.line_ratio, &s.diagonal_ratio})
+                for (double v : *r) ok = ok && std::isfinite(v) && v > 0.0;
+            if (!ok) continue;
+            for (std::size_t c = 0; c < 3; ++c)
+                sum[0][c] += s.sharp_ratio[c], sum[1][c] += s.line_ratio[c], sum[2][c] += s.diagonal_ratio[c];
+            ++used;
+        }
+        if (used == 0) continue;
+        std::array<float, 3>* const dst[3] = {&curve.pooling.sharp, &curve.pooling.line, &curve.pooling.diagonal};
+        for (int k = 0; k < 3; ++k)
+            for (std::size_t c = 0; c < 3; ++c)
+                (*dst[k])[c] = static_cast<float>(std::clamp(std::round(1000.0 * sum[k][c] / used) / 1000.0,
+                                                             static_cast<double>(PoolingRatios::kMin),
+                                                             static_cast<double>(PoolingRatios::kMax)));
+        break;
     }
     return curve;
 }

@@ -69,6 +69,11 @@ struct NoiseSample {
     double exposure_ms = 0.0;
     Vec3d mean{};  // per channel, mean code of the two frames over the region
     Vec3d sigma{}; // per channel, sqrt(var(frame1 - frame2) / 2), code values
+    /// Per channel, the PoolingRatios of the difference: the variance of its
+    /// sharp pooling, of its three-pixel lines along rows and columns, and
+    /// along diagonals, each over its sum of squared weights, over the same
+    /// of the 3x3 pooling (1 for noise independent between pixels).
+    Vec3d sharp_ratio{1.0, 1.0, 1.0}, line_ratio{1.0, 1.0, 1.0}, diagonal_ratio{1.0, 1.0, 1.0};
 };
 
 struct CalibrationResult {
@@ -120,13 +125,15 @@ RegionStats region_stats(const ColorImage& image, const std::array<int, 4>& roi,
 /// 0 or 255 in either frame.
 struct PairNoise {
     Vec3d mean{}, sigma{}, pixel_sigma{};
+    Vec3d sharp_ratio{1.0, 1.0, 1.0}, line_ratio{1.0, 1.0, 1.0}, diagonal_ratio{1.0, 1.0, 1.0}; // as NoiseSample's
     double clipped = 0.0;
 };
 PairNoise pair_noise(const ColorImage& a, const ColorImage& b, const std::array<int, 4>& roi);
 /// The noise curve of measured pairs: a level per sample (the mean of its
 /// channels' means), sorted, levels closer than `merge_codes` merged; each
 /// channel's sigma interpolated at those levels from its own (mean, sigma)
-/// points; levels rounded to 0.01 code, sigmas to 0.001. `exposure_ms`
+/// points; levels rounded to 0.01 code, sigmas to 0.001; the PoolingRatios
+/// the mean of the samples' (to 0.001). `exposure_ms`
 /// (optional) gets each level's mean exposure.
 NoiseCurve noise_curve_of(const std::vector<NoiseSample>& samples, double analog_gain, double merge_codes = 1.0,
                           std::vector<double>* exposure_ms = nullptr);

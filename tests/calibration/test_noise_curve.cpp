@@ -96,6 +96,11 @@ TEST_CASE("noise curve: measured on the white target within 10% of the default s
     REQUIRE(rig.setup(sim::RingModel::regular(8)).empty());
     REQUIRE(rig.virtual_rig().analog_gain() == doctest::Approx(1.0));
     MESSAGE("default sensor (auto exposure): " << check_against_truth(rig, 8));
+    // Independent pixels: the pooling ratios 1 (within the measurement's spread).
+    CalibrationResult res;
+    REQUIRE(run_calibration(rig, quick(), nullptr, res) == "");
+    for (const std::array<float, 3>* r : {&res.data.noise.pooling.sharp, &res.data.noise.pooling.line, &res.data.noise.pooling.diagonal})
+        for (float v : *r) CHECK(v == doctest::Approx(1.0).epsilon(0.05));
 }
 
 TEST_CASE("noise curve: a demosaicing sensor, measured at the extractor's pooling scale within 10% from code 20") {
@@ -105,6 +110,16 @@ TEST_CASE("noise curve: a demosaicing sensor, measured at the extractor's poolin
     REQUIRE(rig.setup(sim::RingModel::regular(8), {}, {}, sensor).empty());
     // At code 16 the pooled difference of the card's 160x120 pixels reads 17% high (clipping at 0 is near).
     MESSAGE("bilinear RGGB demosaic: " << check_against_truth(rig, 8, 20.0f));
+    // The pooling ratios, measured between frames of the white target, against the demosaic's.
+    CalibrationResult res;
+    REQUIRE(run_calibration(rig, quick(), nullptr, res) == "");
+    const PoolingRatios want = sim::SensorModel::demosaic_pooling_ratios();
+    for (std::size_t c = 0; c < 3; ++c) {
+        CAPTURE(c);
+        CHECK(res.data.noise.pooling.sharp[c] == doctest::Approx(want.sharp[c]).epsilon(0.05));
+        CHECK(res.data.noise.pooling.line[c] == doctest::Approx(want.line[c]).epsilon(0.05));
+        CHECK(res.data.noise.pooling.diagonal[c] == doctest::Approx(want.diagonal[c]).epsilon(0.05));
+    }
     // The pooled truth is above even a photosite's own sigma (the interpolated pixels share its noise).
     CHECK(sensor.noise_sigma(128.0, 1.0, 10.0, 0) > 1.3 * sensor.noise_sigma(128.0, 1.0, 10.0));
     CHECK(sensor.noise_sigma(128.0, 1.0, 10.0, 1) > 1.1 * sensor.noise_sigma(128.0, 1.0, 10.0));
