@@ -12,10 +12,8 @@ using namespace rfcam;
 
 namespace {
 
-/// Renders M1 and M2 of `scene` (640x480) at `low_light` and returns the
-/// worst relative error of the estimate's fitted sigma against the sensor's
-/// true sigma (CaptureSet::noise) over levels lo..hi.
-double worst_error(const char* scene, double low_light, float lo, float hi, double tolerance, bool demosaic = false) {
+/// M1 and M2 of `scene` (640x480) at `low_light`, with or without a demosaic.
+sim::CaptureSet render_pair(const char* scene, double low_light, bool demosaic) {
     sim::SimConfig cfg = sim::default_config(scene, 1);
     cfg.low_light_gain = low_light;
     cfg.sensor.demosaic = demosaic;
@@ -23,6 +21,14 @@ double worst_error(const char* scene, double low_light, float lo, float hi, doub
     only_pair.flashes = only_pair.white = only_pair.ambient = false;
     sim::CaptureSet cap;
     REQUIRE(sim::render_capture_set(cfg, cap, only_pair).empty());
+    return cap;
+}
+
+/// Renders M1 and M2 of `scene` (640x480) at `low_light` and returns the
+/// worst relative error of the estimate's fitted sigma against the sensor's
+/// true sigma (CaptureSet::noise) over levels lo..hi.
+double worst_error(const char* scene, double low_light, float lo, float hi, double tolerance, bool demosaic = false) {
+    const sim::CaptureSet cap = render_pair(scene, low_light, demosaic);
     std::string why;
     const NoiseCurve est = estimate_noise_curve(cap.m1.view(), cap.m2.view(), why);
     REQUIRE_MESSAGE(!est.empty(), why);
@@ -60,12 +66,7 @@ namespace {
 
 /// The PoolingRatios estimated from a rendered pair and the sensor's truth (CaptureSet::noise).
 void check_ratios(const char* scene, bool demosaic, double tolerance) {
-    sim::SimConfig cfg = sim::default_config(scene, 1);
-    cfg.sensor.demosaic = demosaic;
-    sim::CaptureOptions only_pair;
-    only_pair.flashes = only_pair.white = only_pair.ambient = false;
-    sim::CaptureSet cap;
-    REQUIRE(sim::render_capture_set(cfg, cap, only_pair).empty());
+    const sim::CaptureSet cap = render_pair(scene, 1.0, demosaic);
     std::string why;
     const NoiseCurve est = estimate_noise_curve(cap.m1.view(), cap.m2.view(), why);
     REQUIRE_MESSAGE(!est.empty(), why);
