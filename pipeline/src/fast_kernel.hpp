@@ -140,7 +140,7 @@ void hs_row(const Config& cfg, const std::uint8_t* rgb1, bool bgr1, const std::u
 /// debiased confidence. M2's chroma is M1's negated, so no
 /// kernel tests it for this method (its test is M1's): its rows are not
 /// written.
-template <class V, int P>
+template <class V, int P, bool Correlated>
 void light_impl(const Config& cfg, const float* const rows[3], int w, float* vs, int stride_in, float* x1, float* y1,
                 float* conf) {
     // With P > 0 the planes' offsets are constants, so the loop keeps three
@@ -171,7 +171,8 @@ void light_impl(const Config& cfg, const float* const rows[3], int w, float* vs,
     }
     const float two_sig2 = 2.0f * cfg.na.sig2;
     const float t_broad = two_sig2 * (1.0f / 256.0f), t_sharp = two_sig2 * kSharpNorm2, t_line = (2.0f * cfg.na.line_sig2()) * kLineNorm2;
-    const bool lines = cfg.na.lines, correlated = cfg.na.correlated;
+    const bool lines = cfg.na.lines;
+    constexpr bool correlated = Correlated; // NoiseAware::correlated: the pooling ratios' products (else all 1)
     auto block = [&]<class T>(T, int x, bool border) __attribute__((always_inline)) {
         using F = typename T::F;
         using M = typename T::M;
@@ -199,7 +200,7 @@ void light_impl(const Config& cfg, const float* const rows[3], int w, float* vs,
         for (int c = 0; c < 3; ++c) {
             sv[c] = sum(vv[c], 4.0f);
             ss[c] = T::add(sv[c], T::mul(T::set(kSharpVarCentre), load(v[3 * c + 1], x)));
-            if (correlated) ss[c] = T::mul(ss[c], T::set(cfg.na.sharp_ratio[c]));
+            if constexpr (correlated) ss[c] = T::mul(ss[c], T::set(cfg.na.sharp_ratio[c]));
         }
         const F ea = T::mul(sa, T::set(1.0f / 16.0f)), eb = T::mul(sb, T::set(1.0f / 16.0f));
         const F tl = T::set(kSharpCentre), tn = T::set(kSharpNorm);
@@ -237,9 +238,9 @@ void light_impl(const Config& cfg, const float* const rows[3], int w, float* vs,
                 best_c2 = T::select(longer, c2, best_c2);
                 la = T::select(longer, ia, la), lb = T::select(longer, ib, lb);
                 for (int c = 0; c < 3; ++c) lv[c] = T::select(longer, line(i, vr[c]), lv[c]);
-                if (correlated) diagonal = T::select(longer, T::set(i >= 2 ? 1.0f : 0.0f), diagonal);
+                if constexpr (correlated) diagonal = T::select(longer, T::set(i >= 2 ? 1.0f : 0.0f), diagonal);
             }
-            if (correlated) {
+            if constexpr (correlated) {
                 const M diag = T::gt(diagonal, T::set(0.5f));
                 for (int c = 0; c < 3; ++c)
                     lv[c] = T::mul(lv[c], T::select(diag, T::set(cfg.na.line_ratio[1][c]), T::set(cfg.na.line_ratio[0][c])));
@@ -265,16 +266,23 @@ void light_impl(const Config& cfg, const float* const rows[3], int w, float* vs,
 }
 
 /// light_impl() with the record stride at compile time where it is one of
-/// fast_types.hpp's, as ring8_row() does.
+/// fast_types.hpp's, as ring8_row() does, and the pooling ratios' products
+/// only where they are not all 1 (NoiseAware::correlated).
+template <class V, bool C>
+void light_strided(const Config& cfg, const float* const rows[3], int w, float* vs, int stride, float* x1, float* y1,
+                   float* conf) {
+    switch (stride) {
+    case kPlaneStrides[0]: return light_impl<V, kPlaneStrides[0], C>(cfg, rows, w, vs, stride, x1, y1, conf);
+    case kPlaneStrides[1]: return light_impl<V, kPlaneStrides[1], C>(cfg, rows, w, vs, stride, x1, y1, conf);
+    case kPlaneStrides[2]: return light_impl<V, kPlaneStrides[2], C>(cfg, rows, w, vs, stride, x1, y1, conf);
+    default: return light_impl<V, 0, C>(cfg, rows, w, vs, stride, x1, y1, conf);
+    }
+}
 template <class V>
 void light_row(const Config& cfg, const float* const rows[3], int w, float* vs, int stride, float* x1, float* y1, float*,
                float*, float* conf) {
-    switch (stride) {
-    case kPlaneStrides[0]: return light_impl<V, kPlaneStrides[0]>(cfg, rows, w, vs, stride, x1, y1, conf);
-    case kPlaneStrides[1]: return light_impl<V, kPlaneStrides[1]>(cfg, rows, w, vs, stride, x1, y1, conf);
-    case kPlaneStrides[2]: return light_impl<V, kPlaneStrides[2]>(cfg, rows, w, vs, stride, x1, y1, conf);
-    default: return light_impl<V, 0>(cfg, rows, w, vs, stride, x1, y1, conf);
-    }
+    if (cfg.na.correlated) return light_strided<V, true>(cfg, rows, w, vs, stride, x1, y1, conf);
+    light_strided<V, false>(cfg, rows, w, vs, stride, x1, y1, conf);
 }
 
 /// 3x3 Sobel of one row (divided by 4), border replicated, and M = gx^2 + gy^2.
