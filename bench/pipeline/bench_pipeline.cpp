@@ -8,6 +8,7 @@
 // cross build, a hand-built noisy scene (tests/pipeline/synthetic.hpp).
 #include "rfcam/pipeline/extractor.hpp"
 #include "rfcam/pipeline/fast.hpp"
+#include "rfcam/pipeline/noise.hpp"
 #include "vector_probe.hpp"
 
 #include <algorithm>
@@ -81,11 +82,15 @@ double median_ms(int runs, const std::function<void()>& f) {
 struct Input {
     ColorImage m1, m2;
     std::string source;
+    /// --demosaic: the camera's noise curve, with its pooling ratios (the
+    /// two-shot extractors are given it; otherwise the default sensor's).
+    NoiseCurve noise;
 };
 
-std::string make_frames(int w, int h, const std::string& scene, Input& in) {
+std::string make_frames(int w, int h, const std::string& scene, bool demosaic, Input& in) {
 #if defined(RFCAM_BENCH_HAVE_RIG)
     sim::SimConfig cfg = sim::default_config(scene, 1, 8);
+    cfg.sensor.demosaic = demosaic;
     cfg.scene.width = w;
     cfg.scene.height = h;
     cfg.scene.size_given = true;
@@ -95,9 +100,11 @@ std::string make_frames(int w, int h, const std::string& scene, Input& in) {
     if (auto err = sim::render_capture_set(cfg, cap, opt); !err.empty()) return err;
     in.m1 = std::move(cap.m1);
     in.m2 = std::move(cap.m2);
-    in.source = "virtual rig, " + scene + " scene";
+    in.source = "virtual rig, " + scene + " scene" + (demosaic ? ", demosaiced" : "");
+    if (demosaic) in.noise = cap.noise;
 #else
     (void)scene;
+    if (demosaic) return "--demosaic needs the virtual rig (host build)";
     const Rig rig = Rig::regular(8);
     test::SceneSpec s;
     s.width = w;
@@ -137,6 +144,7 @@ int repeat(const std::string& kernel, int n, const Rig& rig, const Frames& f, [[
 #endif
     }
     ExtractorParams hex;
+    if (!in.noise.empty()) hex.two_shot.noise = NoiseModel::fit(in.noise);
     FastOptions o;
     o.isa = kernel;
     std::string err;
@@ -161,6 +169,7 @@ int main(int argc, char** argv) {
     int w = 1024, h = 768;
     std::string isa = "auto";
     std::string scene = "bin"; // a virtual-rig scene (host build)
+    bool demosaic = false;     // through the rig's RGGB mosaic and bilinear demosaic, its noise curve given
     // --repeat KERNEL N: only N frames of one extractor ("neon-simde", "avx2",
     // ..., or "canny"), nothing printed: for `perf stat` instruction counts.
     std::string repeat_kernel;
@@ -174,11 +183,13 @@ int main(int argc, char** argv) {
             isa = argv[++i];
         } else if (!std::strcmp(argv[i], "--scene") && i + 1 < argc) {
             scene = argv[++i];
+        } else if (!std::strcmp(argv[i], "--demosaic")) {
+            demosaic = true;
         } else if (!std::strcmp(argv[i], "--repeat") && i + 2 < argc) {
             repeat_kernel = argv[++i];
             repeat_n = std::atoi(argv[++i]);
         } else {
-            std::fprintf(stderr, "usage: rfcam-bench [--quick] [--size WxH] [--isa auto|avx512|avx2|neon|neon-simde|scalar] [--scene NAME] [--repeat KERNEL|canny N]\n");
+            std::fprintf(stderr, "usage: rfcam-bench [--quick] [--size WxH] [--isa auto|avx512|avx2|neon|neon-simde|scalar] [--scene NAME] [--demosaic] [--repeat KERNEL|canny N]\n");
             return 2;
         }
     }
@@ -187,7 +198,7 @@ int main(int argc, char** argv) {
         return 2;
     }
     Input in;
-    if (auto err = make_frames(w, h, scene, in); !err.empty()) {
+    if (auto err = make_frames(w, h, scene, demosaic, in); !err.empty()) {
         std::fprintf(stderr, "rfcam-bench: %s\n", err.c_str());
         return 1;
     }
@@ -203,6 +214,7 @@ int main(int argc, char** argv) {
     // rounds, the paper's Equation 1 on the hexagon plane (the fast path's
     // method before it).
     ExtractorParams hsv, hex;
+    if (!in.noise.empty()) hsv.two_shot.noise = hex.two_shot.noise = NoiseModel::fit(in.noise);
     hex.two_shot_paper.hs_plane = HsPlane::Hexagon;
     hex.single_shot.hs_plane = HsPlane::Hexagon;
     std::string err;
