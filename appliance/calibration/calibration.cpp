@@ -664,6 +664,7 @@ NoiseCurve noise_curve_of(const std::vector<NoiseSample>& samples, double analog
                 (*dst[k])[c] = static_cast<float>(std::clamp(std::round(1000.0 * sum[k][c] / used) / 1000.0,
                                                              static_cast<double>(PoolingRatios::kMin),
                                                              static_cast<double>(PoolingRatios::kMax)));
+        curve.pooling = curve.pooling.snapped();
         break;
     }
     return curve;

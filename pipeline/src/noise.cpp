@@ -16,6 +16,13 @@ bool PoolingRatios::independent() const {
     return *this == PoolingRatios{};
 }
 
+PoolingRatios PoolingRatios::snapped() const {
+    for (const std::array<float, 3>* r : {&sharp, &line, &diagonal})
+        for (const float v : *r)
+            if (!(std::abs(v - 1.0f) <= kIndependent)) return *this;
+    return PoolingRatios{};
+}
+
 const char* PoolingRatios::invalid_key() const {
     const std::array<float, 3>* const all[3] = {&sharp, &line, &diagonal};
     for (int k = 0; k < 3; ++k)
@@ -436,6 +443,7 @@ NoiseCurve estimate_noise_curve(const ColorView& m1, const ColorView& m2, std::s
         curve.pooling.line[k] = ratio_of(kLine, 2 * n);
         curve.pooling.diagonal[k] = ratio_of(kDiagonal, 2 * n);
     }
+    curve.pooling = curve.pooling.snapped();
     return curve;
 }
 

@@ -134,3 +134,24 @@ TEST_CASE("estimate_noise_curve: frames it cannot use give an empty curve and th
         CHECK(why.find("too few") != std::string::npos);
     }
 }
+
+TEST_CASE("PoolingRatios: independent, snapped to 1 within 8%, validated") {
+    PoolingRatios r;
+    CHECK(r.independent());
+    CHECK(r.validate().empty());
+    r.sharp = {0.95f, 1.04f, 0.93f};
+    r.diagonal[1] = 1.07f;
+    CHECK(!r.independent());
+    CHECK(r.snapped().independent()); // all within 8%: independent pixels
+    r.line[2] = 0.9f;
+    CHECK(r.snapped() == r); // one beyond: kept as measured
+    r.line[2] = 0.0f;
+    CHECK(std::string(r.invalid_key()) == "line_ratio");
+    CHECK(r.validate().find("line_ratio") != std::string::npos);
+    NoiseCurve c = NoiseCurve::default_sensor();
+    c.pooling = r;
+    CHECK(c.validate().find("line_ratio") != std::string::npos);
+    CHECK(NoiseModel::fit(c).pooling == PoolingRatios{}); // an invalid curve fits nothing
+    c.pooling.line[2] = 0.5f;
+    CHECK(NoiseModel::fit(c).pooling == c.pooling);
+}

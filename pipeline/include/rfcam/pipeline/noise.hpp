@@ -49,6 +49,14 @@ struct PoolingRatios {
     /// The file key of the first ratio out of range ("sharp_ratio", "line_ratio",
     /// "diagonal_ratio"), or nullptr.
     [[nodiscard]] const char* invalid_key() const;
+    /// Measured ratios all within kIndependent of 1 are taken as 1 (noise
+    /// independent between pixels; the pair estimate reads 0.95-0.97 on
+    /// such frames, from the texture it leaves): a variance 8% off moves a
+    /// test's sigma by 4%, and the extractor then runs its kernel without
+    /// the products. A demosaic's ratios are far below (0.43-0.69). Returns
+    /// the ratios so snapped.
+    [[nodiscard]] PoolingRatios snapped() const;
+    static constexpr float kIndependent = 0.08f;
     /// The file keys, in the order sharp, line, diagonal.
     static constexpr const char* kKeys[3] = {"sharp_ratio", "line_ratio", "diagonal_ratio"};
     static constexpr float kMin = 0.05f, kMax = 4.0f;
