@@ -538,43 +538,41 @@ PairNoise pair_noise(const ColorImage& a, const ColorImage& b, const std::array<
     // 4 + kSharpCentre) and the three-pixel lines, each variance over its sum of squared weights, over the 3x3
     // pooling's. The frames' difference is noise alone, so nothing else enters.
     if (roi[2] >= 3 && roi[3] >= 3) {
-        enum { kBroad, kSharp, kRow, kColumn, kDown, kUp, kSums };
-        static constexpr double kW2[kSums] = {36.0, 4.0 + 16.0 + (4.0 + kSharpCentre) * (4.0 + kSharpCentre), 3.0, 3.0, 3.0, 3.0};
-        double psum[3][kSums] = {}, psq[3][kSums] = {};
+        double psum[3][kLightEstimates] = {}, psq[3][kLightEstimates] = {};
         long pn = 0;
         for (int y = roi[1] + 1; y + 1 < roi[1] + roi[3]; ++y)
             for (int x = roi[0] + 1; x + 1 < roi[0] + roi[2]; ++x) {
                 for (std::size_t c = 0; c < 3; ++c) {
-                    int acc = 0, d[3][3];
+                    int d[3][3];
                     for (int dy = -1; dy <= 1; ++dy)
                         for (int dx = -1; dx <= 1; ++dx) {
                             const std::size_t i = (static_cast<std::size_t>(y + dy) * a.width + (x + dx)) * 3 + c;
                             d[dy + 1][dx + 1] = a.pixels[i] - b.pixels[i];
-                            acc += kPoolTaps[dy + 1] * kPoolTaps[dx + 1] * d[dy + 1][dx + 1];
                         }
-                    const double v[kSums] = {static_cast<double>(acc), acc + static_cast<double>(kSharpCentre) * d[1][1],
-                                             static_cast<double>(d[1][0] + d[1][1] + d[1][2]),
-                                             static_cast<double>(d[0][1] + d[1][1] + d[2][1]),
-                                             static_cast<double>(d[0][0] + d[1][1] + d[2][2]),
-                                             static_cast<double>(d[2][0] + d[1][1] + d[0][2])};
-                    for (int k = 0; k < kSums; ++k) psum[c][k] += v[k], psq[c][k] += v[k] * v[k];
+                    for (int k = 0; k < kLightEstimates; ++k) {
+                        int acc = 0; // kLightEstimateWeights[k] over the window
+                        for (int j = 0; j < 3; ++j)
+                            for (int i = 0; i < 3; ++i) acc += kLightEstimateWeights[k][j][i] * d[j][i];
+                        const double v = acc;
+                        psum[c][k] += v, psq[c][k] += v * v;
+                    }
                 }
                 ++pn;
             }
         if (pn >= 2) {
             const double m = static_cast<double>(pn);
             for (std::size_t c = 0; c < 3; ++c) {
-                double var[kSums];
-                for (int k = 0; k < kSums; ++k) {
+                double var[kLightEstimates];
+                for (int k = 0; k < kLightEstimates; ++k) {
                     const double md = psum[c][k] / m;
-                    var[k] = std::max(0.0, (psq[c][k] - m * md * md) / (m - 1.0)) / kW2[k];
+                    var[k] = std::max(0.0, (psq[c][k] - m * md * md) / (m - 1.0)) / light_estimate_w2(k);
                 }
-                // var[kBroad] is the pooled difference's variance over 36, i.e. (pooled / 16)^2 over 36 / 256.
-                r.sigma[c] = std::sqrt(var[kBroad] / 2.0);
-                if (var[kBroad] > 0.0) {
-                    r.sharp_ratio[c] = var[kSharp] / var[kBroad];
-                    r.line_ratio[c] = 0.5 * (var[kRow] + var[kColumn]) / var[kBroad];
-                    r.diagonal_ratio[c] = 0.5 * (var[kDown] + var[kUp]) / var[kBroad];
+                // var[kBroadPooling] is the pooled difference's variance over 36, i.e. (pooled / 16)^2 over 36 / 256.
+                r.sigma[c] = std::sqrt(var[kBroadPooling] / 2.0);
+                if (var[kBroadPooling] > 0.0) {
+                    r.sharp_ratio[c] = var[kSharpPooling] / var[kBroadPooling];
+                    r.line_ratio[c] = 0.5 * (var[kRowLine] + var[kColumnLine]) / var[kBroadPooling];
+                    r.diagonal_ratio[c] = 0.5 * (var[kDownLine] + var[kUpLine]) / var[kBroadPooling];
                 }
             }
         }
@@ -644,28 +642,31 @@ NoiseCurve noise_curve_of(const std::vector<NoiseSample>& samples, double analog
     }
     // The PoolingRatios: per channel the mean of the samples' whose channels are all at code 20 or more (the
     // difference is clipped at 0 below; all samples where none is), to 0.001.
-    for (int pass = 0; pass < 2; ++pass) {
-        Vec3d sum[3] = {};
-        int used = 0;
+    Vec3d sum[3] = {};
+    int used = 0;
+    auto accumulate = [&](bool only_bright) {
         for (const NoiseSample& s : samples) {
-            if (pass == 0 && std::min({s.mean[0], s.mean[1], s.mean[2]}) < 20.0) continue;
+            if (only_bright && std::min({s.mean[0], s.mean[1], s.mean[2]}) < 20.0) continue;
+            const Vec3d* const r[3] = {&s.sharp_ratio, &s.line_ratio, &s.diagonal_ratio};
             bool ok = true;
-            for (const Vec3d* r : {&s.sharp_ratio, &s.line_ratio, &s.diagonal_ratio})
-                for (double v : *r) ok = ok && std::isfinite(v) && v > 0.0;
+            for (const Vec3d* v : r)
+                for (double x : *v) ok = ok && std::isfinite(x) && x > 0.0;
             if (!ok) continue;
-            for (std::size_t c = 0; c < 3; ++c)
-                sum[0][c] += s.sharp_ratio[c], sum[1][c] += s.line_ratio[c], sum[2][c] += s.diagonal_ratio[c];
+            for (std::size_t k = 0; k < 3; ++k)
+                for (std::size_t c = 0; c < 3; ++c) sum[k][c] += (*r[k])[c];
             ++used;
         }
-        if (used == 0) continue;
-        std::array<float, 3>* const dst[3] = {&curve.pooling.sharp, &curve.pooling.line, &curve.pooling.diagonal};
-        for (int k = 0; k < 3; ++k)
+    };
+    accumulate(true);
+    if (used == 0) accumulate(false);
+    if (used > 0) {
+        const auto dst = curve.pooling.fields();
+        for (std::size_t k = 0; k < 3; ++k)
             for (std::size_t c = 0; c < 3; ++c)
                 (*dst[k])[c] = static_cast<float>(std::clamp(std::round(1000.0 * sum[k][c] / used) / 1000.0,
                                                              static_cast<double>(PoolingRatios::kMin),
                                                              static_cast<double>(PoolingRatios::kMax)));
         curve.pooling = curve.pooling.snapped();
-        break;
     }
     return curve;
 }

@@ -359,8 +359,8 @@ std::string noise_to_toml(const NoiseCurve& c, const std::string& table) {
         for (std::size_t ch = 0; ch < 3; ++ch) s += std::string(kKey[ch]) + " = " + float_list(c.sigma[ch]) + "\n";
     }
     if (!c.pooling.independent()) {
-        const std::array<float, 3>* const all[3] = {&c.pooling.sharp, &c.pooling.line, &c.pooling.diagonal};
-        for (int k = 0; k < 3; ++k)
+        const auto all = c.pooling.fields();
+        for (std::size_t k = 0; k < 3; ++k)
             s += std::string(PoolingRatios::kKeys[k]) + " = " + float_list({all[k]->begin(), all[k]->end()}) + "\n";
     }
     return s;

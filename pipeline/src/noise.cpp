@@ -17,16 +17,16 @@ bool PoolingRatios::independent() const {
 }
 
 PoolingRatios PoolingRatios::snapped() const {
-    for (const std::array<float, 3>* r : {&sharp, &line, &diagonal})
+    for (const std::array<float, 3>* r : fields())
         for (const float v : *r)
             if (!(std::abs(v - 1.0f) <= kIndependent)) return *this;
     return PoolingRatios{};
 }
 
 const char* PoolingRatios::invalid_key() const {
-    const std::array<float, 3>* const all[3] = {&sharp, &line, &diagonal};
+    const auto all = fields();
     for (int k = 0; k < 3; ++k)
-        for (const float r : *all[k])
+        for (const float r : *all[static_cast<std::size_t>(k)])
             if (!std::isfinite(r) || r < kMin || r > kMax) return kKeys[k];
     return nullptr;
 }
@@ -196,34 +196,43 @@ NoiseCurve estimate_noise_curve(const ColorView& m1, const ColorView& m2, std::s
     std::vector<std::uint32_t> hist(static_cast<std::size_t>(3 * bins * kSteps), 0u);
     std::vector<double> level_sum(static_cast<std::size_t>(3 * bins), 0.0);
     std::vector<std::uint32_t> count(static_cast<std::size_t>(3 * bins), 0u);
+    // A cell (channel, level bin) with `need` windows has a sigma: the median of |b| (interpolated within
+    // its histogram step) over the Gaussian's 0.6745.
+    const std::uint32_t need = static_cast<std::uint32_t>(std::max(1, o.min_samples));
+    auto cell_sigma = [&](std::size_t cell) { return histogram_median(&hist[cell * kSteps], kSteps, count[cell]) / 0.6744898; };
     // The PoolingRatios: per channel, |b| along rows of the broad pooling and of the other estimates (the
     // sharp pooling, the lines along rows and columns, the diagonal ones), each over its own gain for
     // independent pixels, on one set of windows; a ratio is the square of two medians' ratio.
     enum { kBroad, kSharp, kLine, kDiagonal, kEstimates };
     std::vector<std::uint32_t> ratio_hist(static_cast<std::size_t>(3 * kEstimates * kSteps), 0u);
     std::array<std::uint32_t, 3> ratio_count{};
-    // Each estimate's weights over the 3x3 window (row-major) and the norm 1 / sqrt(1.5 sum w^2) of its b.
-    float est_w[kEstimates - 1][2][9] = {};
+    // The other estimates' weights over the 3x3 window (row-major; kLightEstimateWeights, the poolings as
+    // means and the lines as sums, as light_sharper() takes them), the histogram each goes to, and the norm
+    // 1 / sqrt(1.5 sum w^2) of each histogram's b.
+    constexpr int kOthers = kLightEstimates - 1;
+    static constexpr int kHistOf[kOthers] = {kSharp, kLine, kLine, kDiagonal, kDiagonal};
+    float est_w[kOthers][9] = {};
     double est_norm[kEstimates] = {};
     {
         double w2[kEstimates] = {};
-        for (int k = 0; k < 9; ++k) {
-            const float broad = static_cast<float>(kPoolTaps[k / 3] * kPoolTaps[k % 3]);
-            const float sharp = (broad + (k == 4 ? kSharpCentre : 0.0f)) / (kPoolSum + kSharpCentre);
-            w2[kBroad] += static_cast<double>(broad) * broad / (kPoolSum * kPoolSum);
-            est_w[kSharp - 1][0][k] = est_w[kSharp - 1][1][k] = sharp;
-            w2[kSharp] += static_cast<double>(sharp) * sharp;
-            const int r = k / 3, col = k % 3;
-            est_w[kLine - 1][0][k] = r == 1 ? 1.0f : 0.0f;             // along the row
-            est_w[kLine - 1][1][k] = col == 1 ? 1.0f : 0.0f;           // along the column
-            est_w[kDiagonal - 1][0][k] = r == col ? 1.0f : 0.0f;       // down-right
-            est_w[kDiagonal - 1][1][k] = r + col == 2 ? 1.0f : 0.0f;   // up-right
+        for (int e = 0; e < kLightEstimates; ++e) {
+            const bool pooling = e == kBroadPooling || e == kSharpPooling;
+            int sum = 0;
+            for (const auto& row : kLightEstimateWeights[e])
+                for (int v : row) sum += v;
+            double e_w2 = 0.0;
+            for (int k = 0; k < 9; ++k) {
+                const float wk = pooling ? static_cast<float>(kLightEstimateWeights[e][k / 3][k % 3]) / static_cast<float>(sum)
+                                         : static_cast<float>(kLightEstimateWeights[e][k / 3][k % 3]);
+                if (e > 0) est_w[e - 1][k] = wk;
+                e_w2 += static_cast<double>(wk) * wk;
+            }
+            w2[e == 0 ? kBroad : kHistOf[e - 1]] = e_w2;
         }
-        w2[kLine] = w2[kDiagonal] = 3.0;
         for (int e = 0; e < kEstimates; ++e) est_norm[e] = 1.0 / std::sqrt(1.5 * w2[e]);
     }
     // One row of the other estimates (two orientations each for the lines).
-    std::vector<float> est_row(static_cast<std::size_t>(5 * m1.width));
+    std::vector<float> est_row(static_cast<std::size_t>(kOthers * m1.width));
     const double max_ratio = std::max(1.0, o.max_ratio);
     const int ca[3] = {m1.order == ChannelOrder::BGR ? 2 : 0, 1, m1.order == ChannelOrder::BGR ? 0 : 2};
     const int cb[3] = {m2.order == ChannelOrder::BGR ? 2 : 0, 1, m2.order == ChannelOrder::BGR ? 0 : 2};
@@ -318,8 +327,7 @@ NoiseCurve estimate_noise_curve(const ColorView& m1, const ColorView& m2, std::s
         std::vector<double> bin_sigma(static_cast<std::size_t>(bins), 0.0);
         for (int bin = 0; bin < bins; ++bin) {
             const std::size_t cell = static_cast<std::size_t>(c * bins + bin);
-            if (count[cell] >= static_cast<std::uint32_t>(std::max(1, o.min_samples)))
-                bin_sigma[static_cast<std::size_t>(bin)] = histogram_median(&hist[cell * kSteps], kSteps, count[cell]) / 0.6744898;
+            if (count[cell] >= need) bin_sigma[static_cast<std::size_t>(bin)] = cell_sigma(cell);
         }
         std::uint32_t* rh = &ratio_hist[static_cast<std::size_t>(c * kEstimates * kSteps)];
         auto add = [&](int e, double r) {
@@ -351,10 +359,9 @@ NoiseCurve estimate_noise_curve(const ColorView& m1, const ColorView& m2, std::s
                 if (spread > 16.0 * sig * sig) continue;
                 flat[static_cast<std::size_t>(x)] = 1;
                 const float unit = 1.0f / std::sqrt(1.0f + alpha * alpha);
-                for (int e = 0; e < 5; ++e) {
-                    const float* wt = e == 0 ? est_w[kSharp - 1][0] : est_w[(e + 1) / 2][(e + 1) % 2];
+                for (int e = 0; e < kOthers; ++e) {
                     float sum = 0.0f;
-                    for (int k = 0; k < 9; ++k) sum += wt[k] * ek[k];
+                    for (int k = 0; k < 9; ++k) sum += est_w[e][k] * ek[k];
                     est_row[static_cast<std::size_t>(e * w + x)] = sum * unit;
                 }
             }
@@ -367,16 +374,12 @@ NoiseCurve estimate_noise_curve(const ColorView& m1, const ColorView& m2, std::s
                     const float* q = &est_row[static_cast<std::size_t>(k * w)];
                     return std::abs(q[x] - 0.5 * (q[x - kLag] + q[x + kLag]));
                 };
-                add(kSharp, bk(0));
-                add(kLine, bk(1)), add(kLine, bk(2));
-                add(kDiagonal, bk(3)), add(kDiagonal, bk(4));
+                for (int e = 0; e < kOthers; ++e) add(kHistOf[e], bk(e));
                 ++ratio_count[static_cast<std::size_t>(c)];
             }
         }
     }
-    const std::uint32_t need = static_cast<std::uint32_t>(std::max(1, o.min_samples));
-    // Per channel, sigma at each level bin with enough windows: the median of |r| (interpolated within its
-    // histogram step) over the Gaussian's 0.6745.
+    // Per channel, sigma at each level bin with enough windows (cell_sigma()).
     std::array<std::vector<double>, 3> lv, sg;
     std::vector<char> used(static_cast<std::size_t>(bins), 0);
     std::vector<double> bin_level(static_cast<std::size_t>(bins), 0.0), bin_weight(static_cast<std::size_t>(bins), 0.0);
@@ -384,10 +387,9 @@ NoiseCurve estimate_noise_curve(const ColorView& m1, const ColorView& m2, std::s
         for (int bin = 0; bin < bins; ++bin) {
             const std::size_t cell = static_cast<std::size_t>(c * bins + bin);
             if (count[cell] < need) continue;
-            const double median = histogram_median(&hist[cell * kSteps], kSteps, count[cell]);
             const double level = level_sum[cell] / count[cell];
             lv[static_cast<std::size_t>(c)].push_back(level);
-            sg[static_cast<std::size_t>(c)].push_back(std::clamp(median / 0.6744898, 0.05, 128.0));
+            sg[static_cast<std::size_t>(c)].push_back(std::clamp(cell_sigma(cell), 0.05, 128.0));
             used[static_cast<std::size_t>(bin)] = 1;
             bin_level[static_cast<std::size_t>(bin)] += level;
             bin_weight[static_cast<std::size_t>(bin)] += 1.0;

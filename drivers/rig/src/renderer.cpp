@@ -107,7 +107,7 @@ int bilinear_taps(int x, int y, int c, int dx[4], int dy[4], double wt[4]) {
 /// with weights w[j][i] (offsets j - 1, i - 1), in units of a site's
 /// variance, averaged over the mosaic's four phases. Each site's coefficient
 /// is the sum over the pixels of the weight times the demosaic tap.
-double demosaic_variance(int c, const double (&w)[3][3]) {
+double demosaic_variance(int c, const int (&w)[3][3]) {
     double total = 0.0;
     for (int py = 0; py < 2; ++py)
         for (int px = 0; px < 2; ++px) {
@@ -126,45 +126,31 @@ double demosaic_variance(int c, const double (&w)[3][3]) {
 }
 
 /// The same over what independent pixels of a site's variance give the sum (the sum of w^2).
-double demosaic_ratio(int c, const double (&w)[3][3]) {
+double demosaic_ratio(int c, const int (&w)[3][3]) {
     double w2 = 0.0;
     for (const auto& row : w)
-        for (double v : row) w2 += v * v;
+        for (int v : row) w2 += v * v;
     return demosaic_variance(c, w) / w2;
 }
-
-/// The extractor's estimates as weights: its 3x3 pooling (kPoolTaps), its
-/// sharp pooling (the centre's weight 4 + kSharpCentre) and its three-pixel
-/// lines along a row and a diagonal.
-struct Estimates {
-    double broad[3][3] = {}, sharp[3][3] = {}, line[3][3] = {}, diagonal[3][3] = {};
-    Estimates() {
-        for (int j = 0; j < 3; ++j)
-            for (int i = 0; i < 3; ++i) broad[j][i] = sharp[j][i] = kPoolTaps[j] * kPoolTaps[i];
-        sharp[1][1] += kSharpCentre;
-        line[1][0] = line[1][1] = line[1][2] = 1.0;
-        diagonal[0][0] = diagonal[1][1] = diagonal[2][2] = 1.0;
-    }
-};
 
 } // namespace
 
 double SensorModel::demosaic_pooled_factor(int channel) {
-    static const double factor[3] = {demosaic_ratio(0, Estimates{}.broad), demosaic_ratio(1, Estimates{}.broad),
-                                     demosaic_ratio(2, Estimates{}.broad)};
+    static const double factor[3] = {demosaic_ratio(0, kLightEstimateWeights[kBroadPooling]),
+                                     demosaic_ratio(1, kLightEstimateWeights[kBroadPooling]),
+                                     demosaic_ratio(2, kLightEstimateWeights[kBroadPooling])};
     return factor[std::clamp(channel, 0, 2)];
 }
 
 PoolingRatios SensorModel::demosaic_pooling_ratios() {
     static const PoolingRatios r = [] {
-        const Estimates e;
         PoolingRatios out;
         for (int c = 0; c < 3; ++c) {
-            const double broad = demosaic_ratio(c, e.broad);
+            const double broad = demosaic_ratio(c, kLightEstimateWeights[kBroadPooling]);
             const std::size_t k = static_cast<std::size_t>(c);
-            out.sharp[k] = static_cast<float>(demosaic_ratio(c, e.sharp) / broad);
-            out.line[k] = static_cast<float>(demosaic_ratio(c, e.line) / broad);
-            out.diagonal[k] = static_cast<float>(demosaic_ratio(c, e.diagonal) / broad);
+            out.sharp[k] = static_cast<float>(demosaic_ratio(c, kLightEstimateWeights[kSharpPooling]) / broad);
+            out.line[k] = static_cast<float>(demosaic_ratio(c, kLightEstimateWeights[kRowLine]) / broad);
+            out.diagonal[k] = static_cast<float>(demosaic_ratio(c, kLightEstimateWeights[kDownLine]) / broad);
         }
         return out;
     }();

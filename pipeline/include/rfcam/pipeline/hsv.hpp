@@ -167,6 +167,26 @@ inline constexpr float kSharpCentre = 20.0f;
 inline constexpr float kSharpNorm = 1.0f / (16.0f + kSharpCentre);
 inline constexpr float kSharpNorm2 = kSharpNorm * kSharpNorm;
 inline constexpr float kSharpVarCentre = kSharpCentre * (8.0f + kSharpCentre);
+/// light_sharper()'s estimates as integer weights over the 3x3 window
+/// ([dy + 1][dx + 1]): the broad pooling, the sharp one (its centre
+/// 4 + kSharpCentre) and the three-pixel lines in LightLines' order
+/// (horizontal, vertical, down-right, up-right). The noise statistics of
+/// the estimates (PoolingRatios: the virtual rig's truth, the calibration,
+/// the pair estimate) weigh pixels by these.
+enum LightEstimateKind : int { kBroadPooling, kSharpPooling, kRowLine, kColumnLine, kDownLine, kUpLine, kLightEstimates };
+inline constexpr int kLightEstimateWeights[kLightEstimates][3][3] = {
+    {{1, 2, 1}, {2, 4, 2}, {1, 2, 1}}, {{1, 2, 1}, {2, 24, 2}, {1, 2, 1}}, {{0, 0, 0}, {1, 1, 1}, {0, 0, 0}},
+    {{0, 1, 0}, {0, 1, 0}, {0, 1, 0}}, {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}, {{0, 0, 1}, {0, 1, 0}, {1, 0, 0}}};
+static_assert(kLightEstimateWeights[kBroadPooling][0][1] == kPoolTaps[0] * kPoolTaps[1] &&
+              kLightEstimateWeights[kBroadPooling][1][1] == kPoolTaps[1] * kPoolTaps[1]);
+static_assert(kLightEstimateWeights[kSharpPooling][1][1] == kPoolTaps[1] * kPoolTaps[1] + static_cast<int>(kSharpCentre));
+/// The sum of an estimate's squared weights (its variance gain for independent pixels, unnormalized).
+constexpr int light_estimate_w2(int kind) {
+    int s = 0;
+    for (const auto& row : kLightEstimateWeights[kind])
+        for (int v : row) s += v * v;
+    return s;
+}
 /// The margin n / q of a chroma (a, b) whose channels' variances are p
 /// (the scale t' = 1: t = 2 sig2), 0 where x or q is 0. light_sharper() uses
 /// the same n and q without the division.

@@ -57,6 +57,9 @@ struct PoolingRatios {
     /// the ratios so snapped.
     [[nodiscard]] PoolingRatios snapped() const;
     static constexpr float kIndependent = 0.08f;
+    /// The three per-channel arrays in kKeys' order (sharp, line, diagonal).
+    [[nodiscard]] std::array<std::array<float, 3>*, 3> fields() { return {&sharp, &line, &diagonal}; }
+    [[nodiscard]] std::array<const std::array<float, 3>*, 3> fields() const { return {&sharp, &line, &diagonal}; }
     /// The file keys, in the order sharp, line, diagonal.
     static constexpr const char* kKeys[3] = {"sharp_ratio", "line_ratio", "diagonal_ratio"};
     static constexpr float kMin = 0.05f, kMax = 4.0f;
