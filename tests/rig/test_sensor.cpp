@@ -100,6 +100,50 @@ TEST_CASE("low-light variants: 1/g of the light, gain g, same exposure") {
     }
 }
 
+TEST_CASE("the single flashes: N/2 times M1's light, exposure up to the sensor's longest, then gain") {
+    const int n = 8;
+    SimConfig c = default_config("shapes", 1, n);
+    c.scene.width = 160, c.scene.height = 120, c.scene.size_given = true;
+    c.light.ambient_per_ms = {0.0, 0.0, 0.0};
+    c.sensor.noise = false; // the mean picture only
+    const double power = c.light.led_power_per_ms;
+    c.light.led_power_per_ms = 3.0 * power;
+    CaptureSet a;
+    REQUIRE(render_capture_set(c, a, {true, true, false}).empty());
+    // A bright scene: the flashes' exposure fits in a frame at M1's gain.
+    REQUIRE(a.exposure_ms * n / 2 < c.sensor.ae_max_exposure_ms);
+    CHECK(a.flash_exposure_ms == doctest::Approx(a.exposure_ms * n / 2));
+    CHECK(a.flash_analog_gain == a.analog_gain);
+    // The same scene with a third of the light: M1 still fits in a frame
+    // (its exposure is 3x), its flashes do not, and the gain makes up the rest.
+    c.light.led_power_per_ms = power;
+    CaptureSet d;
+    REQUIRE(render_capture_set(c, d, {true, true, false}).empty());
+    CHECK(d.exposure_ms == doctest::Approx(3.0 * a.exposure_ms).epsilon(0.01));
+    CHECK(d.analog_gain == 1.0);
+    REQUIRE(d.exposure_ms * n / 2 > c.sensor.ae_max_exposure_ms);
+    CHECK(d.flash_exposure_ms == doctest::Approx(c.sensor.ae_max_exposure_ms));
+    CHECK(d.flash_analog_gain == doctest::Approx(d.exposure_ms * n / 2 / c.sensor.ae_max_exposure_ms));
+    // Either way each flash carries as much light as the white frame (one
+    // LED at full white, N/2 times as long), as the conventional method's
+    // ratio images need.
+    for (const CaptureSet* s : {&a, &d}) {
+        double wsum = 0;
+        for (std::uint8_t v : s->white.pixels) wsum += v;
+        for (const ColorImage& im : s->flashes) {
+            double f = 0;
+            for (std::uint8_t v : im.pixels) f += v;
+            CHECK(f == doctest::Approx(wsum).epsilon(0.03));
+        }
+    }
+    // The gain's own limit holds: beyond it the flashes are darker.
+    c.sensor.ae_max_gain = 1.0;
+    CaptureSet e;
+    REQUIRE(render_capture_set(c, e, {false, false, false}).empty());
+    CHECK(e.flash_analog_gain == 1.0);
+    CHECK(e.flash_exposure_ms == doctest::Approx(c.sensor.ae_max_exposure_ms));
+}
+
 TEST_CASE("temporal noise of rendered frames matches the sensor's noise curve within 10%") {
     const RingModel ring = RingModel::regular(8);
     for (double gain : {1.0, 8.0}) {

@@ -86,11 +86,23 @@ std::string render_capture_set(const SimConfig& config, VirtualRig& rig, Capture
         for (float d : duty_white(r)) white += d;
         scale = std::max(1.0, white / 3.0);
     }
+    // The single flashes need `scale` times M1's light. Auto exposure gives
+    // it as M1's does: exposure up to its longest (a frame's time), then
+    // analog gain up to its limit (dimmer frames beyond that).
     out.flash_exposure_ms = out.exposure_ms * scale;
-    auto shot = [&](const std::vector<float>& duty, int id, ColorImage& img, double exposure_ms = 0.0) {
+    out.flash_analog_gain = out.analog_gain;
+    const SensorModel& sensor = config.sensor;
+    if (sensor.auto_exposure && sensor.ae_max_exposure_ms > 0.0 && out.flash_exposure_ms > sensor.ae_max_exposure_ms) {
+        const double wanted = out.analog_gain * out.flash_exposure_ms / sensor.ae_max_exposure_ms;
+        out.flash_analog_gain = std::min(wanted, std::max(out.analog_gain, sensor.ae_max_gain));
+        out.flash_exposure_ms = sensor.ae_max_exposure_ms;
+    }
+    auto shot = [&](const std::vector<float>& duty, int id, ColorImage& img, double exposure_ms = 0.0,
+                    double analog_gain = 0.0) {
         FrameRequest req;
         req.duty = duty;
         req.exposure_ms = exposure_ms;
+        req.analog_gain = analog_gain;
         req.noise_seed = image_noise_seed(seed, id);
         return rig.render(req, img);
     };
@@ -102,11 +114,12 @@ std::string render_capture_set(const SimConfig& config, VirtualRig& rig, Capture
     if (options.white)
         if (auto e = shot(duty_white(r), 3, out.white); !e.empty()) return e;
     if (options.ambient)
-        if (auto e = shot(duty_off(r), 4, out.ambient, out.flash_exposure_ms); !e.empty()) return e;
+        if (auto e = shot(duty_off(r), 4, out.ambient, out.flash_exposure_ms, out.flash_analog_gain); !e.empty()) return e;
     if (options.flashes) {
         out.flashes.resize(static_cast<std::size_t>(r.size()));
         for (int i = 0; i < r.size(); ++i)
-            if (auto e = shot(duty_flash(r, i), 16 + i, out.flashes[static_cast<std::size_t>(i)], out.flash_exposure_ms);
+            if (auto e = shot(duty_flash(r, i), 16 + i, out.flashes[static_cast<std::size_t>(i)], out.flash_exposure_ms,
+                                 out.flash_analog_gain);
                 !e.empty())
                 return e;
     }
@@ -170,6 +183,7 @@ std::string config_to_toml(const SimConfig& c, const CaptureSet* r) {
           << "width = " << r->scene.width() << "\nheight = " << r->scene.height()
           << "\nfocal_px = " << toml_float(r->scene.camera.focal_px) << "\nexposure_ms = " << toml_float(r->exposure_ms) << "\nanalog_gain = " << toml_float(r->analog_gain) << "\nref_distance_mm = " << toml_float(r->ref_distance_mm)
           << "\nflash_exposure_ms = " << toml_float(r->flash_exposure_ms)
+          << "\nflash_analog_gain = " << toml_float(r->flash_analog_gain)
           << "\ngt_edge_pixels = " << edges << "\n";
     }
     return o.str();

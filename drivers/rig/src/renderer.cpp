@@ -432,6 +432,7 @@ std::string VirtualRig::check(const FrameRequest& r) const {
         if (!std::isfinite(d)) return "virtual rig: duty values must be finite";
     if (!std::isfinite(r.exposure_ms) || !std::isfinite(r.flash_ms) || r.exposure_ms > 1e6 || r.flash_ms > 1e6)
         return "virtual rig: exposure_ms and flash_ms must be finite";
+    if (!std::isfinite(r.analog_gain) || r.analog_gain > 1e3) return "virtual rig: analog_gain must be finite and at most 1000";
     return {};
 }
 
@@ -440,7 +441,7 @@ void VirtualRig::accumulate(const FrameRequest& r) {
     const double exposure = r.exposure_ms > 0.0 ? r.exposure_ms : exposure_ms_;
     // Light outside the exposure window is not integrated.
     const double window = r.flash_ms > 0.0 ? std::min(r.flash_ms, exposure) : exposure;
-    const double g = gain_;
+    const double g = r.analog_gain > 0.0 ? r.analog_gain : gain_;
     bool any_led = false;
     for (int i = 0; i < n; ++i) {
         const float* d = r.duty.data() + 3 * i;
@@ -554,7 +555,7 @@ std::string VirtualRig::render(const FrameRequest& request, ColorImage& out) {
         out.pixels.size() != static_cast<std::size_t>(width_) * height_ * 3)
         out = ColorImage(width_, height_);
 
-    const float gain = static_cast<float>(gain_);
+    const float gain = static_cast<float>(request.analog_gain > 0.0 ? request.analog_gain : gain_);
     const float fw = static_cast<float>(sensor_.full_well_e);
     const float rn2 = static_cast<float>(sensor_.read_noise_e * sensor_.read_noise_e);
     const float to_e = fw / gain, to_v = gain / fw;

@@ -30,8 +30,10 @@ struct SimConfig {
     /// Exposure of the conventional set (flash_i and ambient) relative to
     /// M1/M2/white. 0: auto, so one LED at full white gets as much light as
     /// the white frame (N/2 for an evenly spaced ring), as a multi-flash
-    /// camera would expose its single flashes. The ambient image shares the
-    /// flashes' exposure because it is subtracted from them.
+    /// camera would expose its single flashes. With auto exposure they get it
+    /// as M1 does: exposure up to the sensor's ae_max_exposure_ms, then
+    /// analog gain up to ae_max_gain. The ambient image shares the flashes'
+    /// exposure and gain because it is subtracted from them.
     double flash_exposure_scale = 0.0;
     /// > 1: a low-light variant. The scene gets 1/low_light_gain of the light
     /// (LEDs and ambient) and auto exposure may not expose longer than it
@@ -51,7 +53,8 @@ struct CaptureSet {
     double analog_gain = 1.0;     // as auto exposure set it
     NoiseCurve noise;             // the sensor's temporal noise at that gain (VirtualRig::noise_curve)
     double ref_distance_mm = 0.0; // where the LED power applies (auto: median depth)
-    double flash_exposure_ms = 0.0; // exposure of flash_i and ambient
+    double flash_exposure_ms = 0.0; // exposure of flash_i and ambient (at most the sensor's ae_max_exposure_ms)
+    double flash_analog_gain = 1.0; // their gain: M1's, raised where their exposure met that limit
     ColorImage m1, m2, white, ambient;
     std::vector<ColorImage> flashes; // LED i alone in white
     GroundTruth truth;

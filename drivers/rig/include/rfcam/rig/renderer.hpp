@@ -178,6 +178,7 @@ struct FrameRequest {
     std::span<const float> duty;
     double exposure_ms = 0.0; // <= 0: the rig's (auto) exposure
     double flash_ms = 0.0;    // PWM window inside the exposure; <= 0: the whole exposure
+    double analog_gain = 0.0; // <= 0: the rig's (auto) gain
     std::uint64_t noise_seed = 0; // noise is a pure function of (seed, pixel, channel)
 };
 
