@@ -4,6 +4,7 @@ add_library(rfcam_pipeline
   src/rig.cpp
   src/hsv.cpp
   src/noise.cpp
+  src/average.cpp
   src/confidence.cpp
   src/directional.cpp
   src/hysteresis.cpp

@@ -3,6 +3,7 @@
 #include "commands.hpp"
 #include "eval.hpp"
 #include "picking_eval.hpp"
+#include "rfcam/pipeline/average.hpp"
 
 #include <algorithm>
 #include <cstdio>
@@ -17,6 +18,7 @@ struct EvalOptions {
     std::string suite = "default", methods = "all", out;
     double low_light = 1.0; // every scene at least at this analog gain (SimConfig::low_light_gain)
     bool demosaic = false;  // every scene through an RGGB mosaic and a bilinear demosaic (SensorModel::demosaic)
+    int pairs = 1;          // M1 and M2 each the mean of this many frames of the still scene (SimConfig::pairs)
     bool picking = false; // rfcam eval --picking: bin picking (picking_eval.hpp)
     int seeds = 20, first_seed = 1;
     double min_score = pose::MatchParams{}.min_score;
@@ -34,6 +36,7 @@ int run_eval(const EvalOptions& o) {
     for (auto& cfg : suite) {
         cfg.low_light_gain = std::max(cfg.low_light_gain, o.low_light);
         if (o.demosaic) cfg.sensor.demosaic = true;
+        cfg.pairs = o.pairs;
     }
     std::vector<eval::MethodSpec> methods;
     if (auto err = eval::parse_methods(o.methods, methods); !err.empty()) {
@@ -79,6 +82,11 @@ void register_eval(CLI::App& app, int& exit_code) {
         ->capture_default_str();
     cmd->add_flag("--demosaic", opts->demosaic,
                   "Every scene through an RGGB colour filter array and a bilinear demosaic (noise correlated between neighbours)");
+    cmd->add_option("--pairs", opts->pairs,
+                    "M1 and M2 of every scene each the mean of K frames of the still scene (rfcamd's average_pairs); "
+                    "the conventional method keeps its one frame per LED")
+        ->check(CLI::Range(1, PairAverage::kMaxPairs))
+        ->capture_default_str();
     cmd->add_flag("--picking", opts->picking, "Bin picking instead: part poses on seeded bins (picking.md, picking.json)");
     cmd->add_option("--seeds", opts->seeds, "--picking: number of seeded bin scenes")->capture_default_str();
     cmd->add_option("--scene", opts->picking_scene, "--picking: bin or bin-mixed")->capture_default_str();

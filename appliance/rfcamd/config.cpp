@@ -9,6 +9,7 @@
 #include "calibration_file.hpp"
 #include "rfcam/camera/replay_camera.hpp"
 #include "rfcam/camera/virtual_rig_camera.hpp"
+#include "rfcam/pipeline/average.hpp"
 #include "rfcam/pipeline/fast.hpp"
 #include "rfcam/rig/scene.hpp"
 #include "toml_text.hpp"
@@ -243,6 +244,7 @@ std::string parse_daemon_config(std::string_view text, const std::string& source
         s.boolean("confidence", c.pipeline.confidence);
         s.str("isa", c.pipeline.isa, {"auto", "avx512", "avx2", "neon", "scalar"});
         s.boolean("estimate_noise", c.pipeline.estimate_noise);
+        s.integer("average_pairs", c.pipeline.average_pairs, 1, PairAverage::kMaxPairs);
         s.finish();
     }
     {

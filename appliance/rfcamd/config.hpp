@@ -73,6 +73,12 @@ struct PipelineSettings {
     /// estimate it from the first frame pair (estimate_noise_curve()) instead
     /// of assuming the default sensor's.
     bool estimate_noise = true;
+    /// > 1: each published frame is extracted from the mean of this many
+    /// pairs (PairAverage): the noise falls by its square root, at 1/K of the
+    /// frame rate, for still scenes (a bin between picks). A pair that
+    /// differs from the mean beyond its noise (PairAverage::moved()) begins
+    /// the average again.
+    int average_pairs = 1;
 };
 
 struct ServerSettings {

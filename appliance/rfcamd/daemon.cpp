@@ -12,6 +12,7 @@
 #include "rfcam/camera/clock.hpp"
 #include "rfcam/camera/replay_camera.hpp"
 #include "rfcam/camera/virtual_rig_camera.hpp"
+#include "rfcam/pipeline/average.hpp"
 #include "rfcam/pipeline/fast.hpp"
 #include "serial_console.hpp"
 #include "json_text.hpp"
@@ -29,6 +30,7 @@
 
 #include <atomic>
 #include <cerrno>
+#include <cmath>
 #include <condition_variable>
 #include <cstring>
 #include <deque>
@@ -98,6 +100,7 @@ struct Daemon::Impl {
         std::mutex mutex;
         bool finished = false;               // guarded by mutex: the worker is done
         std::unique_ptr<Extractor> result;   // guarded by mutex: its extractor (null: no curve)
+        NoiseCurve curve;                    // guarded by mutex: the estimate (one pair's noise) with `result`
         std::atomic<bool> estimated{false};  // the extractor runs on a pair's own estimate (INFO)
     } noise_estimation;
     static constexpr int kNoiseRetryPairs = 30;
@@ -116,6 +119,14 @@ struct Daemon::Impl {
     std::mutex job_mutex;
     std::condition_variable job_cv;
     std::deque<Job> jobs;
+
+    // pipeline.average_pairs > 1 (extract thread only): the pairs so far,
+    // their mean, and one frame's noise curve (the configured or estimated
+    // one, before averaging) for PairAverage::moved().
+    PairAverage average;
+    ColorImage average_m1, average_m2;
+    NoiseCurve frame_noise;
+    std::uint64_t average_last_sequence = UINT64_MAX; // the newer frame of the last pair taken (none yet)
 
     std::vector<std::shared_ptr<EdgeFrame>> published;
     std::uint64_t next_frame_id = 1;
@@ -182,9 +193,12 @@ struct Daemon::Impl {
     void estimate_noise_from(int m1_buffer, int m2_buffer, Pair pair, ExtractorParams base);
     void replay_tag_loop();
     void stall_loop();
+    /// Frame periods between published frames: 2 per pair averaged.
+    [[nodiscard]] int publish_period_frames() const { return 2 * std::max(1, config.pipeline.average_pairs); }
     [[nodiscard]] std::uint64_t stall_limit_ns() const {
         return config.health.stall_frames > 0 && leds
-                   ? static_cast<std::uint64_t>(static_cast<double>(config.health.stall_frames) * 1e9 / config.camera.fps)
+                   ? static_cast<std::uint64_t>(static_cast<double>(config.health.stall_frames + publish_period_frames() - 2) *
+                                                1e9 / config.camera.fps)
                    : 0;
     }
     std::string info_json() const;
@@ -388,7 +402,16 @@ int Daemon::start() {
             return -EINVAL;
         }
     ExtractorParams params = s.config.rig.params;
-    params.two_shot.noise = NoiseModel::fit(s.config.noise);
+    // With pipeline.average_pairs the extractor sees the mean of K pairs, whose curve is the averaged one.
+    const int k_avg = s.config.pipeline.average_pairs;
+    params.two_shot.noise = NoiseModel::fit(s.config.noise.averaged(k_avg));
+    s.frame_noise = s.config.noise;
+    s.average.reset();
+    s.average_last_sequence = UINT64_MAX;
+    if (k_avg > 1) {
+        RFCAM_LOG(Pipeline, Info) << "averaging " << k_avg << " pairs a frame (pipeline.average_pairs): noise / "
+                                  << std::sqrt(static_cast<double>(k_avg)) << ", 1/" << k_avg << " of the pair rate";
+    }
     if (!s.config.noise_warning.empty())
         RFCAM_LOG(Pipeline, Warn) << "noise curve: " << s.config.noise_warning;
     else
@@ -453,9 +476,10 @@ int Daemon::start() {
     // GET_FRAME answers not_ready rather than an old frame when nothing was
     // published for 10 frame periods (at least 2 s): capture stalled or held;
     // before the first frame it waits up to the stall limit (at least that).
-    const auto stale_ns =
-        std::max<std::uint64_t>(2'000'000'000u, static_cast<std::uint64_t>(10.0 * 1e9 / s.config.camera.fps));
-    const auto stall_ns = static_cast<std::uint64_t>(std::max(0, s.config.health.stall_frames) * 1e9 / s.config.camera.fps);
+    const auto stale_ns = std::max<std::uint64_t>(
+        2'000'000'000u, static_cast<std::uint64_t>((8.0 + s.publish_period_frames()) * 1e9 / s.config.camera.fps));
+    const auto stall_ns = static_cast<std::uint64_t>(
+        std::max(0, s.config.health.stall_frames + s.publish_period_frames() - 2) * 1e9 / s.config.camera.fps);
     s.server->set_stale_limit_ns(stale_ns, std::max(stale_ns, stall_ns));
     // Woken only once the TCP subscribers have the frame (on the network thread;
     // http is made below, before the first frame is published).
@@ -785,15 +809,18 @@ bool Daemon::Impl::estimate_noise_step(const Pair& pair) {
     NoiseEstimation& ne = noise_estimation;
     if (ne.state == State::Running) {
         std::unique_ptr<Extractor> ex;
+        NoiseCurve curve;
         {
             std::lock_guard lock(ne.mutex);
             if (!ne.finished) return ne.first;
             ne.finished = false;
             ex = std::move(ne.result);
+            curve = std::move(ne.curve);
         }
         ne.first = false;
         if (ex) {
             extractor = std::move(ex);
+            frame_noise = std::move(curve);
             ne.estimated = true;
             ne.state = State::Off;
             return false;
@@ -827,7 +854,8 @@ void Daemon::Impl::estimate_noise_from(int m1_buffer, int m2_buffer, Pair pair, 
         RFCAM_LOG(Pipeline, Warn) << "noise curve: not estimated from frames " << pair.m1.sequence << "/"
                                   << pair.m2.sequence << " (" << why << "); the default sensor's until a later pair";
     } else {
-        params.two_shot.noise = NoiseModel::fit(est);
+        // One pair's noise; the extractor sees the mean of average_pairs pairs.
+        params.two_shot.noise = NoiseModel::fit(est.averaged(config.pipeline.average_pairs));
         std::string err;
         ex = make_fast_extractor(Method::TwoShot, config.rig.rig, params, extractor_options, err);
         if (!ex) {
@@ -846,6 +874,7 @@ void Daemon::Impl::estimate_noise_from(int m1_buffer, int m2_buffer, Pair pair, 
     }
     std::lock_guard lock(noise_estimation.mutex);
     noise_estimation.result = std::move(ex);
+    noise_estimation.curve = est;
     noise_estimation.finished = true;
 }
 
@@ -861,11 +890,8 @@ void Daemon::Impl::extract_loop() {
             job = jobs.front();
             jobs.pop_front();
         }
-        const ColorImage& m1 = pool[static_cast<std::size_t>(job.pair.m1.buffer)];
-        const ColorImage& m2 = pool[static_cast<std::size_t>(job.pair.m2.buffer)];
-        Frames frames;
-        frames.m1 = m1.view();
-        frames.m2 = m2.view();
+        const ColorImage* m1 = &pool[static_cast<std::size_t>(job.pair.m1.buffer)];
+        const ColorImage* m2 = &pool[static_cast<std::size_t>(job.pair.m2.buffer)];
         if (noise_estimation.state != NoiseEstimation::State::Off && estimate_noise_step(job.pair)) {
             // The first edges published wait for the first estimate (a few pairs; the extraction
             // never stalls): pairs meanwhile are skipped as when the extraction is busy.
@@ -874,6 +900,45 @@ void Daemon::Impl::extract_loop() {
             ++health.pairs_skipped_busy;
             continue;
         }
+        if (config.pipeline.average_pairs > 1) {
+            // Pairs overlap (each frame pairs with the one before and the one after): the means take
+            // every other one, so that each frame's noise is in one mean, once.
+            const std::uint64_t lo = std::min(job.pair.m1.sequence, job.pair.m2.sequence),
+                                hi = std::max(job.pair.m1.sequence, job.pair.m2.sequence);
+            if (lo <= average_last_sequence && average_last_sequence <= hi) {
+                unref(job.pair.m1.buffer);
+                unref(job.pair.m2.buffer);
+                continue;
+            }
+            average_last_sequence = hi; // a camera restarted from 0 shares no frame with it
+            // The pair joins the mean (its buffers are free again at once); a moved scene begins it anew.
+            double share = 0.0;
+            if (average.moved(m1->view(), frame_noise, &share)) {
+                RFCAM_LOG(Pipeline, Debug) << "average: frames " << job.pair.m1.sequence << "/" << job.pair.m2.sequence
+                                           << " differ from the mean of " << average.count() << " at "
+                                           << 100.0 * share << "% of the pixels: begun again";
+                average.reset();
+                ++health.average_restarts;
+            }
+            const std::string aerr = average.add(m1->view(), m2->view());
+            unref(job.pair.m1.buffer);
+            unref(job.pair.m2.buffer);
+            job.pair.m1.buffer = job.pair.m2.buffer = -1;
+            if (!aerr.empty()) {
+                RFCAM_LOG(Pipeline, Error) << aerr << ": begun again";
+                average.reset();
+                continue;
+            }
+            ++health.pairs_averaged;
+            if (average.count() < config.pipeline.average_pairs) continue;
+            average.mean(average_m1, average_m2);
+            average.reset();
+            m1 = &average_m1;
+            m2 = &average_m2;
+        }
+        Frames frames;
+        frames.m1 = m1->view();
+        frames.m2 = m2->view();
         const std::uint64_t t0 = camera::boottime_ns();
         const std::string err = extractor->extract(frames, edges);
         const std::uint64_t t1 = camera::boottime_ns();
@@ -902,9 +967,9 @@ void Daemon::Impl::extract_loop() {
         out->reset_encodings();
         out->labels = edges.labels;
         if (config.pipeline.confidence) out->confidence = edges.confidence;
-        out->m1.width = m1.width;
-        out->m1.height = m1.height;
-        out->m1.pixels = m1.pixels;
+        out->m1.width = m1->width;
+        out->m1.height = m1->height;
+        out->m1.pixels = m1->pixels;
         proto::FrameMeta& m = out->meta;
         m.frame_id = next_frame_id++;
         m.m1_sequence = job.pair.m1.sequence;
@@ -955,6 +1020,7 @@ std::string Daemon::Impl::info_json() const {
                         : noise_estimation.estimated                                  ? "estimated"
                         : config.pipeline.estimate_noise                              ? "estimating"
                                                                                       : "default"},
+        {"average_pairs", config.pipeline.average_pairs}, // pipeline.average_pairs (docs/daemon.md, "Averaging pairs")
     };
     return json_text(j);
 }
@@ -1014,6 +1080,8 @@ std::string Daemon::Impl::status_json() const {
           {"frames_unreported", leds ? leds->frames_unreported() : 0}}},
         {"gpio", {{"strobe_events", h.strobe_events.load()}}},
         {"picking", poses ? poses->status() : PoseWorker::status_disabled()},
+        {"pairs_averaged", h.pairs_averaged.load()},
+        {"average_restarts", h.average_restarts.load()},
     };
     return json_text(j);
 }

@@ -160,6 +160,8 @@ std::vector<std::pair<std::string, std::uint64_t>> DaemonConsoleBackend::health(
                        {"pairs.stale", h.pairs_stale},
                        {"pairs.pattern_repeats", h.pattern_repeats},
                        {"pairs.skipped_busy", h.pairs_skipped_busy},
+                       {"pairs.averaged", h.pairs_averaged},
+                       {"pairs.average_restarts", h.average_restarts},
                        {"extraction.us_last", h.extraction_us_last},
                        {"extraction.us_max", h.extraction_us_max},
                        {"clients.connected", h.clients_connected},

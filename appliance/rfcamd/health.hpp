@@ -31,6 +31,8 @@ struct Health {
     std::atomic<std::uint64_t> pattern_repeats{0};
     std::atomic<std::uint64_t> pairs_skipped_busy{0}; // extraction behind: older pair replaced by a newer one
     std::atomic<std::uint64_t> frames_published{0};
+    std::atomic<std::uint64_t> pairs_averaged{0};   // pairs that went into an average (pipeline.average_pairs > 1)
+    std::atomic<std::uint64_t> average_restarts{0}; // averages begun again because the scene moved
     std::atomic<std::uint64_t> extraction_us_last{0};
     std::atomic<std::uint64_t> extraction_us_max{0};
     std::atomic<std::uint64_t> extraction_us_total{0};

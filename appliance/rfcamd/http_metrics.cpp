@@ -104,6 +104,8 @@ std::string render_metrics(const Health& h, const HttpMetrics& m, const DaemonGa
     counter(o, "rfcam_pattern_repeats_total", h.pattern_repeats, "A pattern seen twice in a row");
     counter(o, "rfcam_pairs_skipped_busy_total", h.pairs_skipped_busy, "Pairs replaced by a newer one while extraction was busy");
     counter(o, "rfcam_frames_published_total", h.frames_published, "Edge frames published");
+    counter(o, "rfcam_pairs_averaged_total", h.pairs_averaged, "Pairs that went into a mean of pipeline.average_pairs pairs");
+    counter(o, "rfcam_average_restarts_total", h.average_restarts, "Means of pairs begun again because the scene moved");
     m.extraction.write(o, "rfcam_extraction_seconds", "Depth edge extraction time per edge frame");
     m.latency.write(o, "rfcam_latency_seconds", "From the start of the exposure of a pair's newer frame to the publication of its edge frame");
     counter(o, "rfcam_camera_frames_total", g.camera_frames, "Camera requests completed");

@@ -71,6 +71,27 @@ float NoiseCurve::sigma_at(int channel, float v) const {
     return s[i - 1] + t * (s[i] - s[i - 1]);
 }
 
+NoiseCurve NoiseCurve::averaged(int frames) const {
+    if (frames <= 1 || empty()) return *this;
+    constexpr float kRounding = 1.0f / 12.0f; // the mean's rounding to a code, uniform within +-0.5
+    const float k = static_cast<float>(frames);
+    NoiseCurve out = *this;
+    for (std::size_t c = 0; c < 3; ++c) {
+        double mean_var = 0.0;
+        for (float& s : out.sigma[c]) {
+            mean_var += static_cast<double>(s) * s;
+            s = std::sqrt(s * s / k + kRounding);
+        }
+        const float v = static_cast<float>(mean_var / static_cast<double>(level.size())) / k;
+        for (std::array<float, 3>* f : out.pooling.fields()) {
+            float& r = (*f)[c];
+            r = std::clamp((r * v + kRounding) / (v + kRounding), PoolingRatios::kMin, PoolingRatios::kMax);
+        }
+    }
+    out.pooling = out.pooling.snapped();
+    return out;
+}
+
 NoiseCurve NoiseCurve::default_sensor() {
     // Sampled from the virtual rig's default SensorModel at gain 1 (the test
     // tests/rig/test_noise_curve.cpp keeps the two equal); channels alike.

@@ -56,6 +56,8 @@ TEST_CASE("config: errors name the file and the key") {
     CHECK(parse("[camera]\nbackend = \"libcamera\"\n").find("camera.exposure_us: must be set") != std::string::npos);
     CHECK(parse("[camera]\nbackend = \"libcamera\"\nexposure_us = 5000\n[led]\nlink = \"virtual\"\n").find("led.link") !=
           std::string::npos);
+    CHECK(parse("[pipeline]\naverage_pairs = 0\n").find("t.toml: pipeline.average_pairs: must be in 1..256 (got 0)") == 0);
+    CHECK(parse("[pipeline]\naverage_pairs = 1.5\n") == "t.toml: pipeline.average_pairs: must be an integer");
     CHECK(parse("camera = 3\n") == "t.toml: camera: must be a table");
     CHECK(parse("[camera\n").find("t.toml: line 1:") == 0);
     CHECK(parse(std::string("\x00\xff\xfe garbage", 12)).find("t.toml:") == 0);

@@ -151,3 +151,45 @@ TEST_CASE("e2e: rfcamd on the virtual rig under faults serves only verified pair
     CHECK(log.find("noise curve: estimated from frames") != std::string::npos);
     std::system(("rm -rf " + dir).c_str());
 }
+
+TEST_CASE("rfcamd average_pairs: each frame from the mean of K disjoint pairs, counted in STATUS and INFO") {
+    constexpr int kPairs = 3;
+    auto d = dtest::start_daemon("[http]\nenabled = false\n[virtual_rig]\nscene = \"bin\"\nseed = 1\n[pipeline]\naverage_pairs = " +
+                                 std::to_string(kPairs) + "\n");
+    proto::StreamClient client;
+    REQUIRE(client.connect("127.0.0.1", d->port()) == "");
+    std::vector<std::uint8_t> opts;
+    proto::put_frame_options(opts, {proto::ENC_RLE, 0, proto::ENC_RAW});
+    client.send(proto::SUBSCRIBE, opts);
+    std::vector<proto::FrameMeta> metas;
+    for (int n = 0; n < 100 && metas.size() < 4; ++n) {
+        proto::Message m;
+        REQUIRE(client.read(m, 20000) == "");
+        if (m.header.type != proto::EDGE_FRAME) continue;
+        proto::FrameMeta meta;
+        std::vector<proto::Section> sections;
+        REQUIRE(proto::parse_edge_frame(m.payload, meta, sections) == "");
+        metas.push_back(meta);
+    }
+    REQUIRE(metas.size() == 4);
+    // Consecutive frames are K pairs, 2 K sensor frames, apart at least (more where a pair was
+    // skipped or dropped).
+    for (std::size_t i = 1; i < metas.size(); ++i) {
+        const auto newer = [](const proto::FrameMeta& m) { return std::max(m.m1_sequence, m.m2_sequence); };
+        CHECK(newer(metas[i]) >= newer(metas[i - 1]) + 2 * kPairs);
+        CHECK(metas[i].frame_id == metas[i - 1].frame_id + 1);
+    }
+    const std::string status = d->status_json();
+    auto count = [&](const std::string& key) {
+        const std::size_t at = status.find("\"" + key + "\": ");
+        REQUIRE(at != std::string::npos);
+        return std::stoull(status.substr(at + key.size() + 4));
+    };
+    CHECK(count("pairs_averaged") >= kPairs * count("frames_published"));
+    CHECK(count("average_restarts") == 0); // the virtual rig's scene stands still
+    std::string info;
+    proto::StreamClient c2;
+    REQUIRE(c2.connect("127.0.0.1", d->port()) == "");
+    REQUIRE(c2.request_json(proto::GET_INFO, info, 3000) == "");
+    CHECK(info.find("\"average_pairs\": 3") != std::string::npos);
+}

@@ -513,7 +513,7 @@ TEST_CASE("json: INFO and STATUS keep their fields") {
     std::vector<std::string> keys;
     for (const auto& [k, v] : ij.items()) keys.push_back(k);
     CHECK(keys == std::vector<std::string>{"protocol", "daemon_version", "width", "height", "fps", "camera", "extractor",
-                                           "mcu", "rig", "labels", "noise_curve"});
+                                           "mcu", "rig", "labels", "noise_curve", "average_pairs"});
     CHECK(ij["rig"]["leds"][1]["hue_deg"] == 45.0);
     const auto sj = nlohmann::ordered_json::parse(d->status_json());
     keys.clear();
@@ -521,7 +521,8 @@ TEST_CASE("json: INFO and STATUS keep their fields") {
     CHECK(keys == std::vector<std::string>{"uptime_s", "healthy", "last_frame_age_ms", "stall_ms", "stall_limit_ms",
                                            "frames_captured", "frames_tagged", "dropped_total", "dropped", "pairs",
                                            "pairs_stale", "pattern_repeats", "pairs_skipped_busy", "frames_published",
-                                           "extraction_ms", "camera", "clients", "mcu", "gpio", "picking"});
+                                           "extraction_ms", "camera", "clients", "mcu", "gpio", "picking",
+                                           "pairs_averaged", "average_restarts"});
     CHECK(sj["mcu"]["recoveries_by_cause"].size() == 4);
     CHECK(sj["dropped"].size() == 7);
     // Laid out as the protocol always sent it: "key": value, "key": value.

@@ -144,6 +144,43 @@ TEST_CASE("the single flashes: N/2 times M1's light, exposure up to the sensor's
     CHECK(e.flash_exposure_ms == doctest::Approx(c.sensor.ae_max_exposure_ms));
 }
 
+TEST_CASE("pairs: M1 and M2 the mean of K frames, with the averaged curve, and round-tripped in scene.toml") {
+    SimConfig c = default_config("shapes", 1);
+    c.scene.width = 160, c.scene.height = 120, c.scene.size_given = true;
+    c.sensor.prnu = 0.0; // a fixed pattern is in every frame alike: only the temporal noise averages out
+    const CaptureOptions pair_only{false, false, false};
+    CaptureSet clean, one, four;
+    c.sensor.noise = false;
+    REQUIRE(render_capture_set(c, clean, pair_only).empty());
+    c.sensor.noise = true;
+    REQUIRE(render_capture_set(c, one, pair_only).empty());
+    c.pairs = 4;
+    REQUIRE(render_capture_set(c, four, pair_only).empty());
+    // The noise: RMS from the noise-free picture, over pixels away from clipping.
+    auto rms = [&](const ColorImage& im) {
+        double s = 0;
+        int n = 0;
+        for (std::size_t i = 0; i < im.pixels.size(); ++i)
+            if (clean.m1.pixels[i] > 20 && clean.m1.pixels[i] < 235) {
+                const double d = double(im.pixels[i]) - clean.m1.pixels[i];
+                s += d * d, ++n;
+            }
+        return std::sqrt(s / n);
+    };
+    const double r1 = rms(one.m1), r4 = rms(four.m1);
+    CAPTURE(r1);
+    CAPTURE(r4);
+    CHECK(r4 < 0.6 * r1);
+    CHECK(r4 > 0.4 * r1);
+    CHECK(four.noise.sigma[1][5] == doctest::Approx(one.noise.averaged(4).sigma[1][5]));
+    // Written and read back; out of range is refused.
+    SimConfig back;
+    REQUIRE(parse_config_toml(config_to_toml(c, nullptr), "scene.toml", back).empty());
+    CHECK(back.pairs == 4);
+    c.pairs = 0;
+    CHECK(render_capture_set(c, four, pair_only).find("pairs must be in 1..256") != std::string::npos);
+}
+
 TEST_CASE("temporal noise of rendered frames matches the sensor's noise curve within 10%") {
     const RingModel ring = RingModel::regular(8);
     for (double gain : {1.0, 8.0}) {

@@ -2,6 +2,8 @@
 // Whole captures (every LED state + ground truth), scene.toml round trip, and output files.
 #include "rfcam/rig/capture.hpp"
 
+#include "rfcam/pipeline/average.hpp"
+
 #include "image_io.hpp"
 #include "read_file.hpp"
 #include "rfcam/rig/patterns.hpp"
@@ -58,6 +60,8 @@ std::string render_capture_set(const SimConfig& config, VirtualRig& rig, Capture
     if (config.led_spread > 0.0) out.ring.randomize_response(config.led_spread, config.scene.seed);
     if (!(config.low_light_gain >= 1.0 && config.low_light_gain <= 1000.0))
         return "low_light_gain must be in 1..1000";
+    if (config.pairs < 1 || config.pairs > PairAverage::kMaxPairs)
+        return "pairs must be in 1.." + std::to_string(PairAverage::kMaxPairs);
     if (config.low_light_gain > 1.0) {
         // The exposure the scene gets with all of its light caps auto
         // exposure; with 1/g of the light the gain rises by g instead.
@@ -108,6 +112,18 @@ std::string render_capture_set(const SimConfig& config, VirtualRig& rig, Capture
     };
     if (auto e = shot(duty_m1(r), 1, out.m1); !e.empty()) return e;
     if (auto e = shot(duty_m2(r), 2, out.m2); !e.empty()) return e;
+    if (config.pairs > 1) {
+        PairAverage avg;
+        if (auto e = avg.add(out.m1.view(), out.m2.view()); !e.empty()) return e;
+        ColorImage a, b;
+        for (int j = 1; j < config.pairs; ++j) {
+            if (auto e = shot(duty_m1(r), 1000 + 2 * j, a); !e.empty()) return e;
+            if (auto e = shot(duty_m2(r), 1001 + 2 * j, b); !e.empty()) return e;
+            if (auto e = avg.add(a.view(), b.view()); !e.empty()) return e;
+        }
+        avg.mean(out.m1, out.m2);
+        out.noise = out.noise.averaged(config.pairs);
+    }
     out.white = ColorImage{};
     out.ambient = ColorImage{};
     out.flashes.clear();
@@ -174,6 +190,7 @@ std::string config_to_toml(const SimConfig& c, const CaptureSet* r) {
       << "\ngamma = " << toml_float(s.gamma) << "\nnoise = " << (s.noise ? "true" : "false")
       << "\nblur_sigma_px = " << toml_float(s.blur_sigma_px) << "\ndemosaic = " << (s.demosaic ? "true" : "false")
       << "\nflash_exposure_scale = " << toml_float(c.flash_exposure_scale)
+      << "\npairs = " << c.pairs
       << "\n";
     if (r) {
         int edges = 0;
@@ -279,6 +296,7 @@ std::string parse_config_toml(std::string_view text, const std::string& source_n
     std::vector<LedResponse> responses;
     bool any_response = false;
     std::int64_t adc_bits = c.sensor.adc_bits;
+    std::int64_t pairs = c.pairs;
     bool tone_given = false, gamma_given = false;
     rd.table(root, "", {
         {"scene", [&](const toml::node& n, const std::string& k) {
@@ -363,12 +381,14 @@ std::string parse_config_toml(std::string_view text, const std::string& source_n
                              {"noise", rd.boolean(s.noise)},
                              {"blur_sigma_px", rd.number(s.blur_sigma_px, 0.0, 10.0)},
                              {"demosaic", rd.boolean(s.demosaic)},
-                             {"flash_exposure_scale", rd.number(c.flash_exposure_scale, 0.0, 1000.0)}});
+                             {"flash_exposure_scale", rd.number(c.flash_exposure_scale, 0.0, 1000.0)},
+                             {"pairs", rd.integer(pairs, 1, PairAverage::kMaxPairs)}});
          }},
         {"derived", [](const toml::node&, const std::string&) {}},
     });
     if (!rd.error.empty()) return rd.error;
     c.sensor.adc_bits = static_cast<int>(adc_bits);
+    c.pairs = static_cast<int>(pairs);
     // Files from before tone_curve existed: gamma alone says the curve (1: linear).
     if (gamma_given && !tone_given) c.sensor.tone = c.sensor.gamma == 1.0 ? ToneCurve::Linear : ToneCurve::Gamma;
     if (c.ring.rig.leds.empty()) c.ring.rig = Rig::regular(8);

@@ -93,6 +93,12 @@ struct NoiseCurve {
     /// Sigma of channel c at a code level, interpolated linearly between
     /// samples and held constant beyond the first and last.
     [[nodiscard]] float sigma_at(int channel, float level) const;
+    /// The curve of the rounded 8-bit mean of `frames` frames of a still
+    /// scene (PairAverage): each variance divided by `frames`, plus the
+    /// rounding's 1/12 code^2, which is independent between pixels, so the
+    /// pooling ratios move toward 1 by its share (at the channel's mean
+    /// variance). `frames` <= 1: the curve itself.
+    [[nodiscard]] NoiseCurve averaged(int frames) const;
 
     /// The virtual rig's default sensor (an IMX296-class global-shutter
     /// sensor at analog gain 1 behind an sRGB tone curve,

@@ -40,6 +40,11 @@ struct SimConfig {
     /// would with all of it, so the camera raises its analog gain by this
     /// factor, as it does in a dim room.
     double low_light_gain = 1.0;
+    /// > 1: M1 and M2 are each the rounded mean of this many frames of the
+    /// still scene, each with its own noise (PairAverage, as rfcamd's
+    /// `average_pairs` gives them), and the capture's noise curve is
+    /// NoiseCurve::averaged(pairs). 1..PairAverage::kMaxPairs.
+    int pairs = 1;
 };
 
 /// Default configuration for a scene name, seed and LED count.
@@ -51,7 +56,7 @@ struct CaptureSet {
     RingModel ring;   // as rendered (responses filled in when spread > 0)
     double exposure_ms = 0.0;
     double analog_gain = 1.0;     // as auto exposure set it
-    NoiseCurve noise;             // the sensor's temporal noise at that gain (VirtualRig::noise_curve)
+    NoiseCurve noise;             // the temporal noise of M1 and M2 (VirtualRig::noise_curve, averaged over `pairs`)
     double ref_distance_mm = 0.0; // where the LED power applies (auto: median depth)
     double flash_exposure_ms = 0.0; // exposure of flash_i and ambient (at most the sensor's ae_max_exposure_ms)
     double flash_analog_gain = 1.0; // their gain: M1's, raised where their exposure met that limit
@@ -77,7 +82,8 @@ std::string render_capture_set(const SimConfig& config, VirtualRig& rig, Capture
                                const CaptureOptions& options = {});
 
 /// The noise seed of one image of a capture (m1 = 1, m2 = 2, white = 3,
-/// ambient = 4, flash i = 16 + i), mixed with the scene seed.
+/// ambient = 4, flash i = 16 + i, the further pairs of an average
+/// 1000 + 2 j and 1001 + 2 j for j = 1, 2, ...), mixed with the scene seed.
 std::uint64_t image_noise_seed(std::uint64_t scene_seed, int image_id);
 
 /// scene.toml text: every parameter of the config (and, as comments, what
