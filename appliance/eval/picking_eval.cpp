@@ -141,6 +141,7 @@ std::string run_picking(const PickingOptions& o, PickingReport& report, const Pr
         const int seed = o.first_seed + k;
         sim::SimConfig cfg = sim::default_config(o.scene, static_cast<std::uint64_t>(seed));
         cfg.scene.width = o.width, cfg.scene.height = o.height, cfg.scene.size_given = true;
+        cfg.pairs = o.pairs;
         sim::CaptureSet cap;
         if (auto err = sim::render_capture_set(cfg, rig, cap); !err.empty()) return o.scene + " seed " + std::to_string(seed) + ": " + err;
         const Frames frames = cap.frames();

@@ -31,6 +31,8 @@ struct PickingOptions {
     bool use_floor = true;
     /// The shading check (M1 + M2's brightness against the model's faces: MatchParams::shading_margin_px).
     bool use_shading = true;
+    /// M1 and M2 each the mean of this many frames of the still bin (SimConfig::pairs, rfcamd's average_pairs).
+    int pairs = 1;
 };
 
 /// Every detection of a row, against the part of its model nearest to it.

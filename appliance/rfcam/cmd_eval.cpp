@@ -112,6 +112,7 @@ void register_eval(CLI::App& app, int& exit_code) {
         o.min_score = opts->min_score;
         o.use_floor = !opts->no_floor;
         o.use_shading = !opts->no_shading;
+        o.pairs = opts->pairs;
         o.out_dir = opts->out;
         exit_code = eval::picking_command(o, opts->size, opts->variants);
     });

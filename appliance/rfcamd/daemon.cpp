@@ -127,6 +127,7 @@ struct Daemon::Impl {
     ColorImage average_m1, average_m2;
     NoiseCurve frame_noise;
     std::uint64_t average_last_sequence = UINT64_MAX; // the newer frame of the last pair taken (none yet)
+    std::atomic<bool> frame_noise_pooling_independent{true}; // frame_noise.pooling.independent(), for INFO
 
     std::vector<std::shared_ptr<EdgeFrame>> published;
     std::uint64_t next_frame_id = 1;
@@ -406,6 +407,7 @@ int Daemon::start() {
     const int k_avg = s.config.pipeline.average_pairs;
     params.two_shot.noise = NoiseModel::fit(s.config.noise.averaged(k_avg));
     s.frame_noise = s.config.noise;
+    s.frame_noise_pooling_independent = s.config.noise.pooling.independent();
     s.average.reset();
     s.average_last_sequence = UINT64_MAX;
     if (k_avg > 1) {
@@ -821,6 +823,7 @@ bool Daemon::Impl::estimate_noise_step(const Pair& pair) {
         if (ex) {
             extractor = std::move(ex);
             frame_noise = std::move(curve);
+            frame_noise_pooling_independent = frame_noise.pooling.independent();
             ne.estimated = true;
             ne.state = State::Off;
             return false;
@@ -1021,6 +1024,9 @@ std::string Daemon::Impl::info_json() const {
                         : config.pipeline.estimate_noise                              ? "estimating"
                                                                                       : "default"},
         {"average_pairs", config.pipeline.average_pairs}, // pipeline.average_pairs (docs/daemon.md, "Averaging pairs")
+        // Whether the curve in use carries pooling ratios other than 1 (a demosaicing camera's
+        // noise, correlated between neighbours: docs/pipeline.md, "The other estimates' noise").
+        {"noise_correlated", !frame_noise_pooling_independent.load()},
     };
     return json_text(j);
 }

@@ -513,7 +513,7 @@ TEST_CASE("json: INFO and STATUS keep their fields") {
     std::vector<std::string> keys;
     for (const auto& [k, v] : ij.items()) keys.push_back(k);
     CHECK(keys == std::vector<std::string>{"protocol", "daemon_version", "width", "height", "fps", "camera", "extractor",
-                                           "mcu", "rig", "labels", "noise_curve", "average_pairs"});
+                                           "mcu", "rig", "labels", "noise_curve", "average_pairs", "noise_correlated"});
     CHECK(ij["rig"]["leds"][1]["hue_deg"] == 45.0);
     const auto sj = nlohmann::ordered_json::parse(d->status_json());
     keys.clear();
