@@ -78,6 +78,9 @@ struct Daemon::Impl {
     std::unique_ptr<HttpServer> http; // the live view and metrics (docs/http.md); null when off
     std::unique_ptr<PoseWorker> poses; // bin picking (docs/picking.md); null when [picking] is off
     std::unique_ptr<Extractor> extractor;
+    // pipeline.average_pairs > 1: the extractor for one pair (one frame's noise curve), for the
+    // pairs of a moving scene, published alone (docs/daemon.md, "Averaging pairs").
+    std::unique_ptr<Extractor> single_extractor;
     std::string extractor_impl;
     ExtractorParams extractor_params; // as the extractor was made
     FastOptions extractor_options;
@@ -100,6 +103,7 @@ struct Daemon::Impl {
         std::mutex mutex;
         bool finished = false;               // guarded by mutex: the worker is done
         std::unique_ptr<Extractor> result;   // guarded by mutex: its extractor (null: no curve)
+        std::unique_ptr<Extractor> single;   // guarded by mutex: with average_pairs > 1, one pair's
         NoiseCurve curve;                    // guarded by mutex: the estimate (one pair's noise) with `result`
         std::atomic<bool> estimated{false};  // the extractor runs on a pair's own estimate (INFO)
     } noise_estimation;
@@ -428,6 +432,16 @@ int Daemon::start() {
     if (!s.extractor) {
         s.error = s.config.source + ": pipeline: " + err;
         return -EINVAL;
+    }
+    s.single_extractor.reset();
+    if (k_avg > 1) {
+        ExtractorParams one = params;
+        one.two_shot.noise = NoiseModel::fit(s.config.noise);
+        s.single_extractor = make_fast_extractor(Method::TwoShot, s.config.rig.rig, one, fo, err);
+        if (!s.single_extractor) {
+            s.error = s.config.source + ": pipeline: " + err;
+            return -EINVAL;
+        }
     }
     s.extractor_impl = s.extractor->implementation();
     s.extractor_params = params;
@@ -810,18 +824,20 @@ bool Daemon::Impl::estimate_noise_step(const Pair& pair) {
     using State = NoiseEstimation::State;
     NoiseEstimation& ne = noise_estimation;
     if (ne.state == State::Running) {
-        std::unique_ptr<Extractor> ex;
+        std::unique_ptr<Extractor> ex, single;
         NoiseCurve curve;
         {
             std::lock_guard lock(ne.mutex);
             if (!ne.finished) return ne.first;
             ne.finished = false;
             ex = std::move(ne.result);
+            single = std::move(ne.single);
             curve = std::move(ne.curve);
         }
         ne.first = false;
         if (ex) {
             extractor = std::move(ex);
+            if (single) single_extractor = std::move(single);
             frame_noise = std::move(curve);
             frame_noise_pooling_independent = frame_noise.pooling.independent();
             ne.estimated = true;
@@ -852,7 +868,7 @@ void Daemon::Impl::estimate_noise_from(int m1_buffer, int m2_buffer, Pair pair, 
                                                 pool[static_cast<std::size_t>(m2_buffer)].view(), why);
     unref(m1_buffer);
     unref(m2_buffer);
-    std::unique_ptr<Extractor> ex;
+    std::unique_ptr<Extractor> ex, single;
     if (est.empty()) {
         RFCAM_LOG(Pipeline, Warn) << "noise curve: not estimated from frames " << pair.m1.sequence << "/"
                                   << pair.m2.sequence << " (" << why << "); the default sensor's until a later pair";
@@ -861,6 +877,11 @@ void Daemon::Impl::estimate_noise_from(int m1_buffer, int m2_buffer, Pair pair, 
         params.two_shot.noise = NoiseModel::fit(est.averaged(config.pipeline.average_pairs));
         std::string err;
         ex = make_fast_extractor(Method::TwoShot, config.rig.rig, params, extractor_options, err);
+        if (ex && config.pipeline.average_pairs > 1) {
+            params.two_shot.noise = NoiseModel::fit(est);
+            single = make_fast_extractor(Method::TwoShot, config.rig.rig, params, extractor_options, err);
+            if (!single) ex.reset();
+        }
         if (!ex) {
             RFCAM_LOG(Pipeline, Error) << "noise curve: the estimate was refused (" << err
                                        << "); the default sensor's stays, tried again " << kNoiseRetryPairs
@@ -877,6 +898,7 @@ void Daemon::Impl::estimate_noise_from(int m1_buffer, int m2_buffer, Pair pair, 
     }
     std::lock_guard lock(noise_estimation.mutex);
     noise_estimation.result = std::move(ex);
+    noise_estimation.single = std::move(single);
     noise_estimation.curve = est;
     noise_estimation.finished = true;
 }
@@ -903,6 +925,7 @@ void Daemon::Impl::extract_loop() {
             ++health.pairs_skipped_busy;
             continue;
         }
+        Extractor* ex = extractor.get();
         if (config.pipeline.average_pairs > 1) {
             // Pairs overlap (each frame pairs with the one before and the one after): the means take
             // every other one, so that each frame's noise is in one mean, once.
@@ -914,36 +937,45 @@ void Daemon::Impl::extract_loop() {
                 continue;
             }
             average_last_sequence = hi; // a camera restarted from 0 shares no frame with it
-            // The pair joins the mean (its buffers are free again at once); a moved scene begins it anew.
+            // A moved scene begins the mean anew, and its pair is published alone (with one pair's
+            // noise): a scene that keeps moving is served at the pair rate, as without averaging.
             double share = 0.0;
-            if (average.moved(m1->view(), frame_noise, &share)) {
+            const bool moved = average.moved(m1->view(), frame_noise, &share);
+            if (moved) {
                 RFCAM_LOG(Pipeline, Debug) << "average: frames " << job.pair.m1.sequence << "/" << job.pair.m2.sequence
                                            << " differ from the mean of " << average.count() << " at "
                                            << 100.0 * share << "% of the pixels: begun again";
                 average.reset();
                 ++health.average_restarts;
             }
-            const std::string aerr = average.add(m1->view(), m2->view());
-            unref(job.pair.m1.buffer);
-            unref(job.pair.m2.buffer);
-            job.pair.m1.buffer = job.pair.m2.buffer = -1;
-            if (!aerr.empty()) {
-                RFCAM_LOG(Pipeline, Error) << aerr << ": begun again";
+            if (auto aerr = average.add(m1->view(), m2->view()); !aerr.empty()) { // another frame size
                 average.reset();
-                continue;
+                if (aerr = average.add(m1->view(), m2->view()); !aerr.empty()) {
+                    RFCAM_LOG(Pipeline, Error) << aerr;
+                    unref(job.pair.m1.buffer);
+                    unref(job.pair.m2.buffer);
+                    continue;
+                }
             }
             ++health.pairs_averaged;
-            if (average.count() < config.pipeline.average_pairs) continue;
-            average.mean(average_m1, average_m2);
-            average.reset();
-            m1 = &average_m1;
-            m2 = &average_m2;
+            if (moved) {
+                ex = single_extractor.get();
+            } else {
+                unref(job.pair.m1.buffer); // the mean holds it now
+                unref(job.pair.m2.buffer);
+                job.pair.m1.buffer = job.pair.m2.buffer = -1;
+                if (average.count() < config.pipeline.average_pairs) continue;
+                average.mean(average_m1, average_m2);
+                average.reset();
+                m1 = &average_m1;
+                m2 = &average_m2;
+            }
         }
         Frames frames;
         frames.m1 = m1->view();
         frames.m2 = m2->view();
         const std::uint64_t t0 = camera::boottime_ns();
-        const std::string err = extractor->extract(frames, edges);
+        const std::string err = ex->extract(frames, edges);
         const std::uint64_t t1 = camera::boottime_ns();
         if (!err.empty()) {
             RFCAM_LOG(Pipeline, Error) << "extraction failed: " << err;

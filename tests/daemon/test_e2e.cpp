@@ -1,8 +1,11 @@
 // SPDX-License-Identifier: MIT
 // End to end: rfcamd on the virtual rig with faults, a subscriber gets >= 60 consecutive edge frames
 // that match the scene's ground truth, none from a bad pair, and the dropped count says so.
+#include "../appliance/run_tool.hpp" // TempDir, write_text
 #include "daemon_test_util.hpp"
 #include "edge_score.hpp"
+#include "image_io.hpp"
+#include "rfcam/rig/capture.hpp"
 #include "rfcam/rig/ground_truth.hpp"
 #include "rfcam/rig/scene.hpp"
 
@@ -192,4 +195,52 @@ TEST_CASE("rfcamd average_pairs: each frame from the mean of K disjoint pairs, c
     REQUIRE(c2.connect("127.0.0.1", d->port()) == "");
     REQUIRE(c2.request_json(proto::GET_INFO, info, 3000) == "");
     CHECK(info.find("\"average_pairs\": 3") != std::string::npos);
+}
+
+TEST_CASE("rfcamd average_pairs: a scene that moves begins the mean again and its pair is published alone") {
+    // A replay of 16 frames: three pairs of one bin, then five of another (the parts moved).
+    test::TempDir dir;
+    const int w = 160, h = 120;
+    for (int s : {1, 2}) {
+        sim::SimConfig cfg = sim::default_config("bin", static_cast<std::uint64_t>(s));
+        cfg.scene.width = w, cfg.scene.height = h, cfg.scene.size_given = true;
+        sim::CaptureSet cap;
+        REQUIRE(sim::render_capture_set(cfg, cap, {false, false, false}).empty());
+        REQUIRE(save_color_png(dir / ("m1-" + std::to_string(s) + ".png"), cap.m1).empty());
+        REQUIRE(save_color_png(dir / ("m2-" + std::to_string(s) + ".png"), cap.m2).empty());
+    }
+    std::string manifest = "fps = 10.0\nloop = false\n";
+    for (int i = 0; i < 16; ++i)
+        manifest += "[[frame]]\nfile = \"m" + std::to_string(1 + i % 2) + "-" + std::to_string(i < 6 ? 1 : 2) +
+                    ".png\"\nslot = " + std::to_string(i % 2) + "\n";
+    test::write_text(dir / "manifest.toml", manifest);
+    daemon::DaemonConfig c;
+    REQUIRE(parse_daemon_config("[camera]\nbackend = \"replay\"\nreplay_dir = \"" + dir.path.string() +
+                                    "\"\nwidth = 160\nheight = 120\nfps = 10.0\n[rig]\nfile = \"" RFCAM_SOURCE_DIR
+                                    "/config/rig-8.toml\"\n[led]\nlink = \"replay\"\n[http]\nenabled = false\n"
+                                    "[server]\nbind = \"127.0.0.1\"\nport = 0\n"
+                                    "[pipeline]\nestimate_noise = false\naverage_pairs = 2\n",
+                                "test.toml", ".", c) == "");
+    REQUIRE(load_rig_file(RFCAM_SOURCE_DIR "/config/rig-8.toml", c.rig) == "");
+    c.log_level = "warn";
+    daemon::Daemon d(std::move(c));
+    REQUIRE_MESSAGE(d.start() == 0, d.error());
+    auto count = [&](const std::string& key) {
+        const std::string status = d.status_json();
+        const std::size_t at = status.find("\"" + key + "\": ");
+        REQUIRE(at != std::string::npos);
+        return std::stoull(status.substr(at + key.size() + 4));
+    };
+    for (int i = 0; i < 100 && count("frames_captured") < 16; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    // The last pairs' extraction (seconds under an emulator).
+    for (int i = 0; i < 100 && count("frames_published") < 4; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    CHECK(count("frames_captured") == 16);
+    // Pairs (0, 1) ... (14, 15) are taken, every other one of the 15 the pairer forms. The mean
+    // of (0, 1) and (2, 3) is published; (4, 5) begins the next, which (6, 7), the moved bin, begins
+    // again and is published alone; then the means of (6, 7) with (8, 9) and of (10, 11) with
+    // (12, 13); (14, 15) waits for its partner.
+    CHECK(count("average_restarts") == 1);
+    CHECK(count("pairs_averaged") == 8);
+    CHECK(count("frames_published") == 4);
 }
