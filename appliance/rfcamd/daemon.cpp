@@ -82,7 +82,7 @@ struct Daemon::Impl {
     // pairs of a moving scene, published alone (docs/daemon.md, "Averaging pairs").
     std::unique_ptr<Extractor> single_extractor;
     std::string extractor_impl;
-    ExtractorParams extractor_params; // as the extractor was made
+    ExtractorParams extractor_params; // as the extractor was made, but for the noise (make_two_shot() sets it)
     FastOptions extractor_options;
     // pipeline.estimate_noise with no curve configured: the noise curve is
     // estimated from a pair on its own thread (the extraction must not stall:
@@ -200,11 +200,26 @@ struct Daemon::Impl {
     void stall_loop();
     /// Frame periods between published frames: 2 per pair averaged.
     [[nodiscard]] int publish_period_frames() const { return 2 * std::max(1, config.pipeline.average_pairs); }
+    /// health.stall_frames frame periods, plus those a published frame takes beyond a pair's.
+    [[nodiscard]] std::uint64_t stall_frames_ns() const {
+        return static_cast<std::uint64_t>(std::max(0, config.health.stall_frames + publish_period_frames() - 2) * 1e9 /
+                                          config.camera.fps);
+    }
     [[nodiscard]] std::uint64_t stall_limit_ns() const {
-        return config.health.stall_frames > 0 && leds
-                   ? static_cast<std::uint64_t>(static_cast<double>(config.health.stall_frames + publish_period_frames() - 2) *
-                                                1e9 / config.camera.fps)
-                   : 0;
+        return config.health.stall_frames > 0 && leds ? stall_frames_ns() : 0;
+    }
+    /// The two-shot extractors for one frame's noise curve: `ex` for the frames extracted (the
+    /// mean of pipeline.average_pairs pairs: the curve averaged) and, with average_pairs > 1,
+    /// `single` for a moving scene's pairs, published alone. `ex` empty on failure (`err`).
+    void make_two_shot(const NoiseCurve& curve, ExtractorParams params, const FastOptions& fo,
+                       std::unique_ptr<Extractor>& ex, std::unique_ptr<Extractor>& single, std::string& err) const {
+        single.reset();
+        params.two_shot.noise = NoiseModel::fit(curve.averaged(config.pipeline.average_pairs));
+        ex = make_fast_extractor(Method::TwoShot, config.rig.rig, params, fo, err);
+        if (!ex || config.pipeline.average_pairs <= 1) return;
+        params.two_shot.noise = NoiseModel::fit(curve);
+        single = make_fast_extractor(Method::TwoShot, config.rig.rig, params, fo, err);
+        if (!single) ex.reset();
     }
     std::string info_json() const;
     std::string status_json() const;
@@ -407,9 +422,7 @@ int Daemon::start() {
             return -EINVAL;
         }
     ExtractorParams params = s.config.rig.params;
-    // With pipeline.average_pairs the extractor sees the mean of K pairs, whose curve is the averaged one.
     const int k_avg = s.config.pipeline.average_pairs;
-    params.two_shot.noise = NoiseModel::fit(s.config.noise.averaged(k_avg));
     s.frame_noise = s.config.noise;
     s.frame_noise_pooling_independent = s.config.noise.pooling.independent();
     s.average.reset();
@@ -428,20 +441,11 @@ int Daemon::start() {
     fo.confidence = s.config.pipeline.confidence;
     fo.isa = s.config.pipeline.isa;
     std::string err;
-    s.extractor = make_fast_extractor(Method::TwoShot, s.config.rig.rig, params, fo, err);
+    // With pipeline.average_pairs the extractor sees the mean of K pairs, whose curve is the averaged one.
+    s.make_two_shot(s.config.noise, params, fo, s.extractor, s.single_extractor, err);
     if (!s.extractor) {
         s.error = s.config.source + ": pipeline: " + err;
         return -EINVAL;
-    }
-    s.single_extractor.reset();
-    if (k_avg > 1) {
-        ExtractorParams one = params;
-        one.two_shot.noise = NoiseModel::fit(s.config.noise);
-        s.single_extractor = make_fast_extractor(Method::TwoShot, s.config.rig.rig, one, fo, err);
-        if (!s.single_extractor) {
-            s.error = s.config.source + ": pipeline: " + err;
-            return -EINVAL;
-        }
     }
     s.extractor_impl = s.extractor->implementation();
     s.extractor_params = params;
@@ -494,8 +498,7 @@ int Daemon::start() {
     // before the first frame it waits up to the stall limit (at least that).
     const auto stale_ns = std::max<std::uint64_t>(
         2'000'000'000u, static_cast<std::uint64_t>((8.0 + s.publish_period_frames()) * 1e9 / s.config.camera.fps));
-    const auto stall_ns = static_cast<std::uint64_t>(
-        std::max(0, s.config.health.stall_frames + s.publish_period_frames() - 2) * 1e9 / s.config.camera.fps);
+    const std::uint64_t stall_ns = s.stall_frames_ns();
     s.server->set_stale_limit_ns(stale_ns, std::max(stale_ns, stall_ns));
     // Woken only once the TCP subscribers have the frame (on the network thread;
     // http is made below, before the first frame is published).
@@ -874,14 +877,8 @@ void Daemon::Impl::estimate_noise_from(int m1_buffer, int m2_buffer, Pair pair, 
                                   << pair.m2.sequence << " (" << why << "); the default sensor's until a later pair";
     } else {
         // One pair's noise; the extractor sees the mean of average_pairs pairs.
-        params.two_shot.noise = NoiseModel::fit(est.averaged(config.pipeline.average_pairs));
         std::string err;
-        ex = make_fast_extractor(Method::TwoShot, config.rig.rig, params, extractor_options, err);
-        if (ex && config.pipeline.average_pairs > 1) {
-            params.two_shot.noise = NoiseModel::fit(est);
-            single = make_fast_extractor(Method::TwoShot, config.rig.rig, params, extractor_options, err);
-            if (!single) ex.reset();
-        }
+        make_two_shot(est, params, extractor_options, ex, single, err);
         if (!ex) {
             RFCAM_LOG(Pipeline, Error) << "noise curve: the estimate was refused (" << err
                                        << "); the default sensor's stays, tried again " << kNoiseRetryPairs
@@ -948,14 +945,12 @@ void Daemon::Impl::extract_loop() {
                 average.reset();
                 ++health.average_restarts;
             }
-            if (auto aerr = average.add(m1->view(), m2->view()); !aerr.empty()) { // another frame size
-                average.reset();
-                if (aerr = average.add(m1->view(), m2->view()); !aerr.empty()) {
-                    RFCAM_LOG(Pipeline, Error) << aerr;
-                    unref(job.pair.m1.buffer);
-                    unref(job.pair.m2.buffer);
-                    continue;
-                }
+            if (average.width() != m1->width || average.height() != m1->height) average.reset(); // another frame size
+            if (auto aerr = average.add(m1->view(), m2->view()); !aerr.empty()) {
+                RFCAM_LOG(Pipeline, Error) << aerr;
+                unref(job.pair.m1.buffer);
+                unref(job.pair.m2.buffer);
+                continue;
             }
             ++health.pairs_averaged;
             if (moved) {
