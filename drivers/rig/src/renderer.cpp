@@ -438,10 +438,10 @@ std::string VirtualRig::check(const FrameRequest& r) const {
 
 void VirtualRig::accumulate(const FrameRequest& r) {
     const int w = width_, h = height_, n = leds_;
-    const double exposure = r.exposure_ms > 0.0 ? r.exposure_ms : exposure_ms_;
+    const double exposure = exposure_of(r);
     // Light outside the exposure window is not integrated.
     const double window = r.flash_ms > 0.0 ? std::min(r.flash_ms, exposure) : exposure;
-    const double g = r.analog_gain > 0.0 ? r.analog_gain : gain_;
+    const double g = gain_of(r);
     bool any_led = false;
     for (int i = 0; i < n; ++i) {
         const float* d = r.duty.data() + 3 * i;
@@ -555,12 +555,12 @@ std::string VirtualRig::render(const FrameRequest& request, ColorImage& out) {
         out.pixels.size() != static_cast<std::size_t>(width_) * height_ * 3)
         out = ColorImage(width_, height_);
 
-    const float gain = static_cast<float>(request.analog_gain > 0.0 ? request.analog_gain : gain_);
+    const float gain = static_cast<float>(gain_of(request));
     const float fw = static_cast<float>(sensor_.full_well_e);
     const float rn2 = static_cast<float>(sensor_.read_noise_e * sensor_.read_noise_e);
     const float to_e = fw / gain, to_v = gain / fw;
     const bool noise = sensor_.noise;
-    const double exposure = request.exposure_ms > 0.0 ? request.exposure_ms : exposure_ms_;
+    const double exposure = exposure_of(request);
     const float dark = static_cast<float>(sensor_.dark_current_e_per_s * exposure * 1e-3);
     const float prnu = static_cast<float>(sensor_.prnu);
     const float lut_max = static_cast<float>(lut_.size() - 1);

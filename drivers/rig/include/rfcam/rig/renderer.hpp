@@ -216,6 +216,9 @@ public:
 
 private:
     std::string check(const FrameRequest& r) const;
+    /// The request's exposure and gain, or the rig's where it gives none (<= 0).
+    [[nodiscard]] double exposure_of(const FrameRequest& r) const { return r.exposure_ms > 0.0 ? r.exposure_ms : exposure_ms_; }
+    [[nodiscard]] double gain_of(const FrameRequest& r) const { return r.analog_gain > 0.0 ? r.analog_gain : gain_; }
     void accumulate(const FrameRequest& r);
     void blur();
 
