@@ -18,6 +18,7 @@ struct EvalOptions {
     std::string suite = "default", methods = "all", out;
     double low_light = 1.0; // every scene at least at this analog gain (SimConfig::low_light_gain)
     bool demosaic = false;  // every scene through an RGGB mosaic and a bilinear demosaic (SensorModel::demosaic)
+    std::string isp = "none"; // every scene through this ISP colour processing (sim::apply_isp_colour())
     int pairs = 1;          // M1 and M2 each the mean of this many frames of the still scene (SimConfig::pairs)
     bool picking = false; // rfcam eval --picking: bin picking (picking_eval.hpp)
     int seeds = 20, first_seed = 1;
@@ -36,6 +37,10 @@ int run_eval(const EvalOptions& o) {
     for (auto& cfg : suite) {
         cfg.low_light_gain = std::max(cfg.low_light_gain, o.low_light);
         if (o.demosaic) cfg.sensor.demosaic = true;
+        if (auto err = sim::apply_isp_colour(o.isp, cfg.sensor); !err.empty()) {
+            std::fprintf(stderr, "rfcam eval: --isp: %s\n", err.c_str());
+            return kBadInput;
+        }
         cfg.pairs = o.pairs;
     }
     std::vector<eval::MethodSpec> methods;
@@ -82,6 +87,11 @@ void register_eval(CLI::App& app, int& exit_code) {
         ->capture_default_str();
     cmd->add_flag("--demosaic", opts->demosaic,
                   "Every scene through an RGGB colour filter array and a bilinear demosaic (noise correlated between neighbours)");
+    cmd->add_option("--isp", opts->isp,
+                    "Every scene through an ISP's colour processing: imx296 (the Raspberry Pi IMX296 tuning's white-balance "
+                    "gains and colour matrix: the raw channels' noise amplified and mixed between channels), imx296-identity "
+                    "(its gains, the identity matrix rfcamd asks the camera for) or none")
+        ->capture_default_str();
     cmd->add_option("--pairs", opts->pairs,
                     "M1 and M2 of every scene each the mean of K frames of the still scene (rfcamd's average_pairs); "
                     "the conventional method keeps its one frame per LED")

@@ -22,6 +22,7 @@ struct SimOptions {
     int leds = 8;
     double radius_mm = 30.0, led_spread = 0.0, ambient = 1.0, gamma = 2.2, exposure_ms = 0.0, low_light = 1.0;
     bool no_noise = false, demosaic = false;
+    std::string isp = "none"; // SensorModel's ISP colour processing (sim::apply_isp_colour())
     // Which flags were given (CLI11 counts), filled in before run_render.
     bool has_scene = false, has_seed = false, has_size = false, has_leds = false, has_rig_file = false,
          has_radius = false, has_gamma = false;
@@ -92,6 +93,7 @@ int run_render(const SimOptions& o) {
         cfg.sensor.gamma = o.gamma;
         cfg.sensor.noise = !o.no_noise;
         if (o.demosaic) cfg.sensor.demosaic = true;
+        if (auto err = sim::apply_isp_colour(o.isp, cfg.sensor); !err.empty()) return fail("--isp: " + err);
         if (o.exposure_ms > 0.0) cfg.sensor.auto_exposure = false, cfg.sensor.exposure_ms = o.exposure_ms;
         cfg.scene.data_dir = o.data_dir;
     }
@@ -150,6 +152,9 @@ void register_sim(CLI::App& app, int& exit_code) {
     render->add_flag("--no-noise", opts->no_noise, "Render without sensor noise");
     render->add_flag("--demosaic", opts->demosaic,
                      "An RGGB colour filter array and a bilinear demosaic (noise correlated between neighbours)");
+    render->add_option("--isp", opts->isp,
+                       "The ISP's colour processing: imx296 (the Raspberry Pi IMX296 tuning's white-balance gains and colour "
+                       "matrix), imx296-identity (its gains, the identity matrix rfcamd asks for) or none (default)");
     render->add_option("--data-dir", opts->data_dir,
                        "Folder holding Middlebury cones/ and teddy/ (default: $RFCAM_MIDDLEBURY_DIR or ../shared/data/middlebury)");
     render->add_option("--from", opts->from, "Re-render from a scene.toml written by an earlier render");

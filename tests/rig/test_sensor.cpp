@@ -7,6 +7,7 @@
 #include "rfcam/rig/capture.hpp"
 #include "rfcam/rig/patterns.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <doctest/doctest.h>
 
@@ -275,4 +276,92 @@ TEST_CASE("the demosaic's pooled noise factors follow from its taps and the extr
     // The 8-bit output's own quantization (1/12 code^2) is not shared by the demosaic.
     const double g = s.noise_sigma(120.0, 2.0, 10.0, 1);
     CHECK(g * g - 1.0 / 12.0 == doctest::Approx((white * white - 1.0 / 12.0) * 205.0 / 144.0).epsilon(1e-9));
+}
+
+TEST_CASE("the ISP's colour processing: the signal kept, the raw channels' noise raised by the gains and mixed by the matrix") {
+    const RingModel ring = RingModel::regular(8);
+    SensorModel plain;
+    plain.auto_exposure = false;
+    plain.exposure_ms = 12.0;
+    plain.blur_sigma_px = 0.0;
+    plain.prnu = 0.0;
+    LightModel light;
+    light.ambient_per_ms = {0.0, 0.0, 0.0};
+    CHECK(plain.plain_colour());
+    for (bool matrix : {true, false}) {
+        CAPTURE(matrix);
+        const SensorModel isp = plain.with_imx296_isp(matrix);
+        CHECK_FALSE(isp.plain_colour());
+        CHECK(isp.validate().empty());
+        // Without noise the output is the plain sensor's, to the ADC's rounding.
+        SensorModel quiet = plain, quiet_isp = isp;
+        quiet.noise = quiet_isp.noise = false;
+        VirtualRig a, b;
+        REQUIRE(a.setup(flat(96, 72, 0.4f), ring, light, quiet).empty());
+        REQUIRE(b.setup(flat(96, 72, 0.4f), ring, light, quiet_isp).empty());
+        ColorImage fa, fb, unused;
+        white_pair(a, ring, fa, unused);
+        white_pair(b, ring, fb, unused);
+        int worst = 0;
+        for (std::size_t i = 0; i < fa.pixels.size(); ++i) worst = std::max(worst, std::abs(fa.pixels[i] - fb.pixels[i]));
+        CHECK(worst <= 1);
+        // With noise: each channel's temporal sigma is noise_sigma(code, channel) of a grey surface.
+        VirtualRig r;
+        REQUIRE(r.setup(flat(160, 120, 0.4f), ring, light, isp).empty());
+        ColorImage f1, f2;
+        white_pair(r, ring, f1, f2);
+        double sigma[3];
+        for (int c = 0; c < 3; ++c) {
+            const Stats st = temporal(f1, f2, c);
+            CAPTURE(c);
+            CAPTURE(st.mean);
+            REQUIRE(st.mean > 20.0);
+            REQUIRE(st.mean < 240.0);
+            sigma[c] = st.sigma;
+            CHECK(st.sigma == doctest::Approx(isp.noise_sigma(st.mean, 1.0, 12.0, c)).epsilon(0.10));
+            // Against the plain sensor's at the same code: with the matrix every channel's is raised (R by
+            // the most: its gain of 3.39 and the matrix's 2.05); the gains alone raise R's (sqrt 3.39) and
+            // B's (sqrt 1.63) and leave G's.
+            const double ratio = st.sigma / plain.noise_sigma(st.mean, 1.0, 12.0, c);
+            if (matrix) CHECK(ratio > 1.6);
+            else if (c == 1) CHECK(ratio == doctest::Approx(1.0).epsilon(0.1));
+            else CHECK(ratio > (c == 0 ? 1.5 : 1.15));
+        }
+        CHECK(sigma[0] > sigma[1]);
+        // The matrix's negative terms make the output channels' noise anti-correlated; the gains alone do not.
+        double cov = 0.0, v0 = 0.0, v1 = 0.0;
+        for (std::size_t i = 0; i < f1.pixels.size(); i += 3) {
+            const double d0 = f1.pixels[i] - f2.pixels[i], d1 = f1.pixels[i + 1] - f2.pixels[i + 1];
+            cov += d0 * d1, v0 += d0 * d0, v1 += d1 * d1;
+        }
+        const double corr = cov / std::sqrt(v0 * v1);
+        if (matrix) CHECK(corr < -0.2);
+        else CHECK(std::abs(corr) < 0.05);
+    }
+}
+
+TEST_CASE("the ISP's colour processing: scene.toml round trip, --isp modes and bad values") {
+    SimConfig c;
+    c.sensor = c.sensor.with_imx296_isp();
+    SimConfig back;
+    REQUIRE(parse_config_toml(config_to_toml(c, nullptr), "scene.toml", back) == "");
+    CHECK(back.sensor.white_balance == c.sensor.white_balance);
+    CHECK(back.sensor.ccm == c.sensor.ccm);
+    SensorModel s;
+    CHECK(apply_isp_colour("none", s).empty());
+    CHECK(s.plain_colour());
+    CHECK(apply_isp_colour("imx296-identity", s).empty());
+    CHECK(s.white_balance[0] == 3.39);
+    CHECK(s.ccm[0][1] == 0.0);
+    CHECK(apply_isp_colour("imx296", s).empty());
+    CHECK(s.ccm[0][1] == -0.748);
+    CHECK(apply_isp_colour("vivid", s).find("unknown ISP colour mode 'vivid' (none, imx296 or imx296-identity)") == 0);
+    SensorModel bad;
+    bad.ccm = {{{1, 1, 0}, {1, 1, 0}, {0, 0, 1}}};
+    CHECK(bad.validate().find("ccm must be invertible") != std::string::npos);
+    bad = SensorModel{};
+    bad.white_balance[2] = 0.0;
+    CHECK(bad.validate().find("white_balance") != std::string::npos);
+    CHECK(parse_config_toml("[sensor]\nccm = [[1, 0], [0, 1]]\n", "bad.toml", back).find("bad.toml: sensor.ccm: must be 3 rows of 3 numbers") == 0);
+    CHECK(parse_config_toml("[sensor]\nwhite_balance = [1, 1, 100]\n", "bad.toml", back).find("bad.toml: sensor.white_balance") == 0);
 }

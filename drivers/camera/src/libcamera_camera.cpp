@@ -36,6 +36,7 @@ struct LibcameraCamera::State {
     std::vector<ColorImage> scratch; // per request (XRGB8888 repacking)
     bool acquired = false;
     bool running = false;
+    bool identity_ccm = false; // the camera offered ColourCorrectionMatrix and was given the identity
 
     std::mutex mutex;
     std::condition_variable completed_cv;
@@ -152,6 +153,15 @@ int LibcameraCamera::start() {
         controls.set(lc::controls::draft::NoiseReductionMode,
                      static_cast<std::int32_t>(lc::controls::draft::NoiseReductionModeOff));
     if (offered.count(&lc::controls::Sharpness)) controls.set(lc::controls::Sharpness, 0.0f);
+    // The ISP's colour correction matrix mixes the raw channels with large negative terms (the IMX296
+    // tuning's: 2.05 R - 0.75 G - 0.30 B), which amplifies the noise of the light's chroma and correlates
+    // it between channels, the very signal of the two-shot method (docs/daemon.md, "The camera's colour
+    // processing"): the identity where it can be set. The hues stay the ring's (the colour calibration
+    // measures them in whatever RGB the camera gives).
+    s.identity_ccm = offered.count(&lc::controls::ColourCorrectionMatrix) != 0;
+    if (s.identity_ccm)
+        controls.set(lc::controls::ColourCorrectionMatrix,
+                     lc::Span<const float, 9>({1.0f, 0.0f, 0.0f, 0.0f, 1.0f, 0.0f, 0.0f, 0.0f, 1.0f}));
     if (int ret = s.camera->start(&controls); ret < 0)
         return fail(ret, std::string("start failed: ") + std::strerror(-ret));
     s.running = true;
@@ -252,8 +262,11 @@ void LibcameraCamera::release(const CameraFrame& frame) {
 
 std::string LibcameraCamera::describe() const {
     std::string id = state_ && state_->camera ? state_->camera->id() : (config_.camera_id.empty() ? "(first camera)" : config_.camera_id);
-    return "libcamera " + id + " " + std::to_string(config_.width) + "x" + std::to_string(config_.height) + " " +
-           config_.pixel_format;
+    std::string d = "libcamera " + id + " " + std::to_string(config_.width) + "x" + std::to_string(config_.height) + " " +
+                    config_.pixel_format;
+    if (state_ && state_->running)
+        d += state_->identity_ccm ? ", colour matrix identity" : ", the ISP's colour matrix (ColourCorrectionMatrix not offered)";
+    return d;
 }
 
 CameraStats LibcameraCamera::stats() const { return state_ ? state_->stats : CameraStats{}; }

@@ -152,6 +152,12 @@ template <std::size_t N> std::string arr(const std::array<float, N>& a) {
     return s + "]";
 }
 
+std::string darr(const std::array<double, 3>& a) {
+    std::string s = "[";
+    for (std::size_t i = 0; i < 3; ++i) s += (i ? ", " : "") + toml_float(a[i]);
+    return s + "]";
+}
+
 } // namespace
 
 std::string config_to_toml(const SimConfig& c, const CaptureSet* r) {
@@ -189,6 +195,8 @@ std::string config_to_toml(const SimConfig& c, const CaptureSet* r) {
       << "\ntone_curve = " << toml_string(tone_curve_name(s.tone))
       << "\ngamma = " << toml_float(s.gamma) << "\nnoise = " << (s.noise ? "true" : "false")
       << "\nblur_sigma_px = " << toml_float(s.blur_sigma_px) << "\ndemosaic = " << (s.demosaic ? "true" : "false")
+      << "\nwhite_balance = " << darr(s.white_balance) << "\nccm = [" << darr(s.ccm[0]) << ", " << darr(s.ccm[1]) << ", "
+      << darr(s.ccm[2]) << "]"
       << "\nflash_exposure_scale = " << toml_float(c.flash_exposure_scale)
       << "\npairs = " << c.pairs
       << "\n";
@@ -381,6 +389,12 @@ std::string parse_config_toml(std::string_view text, const std::string& source_n
                              {"noise", rd.boolean(s.noise)},
                              {"blur_sigma_px", rd.number(s.blur_sigma_px, 0.0, 10.0)},
                              {"demosaic", rd.boolean(s.demosaic)},
+                             {"white_balance", rd.darray(s.white_balance, 0.05, 20.0)},
+                             {"ccm", [&](const toml::node& v, const std::string& kk) {
+                                  const toml::array* m = v.as_array();
+                                  if (!m || m->size() != 3) return rd.fail(kk, "must be 3 rows of 3 numbers");
+                                  for (std::size_t i = 0; i < 3 && rd.error.empty(); ++i) rd.darray(s.ccm[i], -8.0, 8.0)((*m)[i], kk);
+                              }},
                              {"flash_exposure_scale", rd.number(c.flash_exposure_scale, 0.0, 1000.0)},
                              {"pairs", rd.integer(pairs, 1, PairAverage::kMaxPairs)}});
          }},

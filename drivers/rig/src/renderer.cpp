@@ -78,6 +78,47 @@ double SensorModel::noise_sigma(double code, double gain, double exposure) const
     return noise_sigma(code, gain, exposure, -1);
 }
 
+bool SensorModel::plain_colour() const {
+    for (int c = 0; c < 3; ++c) {
+        if (white_balance[static_cast<std::size_t>(c)] != 1.0) return false;
+        for (int k = 0; k < 3; ++k)
+            if (ccm[static_cast<std::size_t>(c)][static_cast<std::size_t>(k)] != (c == k ? 1.0 : 0.0)) return false;
+    }
+    return true;
+}
+
+SensorModel SensorModel::with_imx296_isp(bool matrix) const {
+    SensorModel s = *this;
+    s.white_balance = {3.39, 1.0, 1.63};
+    if (matrix) s.ccm = {{{2.046, -0.748, -0.298}, {-0.363, 1.990, -0.627}, {-0.093, -0.465, 1.559}}};
+    return s;
+}
+
+namespace {
+
+/// The inverse of a 3x3 matrix (its determinant returned in `det`; the
+/// matrix is used only where validate() found it well above 0).
+std::array<std::array<double, 3>, 3> inverse3(const std::array<std::array<double, 3>, 3>& m, double& det) {
+    const auto& a = m;
+    std::array<std::array<double, 3>, 3> r{};
+    r[0][0] = a[1][1] * a[2][2] - a[1][2] * a[2][1];
+    r[0][1] = a[0][2] * a[2][1] - a[0][1] * a[2][2];
+    r[0][2] = a[0][1] * a[1][2] - a[0][2] * a[1][1];
+    r[1][0] = a[1][2] * a[2][0] - a[1][0] * a[2][2];
+    r[1][1] = a[0][0] * a[2][2] - a[0][2] * a[2][0];
+    r[1][2] = a[0][2] * a[1][0] - a[0][0] * a[1][2];
+    r[2][0] = a[1][0] * a[2][1] - a[1][1] * a[2][0];
+    r[2][1] = a[0][1] * a[2][0] - a[0][0] * a[2][1];
+    r[2][2] = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+    det = a[0][0] * r[0][0] + a[0][1] * r[1][0] + a[0][2] * r[2][0];
+    if (det != 0.0)
+        for (auto& row : r)
+            for (double& v : row) v /= det;
+    return r;
+}
+
+} // namespace
+
 namespace {
 
 /// Site of an RGGB mosaic: 0 R (even x and y), 1 G, 2 B (odd x and y).
@@ -160,17 +201,35 @@ PoolingRatios SensorModel::demosaic_pooling_ratios() {
 double SensorModel::noise_sigma(double code, double gain, double exposure, int channel) const {
     const double x = decode(code);
     const double per_e = gain / full_well_e; // linear signal per electron
-    const double e = x / per_e;
     const double dark = dark_current_e_per_s * exposure * 1e-3;
-    double var_x = noise ? (e + dark + read_noise_e * read_noise_e) * per_e * per_e : 0.0;
-    if (adc_bits > 0) {
-        const double q = 1.0 / ((1 << adc_bits) - 1);
-        var_x += q * q / 12.0;
+    // A raw channel's variance at linear signal xr (one photosite).
+    auto raw_var = [&](double xr) {
+        const double e = xr / per_e;
+        double v = noise ? (e + dark + read_noise_e * read_noise_e) * per_e * per_e : 0.0;
+        if (adc_bits > 0) {
+            const double q = 1.0 / ((1 << adc_bits) - 1);
+            v += q * q / 12.0;
+        }
+        return v;
+    };
+    double var_x = 0.0;
+    if (channel < 0 || plain_colour()) {
+        var_x = raw_var(x);
+        // Bilinear demosaic of RGGB: the noise the extractor sees is that of its 3x3 pooling over the pooling's
+        // gain for independent pixels (NoiseCurve): a site's variance times 1.4236 for G and 2.1267 for R and B,
+        // though each pixel's own variance is only 0.625 and 0.5625 of a site's.
+        if (demosaic && channel >= 0) var_x *= demosaic_pooled_factor(channel);
+    } else {
+        // A grey surface: every output channel at x, raw channel k at x / gain_k (ccm's rows sum to 1, so
+        // its inverse's do too); output channel c mixes them by ccm[c][k] gain_k.
+        const std::size_t c = static_cast<std::size_t>(std::clamp(channel, 0, 2));
+        for (std::size_t k = 0; k < 3; ++k) {
+            const double m = ccm[c][k] * white_balance[k];
+            double v = raw_var(x / white_balance[k]) * m * m;
+            if (demosaic) v *= demosaic_pooled_factor(static_cast<int>(k));
+            var_x += v;
+        }
     }
-    // Bilinear demosaic of RGGB: the noise the extractor sees is that of its 3x3 pooling over the pooling's
-    // gain for independent pixels (NoiseCurve): a site's variance times 1.4236 for G and 2.1267 for R and B,
-    // though each pixel's own variance is only 0.625 and 0.5625 of a site's.
-    if (demosaic && channel >= 0) var_x *= demosaic_pooled_factor(channel);
     const double slope = encode_slope(x);
     return std::sqrt(slope * slope * var_x + 1.0 / 12.0);
 }
@@ -180,6 +239,26 @@ NoiseCurve SensorModel::noise_curve(const std::vector<float>& levels, double gai
     c.level = levels;
     c.analog_gain = gain;
     if (demosaic) c.pooling = demosaic_pooling_ratios();
+    if (demosaic && !plain_colour()) {
+        // Each output channel mixes the raw channels' demosaiced noise: its ratios are theirs weighted by
+        // each raw channel's share of its pooled variance (a grey surface at mid level).
+        const PoolingRatios raw = c.pooling;
+        const double x = decode(128.0), per_e = gain / full_well_e;
+        for (std::size_t o = 0; o < 3; ++o) {
+            double a[3], total = 0.0;
+            for (std::size_t k = 0; k < 3; ++k) {
+                const double m = ccm[o][k] * white_balance[k];
+                a[k] = m * m * (x / white_balance[k] / per_e + read_noise_e * read_noise_e) * demosaic_pooled_factor(static_cast<int>(k));
+                total += a[k];
+            }
+            float sh = 0.0f, li = 0.0f, di = 0.0f;
+            for (std::size_t k = 0; k < 3; ++k) {
+                const float wk = static_cast<float>(a[k] / total);
+                sh += wk * raw.sharp[k], li += wk * raw.line[k], di += wk * raw.diagonal[k];
+            }
+            c.pooling.sharp[o] = sh, c.pooling.line[o] = li, c.pooling.diagonal[o] = di;
+        }
+    }
     for (int ch = 0; ch < 3; ++ch) {
         auto& s = c.sigma[static_cast<std::size_t>(ch)];
         s.clear();
@@ -199,7 +278,24 @@ std::string SensorModel::validate() const {
         return "sensor: a parameter is out of range (exposure_ms > 0, gain > 0, black_level_dn 0..128, "
                "gamma 0.1..10, blur_sigma_px 0..10, ae_target 0..1, ae_percentile 0..1, ae_max_exposure_ms >= 0, "
                "ae_max_gain > 0, dark_current_e_per_s >= 0, prnu 0..0.5, adc_bits 0..16)";
+    for (std::size_t c = 0; c < 3; ++c) {
+        if (!finite_in(white_balance[c], 0.05, 20.0)) return "sensor: white_balance gains must be in 0.05..20";
+        for (double v : ccm[c])
+            if (!finite_in(v, -8.0, 8.0)) return "sensor: ccm entries must be finite and in -8..8";
+    }
+    double det = 0.0;
+    (void)inverse3(ccm, det);
+    if (!(std::abs(det) > 1e-3)) return "sensor: ccm must be invertible (|determinant| > 0.001)";
     return {};
+}
+
+std::string apply_isp_colour(std::string_view mode, SensorModel& s) {
+    if (mode == "none") return {};
+    if (mode == "imx296" || mode == "imx296-identity") {
+        s = s.with_imx296_isp(mode == "imx296");
+        return {};
+    }
+    return "unknown ISP colour mode '" + std::string(mode) + "' (none, imx296 or imx296-identity)";
 }
 
 std::vector<float> default_noise_levels() { return {2, 8, 16, 32, 64, 96, 128, 160, 192, 224, 250}; }
@@ -579,6 +675,31 @@ std::string VirtualRig::render(const FrameRequest& request, ColorImage& out) {
         const float sigma = std::sqrt(e + rn2);
         return (e - dark + sigma * gauss(key, k)) * to_v;
     };
+    // The ISP's colour processing (SensorModel::white_balance, ccm): the raw
+    // channel k at pixel p is (ccm^-1 x)_k / gain_k of the output signal x;
+    // its ADC codes are mixed back by ccm[c][k] gain_k (the same signal,
+    // the raw channels' noise mixed), clipped and tone-mapped.
+    const bool colour = !sensor_.plain_colour();
+    float to_raw[3][3] = {}, to_out[3][3] = {};
+    if (colour) {
+        double det = 0.0;
+        const auto inv = inverse3(sensor_.ccm, det);
+        for (std::size_t k = 0; k < 3; ++k)
+            for (std::size_t j = 0; j < 3; ++j) {
+                to_raw[k][j] = static_cast<float>(inv[k][j] / sensor_.white_balance[k]);
+                to_out[k][j] = static_cast<float>(sensor_.ccm[k][j] * sensor_.white_balance[j]);
+            }
+    }
+    auto raw_signal = [&](std::size_t p, std::size_t k) {
+        if (!colour) return linear_[k].data()[p];
+        return to_raw[k][0] * linear_[0].data()[p] + to_raw[k][1] * linear_[1].data()[p] + to_raw[k][2] * linear_[2].data()[p];
+    };
+    auto tone = [&](const float q[3], std::uint8_t* dst) {
+        for (std::size_t c = 0; c < 3; ++c) {
+            const float v = colour ? std::clamp(to_out[c][0] * q[0] + to_out[c][1] * q[1] + to_out[c][2] * q[2], 0.0f, lut_max) : q[c];
+            dst[c] = lut_[static_cast<std::size_t>(v + 0.5f)];
+        }
+    };
     if (sensor_.demosaic) {
         // One channel per photosite (RGGB), its noise and ADC code; then each pixel's missing channels
         // from the nearest sites of theirs (bilinear_taps()), and the tone curve.
@@ -588,7 +709,7 @@ std::string VirtualRig::render(const FrameRequest& request, ColorImage& out) {
             for (int x = 0; x < w; ++x) {
                 const std::size_t p = static_cast<std::size_t>(y) * w + x;
                 const int c = mosaic_site(x, y);
-                const float v = photosite(linear_[static_cast<std::size_t>(c)].data()[p], p * 3 + static_cast<std::size_t>(c));
+                const float v = photosite(raw_signal(p, static_cast<std::size_t>(c)), p * 3 + static_cast<std::size_t>(c));
                 raw_[p] = std::floor(std::clamp(v, 0.0f, 1.0f) * lut_max + 0.5f); // the ADC's code
             }
         auto at = [&](int x, int y) {
@@ -609,9 +730,16 @@ std::string VirtualRig::render(const FrameRequest& request, ColorImage& out) {
                     rgb[c] = v;
                 }
                 const std::size_t p = static_cast<std::size_t>(y) * w + x;
-                for (int c = 0; c < 3; ++c)
-                    o[p * 3 + static_cast<std::size_t>(c)] = lut_[static_cast<std::size_t>(rgb[c] + 0.5f)];
+                tone(rgb, o + p * 3);
             }
+        return {};
+    }
+    if (colour) {
+        for (std::size_t p = 0; p < npix; ++p) {
+            float q[3];
+            for (std::size_t k = 0; k < 3; ++k) q[k] = std::floor(std::clamp(photosite(raw_signal(p, k), p * 3 + k), 0.0f, 1.0f) * lut_max + 0.5f);
+            tone(q, o + p * 3);
+        }
         return {};
     }
     for (std::size_t c = 0; c < 3; ++c) {

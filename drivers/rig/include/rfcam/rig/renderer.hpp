@@ -135,6 +135,27 @@ struct SensorModel {
     /// of a site's variance), higher once pooled (noise_sigma() with a
     /// channel). Off by default.
     bool demosaic = false;
+    /// The ISP's colour processing between the raw channels and the tone
+    /// curve: white-balance gains (per channel, the inverse of the sensor's
+    /// relative sensitivity to the scene's white) and the colour correction
+    /// matrix (camera RGB to output linear RGB, rows summing to 1). The
+    /// output signal is the same with or without them (the raw channels are
+    /// ccm^-1 of it over the gains); the noise is not: a channel the gains
+    /// raise has that many times fewer electrons, and the matrix mixes and
+    /// amplifies the raw channels' noise, so the output channels' noise is
+    /// larger and correlated between channels. Identity and 1 by default;
+    /// with_imx296_isp() gives the Raspberry Pi tuning's.
+    std::array<double, 3> white_balance{1.0, 1.0, 1.0};
+    std::array<std::array<double, 3>, 3> ccm{{{1.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, {0.0, 0.0, 1.0}}};
+    /// Whether white_balance and ccm are the identity (the raw channels are the output's).
+    [[nodiscard]] bool plain_colour() const;
+    /// This model with the colour processing of the Raspberry Pi IMX296
+    /// tuning (libcamera's imx296.json at 5600 K): white-balance gains R 3.39,
+    /// G 1, B 1.63 (its daylight grey's raw R/G 0.295 and B/G 0.612) and,
+    /// with `matrix`, its colour matrix [2.046 -0.748 -0.298; -0.363 1.990
+    /// -0.627; -0.093 -0.465 1.559]; without, the identity rfcamd asks the
+    /// camera for (docs/daemon.md, "The camera's colour processing").
+    [[nodiscard]] SensorModel with_imx296_isp(bool matrix = true) const;
 
     /// The tone curve: linear signal x in [0, 1] -> output code (unrounded).
     [[nodiscard]] double encode(double x) const;
@@ -153,7 +174,9 @@ struct SensorModel {
     /// (1 2 1) x (1 2 1) / 16, over that pooling's gain for independent
     /// pixels): with `demosaic`, 1.42 (G) and 2.13 (R, B) times a site's
     /// variance, since the interpolated pixels share their sites' noise;
-    /// without it, noise_sigma().
+    /// without it, noise_sigma(); with the colour processing (white_balance,
+    /// ccm), that of a grey surface's output channel (its raw channels
+    /// mixed by ccm times the gains).
     [[nodiscard]] double noise_sigma(double code, double gain, double exposure, int channel) const;
     /// With `demosaic`, the variance of a channel (0 R, 1 G, 2 B) at the
     /// extractor's pooling scale in units of a photosite's: the bilinear
@@ -168,6 +191,12 @@ struct SensorModel {
     [[nodiscard]] NoiseCurve noise_curve(const std::vector<float>& levels, double gain, double exposure) const;
     [[nodiscard]] std::string validate() const;
 };
+
+/// `rfcam sim render --isp` and `rfcam eval --isp`: "imx296" (the tuning's
+/// gains and colour matrix: SensorModel::with_imx296_isp()) or
+/// "imx296-identity" (its gains with the identity matrix, as rfcamd asks the
+/// camera for) on `s`; "none" leaves it. An error names the modes.
+std::string apply_isp_colour(std::string_view mode, SensorModel& s);
 
 /// The code levels a noise curve is sampled at by default (2 .. 250).
 std::vector<float> default_noise_levels();
