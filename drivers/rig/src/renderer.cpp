@@ -117,6 +117,13 @@ std::array<std::array<double, 3>, 3> inverse3(const std::array<std::array<double
     return r;
 }
 
+/// ccm^-1 (1, 1, 1): a grey output's raw channels before the gains (all 1 where ccm's rows sum to 1).
+std::array<double, 3> grey_raw(const std::array<std::array<double, 3>, 3>& ccm) {
+    double det = 0.0;
+    const auto inv = inverse3(ccm, det);
+    return {inv[0][0] + inv[0][1] + inv[0][2], inv[1][0] + inv[1][1] + inv[1][2], inv[2][0] + inv[2][1] + inv[2][2]};
+}
+
 } // namespace
 
 namespace {
@@ -220,12 +227,13 @@ double SensorModel::noise_sigma(double code, double gain, double exposure, int c
         // though each pixel's own variance is only 0.625 and 0.5625 of a site's.
         if (demosaic && channel >= 0) var_x *= demosaic_pooled_factor(channel);
     } else {
-        // A grey surface: every output channel at x, raw channel k at x / gain_k (ccm's rows sum to 1, so
-        // its inverse's do too); output channel c mixes them by ccm[c][k] gain_k.
+        // A grey surface: every output channel at x, raw channel k at (ccm^-1 (x, x, x))_k / gain_k (x / gain_k
+        // where ccm's rows sum to 1); output channel c mixes them by ccm[c][k] gain_k.
         const std::size_t c = static_cast<std::size_t>(std::clamp(channel, 0, 2));
+        const auto grey = grey_raw(ccm);
         for (std::size_t k = 0; k < 3; ++k) {
             const double m = ccm[c][k] * white_balance[k];
-            double v = raw_var(x / white_balance[k]) * m * m;
+            double v = raw_var(std::max(0.0, grey[k] * x / white_balance[k])) * m * m;
             if (demosaic) v *= demosaic_pooled_factor(static_cast<int>(k));
             var_x += v;
         }
@@ -244,11 +252,13 @@ NoiseCurve SensorModel::noise_curve(const std::vector<float>& levels, double gai
         // each raw channel's share of its pooled variance (a grey surface at mid level).
         const PoolingRatios raw = c.pooling;
         const double x = decode(128.0), per_e = gain / full_well_e;
+        const auto grey = grey_raw(ccm);
         for (std::size_t o = 0; o < 3; ++o) {
             double a[3], total = 0.0;
             for (std::size_t k = 0; k < 3; ++k) {
                 const double m = ccm[o][k] * white_balance[k];
-                a[k] = m * m * (x / white_balance[k] / per_e + read_noise_e * read_noise_e) * demosaic_pooled_factor(static_cast<int>(k));
+                a[k] = m * m * (std::max(0.0, grey[k] * x / white_balance[k]) / per_e + read_noise_e * read_noise_e) *
+                       demosaic_pooled_factor(static_cast<int>(k));
                 total += a[k];
             }
             float sh = 0.0f, li = 0.0f, di = 0.0f;

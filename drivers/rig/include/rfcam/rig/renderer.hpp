@@ -167,7 +167,8 @@ struct SensorModel {
     /// output code, for analog gain `gain` and exposure `exposure_ms`:
     /// shot noise of signal and dark current, read noise, ADC and 8-bit
     /// quantization, propagated through the tone curve. The same for every
-    /// channel (the channels share the pixel design).
+    /// channel (the channels share the pixel design): a photosite's, before
+    /// the demosaic and the colour processing (white_balance, ccm).
     [[nodiscard]] double noise_sigma(double code, double gain, double exposure) const;
     /// The same for one channel (0 R, 1 G, 2 B) as a noise curve means it
     /// (NoiseCurve: the spread of the code pooled over 3x3 with weights
