@@ -7,6 +7,7 @@
 #include "rfcam/pipeline/extractor.hpp"
 #include "rfcam/rig/capture.hpp"
 
+#include <array>
 #include <functional>
 #include <string>
 #include <vector>
@@ -45,10 +46,22 @@ struct Result {
     double ms = 0.0;    // extraction time
 };
 
+/// The camera a scene was rendered through (report.json's "sensor"): the
+/// auto exposure's result and the variants of `rfcam eval --demosaic`,
+/// `--isp` and `--pairs`.
+struct SensorRecord {
+    double exposure_ms = 0.0, analog_gain = 1.0;
+    bool demosaic = false;
+    std::array<double, 3> white_balance{1.0, 1.0, 1.0};
+    std::array<std::array<double, 3>, 3> ccm{{{1.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, {0.0, 0.0, 1.0}}};
+    int pairs = 1;
+};
+
 struct SceneOutcome {
     std::string scene;
     int width = 0, height = 0, leds = 0;
     std::vector<Result> results;
+    SensorRecord sensor;
 };
 
 struct Report {

@@ -85,3 +85,29 @@ TEST_CASE("rfcam eval --low-light: the noise curve from the camera, the pair's o
         CHECK(json.find(m) != std::string::npos);
     CHECK(json.find("\"bin-g4\"") != std::string::npos);
 }
+
+TEST_CASE("rfcam eval --isp: the camera each scene went through, in report.json and report.md") {
+    test::TempDir d;
+    auto r = test::run_tool("eval --suite quick --methods two-shot --isp imx296-identity --pairs 2 --out " + (d / "out"));
+    REQUIRE_MESSAGE(r.exit_code == 0, r.output);
+    auto read = [](const std::filesystem::path& p) {
+        std::ifstream f(p);
+        std::stringstream ss;
+        ss << f.rdbuf();
+        return ss.str();
+    };
+    const std::string json = read(d / "out/report.json"), md = read(d / "out/report.md");
+    CHECK(json.find("\"white_balance\": [\n          3.39,\n          1.0,\n          1.63\n        ]") != std::string::npos);
+    CHECK(json.find("\"pairs\": 2") != std::string::npos);
+    CHECK(json.find("\"demosaic\": false") != std::string::npos);
+    CHECK(md.find("Camera: the ISP's white-balance gains [3.39, 1.00, 1.63] with the identity colour matrix; M1 and M2 "
+                  "each the mean of 2 frames.") != std::string::npos);
+    // The plain camera: the gains 1, the identity, and no camera line.
+    r = test::run_tool("eval --suite quick --methods two-shot --out " + (d / "plain"));
+    REQUIRE_MESSAGE(r.exit_code == 0, r.output);
+    CHECK(read(d / "plain/report.json").find("\"pairs\": 1") != std::string::npos);
+    CHECK(read(d / "plain/report.md").find("Camera:") == std::string::npos);
+    r = test::run_tool("eval --suite quick --isp vivid --out " + (d / "x"));
+    CHECK(r.exit_code == 2);
+    CHECK(r.output.find("--isp: unknown ISP colour mode 'vivid' (none, imx296 or imx296-identity)") != std::string::npos);
+}
