@@ -55,6 +55,30 @@ bool jpeg_size(std::span<const unsigned char> b, std::int64_t& width, std::int64
     return false;
 }
 
+/// A PNG's chunks walked from the signature to IEND: a chunk whose declared
+/// length runs past the end of the bytes (or over PNG's 2^31 - 1) is a
+/// corrupt or truncated file, refused before libpng sees it, which would
+/// allocate that length for an ancillary chunk (tEXt, iCCP, ...) before
+/// finding the data missing: 1.6 GB from a 50-byte file. Empty when none does.
+std::string png_chunk_problem(std::span<const unsigned char> b) {
+    std::size_t pos = 8;
+    while (b.size() - pos >= 8) {
+        const std::uint32_t len = be32(b.data() + pos);
+        char type[5] = {};
+        for (int i = 0; i < 4; ++i) {
+            const unsigned char c = b[pos + 4 + static_cast<std::size_t>(i)];
+            type[i] = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') ? static_cast<char>(c) : '?';
+        }
+        if (len > 0x7FFFFFFFu || len > b.size() - pos - 8)
+            return std::string("corrupt or truncated PNG (chunk ") + type + " at byte " + std::to_string(pos) + " declares " +
+                   std::to_string(len) + " bytes; the file has " + std::to_string(b.size() - pos - 8) + " after its header)";
+        if (std::memcmp(type, "IEND", 4) == 0) break;
+        pos += 12 + static_cast<std::size_t>(len);
+        if (pos > b.size()) break;
+    }
+    return {};
+}
+
 } // namespace
 
 std::string image_dimensions_problem(std::int64_t width, std::int64_t height) {
@@ -77,6 +101,7 @@ enum class PngAs { File, Gray, Rgb };
 /// and 16 bits are reduced to 8. Empty on success, else the problem without a name.
 template <class Storage>
 std::string read_png(std::span<const unsigned char> bytes, PngAs as, std::uint32_t min_side, Storage&& storage) {
+    if (auto p = png_chunk_problem(bytes); !p.empty()) return p;
     png_image image{};
     image.version = PNG_IMAGE_VERSION;
     if (!png_image_begin_read_from_memory(&image, bytes.data(), bytes.size()))
@@ -242,6 +267,8 @@ bool image_header_size(std::span<const unsigned char> b, std::int64_t& width, st
 std::string image_size_problem(std::span<const unsigned char> bytes) {
     std::int64_t w = 0, h = 0;
     if (!image_header_size(bytes, w, h)) return "not a PNG (or other readable image)";
+    if (bytes.size() >= 8 && std::memcmp(bytes.data(), kPngSignature, 8) == 0)
+        if (auto p = png_chunk_problem(bytes); !p.empty()) return p;
     return image_dimensions_problem(w, h);
 }
 

@@ -371,6 +371,20 @@ TEST_CASE("an image whose header claims more than the limit is refused before an
     // At the limit the header passes and the short data is what is refused.
     write_text(d / "max.png", png_claiming(4096, 4096));
     CHECK(load_color_image(d / "max.png", c).find((d / "max.png") + ": corrupt or truncated PNG") == 0);
+    // A chunk that claims more bytes than the file has (a fuzzer's 50 bytes: IHDR 8192x8192, then a tEXt of
+    // 1.6 GB, which libpng would allocate before finding the data missing) is refused before libpng sees it.
+    {
+        static const unsigned char kLongText[] = {
+            0x89, 0x50, 0x4e, 0x47, 0x0d, 0x0a, 0x1a, 0x0a, 0x00, 0x00, 0x00, 0x0d, 0x49, 0x48, 0x44, 0x52, 0x00,
+            0x00, 0x20, 0x00, 0x00, 0x00, 0x20, 0x00, 0x08, 0x00, 0x00, 0x00, 0x00, 0x57, 0xc1, 0x95, 0x85, 0x62,
+            0x4b, 0x47, 0x44, 0x74, 0x45, 0x58, 0x74, 0x00, 0x1f, 0x49, 0x44, 0x41, 0x54, 0x42, 0x60, 0x82};
+        const std::span<const unsigned char> text(kLongText, sizeof kLongText);
+        const std::string want = "corrupt or truncated PNG (chunk tEXt at byte 33 declares 1649100612 bytes; the file has 9 after its header)";
+        CHECK(decode_color_image(text, "t.png", c) == "t.png: " + want);
+        CHECK(decode_png_rgb(text, c) == want);
+        CHECK(quiet_imdecode(text, 1).empty());
+        CHECK(image_size_problem(text) == want);
+    }
     // The same limit for the EDGE_FRAME PNG sections (quiet_imdecode) and in memory.
     const std::string bytes = png_claiming(16384, 16384);
     const std::span<const unsigned char> span(reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size());
