@@ -148,7 +148,7 @@ std::string run(const std::vector<sim::SimConfig>& suite, const std::vector<Meth
         so.width = cap.m1.width;
         so.height = cap.m1.height;
         so.leds = ring.size();
-        so.sensor = {cap.exposure_ms, cap.analog_gain, cfg.sensor.demosaic, cfg.sensor.white_balance, cfg.sensor.ccm, cfg.pairs};
+        so.sensor = {cap.exposure_ms, cap.analog_gain, cfg.sensor, cfg.pairs};
         std::vector<std::pair<std::string, ColorImage>> tiles;
         tiles.emplace_back("M1", cap.m1);
         tiles.emplace_back("M2", cap.m2);
@@ -211,13 +211,13 @@ std::string to_markdown(const Report& r) {
     // The camera's variants (the suite's first scene; `rfcam eval` applies them to every scene).
     if (!r.scenes.empty()) {
         const SensorRecord& c = r.scenes.front().sensor;
-        const SensorRecord plain;
+        const sim::SensorModel& m = c.model;
         std::string v;
-        if (c.demosaic) v += "; an RGGB mosaic and a bilinear demosaic";
-        if (c.white_balance != plain.white_balance || c.ccm != plain.ccm) {
-            v += "; the ISP's white-balance gains [" + fmt(c.white_balance[0], 2) + ", " + fmt(c.white_balance[1], 2) + ", " +
-                 fmt(c.white_balance[2], 2) + "]";
-            v += c.ccm == plain.ccm ? " with the identity colour matrix" : " and a colour matrix (report.json: sensor.ccm)";
+        if (m.demosaic) v += "; an RGGB mosaic and a bilinear demosaic";
+        if (!m.plain_colour()) {
+            v += "; the ISP's white-balance gains [" + fmt(m.white_balance[0], 2) + ", " + fmt(m.white_balance[1], 2) + ", " +
+                 fmt(m.white_balance[2], 2) + "]";
+            v += m.ccm == sim::SensorModel{}.ccm ? " with the identity colour matrix" : " and a colour matrix (report.json: sensor.ccm)";
         }
         if (c.pairs > 1) v += "; M1 and M2 each the mean of " + std::to_string(c.pairs) + " frames";
         if (!v.empty()) os << "Camera: " << v.substr(2) << ".\n\n";
@@ -308,7 +308,8 @@ std::string to_json(const Report& r) {
         }
         const SensorRecord& c = s.sensor;
         const json sensor = {{"exposure_ms", round_to(c.exposure_ms, 3)}, {"analog_gain", round_to(c.analog_gain, 3)},
-                             {"demosaic", c.demosaic}, {"white_balance", c.white_balance}, {"ccm", c.ccm}, {"pairs", c.pairs}};
+                             {"demosaic", c.model.demosaic}, {"white_balance", c.model.white_balance}, {"ccm", c.model.ccm},
+                             {"pairs", c.pairs}};
         scenes.push_back({{"scene", s.scene}, {"width", s.width}, {"height", s.height}, {"leds", s.leds}, {"results", results},
                           {"sensor", sensor}});
     }

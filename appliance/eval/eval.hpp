@@ -7,7 +7,6 @@
 #include "rfcam/pipeline/extractor.hpp"
 #include "rfcam/rig/capture.hpp"
 
-#include <array>
 #include <functional>
 #include <string>
 #include <vector>
@@ -51,9 +50,7 @@ struct Result {
 /// `--isp` and `--pairs`.
 struct SensorRecord {
     double exposure_ms = 0.0, analog_gain = 1.0;
-    bool demosaic = false;
-    std::array<double, 3> white_balance{1.0, 1.0, 1.0};
-    std::array<std::array<double, 3>, 3> ccm{{{1.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, {0.0, 0.0, 1.0}}};
+    sim::SensorModel model; // its demosaic, white_balance and ccm are reported
     int pairs = 1;
 };
 

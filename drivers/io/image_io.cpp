@@ -20,6 +20,9 @@ OtherImageDecoder g_other_decoder = nullptr;
 
 constexpr unsigned char kPngSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
 
+/// Whether the bytes start with the PNG signature.
+bool is_png(std::span<const unsigned char> b) { return b.size() >= 8 && std::memcmp(b.data(), kPngSignature, 8) == 0; }
+
 std::uint32_t be32(const unsigned char* p) {
     return (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) | p[3];
 }
@@ -145,7 +148,7 @@ std::string decode(std::span<const unsigned char> bytes, const std::string& path
     if (bytes.empty()) return path + ": empty file";
     if (bytes.size() > kMaxImageFileBytes)
         return path + ": more than " + std::to_string(kMaxImageFileBytes) + " bytes, the most an image file may have";
-    if (bytes.size() >= 8 && std::memcmp(bytes.data(), kPngSignature, 8) == 0) return decode_png(path, bytes, out);
+    if (is_png(bytes)) return decode_png(path, bytes, out);
     if (auto p = image_size_problem(bytes); !p.empty()) return path + ": " + p;
     if (!g_other_decoder)
         return path + ": a JPEG or BMP image; this program reads PNG only (convert it, e.g. with `rfcam`'s tools)";
@@ -267,7 +270,7 @@ bool image_header_size(std::span<const unsigned char> b, std::int64_t& width, st
 std::string image_size_problem(std::span<const unsigned char> bytes) {
     std::int64_t w = 0, h = 0;
     if (!image_header_size(bytes, w, h)) return "not a PNG (or other readable image)";
-    if (bytes.size() >= 8 && std::memcmp(bytes.data(), kPngSignature, 8) == 0)
+    if (is_png(bytes))
         if (auto p = png_chunk_problem(bytes); !p.empty()) return p;
     return image_dimensions_problem(w, h);
 }
@@ -338,7 +341,7 @@ namespace {
 
 /// An EDGE_FRAME section before read_png(): a PNG signature, within the file limit.
 std::string png_section_problem(std::span<const unsigned char> bytes) {
-    if (bytes.size() < 8 || std::memcmp(bytes.data(), kPngSignature, 8) != 0) return "not a PNG";
+    if (!is_png(bytes)) return "not a PNG";
     if (bytes.size() > kMaxImageFileBytes) return "more than " + std::to_string(kMaxImageFileBytes) + " bytes";
     return {};
 }
