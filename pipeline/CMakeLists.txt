@@ -5,6 +5,7 @@ add_library(rfcam_pipeline
   src/hsv.cpp
   src/noise.cpp
   src/average.cpp
+  src/colour_matrix.cpp
   src/confidence.cpp
   src/directional.cpp
   src/hysteresis.cpp

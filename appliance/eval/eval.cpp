@@ -127,7 +127,7 @@ std::string make_suite(const std::string& name, std::vector<sim::SimConfig>& out
 }
 
 std::string run(const std::vector<sim::SimConfig>& suite, const std::vector<MethodSpec>& methods,
-                const std::string& out_dir, Report& report, const Progress& progress) {
+                const std::string& out_dir, Report& report, const Progress& progress, bool unmix_colour) {
     const auto t0 = std::chrono::steady_clock::now();
     std::error_code ec;
     std::filesystem::create_directories(out_dir, ec);
@@ -140,7 +140,9 @@ std::string run(const std::vector<sim::SimConfig>& suite, const std::vector<Meth
         ++index;
         const std::string id = scene_id(cfg);
         sim::CaptureSet cap;
-        if (auto err = sim::render_capture_set(cfg, rig, cap); !err.empty()) return id + ": " + err;
+        sim::CaptureOptions options;
+        options.unmix_colour = unmix_colour;
+        if (auto err = sim::render_capture_set(cfg, rig, cap, options); !err.empty()) return id + ": " + err;
         const Frames frames = cap.frames();
         const Rig& ring = cap.ring.rig;
         SceneOutcome so;
@@ -148,7 +150,7 @@ std::string run(const std::vector<sim::SimConfig>& suite, const std::vector<Meth
         so.width = cap.m1.width;
         so.height = cap.m1.height;
         so.leds = ring.size();
-        so.sensor = {cap.exposure_ms, cap.analog_gain, cfg.sensor, cfg.pairs};
+        so.sensor = {cap.exposure_ms, cap.analog_gain, cfg.sensor, cfg.pairs, cap.unmixed};
         std::vector<std::pair<std::string, ColorImage>> tiles;
         tiles.emplace_back("M1", cap.m1);
         tiles.emplace_back("M2", cap.m2);
@@ -215,9 +217,14 @@ std::string to_markdown(const Report& r) {
         std::string v;
         if (m.demosaic) v += "; an RGGB mosaic and a bilinear demosaic";
         if (!m.plain_colour()) {
-            v += "; the ISP's white-balance gains [" + fmt(m.white_balance[0], 2) + ", " + fmt(m.white_balance[1], 2) + ", " +
-                 fmt(m.white_balance[2], 2) + "]";
-            v += m.ccm == sim::SensorModel{}.ccm ? " with the identity colour matrix" : " and a colour matrix (report.json: sensor.ccm)";
+            if (m.colour_response != sim::SensorModel{}.colour_response)
+                v += "; colour filters that overlap (report.json: sensor.colour_response)";
+            if (m.white_balance != sim::SensorModel{}.white_balance)
+                v += "; the ISP's white-balance gains [" + fmt(m.white_balance[0], 2) + ", " + fmt(m.white_balance[1], 2) +
+                     ", " + fmt(m.white_balance[2], 2) + "]";
+            v += m.ccm == sim::SensorModel{}.ccm ? "; the identity colour matrix"
+                 : c.unmixed ? "; a colour matrix (report.json: sensor.ccm), taken out of the frames before the methods"
+                             : "; a colour matrix (report.json: sensor.ccm), left in the frames";
         }
         if (c.pairs > 1) v += "; M1 and M2 each the mean of " + std::to_string(c.pairs) + " frames";
         if (!v.empty()) os << "Camera: " << v.substr(2) << ".\n\n";
@@ -309,7 +316,8 @@ std::string to_json(const Report& r) {
         const SensorRecord& c = s.sensor;
         const json sensor = {{"exposure_ms", round_to(c.exposure_ms, 3)}, {"analog_gain", round_to(c.analog_gain, 3)},
                              {"demosaic", c.model.demosaic}, {"white_balance", c.model.white_balance}, {"ccm", c.model.ccm},
-                             {"pairs", c.pairs}};
+                             {"colour_response", c.model.colour_response},
+                             {"pairs", c.pairs}, {"unmixed", c.unmixed}};
         scenes.push_back({{"scene", s.scene}, {"width", s.width}, {"height", s.height}, {"leds", s.leds}, {"results", results},
                           {"sensor", sensor}});
     }

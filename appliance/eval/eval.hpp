@@ -52,6 +52,7 @@ struct SensorRecord {
     double exposure_ms = 0.0, analog_gain = 1.0;
     sim::SensorModel model; // its demosaic, white_balance and ccm are reported
     int pairs = 1;
+    bool unmixed = false; // the colour matrix was taken out of the frames
 };
 
 struct SceneOutcome {
@@ -72,8 +73,11 @@ using Progress = std::function<void(const std::string& line)>;
 /// Runs the suite, writing per scene `<scene>.png` (a montage: M1, M2, the
 /// two-shot confidence, ground truth and each method's edges) into `out_dir`.
 /// Returns empty on success.
+/// With `unmix_colour`, a colour matrix other than the identity is taken out
+/// of every image before the methods (sim::CaptureOptions::unmix_colour, as
+/// rfcamd does with the matrix the camera reports).
 std::string run(const std::vector<sim::SimConfig>& suite, const std::vector<MethodSpec>& methods,
-                const std::string& out_dir, Report& report, const Progress& progress);
+                const std::string& out_dir, Report& report, const Progress& progress, bool unmix_colour = true);
 
 /// report.md (a table method x scene of F1, with P/R and orientation below).
 std::string to_markdown(const Report& r);

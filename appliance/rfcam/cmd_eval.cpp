@@ -19,6 +19,7 @@ struct EvalOptions {
     double low_light = 1.0; // every scene at least at this analog gain (SimConfig::low_light_gain)
     bool demosaic = false;  // every scene through an RGGB mosaic and a bilinear demosaic (SensorModel::demosaic)
     std::string isp = "none"; // every scene through this ISP colour processing (sim::apply_isp_colour())
+    bool keep_ccm = false;  // a colour matrix left in the frames (eval::run's unmix_colour off)
     int pairs = 1;          // M1 and M2 each the mean of this many frames of the still scene (SimConfig::pairs)
     bool picking = false; // rfcam eval --picking: bin picking (picking_eval.hpp)
     int seeds = 20, first_seed = 1;
@@ -51,7 +52,7 @@ int run_eval(const EvalOptions& o) {
     eval::Report report;
     const std::string err = eval::run(suite, methods, o.out, report, [](const std::string& line) {
         std::fprintf(stderr, "%s\n", line.c_str());
-    });
+    }, !o.keep_ccm);
     if (!err.empty()) {
         std::fprintf(stderr, "rfcam eval: %s\n", err.c_str());
         return err.find("cannot create") != std::string::npos ? kBadInput : kFailure;
@@ -88,10 +89,15 @@ void register_eval(CLI::App& app, int& exit_code) {
     cmd->add_flag("--demosaic", opts->demosaic,
                   "Every scene through an RGGB colour filter array and a bilinear demosaic (noise correlated between neighbours)");
     cmd->add_option("--isp", opts->isp,
-                    "Every scene through an ISP's colour processing: imx296 (the Raspberry Pi IMX296 tuning's white-balance "
-                    "gains and colour matrix: the raw channels' noise amplified and mixed between channels), imx296-identity "
-                    "(its gains, the identity matrix rfcamd asks the camera for) or none")
+                    "Every scene through a real sensor's colour filters and an ISP's colour processing: imx296 (the "
+                    "Raspberry Pi IMX296 tuning's sensor, white-balance gains and colour matrix: the raw channels' noise "
+                    "amplified and mixed between channels; taken out again unless --keep-ccm), imx296-identity (the same "
+                    "with the identity matrix rfcamd asks the camera for: the white-balanced raw), imx296-filters (the "
+                    "sensor's overlapping colour filters alone, gains 1: the ring's white balanced by its LEDs) or none")
         ->capture_default_str();
+    cmd->add_flag("--keep-ccm", opts->keep_ccm,
+                  "With --isp imx296: leave the colour matrix in the frames (a camera that reports none); by default it is "
+                  "taken out before the methods, as rfcamd does with the matrix the camera reports");
     cmd->add_option("--pairs", opts->pairs,
                     "M1 and M2 of every scene each the mean of K frames of the still scene (rfcamd's average_pairs); "
                     "the conventional method keeps its one frame per LED")

@@ -4,6 +4,7 @@
 #include "edge_vis.hpp"
 #include "image_io.hpp"
 #include "rfcam/pipeline/canny.hpp"
+#include "rfcam/pipeline/colour_matrix.hpp"
 #include "rig_file.hpp"
 
 #include <cstdio>
@@ -19,6 +20,8 @@ namespace {
 
 struct ExtractOptions {
     std::string rig, method, m1, m2, white, ambient, out, vis, confidence, noise = "auto", noise_out;
+    std::string ccm, tone; // the camera's colour matrix (nine numbers) and its tone curve (srgb by default)
+    double gamma = 2.2;
     std::vector<std::string> flashes;
 };
 
@@ -72,6 +75,17 @@ int run_extract(const ExtractOptions& o) {
     if (!noise_aware && (o.noise != "auto" || !o.noise_out.empty()))
         return fail(std::string(o.noise != "auto" ? "--noise" : "--noise-out") + " is not used by --method " + o.method);
 
+    CameraColour colour;
+    if (!o.ccm.empty()) {
+        if (auto err = parse_colour_matrix(o.ccm, colour.ccm); !err.empty()) return fail("--ccm: " + err);
+        if (!o.tone.empty() && !parse_output_tone(o.tone, colour.tone))
+            return fail("--tone: unknown tone curve '" + o.tone + "' (srgb, gamma or linear)");
+        colour.gamma = o.gamma;
+        if (auto err = colour.validate(); !err.empty()) return fail("--ccm: " + err);
+    } else if (!o.tone.empty()) {
+        return fail("--tone is used only with --ccm");
+    }
+
     RigFile rig;
     if (!o.rig.empty())
         if (auto err = load_rig_file(o.rig, rig); !err.empty()) return fail(err);
@@ -96,6 +110,20 @@ int run_extract(const ExtractOptions& o) {
     for (auto err : {load(o.m1, m1, frames.m1), load(o.m2, m2, frames.m2), load(o.white, white, frames.white),
                      load(o.ambient, ambient, frames.ambient)})
         if (!err.empty()) return fail(err);
+    // The camera's colour matrix out of every image, before anything reads them (the noise estimate too).
+    if (!o.ccm.empty()) {
+        ColourUnmixer unmixer;
+        if (auto err = unmixer.configure(colour); !err.empty()) return fail("--ccm: " + err);
+        ColorImage tmp;
+        auto unmix = [&](ColorImage& img, ColorView& view) {
+            if (view.empty()) return;
+            unmixer.apply(view, tmp);
+            std::swap(img, tmp);
+            view = img.view();
+        };
+        unmix(m1, frames.m1), unmix(m2, frames.m2), unmix(white, frames.white), unmix(ambient, frames.ambient);
+        for (std::size_t i = 0; i < flashes.size(); ++i) unmix(flashes[i], frames.flashes[i]);
+    }
 
     // The noise-aware method's noise curve: the rig file's [noise] (a calibration's), else the frames' own
     // estimate, else the default sensor's.
@@ -168,6 +196,12 @@ void register_extract(CLI::App& app, int& exit_code) {
                     "two-shot: the sensor noise curve: auto (the rig file's [noise], else estimated from M1 and M2), "
                     "rig (the rig file's, else the default sensor's) or estimate (from M1 and M2)")
         ->capture_default_str();
+    cmd->add_option("--ccm", opts->ccm,
+                    "The colour matrix the camera applied (nine numbers, row-major, comma-separated, as libcamera's "
+                    "ColourCorrectionMatrix metadata reports it): taken out of every image before the extractor, so each "
+                    "channel's noise is its own again");
+    cmd->add_option("--tone", opts->tone, "With --ccm: the tone curve the frames were encoded with (srgb, the default; gamma; linear)");
+    cmd->add_option("--gamma", opts->gamma, "With --ccm --tone gamma: its exponent")->check(CLI::Range(0.1, 10.0))->capture_default_str();
     cmd->add_option("--noise-out", opts->noise_out, "two-shot: also write the noise curve used, as a [noise] table");
     cmd->callback([opts, &exit_code] { exit_code = run_extract(*opts); });
 }

@@ -153,8 +153,9 @@ void register_sim(CLI::App& app, int& exit_code) {
     render->add_flag("--demosaic", opts->demosaic,
                      "An RGGB colour filter array and a bilinear demosaic (noise correlated between neighbours)");
     render->add_option("--isp", opts->isp,
-                       "The ISP's colour processing: imx296 (the Raspberry Pi IMX296 tuning's white-balance gains and colour "
-                       "matrix), imx296-identity (its gains, the identity matrix rfcamd asks for) or none (default)");
+                       "A real sensor's colour filters and the ISP's colour processing: imx296 (the Raspberry Pi IMX296 "
+                       "tuning's sensor, white-balance gains and colour matrix), imx296-identity (the same with the identity "
+                       "matrix rfcamd asks for), imx296-filters (the sensor's overlapping filters alone) or none (default)");
     render->add_option("--data-dir", opts->data_dir,
                        "Folder holding Middlebury cones/ and teddy/ (default: $RFCAM_MIDDLEBURY_DIR or ../shared/data/middlebury)");
     render->add_option("--from", opts->from, "Re-render from a scene.toml written by an earlier render");

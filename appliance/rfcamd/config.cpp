@@ -158,6 +158,9 @@ std::string parse_daemon_config(std::string_view text, const std::string& source
         s.str("pixel_format", c.camera.pixel_format, {"RGB888", "XRGB8888"});
         s.integer("buffers", c.camera.buffers, 2, 32);
         s.str("replay_dir", c.camera.replay_dir);
+        s.boolean("unmix_colour", c.camera.unmix_colour);
+        s.str("tone", c.camera.tone, {"srgb", "gamma", "linear"});
+        s.number("gamma", c.camera.gamma, 0.1, 10.0);
         s.finish();
         if (err.empty() && c.camera.backend == "replay" && c.camera.replay_dir.empty())
             s.fail("replay_dir", "must be set when backend = \"replay\"");
@@ -183,6 +186,7 @@ std::string parse_daemon_config(std::string_view text, const std::string& source
         }
         s.integer("seed", c.virtual_rig.seed, 0, INT64_MAX);
         s.boolean("noise", c.virtual_rig.noise);
+        s.str("isp", c.virtual_rig.isp, {"none", "imx296", "imx296-identity", "imx296-filters"});
         s.str("truth_log", c.virtual_rig.truth_log);
         {
             Section f(s.table("faults"), "virtual_rig.faults", err);
@@ -459,6 +463,7 @@ std::string check_startup(DaemonConfig& c) {
         vc.sim.scene.height = c.camera.height;
         vc.sim.scene.size_given = true;
         vc.sim.sensor.noise = c.virtual_rig.noise;
+        (void)sim::apply_isp_colour(c.virtual_rig.isp, vc.sim.sensor); // checked with the configuration
         vc.faults = c.virtual_rig.faults;
         vc.buffers = c.camera.buffers; // no truth_log: --check writes nothing
         std::string err;

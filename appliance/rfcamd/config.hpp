@@ -31,12 +31,21 @@ struct CameraSettings {
     std::string pixel_format = "RGB888";
     int buffers = 4;
     std::string replay_dir; // replay: folder with manifest.toml
+    /// A camera that reports a colour matrix other than the identity in its
+    /// frames' metadata gets it taken out before the pipeline; the frames'
+    /// tone curve ("srgb", "gamma" with `gamma`, "linear") is needed for it.
+    bool unmix_colour = true;
+    std::string tone = "srgb";
+    double gamma = 2.2;
 };
 
 struct VirtualRigSettings {
     std::string scene = "bin";
     std::uint64_t seed = 1;
     bool noise = true;
+    /// The sensor's colour filters and ISP colour processing (sim::apply_isp_colour(): none, imx296,
+    /// imx296-identity, imx296-filters); the camera reports the matrix in each frame.
+    std::string isp = "none";
     camera::RigFaults faults;
     std::string truth_log;
 };

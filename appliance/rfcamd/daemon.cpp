@@ -12,6 +12,7 @@
 #include "rfcam/camera/clock.hpp"
 #include "rfcam/camera/replay_camera.hpp"
 #include "rfcam/camera/virtual_rig_camera.hpp"
+#include "rfcam/pipeline/colour_matrix.hpp"
 #include "rfcam/pipeline/average.hpp"
 #include "rfcam/pipeline/fast.hpp"
 #include "serial_console.hpp"
@@ -112,6 +113,10 @@ struct Daemon::Impl {
 
     // Frame pool: pixels copied out of the camera's buffer so it recycles at once.
     std::vector<ColorImage> pool;
+    // The camera's own colour matrix, taken out of its frames (capture thread only).
+    ColourUnmixer unmixer;
+    std::array<float, 9> unmixer_matrix{1, 0, 0, 0, 1, 0, 0, 0, 1};
+    void take_frame(const camera::CameraFrame& f, ColorImage& out);
     std::vector<int> pool_refs;
     std::vector<std::uint64_t> pool_sequence;
     std::mutex pool_mutex;
@@ -241,6 +246,7 @@ int Daemon::Impl::open_camera() {
         vc.sim.scene.height = cs.height;
         vc.sim.scene.size_given = true;
         vc.sim.sensor.noise = config.virtual_rig.noise;
+        (void)sim::apply_isp_colour(config.virtual_rig.isp, vc.sim.sensor); // checked with the configuration
         vc.faults = config.virtual_rig.faults;
         vc.truth_log = config.virtual_rig.truth_log;
         vc.buffers = cs.buffers;
@@ -663,6 +669,33 @@ void Daemon::Impl::replay_tag_loop() {
         }
 }
 
+void Daemon::Impl::take_frame(const camera::CameraFrame& f, ColorImage& out) {
+    // A camera that did not take the identity matrix (docs/daemon.md, "The camera's colour processing")
+    // reports its own in each frame's metadata: the frame goes to the pipeline with it taken out.
+    if (config.camera.unmix_colour && f.has_colour_matrix && f.colour_matrix != unmixer_matrix) {
+        CameraColour colour;
+        for (std::size_t i = 0; i < 9; ++i) colour.ccm[i / 3][i % 3] = f.colour_matrix[i];
+        (void)parse_output_tone(config.camera.tone, colour.tone); // validated with the configuration
+        colour.gamma = config.camera.gamma;
+        std::ostringstream m;
+        for (std::size_t i = 0; i < 9; ++i) m << (i ? (i % 3 ? ", " : "; ") : "[") << f.colour_matrix[i];
+        m << "]";
+        if (auto err = unmixer.configure(colour); !err.empty()) {
+            RFCAM_LOG(Camera, Warn) << "the camera's colour matrix " << m.str() << " cannot be taken out (" << err
+                                       << "); frames go to the pipeline as they are";
+            unmixer.configure(CameraColour{});
+        } else if (unmixer.active()) {
+            RFCAM_LOG(Camera, Info) << "the camera applies the colour matrix " << m.str()
+                                    << "; taking it out of every frame (tone curve " << config.camera.tone << ")";
+        } else {
+            RFCAM_LOG(Camera, Info) << "the camera's colour matrix is the identity";
+        }
+        unmixer_matrix = f.colour_matrix;
+    }
+    if (config.camera.unmix_colour && unmixer.active() && f.has_colour_matrix) unmixer.apply(f.image, out);
+    else copy_rgb(f.image, out);
+}
+
 void Daemon::Impl::capture_loop() {
     pthread_setname_np(pthread_self(), "rfcamd-capture");
     const std::int64_t period_ns = static_cast<std::int64_t>(1e9 / config.camera.fps);
@@ -714,7 +747,7 @@ void Daemon::Impl::capture_loop() {
             camera->release(f);
             continue;
         }
-        copy_rgb(f.image, pool[static_cast<std::size_t>(slot)]);
+        take_frame(f, pool[static_cast<std::size_t>(slot)]);
         pool_sequence[static_cast<std::size_t>(slot)] = f.sequence;
         camera->release(f);
         ++health.frames_tagged;
@@ -807,7 +840,7 @@ bool Daemon::Impl::offer_to_grab(const camera::CameraFrame& f, FrameTagger& tagg
                                   << (tag.ok ? "flash started before the upload" : drop_reason_name(tag.reason)) << ")";
         return true; // counted
     }
-    copy_rgb(f.image, grab.image);
+    take_frame(f, grab.image);
     grab.sequence = f.sequence;
     grab.done = true;
     health.count_drop(DropReason::Held); // not published: the stream is held

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
 // `rfcam extract` end to end: every method on files, and every bad-input path.
+#include "edge_score.hpp"
 #include "image_io.hpp"
 #include "image_io_cv.hpp"
 #include "pipeline/synthetic.hpp"
@@ -210,6 +211,50 @@ TEST_CASE("--noise: a rig file without [noise] gets the frames' own estimate; --
         if (std::string(name) == "default") CHECK(s128 < 1.5);
         else CHECK(s128 > 2.2);
     }
+}
+
+TEST_CASE("--ccm: the camera's colour matrix taken out before the extractor; bad matrices are one line, exit 2") {
+    TempDir d;
+    // A camera that keeps its ISP's colour matrix: the print's saturated colours carry each other's noise.
+    auto r = run_tool("sim render --scene print --size 320x240 --isp imx296 --out " + d.path.string());
+    REQUIRE_MESSAGE(r.exit_code == 0, r.output);
+    const std::string tuning = "2.046,-0.748,-0.298,-0.363,1.990,-0.627,-0.093,-0.465,1.559";
+    const std::string common = "extract --rig " + (d / "rig.toml") + " --method two-shot --noise estimate --m1 " +
+                               (d / "m1.png") + " --m2 " + (d / "m2.png");
+    auto f1 = [&](const std::string& extra, const std::string& out) {
+        auto x = run_tool(common + " --out " + (d / out) + extra);
+        REQUIRE_MESSAGE(x.exit_code == 0, x.output);
+        Plane<std::uint8_t> labels, gt, gt_labels;
+        REQUIRE(load_gray_image(d / out, labels).empty());
+        REQUIRE(load_gray_image(d / "gt_edges.png", gt).empty());
+        REQUIRE(load_gray_image(d / "gt_labels.png", gt_labels).empty());
+        return score_edges(labels.view(), gt.view(), gt_labels.view(), 8);
+    };
+    const EdgeScore kept = f1("", "kept.png");
+    const EdgeScore taken = f1(" --ccm " + tuning, "taken.png");
+    const EdgeScore srgb = f1(" --ccm " + tuning + " --tone srgb", "srgb.png");
+    CAPTURE(kept.f1);
+    CAPTURE(kept.precision);
+    CAPTURE(taken.f1);
+    CHECK(taken.f1 > 0.7);
+    CHECK(taken.f1 > kept.f1 + 0.2);
+    CHECK(taken.precision > kept.precision);
+    CHECK(srgb.f1 == taken.f1); // sRGB is the default tone curve
+    CHECK(read_file_text(d / "srgb.png") == read_file_text(d / "taken.png"));
+    // The identity changes nothing.
+    f1(" --ccm 1,0,0,0,1,0,0,0,1", "identity.png");
+    f1("", "plain.png");
+    CHECK(read_file_text(d / "identity.png") == read_file_text(d / "plain.png"));
+    const std::string out = " --out " + (d / "x.png");
+    const BadCase cases[] = {
+        {common.substr(8) + out + " --ccm 1,0,0,0,1,0,0,0", "--ccm: colour matrix: 8 numbers (expected nine"},
+        {common.substr(8) + out + " --ccm 1,0,0,0,one,0,0,0,1", "--ccm: colour matrix: entry 5 'one' is not a number"},
+        {common.substr(8) + out + " --ccm 1,1,0,1,1,0,0,0,1", "--ccm: colour matrix is singular (determinant 0)"},
+        {common.substr(8) + out + " --ccm 1,0,0,0,12,0,0,0,1", "--ccm: colour matrix entry 2,2 is 12 (expected -8..8)"},
+        {common.substr(8) + out + " --ccm " + tuning + " --tone log", "--tone: unknown tone curve 'log' (srgb, gamma or linear)"},
+        {common.substr(8) + out + " --tone gamma", "--tone is used only with --ccm"},
+    };
+    check_one_line_errors(cases);
 }
 
 TEST_CASE("--noise: bad values and frames without usable pixels are one line, exit code 2") {

@@ -100,8 +100,20 @@ TEST_CASE("rfcam eval --isp: the camera each scene went through, in report.json 
     CHECK(json.find("\"white_balance\": [\n          3.39,\n          1.0,\n          1.63\n        ]") != std::string::npos);
     CHECK(json.find("\"pairs\": 2") != std::string::npos);
     CHECK(json.find("\"demosaic\": false") != std::string::npos);
-    CHECK(md.find("Camera: the ISP's white-balance gains [3.39, 1.00, 1.63] with the identity colour matrix; M1 and M2 "
-                  "each the mean of 2 frames.") != std::string::npos);
+    CHECK(md.find("Camera: colour filters that overlap (report.json: sensor.colour_response); the ISP's white-balance "
+                  "gains [3.39, 1.00, 1.63]; the identity colour matrix; M1 and M2 each the mean of 2 frames.") !=
+          std::string::npos);
+    CHECK(json.find("\"unmixed\": false") != std::string::npos);
+    // The tuned camera's matrix: taken out of the frames unless --keep-ccm.
+    r = test::run_tool("eval --suite quick --methods two-shot --isp imx296 --out " + (d / "tuned"));
+    REQUIRE_MESSAGE(r.exit_code == 0, r.output);
+    CHECK(read(d / "tuned/report.json").find("\"unmixed\": true") != std::string::npos);
+    CHECK(read(d / "tuned/report.md").find("; a colour matrix (report.json: sensor.ccm), taken out of the frames before the "
+                                           "methods.") != std::string::npos);
+    r = test::run_tool("eval --suite quick --methods two-shot --isp imx296 --keep-ccm --out " + (d / "kept"));
+    REQUIRE_MESSAGE(r.exit_code == 0, r.output);
+    CHECK(read(d / "kept/report.json").find("\"unmixed\": false") != std::string::npos);
+    CHECK(read(d / "kept/report.md").find("left in the frames.") != std::string::npos);
     // The plain camera: the gains 1, the identity, and no camera line.
     r = test::run_tool("eval --suite quick --methods two-shot --out " + (d / "plain"));
     REQUIRE_MESSAGE(r.exit_code == 0, r.output);
@@ -109,5 +121,5 @@ TEST_CASE("rfcam eval --isp: the camera each scene went through, in report.json 
     CHECK(read(d / "plain/report.md").find("Camera:") == std::string::npos);
     r = test::run_tool("eval --suite quick --isp vivid --out " + (d / "x"));
     CHECK(r.exit_code == 2);
-    CHECK(r.output.find("--isp: unknown ISP colour mode 'vivid' (none, imx296 or imx296-identity)") != std::string::npos);
+    CHECK(r.output.find("--isp: unknown ISP colour mode 'vivid' (none, imx296, imx296-identity or imx296-filters)") != std::string::npos);
 }

@@ -48,6 +48,10 @@ TEST_CASE("config: errors name the file and the key") {
     CHECK(parse("[camera]\nwidth = \"wide\"\n") == "t.toml: camera.width: must be an integer");
     CHECK(parse("[camera]\nbackend = \"v4l2\"\n").find("camera.backend: must be one of") != std::string::npos);
     CHECK(parse("[camera]\ncolour = 1\n") == "t.toml: camera.colour: unknown key");
+    CHECK(parse("[camera]\ntone = \"log\"\n").find("t.toml: camera.tone: must be one of \"srgb\", \"gamma\", \"linear\"") == 0);
+    CHECK(parse("[camera]\ngamma = 0\n").find("t.toml: camera.gamma: must be in") == 0);
+    CHECK(parse("[camera]\nunmix_colour = 1\n") == "t.toml: camera.unmix_colour: must be true or false");
+    CHECK(parse("[virtual_rig]\nisp = \"vivid\"\n").find("t.toml: virtual_rig.isp: must be one of \"none\", \"imx296\"") == 0);
     CHECK(parse("[cmaera]\n") == "t.toml: cmaera: unknown key");
     CHECK(parse("[server]\nport = 70000\n").find("server.port: must be in 0..65535 (got 70000)") != std::string::npos);
     CHECK(parse("[server]\nbind = \"localhost:1\"\n").find("server.bind: must be an IPv4 address") != std::string::npos);

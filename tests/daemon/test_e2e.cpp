@@ -244,3 +244,51 @@ TEST_CASE("rfcamd average_pairs: a scene that moves begins the mean again and it
     CHECK(count("pairs_averaged") == 8);
     CHECK(count("frames_published") == 4);
 }
+
+TEST_CASE("rfcamd takes the camera's colour matrix out of its frames: the tuned camera's M1 is the identity matrix's") {
+    // The virtual rig without noise reports the matrix its ISP applied, as libcamera's metadata does.
+    auto first_m1 = [](const std::string& camera_keys, const std::string& isp) {
+        daemon::DaemonConfig c;
+        const std::string text = "[camera]\nbackend = \"virtual-rig\"\nwidth = 160\nheight = 120\nfps = 20\n" + camera_keys +
+                                 "[rig]\nfile = \"" RFCAM_SOURCE_DIR "/config/rig-8.toml\"\n[health]\nlog_interval_s = 0\n"
+                                 "[server]\nbind = \"127.0.0.1\"\nport = 0\n[http]\nenabled = false\n"
+                                 "[virtual_rig]\nscene = \"print\"\nnoise = false\nisp = \"" + isp + "\"\n";
+        REQUIRE(parse_daemon_config(text, "test.toml", ".", c) == "");
+        REQUIRE(load_rig_file(RFCAM_SOURCE_DIR "/config/rig-8.toml", c.rig) == "");
+        c.log_level = "warn";
+        daemon::Daemon d(std::move(c));
+        REQUIRE_MESSAGE(d.start() == 0, d.error());
+        proto::StreamClient client;
+        REQUIRE(client.connect("127.0.0.1", d.port()) == "");
+        std::vector<std::uint8_t> opts;
+        proto::put_frame_options(opts, {proto::ENC_RLE, proto::OPT_M1, proto::ENC_RAW});
+        client.send(proto::SUBSCRIBE, opts);
+        std::vector<std::uint8_t> m1;
+        for (int n = 0; n < 100 && m1.empty(); ++n) {
+            proto::Message m;
+            REQUIRE(client.read(m, 20000) == "");
+            if (m.header.type != proto::EDGE_FRAME) continue;
+            proto::FrameMeta meta;
+            std::vector<proto::Section> sections;
+            REQUIRE(proto::parse_edge_frame(m.payload, meta, sections) == "");
+            for (const auto& s : sections)
+                if (s.kind == proto::SEC_M1) m1.assign(s.data.begin(), s.data.end());
+        }
+        d.stop();
+        return m1;
+    };
+    const auto identity = first_m1("", "imx296-identity");
+    const auto unmixed = first_m1("", "imx296");
+    const auto kept = first_m1("unmix_colour = false\n", "imx296");
+    REQUIRE(identity.size() == 160u * 120u * 3u);
+    REQUIRE(unmixed.size() == identity.size());
+    REQUIRE(kept.size() == identity.size());
+    int worst = 0;
+    double kept_diff = 0.0;
+    for (std::size_t i = 0; i < identity.size(); ++i) {
+        worst = std::max(worst, std::abs(unmixed[i] - identity[i]));
+        kept_diff += std::abs(kept[i] - identity[i]);
+    }
+    CHECK(worst <= 2); // the 8-bit codes' rounding through the matrix and back
+    CHECK(kept_diff / static_cast<double>(identity.size()) > 3.0); // the print's colours, saturated by the matrix
+}

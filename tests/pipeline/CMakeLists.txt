@@ -8,6 +8,7 @@ rfcam_add_test_suite(rfcam_pipeline_tests
   test_fast.cpp
   test_noise.cpp
   test_average.cpp
+  test_colour_matrix.cpp
 )
 target_link_libraries(rfcam_pipeline_tests PRIVATE rfcam_pipeline)
 if(NOT RFCAM_PIPELINE_ONLY)

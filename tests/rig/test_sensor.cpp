@@ -347,6 +347,7 @@ TEST_CASE("the ISP's colour processing: scene.toml round trip, --isp modes and b
     REQUIRE(parse_config_toml(config_to_toml(c, nullptr), "scene.toml", back) == "");
     CHECK(back.sensor.white_balance == c.sensor.white_balance);
     CHECK(back.sensor.ccm == c.sensor.ccm);
+    CHECK(back.sensor.colour_response == c.sensor.colour_response);
     SensorModel s;
     CHECK(apply_isp_colour("none", s).empty());
     CHECK(s.plain_colour());
@@ -355,7 +356,24 @@ TEST_CASE("the ISP's colour processing: scene.toml round trip, --isp modes and b
     CHECK(s.ccm[0][1] == 0.0);
     CHECK(apply_isp_colour("imx296", s).empty());
     CHECK(s.ccm[0][1] == -0.748);
-    CHECK(apply_isp_colour("vivid", s).find("unknown ISP colour mode 'vivid' (none, imx296 or imx296-identity)") == 0);
+    CHECK(s.colour_response == s.with_imx296_isp(false).colour_response);
+    SensorModel f;
+    CHECK(apply_isp_colour("imx296-filters", f).empty());
+    CHECK(f.white_balance[0] == 1.0);
+    CHECK(f.ccm == SensorModel{}.ccm);
+    CHECK(f.colour_response[0][0] == doctest::Approx(0.5428).epsilon(1e-3));
+    CHECK_FALSE(f.plain_colour());
+    CHECK(apply_isp_colour("vivid", s).find(
+              "unknown ISP colour mode 'vivid' (none, imx296, imx296-identity or imx296-filters)") == 0);
+    // A scene.toml from before colour_response: its ccm was a tuned camera's, so the response is its inverse.
+    SimConfig old;
+    REQUIRE(parse_config_toml("[sensor]\nccm = [[2.046, -0.748, -0.298], [-0.363, 1.990, -0.627], [-0.093, -0.465, 1.559]]\n",
+                              "old.toml", old) == "");
+    for (int r = 0; r < 3; ++r)
+        for (int k = 0; k < 3; ++k)
+            CHECK(old.sensor.colour_response[r][k] == doctest::Approx(c.sensor.colour_response[r][k]).epsilon(1e-9));
+    CHECK(parse_config_toml("[sensor]\ncolour_response = [[1, 0, 0], [0, 1, 0], [0, 0, 9]]\n", "bad.toml", back)
+              .find("bad.toml: sensor.colour_response") == 0);
     SensorModel bad;
     bad.ccm = {{{1, 1, 0}, {1, 1, 0}, {0, 0, 1}}};
     CHECK(bad.validate().find("ccm must be invertible") != std::string::npos);
@@ -364,4 +382,81 @@ TEST_CASE("the ISP's colour processing: scene.toml round trip, --isp modes and b
     CHECK(bad.validate().find("white_balance") != std::string::npos);
     CHECK(parse_config_toml("[sensor]\nccm = [[1, 0], [0, 1]]\n", "bad.toml", back).find("bad.toml: sensor.ccm: must be 3 rows of 3 numbers") == 0);
     CHECK(parse_config_toml("[sensor]\nwhite_balance = [1, 1, 100]\n", "bad.toml", back).find("bad.toml: sensor.white_balance") == 0);
+}
+
+TEST_CASE("the sensor's colour filters: the identity matrix gives the white-balanced raw, and unmixing the tuned camera's frame gives it too") {
+    // One LED alone on a grey card: a saturated colour. Noise off, so the frames differ only by the colour processing.
+    const RingModel ring = RingModel::regular(8);
+    SensorModel plain;
+    plain.auto_exposure = false;
+    plain.exposure_ms = 40.0;
+    plain.blur_sigma_px = 0.0;
+    plain.prnu = 0.0;
+    plain.noise = false;
+    LightModel light;
+    light.ambient_per_ms = {0.0, 0.0, 0.0};
+    const SensorModel tuned = plain.with_imx296_isp(true), identity = plain.with_imx296_isp(false);
+    ColorImage f_plain, f_tuned, f_identity;
+    for (auto [model, out] : {std::pair<const SensorModel*, ColorImage*>{&plain, &f_plain}, {&tuned, &f_tuned}, {&identity, &f_identity}}) {
+        VirtualRig rig;
+        REQUIRE(rig.setup(flat(64, 48, 0.4f), ring, light, *model).empty());
+        FrameRequest r;
+        std::vector<float> duty = duty_m1(ring.rig); // LED 2 alone, at its M1 hue (90)
+        for (std::size_t k = 0; k < duty.size(); ++k)
+            if (k / 3 != 2) duty[k] = 0.0f;
+        r.duty = duty;
+        REQUIRE(rig.render(r, *out).empty());
+    }
+    const std::uint8_t* p = f_plain.at(32, 24);
+    const std::uint8_t* t = f_tuned.at(32, 24);
+    const std::uint8_t* i = f_identity.at(32, 24);
+    CAPTURE(int(p[0]));
+    CAPTURE(int(p[1]));
+    CAPTURE(int(p[2]));
+    CAPTURE(int(i[0]));
+    CAPTURE(int(i[1]));
+    CAPTURE(int(i[2]));
+    REQUIRE(p[1] > 60);
+    // The tuned camera gives the scene's colour back.
+    for (int c = 0; c < 3; ++c) CHECK(std::abs(t[c] - p[c]) <= 1);
+    // With the identity matrix: colour_response times the scene's linear colour, less saturated.
+    for (int c = 0; c < 3; ++c) {
+        double lin = 0.0;
+        for (int k = 0; k < 3; ++k) lin += identity.colour_response[c][k] * plain.decode(p[k]);
+        CHECK(std::abs(i[c] - identity.encode(lin)) <= 1.5);
+    }
+    CHECK(int(i[1]) - int(i[0]) < int(p[1]) - int(p[0]));
+    // ColourUnmixer on the tuned camera's frame: the identity matrix's frame, to the 8-bit codes' rounding.
+    ColourUnmixer u;
+    REQUIRE(u.configure(tuned.camera_colour()).empty());
+    ColorImage unmixed;
+    u.apply(f_tuned.view(), unmixed);
+    int worst = 0;
+    for (std::size_t k = 0; k < unmixed.pixels.size(); ++k) worst = std::max(worst, std::abs(unmixed.pixels[k] - f_identity.pixels[k]));
+    CHECK(worst <= 2);
+    // And the capture set does it for every image, with the unmixed frames' noise curve.
+    SimConfig cfg = default_config("box", 1);
+    cfg.scene.width = 96;
+    cfg.scene.height = 72;
+    cfg.scene.size_given = true;
+    cfg.sensor = cfg.sensor.with_imx296_isp(true);
+    CaptureSet kept, taken;
+    REQUIRE(render_capture_set(cfg, kept).empty());
+    CaptureOptions o;
+    o.unmix_colour = true;
+    REQUIRE(render_capture_set(cfg, taken, o).empty());
+    CHECK_FALSE(kept.unmixed);
+    CHECK(taken.unmixed);
+    SimConfig id = cfg;
+    id.sensor = default_config("box", 1).sensor.with_imx296_isp(false);
+    CaptureSet raw;
+    REQUIRE(render_capture_set(id, raw).empty());
+    for (int c = 0; c < 3; ++c)
+        for (std::size_t l = 0; l < raw.noise.level.size(); ++l)
+            CHECK(taken.noise.sigma[c][l] == doctest::Approx(raw.noise.sigma[c][l]).epsilon(1e-6));
+    CHECK(kept.noise.sigma[0][6] > 1.3 * taken.noise.sigma[0][6]);
+    REQUIRE(taken.flashes.size() == 8);
+    ColorImage again;
+    u.apply(kept.flashes[3].view(), again);
+    CHECK(again.pixels == taken.flashes[3].pixels);
 }

@@ -244,6 +244,13 @@ int LibcameraCamera::next_frame(CameraFrame& out, int timeout_ms) {
         out.sensor_timestamp_ns = ts ? static_cast<std::uint64_t>(*ts) : meta.timestamp;
         out.completed_ns = boottime_ns();
         out.buffer = static_cast<int>(index);
+        // The matrix the ISP applied: the identity where the camera took it, its own where it did not
+        // (the daemon then takes it out of the frame, docs/daemon.md "The camera's colour processing").
+        out.has_colour_matrix = false;
+        if (const auto ccm = request->metadata().get(lc::controls::ColourCorrectionMatrix)) {
+            for (std::size_t i = 0; i < 9 && i < ccm->size(); ++i) out.colour_matrix[i] = (*ccm)[i];
+            out.has_colour_matrix = ccm->size() == 9;
+        }
         ++s.stats.frames_completed;
         return 1;
     }

@@ -333,6 +333,11 @@ void VirtualRigCamera::Impl::sensor_loop() {
                     static_cast<std::int64_t>(t0_ns + e.start_ticks * 1000u) + jitter_ns);
                 f.completed_ns = boottime_ns();
                 f.buffer = index;
+                // A sensor with colour processing reports the matrix its ISP applied, as libcamera's metadata does.
+                if (const sim::SensorModel& sm = config.sim.sensor; !sm.plain_colour()) {
+                    f.has_colour_matrix = true;
+                    for (std::size_t i = 0; i < 9; ++i) f.colour_matrix[i] = static_cast<float>(sm.ccm[i / 3][i % 3]);
+                }
                 ready.push_back(f);
                 ++stats.frames_completed;
             }

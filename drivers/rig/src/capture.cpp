@@ -81,6 +81,16 @@ std::string render_capture_set(const SimConfig& config, VirtualRig& rig, Capture
     out.exposure_ms = rig.exposure_ms();
     out.analog_gain = rig.analog_gain();
     out.noise = rig.noise_curve();
+    out.unmixed = false;
+    ColourUnmixer unmixer;
+    if (options.unmix_colour && !config.sensor.camera_colour().identity()) {
+        if (config.sensor.black_level_dn != 0.0) return "unmixing the colour matrix needs black_level_dn 0";
+        if (auto e = unmixer.configure(config.sensor.camera_colour()); !e.empty()) return e;
+        SensorModel plain = rig.sensor();
+        plain.ccm = SensorModel{}.ccm;
+        out.noise = plain.noise_curve(default_noise_levels(), rig.analog_gain(), rig.exposure_ms());
+        out.unmixed = true;
+    }
     out.ref_distance_mm = rig.ref_distance_mm();
     const Rig& r = out.ring.rig;
     const std::uint64_t seed = config.scene.seed;
@@ -139,6 +149,16 @@ std::string render_capture_set(const SimConfig& config, VirtualRig& rig, Capture
                 !e.empty())
                 return e;
     }
+    if (out.unmixed) {
+        ColorImage tmp;
+        auto unmix = [&](ColorImage& img) {
+            if (img.pixels.empty()) return;
+            unmixer.apply(img.view(), tmp);
+            std::swap(img, tmp);
+        };
+        unmix(out.m1), unmix(out.m2), unmix(out.white), unmix(out.ambient);
+        for (ColorImage& f : out.flashes) unmix(f);
+    }
     return {};
 }
 
@@ -196,7 +216,8 @@ std::string config_to_toml(const SimConfig& c, const CaptureSet* r) {
       << "\ngamma = " << toml_float(s.gamma) << "\nnoise = " << (s.noise ? "true" : "false")
       << "\nblur_sigma_px = " << toml_float(s.blur_sigma_px) << "\ndemosaic = " << (s.demosaic ? "true" : "false")
       << "\nwhite_balance = " << darr(s.white_balance) << "\nccm = [" << darr(s.ccm[0]) << ", " << darr(s.ccm[1]) << ", "
-      << darr(s.ccm[2]) << "]"
+      << darr(s.ccm[2]) << "]" << "\ncolour_response = [" << darr(s.colour_response[0]) << ", " << darr(s.colour_response[1])
+      << ", " << darr(s.colour_response[2]) << "]"
       << "\nflash_exposure_scale = " << toml_float(c.flash_exposure_scale)
       << "\npairs = " << c.pairs
       << "\n";
@@ -305,7 +326,7 @@ std::string parse_config_toml(std::string_view text, const std::string& source_n
     bool any_response = false;
     std::int64_t adc_bits = c.sensor.adc_bits;
     std::int64_t pairs = c.pairs;
-    bool tone_given = false, gamma_given = false;
+    bool tone_given = false, gamma_given = false, response_given = false;
     rd.table(root, "", {
         {"scene", [&](const toml::node& n, const std::string& k) {
              rd.table(n, k, {{"name", rd.string(c.scene.name)},
@@ -395,6 +416,13 @@ std::string parse_config_toml(std::string_view text, const std::string& source_n
                                   if (!m || m->size() != 3) return rd.fail(kk, "must be 3 rows of 3 numbers");
                                   for (std::size_t i = 0; i < 3 && rd.error.empty(); ++i) rd.darray(s.ccm[i], -8.0, 8.0)((*m)[i], kk);
                               }},
+                             {"colour_response", [&](const toml::node& v, const std::string& kk) {
+                                  const toml::array* m = v.as_array();
+                                  if (!m || m->size() != 3) return rd.fail(kk, "must be 3 rows of 3 numbers");
+                                  for (std::size_t i = 0; i < 3 && rd.error.empty(); ++i)
+                                      rd.darray(s.colour_response[i], -8.0, 8.0)((*m)[i], kk);
+                                  response_given = true;
+                              }},
                              {"flash_exposure_scale", rd.number(c.flash_exposure_scale, 0.0, 1000.0)},
                              {"pairs", rd.integer(pairs, 1, PairAverage::kMaxPairs)}});
          }},
@@ -404,6 +432,12 @@ std::string parse_config_toml(std::string_view text, const std::string& source_n
     c.sensor.adc_bits = static_cast<int>(adc_bits);
     c.pairs = static_cast<int>(pairs);
     // Files from before tone_curve existed: gamma alone says the curve (1: linear).
+    // A scene.toml from before colour_response: its ccm was the tuned camera's (the output the scene's colour).
+    if (!response_given && c.sensor.ccm != SensorModel{}.ccm) {
+        double det = 0.0;
+        c.sensor.colour_response = colour_matrix_inverse(c.sensor.ccm, det);
+        if (!(std::abs(det) > 1e-3)) return "scene.toml: [sensor] ccm must be invertible (|determinant| > 0.001)";
+    }
     if (gamma_given && !tone_given) c.sensor.tone = c.sensor.gamma == 1.0 ? ToneCurve::Linear : ToneCurve::Gamma;
     if (c.ring.rig.leds.empty()) c.ring.rig = Rig::regular(8);
     if (any_response) c.ring.response = responses;

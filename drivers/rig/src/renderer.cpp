@@ -4,6 +4,7 @@
 
 #include "rfcam/rig/ground_truth.hpp"
 #include "rfcam/rig/patterns.hpp"
+#include "rfcam/pipeline/colour_matrix.hpp"
 #include "rfcam/pipeline/hsv.hpp"
 #include "sim_math.hpp"
 
@@ -27,9 +28,7 @@ inline float gauss(std::uint64_t key, std::uint64_t counter) {
 }
 
 /// The sRGB transfer function and its inverse on [0, 1].
-double srgb_encode(double x) { return x <= 0.0031308 ? 12.92 * x : 1.055 * std::pow(x, 1.0 / 2.4) - 0.055; }
 double srgb_slope(double x) { return x <= 0.0031308 ? 12.92 : 1.055 / 2.4 * std::pow(x, 1.0 / 2.4 - 1.0); }
-double srgb_decode(double y) { return y <= 0.04045 ? y / 12.92 : std::pow((y + 0.055) / 1.055, 2.4); }
 
 /// A fixed-pattern standard normal per (pixel, channel): PRNU is the same in every frame.
 inline float fixed_gauss(std::uint64_t counter) { return gauss(0x50524E55ull /* "PRNU" */, counter); }
@@ -78,53 +77,46 @@ double SensorModel::noise_sigma(double code, double gain, double exposure) const
     return noise_sigma(code, gain, exposure, -1);
 }
 
+namespace {
+
+/// ccm^-1 (1, 1, 1): a grey output's raw channels before the gains (all 1 where ccm's rows sum to 1).
+std::array<double, 3> grey_raw(const std::array<std::array<double, 3>, 3>& ccm) {
+    double det = 0.0;
+    const auto inv = colour_matrix_inverse(ccm, det);
+    return {inv[0][0] + inv[0][1] + inv[0][2], inv[1][0] + inv[1][1] + inv[1][2], inv[2][0] + inv[2][1] + inv[2][2]};
+}
+
+} // namespace
+
 bool SensorModel::plain_colour() const {
     for (int c = 0; c < 3; ++c) {
         if (white_balance[static_cast<std::size_t>(c)] != 1.0) return false;
         for (int k = 0; k < 3; ++k)
-            if (ccm[static_cast<std::size_t>(c)][static_cast<std::size_t>(k)] != (c == k ? 1.0 : 0.0)) return false;
+            if (ccm[static_cast<std::size_t>(c)][static_cast<std::size_t>(k)] != (c == k ? 1.0 : 0.0) ||
+                colour_response[static_cast<std::size_t>(c)][static_cast<std::size_t>(k)] != (c == k ? 1.0 : 0.0))
+                return false;
     }
     return true;
+}
+
+CameraColour SensorModel::camera_colour() const {
+    CameraColour c;
+    c.ccm = ccm;
+    c.tone = tone == ToneCurve::Srgb ? OutputTone::Srgb : tone == ToneCurve::Gamma ? OutputTone::Gamma : OutputTone::Linear;
+    c.gamma = gamma;
+    return c;
 }
 
 SensorModel SensorModel::with_imx296_isp(bool matrix) const {
     SensorModel s = *this;
     s.white_balance = {3.39, 1.0, 1.63};
-    if (matrix) s.ccm = {{{2.046, -0.748, -0.298}, {-0.363, 1.990, -0.627}, {-0.093, -0.465, 1.559}}};
+    const std::array<std::array<double, 3>, 3> tuning{{{2.046, -0.748, -0.298}, {-0.363, 1.990, -0.627}, {-0.093, -0.465, 1.559}}};
+    double det = 0.0;
+    s.colour_response = colour_matrix_inverse(tuning, det);
+    s.ccm = matrix ? tuning : SensorModel{}.ccm;
     return s;
 }
 
-namespace {
-
-/// The inverse of a 3x3 matrix (its determinant returned in `det`; the
-/// matrix is used only where validate() found it well above 0).
-std::array<std::array<double, 3>, 3> inverse3(const std::array<std::array<double, 3>, 3>& m, double& det) {
-    const auto& a = m;
-    std::array<std::array<double, 3>, 3> r{};
-    r[0][0] = a[1][1] * a[2][2] - a[1][2] * a[2][1];
-    r[0][1] = a[0][2] * a[2][1] - a[0][1] * a[2][2];
-    r[0][2] = a[0][1] * a[1][2] - a[0][2] * a[1][1];
-    r[1][0] = a[1][2] * a[2][0] - a[1][0] * a[2][2];
-    r[1][1] = a[0][0] * a[2][2] - a[0][2] * a[2][0];
-    r[1][2] = a[0][2] * a[1][0] - a[0][0] * a[1][2];
-    r[2][0] = a[1][0] * a[2][1] - a[1][1] * a[2][0];
-    r[2][1] = a[0][1] * a[2][0] - a[0][0] * a[2][1];
-    r[2][2] = a[0][0] * a[1][1] - a[0][1] * a[1][0];
-    det = a[0][0] * r[0][0] + a[0][1] * r[1][0] + a[0][2] * r[2][0];
-    if (det != 0.0)
-        for (auto& row : r)
-            for (double& v : row) v /= det;
-    return r;
-}
-
-/// ccm^-1 (1, 1, 1): a grey output's raw channels before the gains (all 1 where ccm's rows sum to 1).
-std::array<double, 3> grey_raw(const std::array<std::array<double, 3>, 3>& ccm) {
-    double det = 0.0;
-    const auto inv = inverse3(ccm, det);
-    return {inv[0][0] + inv[0][1] + inv[0][2], inv[1][0] + inv[1][1] + inv[1][2], inv[2][0] + inv[2][1] + inv[2][2]};
-}
-
-} // namespace
 
 namespace {
 
@@ -292,9 +284,11 @@ std::string SensorModel::validate() const {
         if (!finite_in(white_balance[c], 0.05, 20.0)) return "sensor: white_balance gains must be in 0.05..20";
         for (double v : ccm[c])
             if (!finite_in(v, -8.0, 8.0)) return "sensor: ccm entries must be finite and in -8..8";
+        for (double v : colour_response[c])
+            if (!finite_in(v, -8.0, 8.0)) return "sensor: colour_response entries must be finite and in -8..8";
     }
     double det = 0.0;
-    (void)inverse3(ccm, det);
+    (void)colour_matrix_inverse(ccm, det);
     if (!(std::abs(det) > 1e-3)) return "sensor: ccm must be invertible (|determinant| > 0.001)";
     return {};
 }
@@ -305,7 +299,11 @@ std::string apply_isp_colour(std::string_view mode, SensorModel& s) {
         s = s.with_imx296_isp(mode == "imx296");
         return {};
     }
-    return "unknown ISP colour mode '" + std::string(mode) + "' (none, imx296 or imx296-identity)";
+    if (mode == "imx296-filters") {
+        s.colour_response = s.with_imx296_isp(false).colour_response;
+        return {};
+    }
+    return "unknown ISP colour mode '" + std::string(mode) + "' (none, imx296, imx296-identity or imx296-filters)";
 }
 
 std::vector<float> default_noise_levels() { return {2, 8, 16, 32, 64, 96, 128, 160, 192, 224, 250}; }
@@ -685,18 +683,18 @@ std::string VirtualRig::render(const FrameRequest& request, ColorImage& out) {
         const float sigma = std::sqrt(e + rn2);
         return (e - dark + sigma * gauss(key, k)) * to_v;
     };
-    // The ISP's colour processing (SensorModel::white_balance, ccm): the raw
-    // channel k at pixel p is (ccm^-1 x)_k / gain_k of the output signal x;
-    // its ADC codes are mixed back by ccm[c][k] gain_k (the same signal,
-    // the raw channels' noise mixed), clipped and tone-mapped.
+    // The colour filters and the ISP's colour processing (SensorModel::
+    // colour_response, white_balance, ccm): the raw channel k at pixel p is
+    // (colour_response x)_k / gain_k of the scene's linear colour x; its ADC
+    // codes are mixed by ccm[c][k] gain_k (a tuned camera's ccm gives x
+    // back, the raw channels' noise mixed), clipped and tone-mapped.
     const bool colour = !sensor_.plain_colour();
     float to_raw[3][3] = {}, to_out[3][3] = {};
     if (colour) {
-        double det = 0.0;
-        const auto inv = inverse3(sensor_.ccm, det);
+        const auto& resp = sensor_.colour_response;
         for (std::size_t k = 0; k < 3; ++k)
             for (std::size_t j = 0; j < 3; ++j) {
-                to_raw[k][j] = static_cast<float>(inv[k][j] / sensor_.white_balance[k]);
+                to_raw[k][j] = static_cast<float>(resp[k][j] / sensor_.white_balance[k]);
                 to_out[k][j] = static_cast<float>(sensor_.ccm[k][j] * sensor_.white_balance[j]);
             }
     }

@@ -10,6 +10,7 @@
 
 #include "rfcam/pipeline/image.hpp"
 
+#include <array>
 #include <cstdint>
 #include <string>
 
@@ -21,6 +22,11 @@ struct CameraFrame {
     std::uint64_t sensor_timestamp_ns = 0; // CLOCK_BOOTTIME, start of exposure (SensorTimestamp)
     std::uint64_t completed_ns = 0;   // CLOCK_BOOTTIME, when the backend completed the frame
     int buffer = -1;                  // the backend's buffer index, for release()
+    /// The colour matrix the ISP applied to this frame (row-major), where the
+    /// backend reports one (libcamera: the request's ColourCorrectionMatrix
+    /// metadata); the virtual rig and the replay report none.
+    bool has_colour_matrix = false;
+    std::array<float, 9> colour_matrix{1, 0, 0, 0, 1, 0, 0, 0, 1};
 };
 
 /// What the stream should be; each backend checks what it supports.

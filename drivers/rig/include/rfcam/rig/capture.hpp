@@ -57,6 +57,7 @@ struct CaptureSet {
     double exposure_ms = 0.0;
     double analog_gain = 1.0;     // as auto exposure set it
     NoiseCurve noise;             // the temporal noise of M1 and M2 (VirtualRig::noise_curve, averaged over `pairs`)
+    bool unmixed = false;         // CaptureOptions::unmix_colour took a colour matrix out of every image
     double ref_distance_mm = 0.0; // where the LED power applies (auto: median depth)
     double flash_exposure_ms = 0.0; // exposure of flash_i and ambient (at most the sensor's ae_max_exposure_ms)
     double flash_analog_gain = 1.0; // their gain: M1's, raised where their exposure met that limit
@@ -73,6 +74,11 @@ struct CaptureOptions {
     bool flashes = true; // N single-LED images (conventional)
     bool white = true;
     bool ambient = true;
+    /// Where the sensor's colour matrix is not the identity: every image
+    /// with the matrix taken out (ColourUnmixer, as rfcamd does with the
+    /// matrix a camera reports), and `noise` that of the unmixed frames (the
+    /// same sensor with the identity matrix, its gains kept).
+    bool unmix_colour = false;
 };
 
 /// Builds the scene, sets up the rig and renders every image. `rig` may be

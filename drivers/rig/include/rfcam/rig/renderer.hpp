@@ -24,6 +24,7 @@
 #pragma once
 
 #include "rfcam/pipeline/image.hpp"
+#include "rfcam/pipeline/colour_matrix.hpp"
 #include "rfcam/pipeline/noise.hpp"
 #include "rfcam/pipeline/rig.hpp"
 #include "rfcam/rig/scene.hpp"
@@ -135,27 +136,38 @@ struct SensorModel {
     /// of a site's variance), higher once pooled (noise_sigma() with a
     /// channel). Off by default.
     bool demosaic = false;
-    /// The ISP's colour processing between the raw channels and the tone
-    /// curve: white-balance gains (per channel, the inverse of the sensor's
-    /// relative sensitivity to the scene's white) and the colour correction
-    /// matrix (camera RGB to output linear RGB, rows summing to 1). The
-    /// output signal is the same with or without them (the raw channels are
-    /// ccm^-1 of it over the gains); the noise is not: a channel the gains
-    /// raise has that many times fewer electrons, and the matrix mixes and
-    /// amplifies the raw channels' noise, so the output channels' noise is
-    /// larger and correlated between channels. Identity and 1 by default;
+    /// The colour filters and the ISP's colour processing. The sensor's
+    /// white-balanced raw channels are colour_response times the scene's
+    /// linear colour (the filters' overlap: a real sensor sees a red light
+    /// in G and B as well); raw channel k is that over white_balance[k] (the
+    /// sensor's relative sensitivity to the scene's white); the ISP's colour
+    /// correction matrix `ccm` (large negative off-diagonal terms) mixes the
+    /// white-balanced raw channels into the output's linear RGB before the
+    /// tone curve. A tuned camera's ccm is colour_response^-1, so its output
+    /// is the scene's colour; with the identity ccm (what rfcamd asks the
+    /// camera for) the output is the white-balanced raw, less saturated.
+    /// The noise differs either way: a channel the gains raise has that many
+    /// times fewer electrons, and the matrix mixes and amplifies the raw
+    /// channels' noise, so the output channels' noise is larger and
+    /// correlated between channels. All identity and 1 by default;
     /// with_imx296_isp() gives the Raspberry Pi tuning's.
     std::array<double, 3> white_balance{1.0, 1.0, 1.0};
     std::array<std::array<double, 3>, 3> ccm{{{1.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, {0.0, 0.0, 1.0}}};
-    /// Whether white_balance and ccm are the identity (the raw channels are the output's).
+    std::array<std::array<double, 3>, 3> colour_response{{{1.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, {0.0, 0.0, 1.0}}};
+    /// Whether white_balance, ccm and colour_response are the identity (the raw channels are the output's).
     [[nodiscard]] bool plain_colour() const;
-    /// This model with the colour processing of the Raspberry Pi IMX296
-    /// tuning (libcamera's imx296.json at 5600 K): white-balance gains R 3.39,
-    /// G 1, B 1.63 (its daylight grey's raw R/G 0.295 and B/G 0.612) and,
-    /// with `matrix`, its colour matrix [2.046 -0.748 -0.298; -0.363 1.990
-    /// -0.627; -0.093 -0.465 1.559]; without, the identity rfcamd asks the
-    /// camera for (docs/daemon.md, "The camera's colour processing").
+    /// This model with the sensor and colour processing of the Raspberry Pi
+    /// IMX296 tuning (libcamera's imx296.json at 5600 K): white-balance gains
+    /// R 3.39, G 1, B 1.63 (its daylight grey's raw R/G 0.295 and B/G 0.612),
+    /// colour_response the inverse of its colour matrix [2.046 -0.748 -0.298;
+    /// -0.363 1.990 -0.627; -0.093 -0.465 1.559] (the sensor that matrix was
+    /// tuned for) and, with `matrix`, that matrix as ccm; without, the
+    /// identity rfcamd asks the camera for (docs/daemon.md, "The camera's
+    /// colour processing"), so the output is the white-balanced raw.
     [[nodiscard]] SensorModel with_imx296_isp(bool matrix = true) const;
+    /// The colour matrix and tone curve, as the camera reports them
+    /// (ColourUnmixer's input; the black level is not part of it).
+    [[nodiscard]] CameraColour camera_colour() const;
 
     /// The tone curve: linear signal x in [0, 1] -> output code (unrounded).
     [[nodiscard]] double encode(double x) const;
