@@ -150,7 +150,10 @@ std::string run(const std::vector<sim::SimConfig>& suite, const std::vector<Meth
         so.width = cap.m1.width;
         so.height = cap.m1.height;
         so.leds = ring.size();
-        so.sensor = {cap.exposure_ms, cap.analog_gain, cfg.sensor, cfg.pairs, cap.unmixed};
+        sim::SensorModel seen = cfg.sensor; // the frames the methods get: without the matrix where it was taken out
+        if (cap.unmixed) seen.ccm = sim::SensorModel{}.ccm;
+        so.sensor = {cap.exposure_ms, cap.analog_gain, cfg.sensor, cfg.pairs, cap.unmixed,
+                     static_cast<float>(sim::ring_chroma(cap.ring, seen))};
         std::vector<std::pair<std::string, ColorImage>> tiles;
         tiles.emplace_back("M1", cap.m1);
         tiles.emplace_back("M2", cap.m2);
@@ -167,6 +170,8 @@ std::string run(const std::vector<sim::SimConfig>& suite, const std::vector<Meth
                 p.two_shot_paper.normalize = m.normalize;
                 // The camera's own noise curve, as a calibration measures it, or the frames' own estimate.
                 p.two_shot.noise = NoiseModel::fit(cap.noise);
+                // The ring's chroma as this camera sees it, as a colour calibration measures it.
+                p.two_shot.ring_chroma = so.sensor.ring_chroma;
                 if (m.noise == MethodSpec::Noise::Estimated) {
                     std::string why;
                     const NoiseCurve est = estimate_noise_curve(cap.m1.view(), cap.m2.view(), why);
@@ -317,7 +322,7 @@ std::string to_json(const Report& r) {
         const json sensor = {{"exposure_ms", round_to(c.exposure_ms, 3)}, {"analog_gain", round_to(c.analog_gain, 3)},
                              {"demosaic", c.model.demosaic}, {"white_balance", c.model.white_balance}, {"ccm", c.model.ccm},
                              {"colour_response", c.model.colour_response},
-                             {"pairs", c.pairs}, {"unmixed", c.unmixed}};
+                             {"pairs", c.pairs}, {"unmixed", c.unmixed}, {"ring_chroma", round_to(c.ring_chroma, 3)}};
         scenes.push_back({{"scene", s.scene}, {"width", s.width}, {"height", s.height}, {"leds", s.leds}, {"results", results},
                           {"sensor", sensor}});
     }

@@ -53,6 +53,7 @@ struct SensorRecord {
     sim::SensorModel model; // its demosaic, white_balance and ccm are reported
     int pairs = 1;
     bool unmixed = false; // the colour matrix was taken out of the frames
+    float ring_chroma = 1.0f; // sim::ring_chroma(): the two-shot methods' TwoShotParams::ring_chroma
 };
 
 struct SceneOutcome {

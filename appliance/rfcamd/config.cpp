@@ -533,6 +533,9 @@ std::string select_noise_curve(DaemonConfig& c) {
         calib::CalibrationData data;
         if (auto e = calib::load_calibration_file(cal, data); !e.empty()) return c.source + ": calibration.file: " + e;
         c.noise = calib::calibration_noise(data, cal, c.rig.noise, c.noise_warning);
+        // The ring's chroma as the camera sees it (TwoShotParams::ring_chroma): from the calibration's common
+        // saturation, unless the rig file sets it.
+        if (!c.rig.ring_chroma_given) c.rig.params.two_shot.ring_chroma = ring_chroma_from_saturation(data.saturation);
         c.noise_origin = !data.noise.empty() ? Origin::Calibration : !c.rig.noise.empty() ? Origin::Rig : Origin::Default;
         measured = data.created_utc;
     } else if (!c.rig.noise.empty()) {

@@ -117,6 +117,10 @@ struct Daemon::Impl {
     ColourUnmixer unmixer;
     std::array<float, 9> unmixer_matrix{1, 0, 0, 0, 1, 0, 0, 0, 1};
     void take_frame(const camera::CameraFrame& f, ColorImage& out);
+    // What INFO says of it: 0 the camera reports no matrix, 1 the identity, 2 its own taken out, 3 its own left in.
+    std::atomic<int> colour_state{0};
+    mutable std::mutex colour_mutex;
+    std::array<float, 9> reported_matrix{1, 0, 0, 0, 1, 0, 0, 0, 1}; // under colour_mutex
     std::vector<int> pool_refs;
     std::vector<std::uint64_t> pool_sequence;
     std::mutex pool_mutex;
@@ -692,7 +696,17 @@ void Daemon::Impl::take_frame(const camera::CameraFrame& f, ColorImage& out) {
         }
         unmixer_matrix = f.colour_matrix;
     }
-    if (config.camera.unmix_colour && unmixer.active() && f.has_colour_matrix) unmixer.apply(f.image, out);
+    static constexpr std::array<float, 9> kIdentity{1, 0, 0, 0, 1, 0, 0, 0, 1};
+    const int state = !f.has_colour_matrix                ? 0
+                      : f.colour_matrix == kIdentity      ? 1
+                      : config.camera.unmix_colour && unmixer.active() ? 2
+                                                                       : 3;
+    if (state != colour_state.load(std::memory_order_relaxed) || (f.has_colour_matrix && f.colour_matrix != reported_matrix)) {
+        std::lock_guard lock(colour_mutex);
+        if (f.has_colour_matrix) reported_matrix = f.colour_matrix;
+        colour_state.store(state);
+    }
+    if (state == 2) unmixer.apply(f.image, out);
     else copy_rgb(f.image, out);
 }
 
@@ -1087,8 +1101,18 @@ std::string Daemon::Impl::info_json() const {
         // Whether the curve in use carries pooling ratios other than 1 (a demosaicing camera's
         // noise, correlated between neighbours: docs/pipeline.md, "The other estimates' noise").
         {"noise_correlated", !frame_noise_pooling_independent.load()},
+        // The ring's chroma as the camera sees it, which scales the thresholds (docs/pipeline.md).
+        {"ring_chroma", config.rig.params.two_shot.ring_chroma},
     };
-    return json_text(j);
+    // The colour matrix the camera reports applying (docs/daemon.md, "The camera's colour processing").
+    nlohmann::ordered_json out = j;
+    {
+        std::lock_guard lock(colour_mutex);
+        const int state = colour_state.load();
+        out["colour_matrix"] = state == 0 ? "none reported" : state == 1 ? "identity" : state == 2 ? "taken out" : "left in";
+        out["colour_matrix_values"] = state == 0 ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(reported_matrix);
+    }
+    return json_text(out);
 }
 
 std::string Daemon::Impl::status_json() const {

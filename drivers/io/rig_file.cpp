@@ -151,6 +151,9 @@ void parse_extractor(const toml::table& t, ExtractorParams& p) {
                           {"shrink", [&](const toml::node& m, const std::string& kk) {
                                s.shrink = static_cast<float>(get_range(m, kk, 0.0, 100.0));
                            }},
+                          {"ring_chroma", [&](const toml::node& m, const std::string& kk) {
+                               s.ring_chroma = static_cast<float>(get_range(m, kk, 0.05, 1.0));
+                           }},
                           {"line_pooling", [&](const toml::node& m, const std::string& kk) {
                                const auto v = m.value<bool>();
                                if (!v || !m.is_boolean()) throw ParseError{kk + ": expected true or false (" + where(m) + ")"};
@@ -417,6 +420,7 @@ std::string parse_rig_toml(std::string_view text, const std::string& source_name
              }},
         });
         if (!r.noise.empty()) r.params.two_shot.noise = NoiseModel::fit(r.noise);
+        r.ring_chroma_given = static_cast<bool>(root.at_path("extractor.two_shot.ring_chroma"));
         if (!have_leds) throw ParseError{"no [[led]] tables: a rig needs at least 2 LEDs"};
         if (auto err = r.rig.validate(); !err.empty()) throw ParseError{err};
     } catch (const ParseError& e) {
@@ -452,6 +456,7 @@ std::string rig_to_toml(const RigFile& r, bool with_params) {
         os << "\n[extractor.two_shot]\nk = " << p.two_shot.k << "\nhue_tolerance_deg = " << p.two_shot.hue_tolerance_deg
            << "\nsignificance = " << p.two_shot.significance << "\nshrink = " << p.two_shot.shrink
            << "\nline_pooling = " << (p.two_shot.line_pooling ? "true" : "false")
+           << (p.two_shot.ring_chroma != 1.0f ? "\nring_chroma = " + std::to_string(p.two_shot.ring_chroma) : std::string())
            << "\nchain_min_pixels = " << p.two_shot.chains.min_pixels
            << "\nchain_elongation = " << p.two_shot.chains.elongation
            << "\nchain_fraction = " << p.two_shot.chains.fraction << "\nchain_reach = " << p.two_shot.chains.reach

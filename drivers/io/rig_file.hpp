@@ -40,6 +40,9 @@ struct RigFile {
     ExtractorParams params;
     /// The [noise] table; empty when the file has none.
     NoiseCurve noise;
+    /// Whether [extractor.two_shot] sets ring_chroma (else rfcamd takes it
+    /// from the calibration's saturation).
+    bool ring_chroma_given = false;
 };
 
 /// Parses rig TOML text. Returns an empty string on success, otherwise a

@@ -183,7 +183,7 @@ public:
             if (two) {
                 const TwoShotParams& t = two_params();
                 const HueTest hue(method_ == Method::TwoShot ? HsPlane::Hexagon : t.hs_plane, t.hue_tolerance_deg);
-                core_.direction(d, t.hysteresis.low, [&](const Direction& dd, int x, int y) {
+                core_.direction(d, t.thresholds().low, [&](const Direction& dd, int x, int y) {
                     return shadow_side(w, h, dd, x, y, t.k, [&](int qx, int qy) {
                         return hue(m1_, qx, qy, dd, false) && hue(m2_, qx, qy, dd, true);
                     });
@@ -198,7 +198,7 @@ public:
                 }, out);
             }
         }
-        core_.finish(two ? two_params().hysteresis : p_.single_shot.hysteresis, out, two ? &chains_ : nullptr);
+        core_.finish(two ? two_params().thresholds() : p_.single_shot.hysteresis, out, two ? &chains_ : nullptr);
         return {};
     }
 

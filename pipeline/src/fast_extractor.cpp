@@ -641,7 +641,7 @@ std::unique_ptr<Extractor> make_fast_extractor(Method m, const Rig& rig, const E
         error = "k must be 1.." + std::to_string(fast::kMaxK);
         return nullptr;
     }
-    const Hysteresis hy = two ? tp.hysteresis : params.single_shot.hysteresis;
+    const Hysteresis hy = two ? tp.thresholds() : params.single_shot.hysteresis;
     cfg.low = hy.low;
     cfg.low_positive = hy.low > 0.0f;
     // No direction's projection n.g can exceed |g| (up to rounding): blocks

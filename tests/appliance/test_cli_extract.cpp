@@ -167,7 +167,7 @@ int edge_pixels(const std::string& path) {
 
 } // namespace
 
-TEST_CASE("--noise: a rig file without [noise] gets the frames' own estimate; --noise-out writes the curve used") {
+TEST_CASE("--noise: a rig file without [noise] gets the frames' own estimate - --noise-out writes the curve used") {
     TempDir d;
     // A camera at analog gain 4 on a dark scene: the default sensor's curve (gain 1) is half its noise.
     auto r = run_tool("sim render --scene dark --size 320x240 --low-light 4 --out " + d.path.string());
@@ -192,14 +192,29 @@ TEST_CASE("--noise: a rig file without [noise] gets the frames' own estimate; --
     CHECK(est == est2);
     CHECK(est == est3);
     CHECK(read_file_text(d / "auto.png") == read_file_text(d / "estimate.png"));
-    // The estimate finds about the edges the true curve does; the default curve, half the noise, finds
-    // edges in the noise of the black velvet.
+    // The estimate finds about the edges the true curve does (scored against the ground truth: the
+    // estimate's curve is lower than the truth's in the darkest codes, so it finds a few more); the default
+    // curve, half the noise, finds edges in the noise of the black velvet.
+    auto score = [&](const std::string& out) {
+        Plane<std::uint8_t> labels, gt, gt_labels;
+        REQUIRE(load_gray_image(d / (out + ".png"), labels).empty());
+        REQUIRE(load_gray_image(d / "gt_edges.png", gt).empty());
+        REQUIRE(load_gray_image(d / "gt_labels.png", gt_labels).empty());
+        return score_edges(labels.view(), gt.view(), gt_labels.view(), 8);
+    };
+    const EdgeScore s_truth = score("truth"), s_est = score("auto"), s_def = score("default");
     CAPTURE(truth);
     CAPTURE(est);
     CAPTURE(def);
+    CAPTURE(s_truth.f1);
+    CAPTURE(s_est.f1);
+    CAPTURE(s_def.precision);
     CHECK(truth >= 100);
-    CHECK(std::abs(est - truth) <= truth / 7);
+    CHECK(s_truth.precision > 0.9);
+    CHECK(s_est.precision > 0.9);
+    CHECK(std::abs(s_est.f1 - s_truth.f1) <= 0.06);
     CHECK(def > 3 * truth);
+    CHECK(s_def.precision < 0.5);
     // --noise-out: a [noise] table a rig file takes, with the gain-4 noise (over 2 codes everywhere).
     for (const char* name : {"auto", "truth", "default"}) {
         CAPTURE(name);
@@ -213,7 +228,7 @@ TEST_CASE("--noise: a rig file without [noise] gets the frames' own estimate; --
     }
 }
 
-TEST_CASE("--ccm: the camera's colour matrix taken out before the extractor; bad matrices are one line, exit 2") {
+TEST_CASE("--ccm: the camera's colour matrix taken out before the extractor - bad matrices are one line, exit 2") {
     TempDir d;
     // A camera that keeps its ISP's colour matrix: the print's saturated colours carry each other's noise.
     auto r = run_tool("sim render --scene print --size 320x240 --isp imx296 --out " + d.path.string());
@@ -511,7 +526,7 @@ TEST_CASE("rfcam extract: an image over the limit (PNG, BMP, JPEG header) or an 
     }
 }
 
-TEST_CASE("without OpenCV's decoder (rfcamd) a JPEG or BMP is one line; PNG round trips through libpng") {
+TEST_CASE("without OpenCV's decoder (rfcamd) a JPEG or BMP is one line - PNG round trips through libpng") {
     REQUIRE(static_cast<bool>(other_image_decoder())); // the tests link image_io_cv, as the rfcam tool does
     const OtherImageDecoder saved = other_image_decoder();
     set_other_image_decoder(nullptr);

@@ -109,7 +109,7 @@ TEST_CASE("extractor parameters are read and round-trip through rig_to_toml") {
     REQUIRE(parse(kTwoLeds + "[extractor]\nthin = false\n[extractor.two_shot]\nlow = 0.2\nhigh = 0.5\nk = 2\n"
                              "significance = 2.5\nshrink = 1.5\nhue_tolerance_deg = 60\nline_pooling = false\n"
                              "chain_min_pixels = 12\nchain_elongation = 0.5\nchain_fraction = 0.9\nchain_reach = 2\n"
-                             "chain_drop = 0.6\nchain_bridge_px = 3\n"
+                             "chain_drop = 0.6\nchain_bridge_px = 3\nring_chroma = 0.45\n"
                              "[extractor.two_shot_paper]\nlow = 0.15\nhigh = 0.4\nk = 3\n"
                              "hs_plane = \"hexagon\"\ndark_floor = 6\nnormalize = true\nhue_tolerance_deg = 80\n"
                              "[extractor.canny]\nlow = 10\nhigh = 20\naperture = 5\n",
@@ -142,6 +142,14 @@ TEST_CASE("extractor parameters are read and round-trip through rig_to_toml") {
     CHECK(again.params.two_shot.chains.drop == doctest::Approx(0.6));
     CHECK(again.params.two_shot.chains.bridge_px == 3);
     CHECK_FALSE(again.params.two_shot.line_pooling);
+    CHECK(r.ring_chroma_given);
+    CHECK(again.params.two_shot.ring_chroma == doctest::Approx(0.45));
+    CHECK(again.ring_chroma_given);
+    CHECK(ExtractorParams{}.two_shot.ring_chroma == 1.0f);
+    RigFile plain;
+    REQUIRE(parse(kTwoLeds, plain).empty());
+    CHECK_FALSE(plain.ring_chroma_given);
+    CHECK(rig_to_toml(plain, true).find("ring_chroma") == std::string::npos); // 1 is not written: a calibration may set it
     CHECK(ExtractorParams{}.two_shot.chains.bridge_px == 2); // the default reaches across one-pixel gaps
     CHECK(again.params.canny.low == doctest::Approx(10));
     CHECK(again.params.two_shot_paper.hs_plane == HsPlane::Hexagon);
@@ -187,6 +195,7 @@ TEST_CASE("bad rig files give one-line errors naming file, key and problem") {
         {kTwoLeds + "[extractor.two_shot_paper]\nchain_drop = 0.5\n", "unknown key 'extractor.two_shot_paper.chain_drop'"},
         {kTwoLeds + "[extractor.two_shot]\nshrink = \"big\"\n", "extractor.two_shot.shrink: expected a number"},
         {kTwoLeds + "[extractor.two_shot]\nline_pooling = 1\n", "extractor.two_shot.line_pooling: expected true or false"},
+        {kTwoLeds + "[extractor.two_shot]\nring_chroma = 0.01\n", "extractor.two_shot.ring_chroma"},
         {kTwoLeds + "[extractor.two_shot_paper]\nline_pooling = true\n", "unknown key 'extractor.two_shot_paper.line_pooling'"},
         {kTwoLeds + "[extractor.two_shot_paper]\nlow = 0.5\nhigh = 0.1\n", "extractor.two_shot_paper: low (0.5) must not exceed"},
         {kTwoLeds + "[noise]\nsigma = [1]\n", "noise.level: missing"},

@@ -178,7 +178,7 @@ TEST_CASE("the calibration file is replaced atomically and the previous one kept
     std::filesystem::remove_all(dir);
 }
 
-TEST_CASE("keeping the previous file reads nothing of it; read_file refuses more than a TOML file may hold") {
+TEST_CASE("keeping the previous file reads nothing of it - read_file refuses more than a TOML file may hold") {
     const std::string dir = temp_dir(), path = dir + "/rfcamd.toml";
     const std::string big(kMaxTomlFileBytes + 4096, 'x'); // no file rfcam would load, still kept
     {

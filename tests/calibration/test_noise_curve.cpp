@@ -181,7 +181,7 @@ TEST_CASE("noise curve: a spread ring (unequal white) still gives one level per 
                   doctest::Approx(sensor.noise_sigma(res.data.noise.level[i], 1.0, res.noise_exposure_ms[i])).epsilon(0.12));
 }
 
-TEST_CASE("noise curve: noise=off measures none; pairs merge, sort and interpolate per channel") {
+TEST_CASE("noise curve: noise=off measures none - pairs merge, sort and interpolate per channel") {
     VirtualCalibrationRig rig;
     REQUIRE(rig.setup(sim::RingModel::regular(8)).empty());
     CalibrationOptions off = quick();

@@ -16,7 +16,7 @@ std::vector<LineReader::Line> lines_of(LineReader& r, std::string_view bytes) {
 }
 } // namespace
 
-TEST_CASE("CR, LF and CRLF each end one line; partial lines wait") {
+TEST_CASE("CR, LF and CRLF each end one line - partial lines wait") {
     LineReader r;
     auto l = lines_of(r, "a\rb\nc\r\nd");
     REQUIRE(l.size() == 3);
@@ -41,7 +41,7 @@ TEST_CASE("an overlong line is discarded as one, and the next line is fine") {
     CHECK_FALSE(l[1].overlong);
 }
 
-TEST_CASE("non-printable bytes are dropped and counted; backspace edits; tab is a space") {
+TEST_CASE("non-printable bytes are dropped and counted - backspace edits - tab is a space") {
     LineReader r;
     const char noisy[] = {'s', '\x01', 't', '\xff', '\x80', 'a', '\0', 't', 'x', '\x7f', 'u', 's', '\t', 'x', '\n'};
     auto l = lines_of(r, std::string_view(noisy, sizeof noisy));

@@ -43,7 +43,7 @@ int count(const std::string& s, const std::string& what) {
 
 } // namespace
 
-TEST_CASE("every reply ends with one prompt; errors are one line") {
+TEST_CASE("every reply ends with one prompt - errors are one line") {
     Harness h;
     std::string r = h.run("help\r\n");
     CHECK(r.find("calibrate [dry-run]") != std::string::npos);
@@ -68,7 +68,7 @@ TEST_CASE("every reply ends with one prompt; errors are one line") {
     CHECK(h.session.quit_requested());
 }
 
-TEST_CASE("set, get and save persist atomically; capture writes a PNG") {
+TEST_CASE("set, get and save persist atomically - capture writes a PNG") {
     Harness h;
     CHECK(h.run("set camera.fps 15\n").starts_with("ok: camera.fps = 15 (not saved"));
     CHECK(h.run("get camera.fps\n").starts_with("camera.fps = 15\r\n"));
@@ -106,7 +106,7 @@ TEST_CASE("calibrate runs in the background, writes the file and uploads the pat
     CHECK_FALSE(std::filesystem::exists(h.dir + "/calibration.toml"));
 }
 
-TEST_CASE("help calibrate lists tone= and noise=; the rig reports the virtual rig's tone curve and gain") {
+TEST_CASE("help calibrate lists tone= and noise= - the rig reports the virtual rig's tone curve and gain") {
     Harness h;
     const std::string r = h.run("help calibrate\n");
     CHECK(r.find("tone=auto|srgb|linear|gamma|gamma:G") != std::string::npos);

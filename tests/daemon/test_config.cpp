@@ -147,12 +147,16 @@ TEST_CASE("config: the noise curve comes from the calibration file, else the rig
     CHECK(c.noise_warning.empty());
     CHECK_FALSE(c.noise_is_default());
 
+    CHECK(c.rig.params.two_shot.ring_chroma == 1.0f); // no calibration yet
+
     // A calibration file with [noise] takes precedence.
     f.write_calibration("[noise]\nanalog_gain = 1.0\nlevel = [16, 64, 224]\nsigma_r = [2.1, 1.5, 1.2]\n"
                         "sigma_g = [2.0, 1.5, 1.2]\nsigma_b = [2.2, 1.5, 1.2]\n");
     REQUIRE(load_daemon_config(f.config, c) == "");
     CHECK(c.noise.level == std::vector<float>{16.0f, 64.0f, 224.0f});
     CHECK(c.noise.sigma[2][0] == 2.2f);
+    // Its common saturation gives the ring's chroma (the sample's 0.9976).
+    CHECK(c.rig.params.two_shot.ring_chroma == doctest::Approx(0.9976283 / (2.0 - 0.9976283)).epsilon(1e-5));
     CHECK(c.noise_source.find("calibration file " + f.calibration) == 0);
     CHECK(c.noise_origin == DaemonConfig::NoiseOrigin::Calibration);
     CHECK(c.noise_warning.empty());

@@ -247,7 +247,7 @@ TEST_CASE("rfcamd average_pairs: a scene that moves begins the mean again and it
 
 TEST_CASE("rfcamd takes the camera's colour matrix out of its frames: the tuned camera's M1 is the identity matrix's") {
     // The virtual rig without noise reports the matrix its ISP applied, as libcamera's metadata does.
-    auto first_m1 = [](const std::string& camera_keys, const std::string& isp) {
+    auto first_m1 = [](const std::string& camera_keys, const std::string& isp, const std::string& says) {
         daemon::DaemonConfig c;
         const std::string text = "[camera]\nbackend = \"virtual-rig\"\nwidth = 160\nheight = 120\nfps = 20\n" + camera_keys +
                                  "[rig]\nfile = \"" RFCAM_SOURCE_DIR "/config/rig-8.toml\"\n[health]\nlog_interval_s = 0\n"
@@ -274,12 +274,21 @@ TEST_CASE("rfcamd takes the camera's colour matrix out of its frames: the tuned 
             for (const auto& s : sections)
                 if (s.kind == proto::SEC_M1) m1.assign(s.data.begin(), s.data.end());
         }
+        std::string info;
+        proto::StreamClient c2;
+        REQUIRE(c2.connect("127.0.0.1", d.port()) == "");
+        REQUIRE(c2.request_json(proto::GET_INFO, info, 3000) == "");
+        CAPTURE(info);
+        CHECK(info.find("\"colour_matrix\": \"" + says + "\"") != std::string::npos);
+        if (says == "none reported") CHECK(info.find("\"colour_matrix_values\": null") != std::string::npos);
+        else if (says != "identity") CHECK(info.find("2.046") != std::string::npos);
         d.stop();
         return m1;
     };
-    const auto identity = first_m1("", "imx296-identity");
-    const auto unmixed = first_m1("", "imx296");
-    const auto kept = first_m1("unmix_colour = false\n", "imx296");
+    const auto identity = first_m1("", "imx296-identity", "identity");
+    const auto unmixed = first_m1("", "imx296", "taken out");
+    const auto kept = first_m1("unmix_colour = false\n", "imx296", "left in");
+    (void)first_m1("", "none", "none reported");
     REQUIRE(identity.size() == 160u * 120u * 3u);
     REQUIRE(unmixed.size() == identity.size());
     REQUIRE(kept.size() == identity.size());

@@ -513,7 +513,10 @@ TEST_CASE("json: INFO and STATUS keep their fields") {
     std::vector<std::string> keys;
     for (const auto& [k, v] : ij.items()) keys.push_back(k);
     CHECK(keys == std::vector<std::string>{"protocol", "daemon_version", "width", "height", "fps", "camera", "extractor",
-                                           "mcu", "rig", "labels", "noise_curve", "average_pairs", "noise_correlated"});
+                                           "mcu", "rig", "labels", "noise_curve", "average_pairs", "noise_correlated",
+                                           "ring_chroma", "colour_matrix", "colour_matrix_values"});
+    CHECK(ij["ring_chroma"] == 1.0);
+    CHECK(ij["colour_matrix"] == "none reported"); // the virtual rig's plain sensor
     CHECK(ij["rig"]["leds"][1]["hue_deg"] == 45.0);
     const auto sj = nlohmann::ordered_json::parse(d->status_json());
     keys.clear();

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // The camera's colour matrix taken out of its frames (ColourUnmixer).
 #include "rfcam/pipeline/colour_matrix.hpp"
+#include "rfcam/pipeline/params.hpp"
 
 #include <cmath>
 #include <doctest/doctest.h>
@@ -120,4 +121,19 @@ TEST_CASE("colour matrix: the identity passes the frame through, channel order a
     bad.ccm[0][0] = NAN;
     CHECK(u.configure(bad) == "colour matrix entry 1,1 is nan (expected -8..8)");
     CHECK_FALSE(u.active()); // the old configuration stays
+}
+
+TEST_CASE("ring chroma: the two-shot thresholds in units of the ring's chroma as the camera sees it") {
+    TwoShotParams p = TwoShotParams::noise_aware();
+    CHECK(p.ring_chroma == 1.0f);
+    CHECK(p.thresholds().low == p.hysteresis.low);
+    CHECK(p.thresholds().high == p.hysteresis.high);
+    p.ring_chroma = 0.5f;
+    CHECK(p.thresholds().low == doctest::Approx(0.02));
+    CHECK(p.thresholds().high == doctest::Approx(0.06));
+    // Each LED at saturation S and a common value: chroma V S over the ring's white N V (1 - S / 2).
+    CHECK(ring_chroma_from_saturation(1.0) == 1.0f);
+    CHECK(ring_chroma_from_saturation(0.8) == doctest::Approx(0.8 / 1.2));
+    CHECK(ring_chroma_from_saturation(0.0) == 0.0f);
+    CHECK(ring_chroma_from_saturation(1.7) == 1.0f);
 }

@@ -193,7 +193,7 @@ TEST_CASE("single-shot: neutral scene, octagon edges and labels") {
     CHECK(r.label_accuracy == doctest::Approx(1.0));
 }
 
-TEST_CASE("two-shot cancels texture and ambient light; single-shot does not") {
+TEST_CASE("two-shot cancels texture and ambient light - single-shot does not") {
     const Rig rig = Rig::regular(8);
     SceneSpec s = square_scene(0.0, 8);
     s.texture = color_checker(s.width, s.height);

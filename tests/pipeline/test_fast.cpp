@@ -260,6 +260,9 @@ TEST_CASE("fast path: the 8-LED kernel's variants equal the reference") {
     zero_low.two_shot_paper.hysteresis.low = 0.0f;
     ExtractorParams no_lines = hexagon_params();
     no_lines.two_shot.line_pooling = false;
+    ExtractorParams pale = hexagon_params(); // a ring the camera sees less saturated: thresholds scaled
+    pale.two_shot.ring_chroma = 0.5f;
+    pale.two_shot_paper.ring_chroma = 0.5f;
     struct Case {
         const char* what;
         Rig rig;
@@ -269,6 +272,7 @@ TEST_CASE("fast path: the 8-LED kernel's variants equal the reference") {
     for (const Case& c : {Case{"rotated hues", rotated, hexagon_params(), 203, 90},
                           Case{"low = 0", Rig::regular(8), zero_low, 130, 70},
                           Case{"line pooling off", Rig::regular(8), no_lines, 150, 60},
+                          Case{"ring chroma 0.5", Rig::regular(8), pale, 120, 64},
                           Case{"wider than 4096", Rig::regular(8), hexagon_params(), 4133, 9}}) {
         const Pair s = noisy_scene(c.rig, c.w, c.h, 8, 5);
         Frames f;

@@ -239,7 +239,7 @@ TEST_CASE("LED responses: ideal by default, spread is plain data the renderer ob
     CHECK(other.response[5].gain != ring.response[5].gain);
 }
 
-TEST_CASE("Feris RGB rig: LEDs at 0, 135, 225 with hues 0, 120, 240; M1 is pure R, G, B; white is equal") {
+TEST_CASE("Feris RGB rig: LEDs at 0, 135, 225 with hues 0, 120, 240 - M1 is pure R, G, B - white is equal") {
     const RingModel f = RingModel::feris_rgb();
     REQUIRE(f.rig.size() == 3);
     CHECK(f.rig.leds[1].angle_deg == 135.0);

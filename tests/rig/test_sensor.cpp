@@ -51,7 +51,7 @@ void white_pair(VirtualRig& rig, const RingModel& ring, ColorImage& a, ColorImag
 
 } // namespace
 
-TEST_CASE("tone curves: encode and decode invert each other; sRGB is the default") {
+TEST_CASE("tone curves: encode and decode invert each other - sRGB is the default") {
     SensorModel s;
     CHECK(s.tone == ToneCurve::Srgb);
     for (ToneCurve t : {ToneCurve::Linear, ToneCurve::Gamma, ToneCurve::Srgb}) {
@@ -240,7 +240,7 @@ TEST_CASE("the extractor's fallback noise curve is the default sensor's at gain 
     CHECK(m.max_relative_error(got) < 0.35);
 }
 
-TEST_CASE("scene.toml keeps the new sensor keys; old files without tone_curve read gamma") {
+TEST_CASE("scene.toml keeps the new sensor keys - old files without tone_curve read gamma") {
     SimConfig c = default_config("box", 3);
     c.sensor.tone = ToneCurve::Gamma;
     c.sensor.gamma = 1.8;
@@ -459,4 +459,20 @@ TEST_CASE("the sensor's colour filters: the identity matrix gives the white-bala
     ColorImage again;
     u.apply(kept.flashes[3].view(), again);
     CHECK(again.pixels == taken.flashes[3].pixels);
+}
+
+TEST_CASE("ring_chroma: 1 for the plain sensor and the tuned camera, the filters' overlap for the raw channels") {
+    const RingModel ring = RingModel::regular(8);
+    SensorModel plain;
+    CHECK(ring_chroma(ring, plain) == doctest::Approx(1.0).epsilon(1e-9));
+    CHECK(ring_chroma(ring, plain.with_imx296_isp(true)) == doctest::Approx(1.0).epsilon(1e-6));
+    const double raw = ring_chroma(ring, plain.with_imx296_isp(false));
+    CHECK(raw == doctest::Approx(0.447).epsilon(0.01));
+    SensorModel filters;
+    REQUIRE(apply_isp_colour("imx296-filters", filters).empty());
+    CHECK(ring_chroma(ring, filters) == doctest::Approx(raw).epsilon(1e-9)); // the gains cancel
+    // LEDs whose channels cross-talk are seen less saturated too.
+    RingModel leaky = ring;
+    leaky.randomize_response(0.3, 7);
+    CHECK(ring_chroma(leaky, plain) < 1.0);
 }

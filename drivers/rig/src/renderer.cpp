@@ -306,6 +306,40 @@ std::string apply_isp_colour(std::string_view mode, SensorModel& s) {
     return "unknown ISP colour mode '" + std::string(mode) + "' (none, imx296, imx296-identity or imx296-filters)";
 }
 
+double ring_chroma(const RingModel& ring, const SensorModel& sensor) {
+    const Rig& r = ring.rig;
+    const std::vector<float> d1 = duty_m1(r), d2 = duty_m2(r);
+    // Linear output colour of LED i's duties: its response, then the filters and the matrix (the gains cancel).
+    auto camera = [&](const LedResponse& resp, const float* duty) {
+        const std::array<float, 3> x = resp.emit(duty);
+        std::array<double, 3> raw{}, out{};
+        for (std::size_t k = 0; k < 3; ++k)
+            for (std::size_t j = 0; j < 3; ++j) raw[k] += sensor.colour_response[k][j] * x[j];
+        for (std::size_t c = 0; c < 3; ++c)
+            for (std::size_t k = 0; k < 3; ++k) out[c] += sensor.ccm[c][k] * raw[k];
+        return out;
+    };
+    auto ratio = [&](bool real) {
+        const LedResponse ideal;
+        std::array<double, 3> white{};
+        double chroma = 0.0;
+        for (int i = 0; i < r.size(); ++i) {
+            const LedResponse& resp = real ? ring.response_of(i) : ideal;
+            const float* a = d1.data() + 3 * i;
+            const float* b = d2.data() + 3 * i;
+            std::array<double, 3> p = real ? camera(resp, a) : std::array<double, 3>{resp.emit(a)[0], resp.emit(a)[1], resp.emit(a)[2]};
+            std::array<double, 3> q = real ? camera(resp, b) : std::array<double, 3>{resp.emit(b)[0], resp.emit(b)[1], resp.emit(b)[2]};
+            for (std::size_t c = 0; c < 3; ++c) white[c] += p[c];
+            const double dr = p[0] - q[0], dg = p[1] - q[1], db = p[2] - q[2];
+            chroma += std::hypot(dr - 0.5 * (dg + db), 0.8660254037844386 * (dg - db));
+        }
+        const double w = (white[0] + white[1] + white[2]) / 3.0;
+        return w > 0.0 ? chroma / w : 0.0;
+    };
+    const double ideal = ratio(false);
+    return ideal > 0.0 ? ratio(true) / ideal : 1.0;
+}
+
 std::vector<float> default_noise_levels() { return {2, 8, 16, 32, 64, 96, 128, 160, 192, 224, 250}; }
 
 NoiseCurve VirtualRig::noise_curve() const {

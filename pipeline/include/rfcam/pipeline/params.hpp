@@ -126,6 +126,18 @@ struct TwoShotParams {
     /// Method::TwoShot: weak groups kept as narrow shadows' edges (off here;
     /// on in noise_aware()).
     ChainRule chains;
+    /// The ring's chroma as the camera sees it, relative to ideal, fully
+    /// saturated LEDs (1): a sensor whose colour filters overlap, or LEDs
+    /// whose channels cross-talk, see the ring's hues less saturated, and a
+    /// shadow's light chroma shrinks with them. `hysteresis` is in the ideal
+    /// ring's units and thresholds() scales it by this. From a calibration,
+    /// ring_chroma_from_saturation() of its common saturation (rfcamd), or
+    /// the rig file's `ring_chroma`; 0.05..1.
+    float ring_chroma = 1.0f;
+    /// The hysteresis thresholds the extractor uses: `hysteresis` times ring_chroma.
+    [[nodiscard]] Hysteresis thresholds() const {
+        return {hysteresis.low * ring_chroma, hysteresis.high * ring_chroma};
+    }
 
     /// Method::TwoShot's defaults: the light's chroma (contrast units) is
     /// about half of Equation 1's distance in a shadow, and the pooled,
@@ -142,6 +154,15 @@ struct TwoShotParams {
         return p;
     }
 };
+/// A ring whose LEDs all reach HSV saturation S at a common value (the
+/// colour calibration's): its light's chroma over its white, against a ring
+/// of fully saturated LEDs, is S / (2 - S) (each LED's chroma is V S, the
+/// ring's white N V (1 - S / 2)).
+inline float ring_chroma_from_saturation(double s) {
+    s = s < 0.0 ? 0.0 : (s > 1.0 ? 1.0 : s);
+    return static_cast<float>(s / (2.0 - s));
+}
+
 /// Conventional multi-flash (Raskar et al.): ratio images of N flash images
 /// after ambient subtraction; no color check.
 struct ConventionalParams {

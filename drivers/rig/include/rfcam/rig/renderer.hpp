@@ -205,6 +205,14 @@ struct SensorModel {
     [[nodiscard]] std::string validate() const;
 };
 
+/// The ring's chroma as `sensor` delivers it (TwoShotParams::ring_chroma):
+/// each LED's M1 colour minus its M2 colour (the contrast a shadow of that
+/// LED leaves), through the LED's response, the colour filters and the
+/// colour matrix, over the ring's white, against the same for ideal LEDs
+/// and a plain sensor; the mean over the LEDs' hexagon chroma lengths. 1
+/// for the default ring and sensor.
+double ring_chroma(const RingModel& ring, const SensorModel& sensor);
+
 /// `rfcam sim render --isp` and `rfcam eval --isp`: "imx296" (the tuning's
 /// gains and colour matrix: SensorModel::with_imx296_isp()) or
 /// "imx296-identity" (its gains with the identity matrix, as rfcamd asks the
