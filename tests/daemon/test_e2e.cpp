@@ -31,6 +31,22 @@ constexpr double kFps = 4.0;
 constexpr int kReadMs = 20000;
 #endif
 
+/// Reads messages until the next EDGE_FRAME (at most 100): its metadata and, with `m1`, its M1 section's bytes.
+void next_edge_frame(proto::StreamClient& client, proto::FrameMeta& meta, std::vector<std::uint8_t>* m1 = nullptr) {
+    for (int n = 0; n < 100; ++n) {
+        proto::Message m;
+        REQUIRE(client.read(m, 20000) == "");
+        if (m.header.type != proto::EDGE_FRAME) continue;
+        std::vector<proto::Section> sections;
+        REQUIRE(proto::parse_edge_frame(m.payload, meta, sections) == "");
+        if (m1)
+            for (const auto& s : sections)
+                if (s.kind == proto::SEC_M1) m1->assign(s.data.begin(), s.data.end());
+        return;
+    }
+    FAIL("no EDGE_FRAME in 100 messages");
+}
+
 } // namespace
 
 TEST_CASE("e2e: rfcamd on the virtual rig under faults serves only verified pairs that match the truth") {
@@ -164,17 +180,8 @@ TEST_CASE("rfcamd average_pairs: each frame from the mean of K disjoint pairs, c
     std::vector<std::uint8_t> opts;
     proto::put_frame_options(opts, {proto::ENC_RLE, 0, proto::ENC_RAW});
     client.send(proto::SUBSCRIBE, opts);
-    std::vector<proto::FrameMeta> metas;
-    for (int n = 0; n < 100 && metas.size() < 4; ++n) {
-        proto::Message m;
-        REQUIRE(client.read(m, 20000) == "");
-        if (m.header.type != proto::EDGE_FRAME) continue;
-        proto::FrameMeta meta;
-        std::vector<proto::Section> sections;
-        REQUIRE(proto::parse_edge_frame(m.payload, meta, sections) == "");
-        metas.push_back(meta);
-    }
-    REQUIRE(metas.size() == 4);
+    std::vector<proto::FrameMeta> metas(4);
+    for (proto::FrameMeta& meta : metas) next_edge_frame(client, meta);
     // Consecutive frames are K pairs, 2 K sensor frames, apart at least (more where a pair was
     // skipped or dropped).
     for (std::size_t i = 1; i < metas.size(); ++i) {
@@ -264,16 +271,8 @@ TEST_CASE("rfcamd takes the camera's colour matrix out of its frames: the tuned 
         proto::put_frame_options(opts, {proto::ENC_RLE, proto::OPT_M1, proto::ENC_RAW});
         client.send(proto::SUBSCRIBE, opts);
         std::vector<std::uint8_t> m1;
-        for (int n = 0; n < 100 && m1.empty(); ++n) {
-            proto::Message m;
-            REQUIRE(client.read(m, 20000) == "");
-            if (m.header.type != proto::EDGE_FRAME) continue;
-            proto::FrameMeta meta;
-            std::vector<proto::Section> sections;
-            REQUIRE(proto::parse_edge_frame(m.payload, meta, sections) == "");
-            for (const auto& s : sections)
-                if (s.kind == proto::SEC_M1) m1.assign(s.data.begin(), s.data.end());
-        }
+        proto::FrameMeta meta;
+        next_edge_frame(client, meta, &m1);
         std::string info;
         proto::StreamClient c2;
         REQUIRE(c2.connect("127.0.0.1", d.port()) == "");

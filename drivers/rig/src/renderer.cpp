@@ -35,21 +35,6 @@ inline float fixed_gauss(std::uint64_t counter) { return gauss(0x50524E55ull /* 
 
 } // namespace
 
-const char* tone_curve_name(ToneCurve t) {
-    switch (t) {
-    case ToneCurve::Linear: return "linear";
-    case ToneCurve::Gamma: return "gamma";
-    case ToneCurve::Srgb: return "srgb";
-    }
-    return "srgb";
-}
-
-bool parse_tone_curve(std::string_view name, ToneCurve& out) {
-    for (ToneCurve t : {ToneCurve::Linear, ToneCurve::Gamma, ToneCurve::Srgb})
-        if (name == tone_curve_name(t)) return out = t, true;
-    return false;
-}
-
 double SensorModel::encode(double x) const {
     x = std::clamp(x, 0.0, 1.0);
     double y = x;
@@ -102,7 +87,7 @@ bool SensorModel::plain_colour() const {
 CameraColour SensorModel::camera_colour() const {
     CameraColour c;
     c.ccm = ccm;
-    c.tone = tone == ToneCurve::Srgb ? OutputTone::Srgb : tone == ToneCurve::Gamma ? OutputTone::Gamma : OutputTone::Linear;
+    c.tone = tone;
     c.gamma = gamma;
     return c;
 }

@@ -92,15 +92,14 @@ struct LightModel {
     bool far_field = false;
 };
 
-/// How the camera's ISP encodes the linear signal into 8-bit output codes.
-enum class ToneCurve {
-    Linear, // code = black + (255 - black) * x
-    Gamma,  // code = black + (255 - black) * x^(1/gamma)
-    Srgb,   // the sRGB transfer function (IEC 61966-2-1), as a libcamera RGB stream is encoded
-};
+/// How the camera's ISP encodes the linear signal into 8-bit output codes:
+/// Linear (code = black + (255 - black) x), Gamma (x^(1/gamma)) or Srgb (the
+/// sRGB transfer function, IEC 61966-2-1, as a libcamera RGB stream is
+/// encoded); the pipeline's OutputTone, which ColourUnmixer decodes.
+using ToneCurve = OutputTone;
 /// "linear", "gamma", "srgb".
-const char* tone_curve_name(ToneCurve t);
-bool parse_tone_curve(std::string_view name, ToneCurve& out);
+inline const char* tone_curve_name(ToneCurve t) { return output_tone_name(t); }
+inline bool parse_tone_curve(std::string_view name, ToneCurve& out) { return parse_output_tone(name, out); }
 
 /// The sensor and its ISP, by default as a libcamera RGB stream from a
 /// global-shutter sensor of the IMX296 class delivers it (figures and their
