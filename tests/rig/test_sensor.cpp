@@ -49,6 +49,23 @@ void white_pair(VirtualRig& rig, const RingModel& ring, ColorImage& a, ColorImag
     REQUIRE(rig.render(r, b).empty());
 }
 
+/// A fixed exposure, no blur, no PRNU: a sensor whose frames differ only by their temporal noise.
+SensorModel fixed_sensor(double exposure_ms) {
+    SensorModel s;
+    s.auto_exposure = false;
+    s.exposure_ms = exposure_ms;
+    s.blur_sigma_px = 0.0;
+    s.prnu = 0.0;
+    return s;
+}
+
+/// No ambient light: only the ring lights the card.
+LightModel ring_only() {
+    LightModel l;
+    l.ambient_per_ms = {0.0, 0.0, 0.0};
+    return l;
+}
+
 } // namespace
 
 TEST_CASE("tone curves: encode and decode invert each other - sRGB is the default") {
@@ -280,13 +297,8 @@ TEST_CASE("the demosaic's pooled noise factors follow from its taps and the extr
 
 TEST_CASE("the ISP's colour processing: the signal kept, the raw channels' noise raised by the gains and mixed by the matrix") {
     const RingModel ring = RingModel::regular(8);
-    SensorModel plain;
-    plain.auto_exposure = false;
-    plain.exposure_ms = 12.0;
-    plain.blur_sigma_px = 0.0;
-    plain.prnu = 0.0;
-    LightModel light;
-    light.ambient_per_ms = {0.0, 0.0, 0.0};
+    const SensorModel plain = fixed_sensor(12.0);
+    const LightModel light = ring_only();
     CHECK(plain.plain_colour());
     for (bool matrix : {true, false}) {
         CAPTURE(matrix);
@@ -387,14 +399,9 @@ TEST_CASE("the ISP's colour processing: scene.toml round trip, --isp modes and b
 TEST_CASE("the sensor's colour filters: the identity matrix gives the white-balanced raw, and unmixing the tuned camera's frame gives it too") {
     // One LED alone on a grey card: a saturated colour. Noise off, so the frames differ only by the colour processing.
     const RingModel ring = RingModel::regular(8);
-    SensorModel plain;
-    plain.auto_exposure = false;
-    plain.exposure_ms = 40.0;
-    plain.blur_sigma_px = 0.0;
-    plain.prnu = 0.0;
+    SensorModel plain = fixed_sensor(40.0);
     plain.noise = false;
-    LightModel light;
-    light.ambient_per_ms = {0.0, 0.0, 0.0};
+    const LightModel light = ring_only();
     const SensorModel tuned = plain.with_imx296_isp(true), identity = plain.with_imx296_isp(false);
     ColorImage f_plain, f_tuned, f_identity;
     for (auto [model, out] : {std::pair<const SensorModel*, ColorImage*>{&plain, &f_plain}, {&tuned, &f_tuned}, {&identity, &f_identity}}) {
