@@ -676,7 +676,13 @@ void Daemon::Impl::replay_tag_loop() {
 void Daemon::Impl::take_frame(const camera::CameraFrame& f, ColorImage& out) {
     // A camera that did not take the identity matrix (docs/daemon.md, "The camera's colour processing")
     // reports its own in each frame's metadata: the frame goes to the pipeline with it taken out.
-    if (config.camera.unmix_colour && f.has_colour_matrix && f.colour_matrix != unmixer_matrix) {
+    // Within 1e-3 it is the same matrix (an ISP may report it rounded differently from frame to frame).
+    auto differs = [](const std::array<float, 9>& a, const std::array<float, 9>& b) {
+        for (std::size_t i = 0; i < 9; ++i)
+            if (std::fabs(a[i] - b[i]) > 1e-3f) return true;
+        return false;
+    };
+    if (config.camera.unmix_colour && f.has_colour_matrix && differs(f.colour_matrix, unmixer_matrix)) {
         CameraColour colour;
         for (std::size_t i = 0; i < 9; ++i) colour.ccm[i / 3][i % 3] = f.colour_matrix[i];
         (void)parse_output_tone(config.camera.tone, colour.tone); // validated with the configuration
@@ -698,10 +704,10 @@ void Daemon::Impl::take_frame(const camera::CameraFrame& f, ColorImage& out) {
     }
     static constexpr std::array<float, 9> kIdentity{1, 0, 0, 0, 1, 0, 0, 0, 1};
     const int state = !f.has_colour_matrix                ? 0
-                      : f.colour_matrix == kIdentity      ? 1
+                      : !differs(f.colour_matrix, kIdentity) ? 1
                       : config.camera.unmix_colour && unmixer.active() ? 2
                                                                        : 3;
-    if (state != colour_state.load(std::memory_order_relaxed) || (f.has_colour_matrix && f.colour_matrix != reported_matrix)) {
+    if (state != colour_state.load(std::memory_order_relaxed) || (f.has_colour_matrix && differs(f.colour_matrix, reported_matrix))) {
         std::lock_guard lock(colour_mutex);
         if (f.has_colour_matrix) reported_matrix = f.colour_matrix;
         colour_state.store(state);
