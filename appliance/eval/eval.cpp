@@ -150,10 +150,9 @@ std::string run(const std::vector<sim::SimConfig>& suite, const std::vector<Meth
         so.width = cap.m1.width;
         so.height = cap.m1.height;
         so.leds = ring.size();
-        sim::SensorModel seen = cfg.sensor; // the frames the methods get: without the matrix where it was taken out
-        if (cap.unmixed) seen.ccm = sim::SensorModel{}.ccm;
+        // The ring's chroma in the frames the methods get: without the matrix where it was taken out.
         so.sensor = {cap.exposure_ms, cap.analog_gain, cfg.sensor, cfg.pairs, cap.unmixed,
-                     static_cast<float>(sim::ring_chroma(cap.ring, seen))};
+                     static_cast<float>(sim::ring_chroma(cap.ring, cap.unmixed ? cfg.sensor.without_matrix() : cfg.sensor))};
         std::vector<std::pair<std::string, ColorImage>> tiles;
         tiles.emplace_back("M1", cap.m1);
         tiles.emplace_back("M2", cap.m2);

@@ -75,13 +75,14 @@ int run_extract(const ExtractOptions& o) {
     if (!noise_aware && (o.noise != "auto" || !o.noise_out.empty()))
         return fail(std::string(o.noise != "auto" ? "--noise" : "--noise-out") + " is not used by --method " + o.method);
 
-    CameraColour colour;
+    ColourUnmixer unmixer; // --ccm: the camera's colour matrix, taken out of every image
     if (!o.ccm.empty()) {
+        CameraColour colour;
         if (auto err = parse_colour_matrix(o.ccm, colour.ccm); !err.empty()) return fail("--ccm: " + err);
         if (!o.tone.empty() && !parse_output_tone(o.tone, colour.tone))
             return fail("--tone: unknown tone curve '" + o.tone + "' (srgb, gamma or linear)");
         colour.gamma = o.gamma;
-        if (auto err = colour.validate(); !err.empty()) return fail("--ccm: " + err);
+        if (auto err = unmixer.configure(colour); !err.empty()) return fail("--ccm: " + err);
     } else if (!o.tone.empty()) {
         return fail("--tone is used only with --ccm");
     }
@@ -110,19 +111,11 @@ int run_extract(const ExtractOptions& o) {
     for (auto err : {load(o.m1, m1, frames.m1), load(o.m2, m2, frames.m2), load(o.white, white, frames.white),
                      load(o.ambient, ambient, frames.ambient)})
         if (!err.empty()) return fail(err);
-    // The camera's colour matrix out of every image, before anything reads them (the noise estimate too).
-    if (!o.ccm.empty()) {
-        ColourUnmixer unmixer;
-        if (auto err = unmixer.configure(colour); !err.empty()) return fail("--ccm: " + err);
-        ColorImage tmp;
-        auto unmix = [&](ColorImage& img, ColorView& view) {
-            if (view.empty()) return;
-            unmixer.apply(view, tmp);
-            std::swap(img, tmp);
-            view = img.view();
-        };
-        unmix(m1, frames.m1), unmix(m2, frames.m2), unmix(white, frames.white), unmix(ambient, frames.ambient);
-        for (std::size_t i = 0; i < flashes.size(); ++i) unmix(flashes[i], frames.flashes[i]);
+    // The camera's colour matrix out of every image, in place, before anything reads them (the noise estimate
+    // too); the frames' views stay valid.
+    if (unmixer.active()) {
+        for (ColorImage* img : {&m1, &m2, &white, &ambient}) unmixer.apply(*img);
+        for (ColorImage& f : flashes) unmixer.apply(f);
     }
 
     // The noise-aware method's noise curve: the rig file's [noise] (a calibration's), else the frames' own

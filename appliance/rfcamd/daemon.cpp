@@ -113,14 +113,14 @@ struct Daemon::Impl {
 
     // Frame pool: pixels copied out of the camera's buffer so it recycles at once.
     std::vector<ColorImage> pool;
-    // The camera's own colour matrix, taken out of its frames (capture thread only).
+    // The camera's own colour matrix, taken out of its frames (the capture thread's; the unmixer is
+    // configured for reported_matrix whenever unmix_colour is on).
     ColourUnmixer unmixer;
-    std::array<float, 9> unmixer_matrix{1, 0, 0, 0, 1, 0, 0, 0, 1};
     void take_frame(const camera::CameraFrame& f, ColorImage& out);
     // What INFO says of it: 0 the camera reports no matrix, 1 the identity, 2 its own taken out, 3 its own left in.
     std::atomic<int> colour_state{0};
-    mutable std::mutex colour_mutex;
-    std::array<float, 9> reported_matrix{1, 0, 0, 0, 1, 0, 0, 0, 1}; // under colour_mutex
+    mutable std::mutex colour_mutex;                                  // INFO reads reported_matrix under it
+    std::array<float, 9> reported_matrix{1, 0, 0, 0, 1, 0, 0, 0, 1}; // written by the capture thread alone
     std::vector<int> pool_refs;
     std::vector<std::uint64_t> pool_sequence;
     std::mutex pool_mutex;
@@ -682,34 +682,36 @@ void Daemon::Impl::take_frame(const camera::CameraFrame& f, ColorImage& out) {
             if (std::fabs(a[i] - b[i]) > 1e-3f) return true;
         return false;
     };
-    if (config.camera.unmix_colour && f.has_colour_matrix && differs(f.colour_matrix, unmixer_matrix)) {
-        CameraColour colour;
-        for (std::size_t i = 0; i < 9; ++i) colour.ccm[i / 3][i % 3] = f.colour_matrix[i];
-        (void)parse_output_tone(config.camera.tone, colour.tone); // validated with the configuration
-        colour.gamma = config.camera.gamma;
-        std::ostringstream m;
-        for (std::size_t i = 0; i < 9; ++i) m << (i ? (i % 3 ? ", " : "; ") : "[") << f.colour_matrix[i];
-        m << "]";
-        if (auto err = unmixer.configure(colour); !err.empty()) {
-            RFCAM_LOG(Camera, Warn) << "the camera's colour matrix " << m.str() << " cannot be taken out (" << err
-                                       << "); frames go to the pipeline as they are";
-            unmixer.configure(CameraColour{});
-        } else if (unmixer.active()) {
-            RFCAM_LOG(Camera, Info) << "the camera applies the colour matrix " << m.str()
-                                    << "; taking it out of every frame (tone curve " << config.camera.tone << ")";
-        } else {
-            RFCAM_LOG(Camera, Info) << "the camera's colour matrix is the identity";
+    if (f.has_colour_matrix && differs(f.colour_matrix, reported_matrix)) {
+        if (config.camera.unmix_colour) {
+            CameraColour colour;
+            for (std::size_t i = 0; i < 9; ++i) colour.ccm[i / 3][i % 3] = f.colour_matrix[i];
+            (void)parse_output_tone(config.camera.tone, colour.tone); // validated with the configuration
+            colour.gamma = config.camera.gamma;
+            std::ostringstream m;
+            for (std::size_t i = 0; i < 9; ++i) m << (i ? (i % 3 ? ", " : "; ") : "[") << f.colour_matrix[i];
+            m << "]";
+            if (auto err = unmixer.configure(colour); !err.empty()) {
+                RFCAM_LOG(Camera, Warn) << "the camera's colour matrix " << m.str() << " cannot be taken out (" << err
+                                        << "); frames go to the pipeline as they are";
+                unmixer.configure(CameraColour{});
+            } else if (unmixer.active()) {
+                RFCAM_LOG(Camera, Info) << "the camera applies the colour matrix " << m.str()
+                                        << "; taking it out of every frame (tone curve " << config.camera.tone << ")";
+            } else {
+                RFCAM_LOG(Camera, Info) << "the camera's colour matrix is the identity";
+            }
         }
-        unmixer_matrix = f.colour_matrix;
+        std::lock_guard lock(colour_mutex);
+        reported_matrix = f.colour_matrix;
     }
     static constexpr std::array<float, 9> kIdentity{1, 0, 0, 0, 1, 0, 0, 0, 1};
-    const int state = !f.has_colour_matrix                ? 0
-                      : !differs(f.colour_matrix, kIdentity) ? 1
+    const int state = !f.has_colour_matrix                             ? 0
+                      : !differs(f.colour_matrix, kIdentity)           ? 1
                       : config.camera.unmix_colour && unmixer.active() ? 2
                                                                        : 3;
-    if (state != colour_state.load(std::memory_order_relaxed) || (f.has_colour_matrix && differs(f.colour_matrix, reported_matrix))) {
+    if (state != colour_state.load(std::memory_order_relaxed)) {
         std::lock_guard lock(colour_mutex);
-        if (f.has_colour_matrix) reported_matrix = f.colour_matrix;
         colour_state.store(state);
     }
     if (state == 2) unmixer.apply(f.image, out);

@@ -64,19 +64,21 @@ std::string CameraColour::validate() const {
     return {};
 }
 
-double CameraColour::encode(double x) const {
-    x = std::clamp(x, 0.0, 1.0);
-    if (tone == OutputTone::Srgb) return 255.0 * srgb_encode(x);
-    if (tone == OutputTone::Gamma) return 255.0 * std::pow(x, 1.0 / gamma);
-    return 255.0 * x;
+double tone_encode(OutputTone t, double gamma, double x) {
+    if (t == OutputTone::Srgb) return srgb_encode(x);
+    if (t == OutputTone::Gamma) return std::pow(x, 1.0 / gamma);
+    return x;
 }
 
-double CameraColour::decode(double code) const {
-    const double y = std::clamp(code / 255.0, 0.0, 1.0);
-    if (tone == OutputTone::Srgb) return srgb_decode(y);
-    if (tone == OutputTone::Gamma) return std::pow(y, gamma);
+double tone_decode(OutputTone t, double gamma, double y) {
+    if (t == OutputTone::Srgb) return srgb_decode(y);
+    if (t == OutputTone::Gamma) return std::pow(y, gamma);
     return y;
 }
+
+double CameraColour::encode(double x) const { return 255.0 * tone_encode(tone, gamma, std::clamp(x, 0.0, 1.0)); }
+
+double CameraColour::decode(double code) const { return tone_decode(tone, gamma, std::clamp(code / 255.0, 0.0, 1.0)); }
 
 bool parse_output_tone(std::string_view name, OutputTone& out) {
     if (name == "srgb") return out = OutputTone::Srgb, true;

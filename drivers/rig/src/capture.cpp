@@ -86,9 +86,7 @@ std::string render_capture_set(const SimConfig& config, VirtualRig& rig, Capture
     if (options.unmix_colour && !config.sensor.camera_colour().identity()) {
         if (config.sensor.black_level_dn != 0.0) return "unmixing the colour matrix needs black_level_dn 0";
         if (auto e = unmixer.configure(config.sensor.camera_colour()); !e.empty()) return e;
-        SensorModel plain = rig.sensor();
-        plain.ccm = SensorModel{}.ccm;
-        out.noise = plain.noise_curve(default_noise_levels(), rig.analog_gain(), rig.exposure_ms());
+        out.noise = rig.sensor().without_matrix().noise_curve(default_noise_levels(), rig.analog_gain(), rig.exposure_ms());
         out.unmixed = true;
     }
     out.ref_distance_mm = rig.ref_distance_mm();
@@ -150,14 +148,8 @@ std::string render_capture_set(const SimConfig& config, VirtualRig& rig, Capture
                 return e;
     }
     if (out.unmixed) {
-        ColorImage tmp;
-        auto unmix = [&](ColorImage& img) {
-            if (img.pixels.empty()) return;
-            unmixer.apply(img.view(), tmp);
-            std::swap(img, tmp);
-        };
-        unmix(out.m1), unmix(out.m2), unmix(out.white), unmix(out.ambient);
-        for (ColorImage& f : out.flashes) unmix(f);
+        for (ColorImage* img : {&out.m1, &out.m2, &out.white, &out.ambient}) unmixer.apply(*img);
+        for (ColorImage& f : out.flashes) unmixer.apply(f);
     }
     return {};
 }
@@ -431,13 +423,13 @@ std::string parse_config_toml(std::string_view text, const std::string& source_n
     if (!rd.error.empty()) return rd.error;
     c.sensor.adc_bits = static_cast<int>(adc_bits);
     c.pairs = static_cast<int>(pairs);
-    // Files from before tone_curve existed: gamma alone says the curve (1: linear).
     // A scene.toml from before colour_response: its ccm was the tuned camera's (the output the scene's colour).
     if (!response_given && c.sensor.ccm != SensorModel{}.ccm) {
         double det = 0.0;
         c.sensor.colour_response = colour_matrix_inverse(c.sensor.ccm, det);
         if (!(std::abs(det) > 1e-3)) return "scene.toml: [sensor] ccm must be invertible (|determinant| > 0.001)";
     }
+    // Files from before tone_curve existed: gamma alone says the curve (1: linear).
     if (gamma_given && !tone_given) c.sensor.tone = c.sensor.gamma == 1.0 ? ToneCurve::Linear : ToneCurve::Gamma;
     if (c.ring.rig.leds.empty()) c.ring.rig = Rig::regular(8);
     if (any_response) c.ring.response = responses;

@@ -36,11 +36,7 @@ inline float fixed_gauss(std::uint64_t counter) { return gauss(0x50524E55ull /* 
 } // namespace
 
 double SensorModel::encode(double x) const {
-    x = std::clamp(x, 0.0, 1.0);
-    double y = x;
-    if (tone == ToneCurve::Gamma) y = std::pow(x, 1.0 / gamma);
-    else if (tone == ToneCurve::Srgb) y = srgb_encode(x);
-    return black_level_dn + (255.0 - black_level_dn) * y;
+    return black_level_dn + (255.0 - black_level_dn) * tone_encode(tone, gamma, std::clamp(x, 0.0, 1.0));
 }
 
 double SensorModel::encode_slope(double x) const {
@@ -52,10 +48,7 @@ double SensorModel::encode_slope(double x) const {
 }
 
 double SensorModel::decode(double code) const {
-    const double y = std::clamp((code - black_level_dn) / (255.0 - black_level_dn), 0.0, 1.0);
-    if (tone == ToneCurve::Gamma) return std::pow(y, gamma);
-    if (tone == ToneCurve::Srgb) return srgb_decode(y);
-    return y;
+    return tone_decode(tone, gamma, std::clamp((code - black_level_dn) / (255.0 - black_level_dn), 0.0, 1.0));
 }
 
 double SensorModel::noise_sigma(double code, double gain, double exposure) const {
@@ -90,6 +83,12 @@ CameraColour SensorModel::camera_colour() const {
     c.tone = tone;
     c.gamma = gamma;
     return c;
+}
+
+SensorModel SensorModel::without_matrix() const {
+    SensorModel s = *this;
+    s.ccm = SensorModel{}.ccm;
+    return s;
 }
 
 SensorModel SensorModel::with_imx296_isp(bool matrix) const {
@@ -294,14 +293,19 @@ std::string apply_isp_colour(std::string_view mode, SensorModel& s) {
 double ring_chroma(const RingModel& ring, const SensorModel& sensor) {
     const Rig& r = ring.rig;
     const std::vector<float> d1 = duty_m1(r), d2 = duty_m2(r);
-    // Linear output colour of LED i's duties: its response, then the filters and the matrix (the gains cancel).
-    auto camera = [&](const LedResponse& resp, const float* duty) {
+    // Linear output colour of an LED's duties: its response and, for the real camera, the filters and the
+    // matrix (the gains cancel).
+    auto colour = [&](const LedResponse& resp, const float* duty, bool real) {
         const std::array<float, 3> x = resp.emit(duty);
-        std::array<double, 3> raw{}, out{};
+        std::array<double, 3> out{x[0], x[1], x[2]};
+        if (!real) return out;
+        std::array<double, 3> raw{};
         for (std::size_t k = 0; k < 3; ++k)
             for (std::size_t j = 0; j < 3; ++j) raw[k] += sensor.colour_response[k][j] * x[j];
-        for (std::size_t c = 0; c < 3; ++c)
+        for (std::size_t c = 0; c < 3; ++c) {
+            out[c] = 0.0;
             for (std::size_t k = 0; k < 3; ++k) out[c] += sensor.ccm[c][k] * raw[k];
+        }
         return out;
     };
     auto ratio = [&](bool real) {
@@ -310,10 +314,7 @@ double ring_chroma(const RingModel& ring, const SensorModel& sensor) {
         double chroma = 0.0;
         for (int i = 0; i < r.size(); ++i) {
             const LedResponse& resp = real ? ring.response_of(i) : ideal;
-            const float* a = d1.data() + 3 * i;
-            const float* b = d2.data() + 3 * i;
-            std::array<double, 3> p = real ? camera(resp, a) : std::array<double, 3>{resp.emit(a)[0], resp.emit(a)[1], resp.emit(a)[2]};
-            std::array<double, 3> q = real ? camera(resp, b) : std::array<double, 3>{resp.emit(b)[0], resp.emit(b)[1], resp.emit(b)[2]};
+            const std::array<double, 3> p = colour(resp, d1.data() + 3 * i, real), q = colour(resp, d2.data() + 3 * i, real);
             for (std::size_t c = 0; c < 3; ++c) white[c] += p[c];
             const double dr = p[0] - q[0], dg = p[1] - q[1], db = p[2] - q[2];
             chroma += std::hypot(dr - 0.5 * (dg + db), 0.8660254037844386 * (dg - db));

@@ -34,6 +34,10 @@ enum class OutputTone {
 /// The sRGB transfer function: linear x in [0, 1] -> y in [0, 1], and back.
 double srgb_encode(double x);
 double srgb_decode(double y);
+/// A tone curve (Gamma with exponent `gamma`): linear x in [0, 1] -> y in
+/// [0, 1], and back; callers clamp and scale to codes.
+double tone_encode(OutputTone t, double gamma, double x);
+double tone_decode(OutputTone t, double gamma, double y);
 
 using ColourMatrix = std::array<std::array<double, 3>, 3>;
 
@@ -79,6 +83,8 @@ public:
     /// 255 in all three (the extractor reads a clipped channel as saying
     /// nothing); negative linear values are clipped to code 0.
     void apply(const ColorView& in, ColorImage& out) const;
+    /// The same in place (each pixel is read before it is written).
+    void apply(ColorImage& image) const { apply(image.view(), image); }
 
 private:
     CameraColour colour_;

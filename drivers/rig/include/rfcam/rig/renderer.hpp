@@ -167,6 +167,9 @@ struct SensorModel {
     /// The colour matrix and tone curve, as the camera reports them
     /// (ColourUnmixer's input; the black level is not part of it).
     [[nodiscard]] CameraColour camera_colour() const;
+    /// This model with the identity ccm: the camera as its frames are once
+    /// ColourUnmixer has taken its matrix out (filters and gains kept).
+    [[nodiscard]] SensorModel without_matrix() const;
 
     /// The tone curve: linear signal x in [0, 1] -> output code (unrounded).
     [[nodiscard]] double encode(double x) const;
