@@ -120,7 +120,13 @@ private:
     std::set<std::string> used_;
 };
 
-/// "11 levels 2..250, analog gain 1" for the log.
+std::string resolve(const std::string& base, const std::string& p) {
+    if (p.empty() || p[0] == '/' || base.empty()) return p;
+    return base + "/" + p;
+}
+
+} // namespace
+
 std::string describe_curve(const NoiseCurve& c) {
     char b[128];
     std::snprintf(b, sizeof b, "%zu levels %.0f..%.0f, analog gain %g", c.level.size(),
@@ -128,13 +134,6 @@ std::string describe_curve(const NoiseCurve& c) {
                   c.level.empty() ? 0.0 : static_cast<double>(c.level.back()), c.analog_gain);
     return b;
 }
-
-std::string resolve(const std::string& base, const std::string& p) {
-    if (p.empty() || p[0] == '/' || base.empty()) return p;
-    return base + "/" + p;
-}
-
-} // namespace
 
 std::string parse_daemon_config(std::string_view text, const std::string& source, const std::string& base_dir,
                                 DaemonConfig& out) {
@@ -523,38 +522,55 @@ std::string check_startup(DaemonConfig& c) {
     return {};
 }
 
+NoiseChoice noise_from_calibration(const DaemonConfig& c, const calib::CalibrationData& data) {
+    using Origin = DaemonConfig::NoiseOrigin;
+    NoiseChoice out;
+    const std::string& cal = c.calibration.file;
+    out.noise = calib::calibration_noise(data, cal, c.rig.noise, out.warning);
+    // The ring's chroma as the camera sees it (TwoShotParams::ring_chroma): from the calibration's common
+    // saturation, unless the rig file sets it.
+    out.ring_chroma = c.rig.ring_chroma_given ? c.rig.params.two_shot.ring_chroma : ring_chroma_from_saturation(data.saturation);
+    out.origin = !data.noise.empty() ? Origin::Calibration : !c.rig.noise.empty() ? Origin::Rig : Origin::Default;
+    out.source = describe_noise_source(c, out.origin, out.noise, data.created_utc);
+    return out;
+}
+
+std::string describe_noise_source(const DaemonConfig& c, DaemonConfig::NoiseOrigin origin, const NoiseCurve& noise,
+                                  const std::string& measured) {
+    switch (origin) {
+    case DaemonConfig::NoiseOrigin::Calibration:
+        return "calibration file " + c.calibration.file + " (" + describe_curve(noise) + ", measured " + measured + ")";
+    case DaemonConfig::NoiseOrigin::Rig: return "rig file " + c.rig_file + " [noise] (" + describe_curve(noise) + ")";
+    case DaemonConfig::NoiseOrigin::Default: break;
+    }
+    return "the default sensor's (IMX296 class behind sRGB, " + describe_curve(noise) +
+           "): neither the calibration nor the rig file has a [noise]";
+}
+
 std::string select_noise_curve(DaemonConfig& c) {
     using Origin = DaemonConfig::NoiseOrigin;
     c.noise_warning.clear();
     const std::string& cal = c.calibration.file;
-    std::string measured; // the calibration's date
     std::error_code ec;
     if (!cal.empty() && std::filesystem::exists(cal, ec)) {
         calib::CalibrationData data;
         if (auto e = calib::load_calibration_file(cal, data); !e.empty()) return c.source + ": calibration.file: " + e;
-        c.noise = calib::calibration_noise(data, cal, c.rig.noise, c.noise_warning);
-        // The ring's chroma as the camera sees it (TwoShotParams::ring_chroma): from the calibration's common
-        // saturation, unless the rig file sets it.
-        if (!c.rig.ring_chroma_given) c.rig.params.two_shot.ring_chroma = ring_chroma_from_saturation(data.saturation);
-        c.noise_origin = !data.noise.empty() ? Origin::Calibration : !c.rig.noise.empty() ? Origin::Rig : Origin::Default;
-        measured = data.created_utc;
-    } else if (!c.rig.noise.empty()) {
+        NoiseChoice n = noise_from_calibration(c, data);
+        c.noise = std::move(n.noise);
+        c.rig.params.two_shot.ring_chroma = n.ring_chroma;
+        c.noise_origin = n.origin;
+        c.noise_source = std::move(n.source);
+        c.noise_warning = std::move(n.warning);
+        return {};
+    }
+    if (!c.rig.noise.empty()) {
         c.noise = c.rig.noise;
         c.noise_origin = Origin::Rig;
     } else {
         c.noise = NoiseCurve::default_sensor();
         c.noise_origin = Origin::Default;
     }
-    switch (c.noise_origin) {
-    case Origin::Calibration:
-        c.noise_source = "calibration file " + cal + " (" + describe_curve(c.noise) + ", measured " + measured + ")";
-        break;
-    case Origin::Rig: c.noise_source = "rig file " + c.rig_file + " [noise] (" + describe_curve(c.noise) + ")"; break;
-    case Origin::Default:
-        c.noise_source = "the default sensor's (IMX296 class behind sRGB, " + describe_curve(c.noise) +
-                         "): neither the calibration nor the rig file has a [noise]";
-        break;
-    }
+    c.noise_source = describe_noise_source(c, c.noise_origin, c.noise, "");
     return {};
 }
 

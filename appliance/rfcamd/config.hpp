@@ -18,6 +18,10 @@ namespace rfcam::pose {
 struct PartModel; // rfcam/pose/model.hpp
 }
 
+namespace rfcam::calib {
+struct CalibrationData;
+}
+
 namespace rfcam::daemon {
 
 struct CameraSettings {
@@ -194,6 +198,22 @@ std::string load_daemon_config(const std::string& path, DaemonConfig& out);
 /// strictly increase (line 90)"), else from the rig file's [noise], else the
 /// default sensor's. Empty on success.
 std::string select_noise_curve(DaemonConfig& config);
+/// What a calibration gives the two-shot extractor (select_noise_curve() at
+/// start; rfcamd again when `calibrate` succeeds): its noise curve (else the
+/// rig file's or the default sensor's, with a warning), the ring chroma of its
+/// saturation (the rig file's `ring_chroma` where given), and the log line.
+struct NoiseChoice {
+    NoiseCurve noise;
+    float ring_chroma = 1.0f;
+    DaemonConfig::NoiseOrigin origin = DaemonConfig::NoiseOrigin::Default;
+    std::string source, warning;
+};
+NoiseChoice noise_from_calibration(const DaemonConfig& config, const calib::CalibrationData& data);
+/// "11 levels 2..250, analog gain 1" for the log.
+std::string describe_curve(const NoiseCurve& curve);
+/// The log's words for a noise curve from `origin` (`measured`: the calibration's date).
+std::string describe_noise_source(const DaemonConfig& config, DaemonConfig::NoiseOrigin origin, const NoiseCurve& noise,
+                                  const std::string& measured);
 /// Every check Daemon::start makes that depends on the configuration and its
 /// files alone, without opening a device: the extractor, the virtual rig
 /// (scene, auto exposure against camera.fps) or the replay manifest and its

@@ -109,6 +109,23 @@ struct Daemon::Impl {
         std::atomic<bool> estimated{false};  // the extractor runs on a pair's own estimate (INFO)
     } noise_estimation;
     static constexpr int kNoiseRetryPairs = 30;
+    // A calibration made through the console (`calibrate`) gives the extractor its noise curve
+    // and ring chroma at once: the console thread makes the extractors (apply_calibration()),
+    // the extraction thread takes them before its next pair (take_calibration()).
+    struct CalibrationSwap {
+        std::mutex mutex;
+        std::unique_ptr<Extractor> ex, single; // guarded by mutex
+        NoiseCurve curve;                      // guarded by mutex: empty when none was measured
+        float ring_chroma = 1.0f;              // guarded by mutex
+        int origin = 0;                        // guarded by mutex: DaemonConfig::NoiseOrigin of `curve`
+        std::atomic<bool> pending{false};
+    } calibration_swap;
+    std::string apply_calibration(const calib::CalibrationData& data);
+    void take_calibration();
+    // What INFO says of the extractor's noise curve and ring chroma (the start's, then a calibration's
+    // once the extraction thread has taken it).
+    std::atomic<int> noise_origin_now{static_cast<int>(DaemonConfig::NoiseOrigin::Default)};
+    std::atomic<float> ring_chroma_now{1.0f};
     std::int64_t exposure_us = 0;
 
     // Frame pool: pixels copied out of the camera's buffer so it recycles at once.
@@ -396,6 +413,7 @@ int Daemon::Impl::start_console() {
         return grab_lit_after(lit_after_ns, timeout_ms, out, sequence);
     };
     hooks.calibration_in_use = calibration_in_use;
+    hooks.apply_calibration = [this](const calib::CalibrationData& data) { return apply_calibration(data); };
     console_backend = std::make_unique<DaemonConsoleBackend>(std::move(hooks), text);
     console::SerialConsole::Options o;
     o.path = config.console.device;
@@ -459,6 +477,9 @@ int Daemon::start() {
     }
     s.extractor_impl = s.extractor->implementation();
     s.extractor_params = params;
+    s.noise_origin_now = static_cast<int>(s.config.noise_origin);
+    s.ring_chroma_now = params.two_shot.ring_chroma;
+    s.calibration_swap.pending = false;
     s.extractor_options = fo;
     {
         auto& ne = s.noise_estimation;
@@ -955,6 +976,88 @@ void Daemon::Impl::estimate_noise_from(int m1_buffer, int m2_buffer, Pair pair, 
     noise_estimation.finished = true;
 }
 
+/// On the console's thread, after `calibrate` uploaded its patterns: the
+/// extractors for the calibration's noise curve and ring chroma, handed to the
+/// extraction thread for its next pair. A calibration without a noise curve
+/// (no level was usable) gives the ring chroma alone: the curve in use stays.
+/// Returns what the reply says of it.
+std::string Daemon::Impl::apply_calibration(const calib::CalibrationData& data) {
+    NoiseChoice n = noise_from_calibration(config, data);
+    const bool measured = n.origin == DaemonConfig::NoiseOrigin::Calibration;
+    std::unique_ptr<Extractor> ex, single;
+    if (measured) {
+        ExtractorParams params;
+        {
+            std::lock_guard lock(calibration_swap.mutex); // the extraction thread writes extractor_params under it
+            params = extractor_params;
+        }
+        params.two_shot.ring_chroma = n.ring_chroma;
+        std::string err;
+        make_two_shot(n.noise, params, extractor_options, ex, single, err);
+        if (!ex) {
+            RFCAM_LOG(Pipeline, Error) << "noise curve: the calibration's was refused (" << err
+                                       << "); the extractor keeps the one it has";
+            return "the extractor keeps its noise curve and ring chroma (the calibration's were refused: " + err + ")";
+        }
+    }
+    {
+        std::lock_guard lock(calibration_swap.mutex);
+        calibration_swap.ex = std::move(ex);
+        calibration_swap.single = std::move(single);
+        calibration_swap.curve = measured ? n.noise : NoiseCurve{};
+        calibration_swap.ring_chroma = n.ring_chroma;
+        calibration_swap.origin = static_cast<int>(n.origin);
+        calibration_swap.pending.store(true, std::memory_order_release);
+    }
+    char b[48];
+    std::snprintf(b, sizeof b, "ring chroma %.3f", static_cast<double>(n.ring_chroma));
+    if (!measured) {
+        RFCAM_LOG(Pipeline, Warn) << "calibrate: no noise curve measured; the extractor keeps its own, with the "
+                                  << b << " from the next pair";
+        return std::string("the extractor's ") + b + " from the next pair (no noise curve measured: it keeps its own)";
+    }
+    RFCAM_LOG(Pipeline, Info) << "noise curve: " << n.source << ", " << b << ": the extractor's from the next pair";
+    return "the extractor's noise curve (measured, " + describe_curve(n.noise) + ") and " + b + " from the next pair";
+}
+
+/// On the extraction thread: the calibration's extractors in place of the ones in use (a noise
+/// estimate to come or running is not taken any more: the calibration's curve is measured), or,
+/// with no curve measured, the ones in use made again with the calibration's ring chroma.
+void Daemon::Impl::take_calibration() {
+    std::unique_ptr<Extractor> ex, single;
+    NoiseCurve curve;
+    float chroma = 1.0f;
+    int origin = 0;
+    {
+        std::lock_guard lock(calibration_swap.mutex);
+        if (!calibration_swap.pending.load(std::memory_order_relaxed)) return;
+        calibration_swap.pending = false;
+        ex = std::move(calibration_swap.ex);
+        single = std::move(calibration_swap.single);
+        curve = std::move(calibration_swap.curve);
+        chroma = calibration_swap.ring_chroma;
+        origin = calibration_swap.origin;
+        extractor_params.two_shot.ring_chroma = chroma; // a later noise estimate's extractor keeps it
+    }
+    if (!ex) {
+        std::string err;
+        make_two_shot(frame_noise, extractor_params, extractor_options, ex, single, err);
+        if (!ex) {
+            RFCAM_LOG(Pipeline, Error) << "calibrate: the ring chroma was refused (" << err << ")";
+            return;
+        }
+    } else {
+        frame_noise = std::move(curve);
+        frame_noise_pooling_independent = frame_noise.pooling.independent();
+        noise_estimation.state = NoiseEstimation::State::Off;
+        noise_estimation.estimated = false;
+        noise_origin_now = origin;
+    }
+    extractor = std::move(ex);
+    single_extractor = std::move(single);
+    ring_chroma_now = chroma;
+}
+
 void Daemon::Impl::extract_loop() {
     pthread_setname_np(pthread_self(), "rfcamd-extract");
     EdgeMap edges;
@@ -969,6 +1072,7 @@ void Daemon::Impl::extract_loop() {
         }
         const ColorImage* m1 = &pool[static_cast<std::size_t>(job.pair.m1.buffer)];
         const ColorImage* m2 = &pool[static_cast<std::size_t>(job.pair.m2.buffer)];
+        if (calibration_swap.pending.load(std::memory_order_acquire)) take_calibration();
         if (noise_estimation.state != NoiseEstimation::State::Off && estimate_noise_step(job.pair)) {
             // The first edges published wait for the first estimate (a few pairs; the extraction
             // never stalls): pairs meanwhile are skipped as when the extraction is busy.
@@ -1100,8 +1204,8 @@ std::string Daemon::Impl::info_json() const {
         {"rig", {{"name", config.rig.name}, {"radius_mm", config.rig.radius_mm.value_or(0.0)}, {"leds", ring}}},
         {"labels", "0 none, k = LED k-1, the LED on the shadow side of the edge"},
         // Where the two-shot extractor's noise curve comes from (docs/daemon.md, "Noise curve").
-        {"noise_curve", config.noise_origin == DaemonConfig::NoiseOrigin::Calibration ? "calibration"
-                        : config.noise_origin == DaemonConfig::NoiseOrigin::Rig       ? "rig"
+        {"noise_curve", noise_origin_now == static_cast<int>(DaemonConfig::NoiseOrigin::Calibration) ? "calibration"
+                        : noise_origin_now == static_cast<int>(DaemonConfig::NoiseOrigin::Rig)       ? "rig"
                         : noise_estimation.estimated                                  ? "estimated"
                         : config.pipeline.estimate_noise                              ? "estimating"
                                                                                       : "default"},
@@ -1110,7 +1214,7 @@ std::string Daemon::Impl::info_json() const {
         // noise, correlated between neighbours: docs/pipeline.md, "The other estimates' noise").
         {"noise_correlated", !frame_noise_pooling_independent.load()},
         // The ring's chroma as the camera sees it, which scales the thresholds (docs/pipeline.md).
-        {"ring_chroma", config.rig.params.two_shot.ring_chroma},
+        {"ring_chroma", ring_chroma_now.load()},
     };
     // The colour matrix the camera reports applying (docs/daemon.md, "The camera's colour processing").
     nlohmann::ordered_json out = j;

@@ -383,6 +383,7 @@ std::string DaemonConsoleBackend::upload_calibration(const calib::CalibrationDat
     calibration_in_use_ = data.created_utc + " (" + data.method + ", " + hooks_.config->calibration.file + ")";
     info = "patterns H and H-bar (2 x 24 12-bit duties) to the MCU, slots 0 and 1";
     RFCAM_LOG(Console, Info) << "calibration uploaded: " << calibration_in_use_;
+    if (hooks_.apply_calibration) info += "; " + hooks_.apply_calibration(data);
     return {};
 }
 

@@ -44,6 +44,9 @@ struct ConsoleHooks {
     std::function<std::string(std::uint64_t lit_after_ns, int timeout_ms, ColorImage& out, std::uint64_t& sequence)>
         grab_lit_after;
     std::string calibration_in_use = "none"; // what start() uploaded
+    /// After a calibration's patterns are uploaded: gives the extractor its
+    /// noise curve and ring chroma; returns what the reply says of it.
+    std::function<std::string(const calib::CalibrationData&)> apply_calibration;
 };
 
 /// The calibration rig over the daemon's own camera and MCU path (any camera

@@ -4,6 +4,7 @@
 #include "calibration_file.hpp"
 #include "config.hpp"
 #include "daemon_test_util.hpp"
+#include "rfcam/pipeline/params.hpp"
 #include "../pty_terminal.hpp"
 
 #include <atomic>
@@ -156,6 +157,12 @@ TEST_CASE("console: rfcamd's serial console on a pty, while a client keeps recei
     CHECK_MESSAGE(r.find("state: streaming") != std::string::npos, r);
     CHECK(r.find("led test: off") != std::string::npos);
 
+    std::string info_before; // what INFO says of the extractor before the calibration
+    {
+        proto::StreamClient c2;
+        REQUIRE(c2.connect("127.0.0.1", port, 3000) == "");
+        REQUIRE(c2.request_json(proto::GET_INFO, info_before, 3000) == "");
+    }
     // Calibrate through the daemon's own stream: every capture lit by the
     // duties the routine asks for, on the virtual rig's camera (a small sweep:
     // 2 duty steps, no uncalibrated measurement, to keep the test short).
@@ -185,6 +192,27 @@ TEST_CASE("console: rfcamd's serial console on a pty, while a client keeps recei
     calib::CalibrationData cal;
     REQUIRE(calib::load_calibration_file(dir + "/calibration.toml", cal) == "");
     CHECK(cal.leds.size() == 8);
+    // The extractor takes the calibration's noise curve and ring chroma at once, not at the next start.
+    REQUIRE_MESSAGE(!cal.noise.empty(), progress);
+    CHECK_MESSAGE(progress.find("the extractor's noise curve (measured, " + std::to_string(cal.noise.level.size()) +
+                                " levels") != std::string::npos,
+                  progress);
+    const float chroma = ring_chroma_from_saturation(cal.saturation);
+    CHECK(chroma < 0.999f); // a calibrated ring is less saturated than the ideal one: the value changes
+    {
+        proto::StreamClient c2;
+        REQUIRE(c2.connect("127.0.0.1", port, 3000) == "");
+        std::string info; // the extraction thread takes it with the next pair
+        for (int i = 0; i < 100; ++i) {
+            REQUIRE(c2.request_json(proto::GET_INFO, info, 3000) == "");
+            if (info.find("\"noise_curve\": \"calibration\"") != std::string::npos) break;
+            std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        }
+        CHECK_MESSAGE(info.find("\"noise_curve\": \"calibration\"") != std::string::npos, info);
+        CHECK_MESSAGE(std::abs(proto::json_number(info, "ring_chroma", -1.0) - chroma) < 1e-4, info);
+        CHECK(info_before.find("\"noise_curve\": \"calibration\"") == std::string::npos);
+        CHECK(std::abs(proto::json_number(info_before, "ring_chroma", -1.0) - 1.0) < 1e-6);
+    }
     r = term.command("status");
     CHECK(r.find("calibration: " + cal.created_utc) != std::string::npos);
     r = term.command("health");
