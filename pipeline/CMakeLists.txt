@@ -14,8 +14,10 @@ add_library(rfcam_pipeline
   src/fast_extractor.cpp
   src/fast_kernels_scalar.cpp
 )
-# The fast path's kernels, one translation unit per instruction set.
-if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+# The fast path's kernels, one translation unit per instruction set. The
+# libFuzzer build (parsers, not kernels) has the scalar ones only: under ASan
+# and UBSan each vector unit takes clang minutes to compile.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND NOT RFCAM_FUZZ)
   target_sources(rfcam_pipeline PRIVATE src/fast_kernels_avx2.cpp src/fast_kernels_avx512.cpp)
   set_source_files_properties(src/fast_kernels_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2")
   # GCC 12 warns about its own _mm512_undefined_* in the intrinsic headers.

@@ -1,9 +1,21 @@
 # SPDX-License-Identifier: MIT
 # doctest suites, one executable per area, registered with CTest.
+
+# doctest's main() compiled once for every suite (its implementation is
+# several seconds of compile per object).
+add_library(rfcam_doctest_main OBJECT ${CMAKE_CURRENT_SOURCE_DIR}/doctest_main.cpp)
+target_link_libraries(rfcam_doctest_main PRIVATE doctest::doctest rfcam_warnings)
+
+# rfcam_add_test_suite(NAME [IMAGE_CODECS] SOURCES...): IMAGE_CODECS links
+# JPEG and BMP reading through OpenCV imgcodecs (image_io_cv), as the rfcam tool
+# has it; without it a suite loads no OpenCV codec libraries (~150 shared
+# libraries: under qemu-aarch64 each test's start is then 0.2 s instead of 0.6 s).
 function(rfcam_add_test_suite name)
+  cmake_parse_arguments(PARSE_ARGV 1 arg "IMAGE_CODECS" "" "")
+  set(srcs ${arg_UNPARSED_ARGUMENTS})
   # CTest takes a test's name as a list: a ';' in a TEST_CASE name splits it into names that
   # match no test case, so doctest runs none and CTest reports a pass. Refuse such names.
-  foreach(src ${ARGN})
+  foreach(src ${srcs})
     if(NOT IS_ABSOLUTE ${src})
       set(src ${CMAKE_CURRENT_SOURCE_DIR}/${src})
     endif()
@@ -12,9 +24,11 @@ function(rfcam_add_test_suite name)
       message(FATAL_ERROR "${src}: a TEST_CASE name holds ';', which CTest would split into names that run nothing")
     endif()
   endforeach()
-  add_executable(${name} ${CMAKE_SOURCE_DIR}/tests/doctest_main.cpp ${ARGN})
-  # The tests read JPEG and BMP as the rfcam tool does (image_io_cv).
-  target_link_libraries(${name} PRIVATE doctest::doctest rfcam_drivers_io_cv rfcam_warnings)
+  add_executable(${name} ${srcs})
+  target_link_libraries(${name} PRIVATE rfcam_doctest_main doctest::doctest rfcam_warnings)
+  if(arg_IMAGE_CODECS)
+    target_link_libraries(${name} PRIVATE rfcam_drivers_io_cv)
+  endif()
   doctest_discover_tests(${name})
 endfunction()
 

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: MIT
-rfcam_add_test_suite(rfcam_appliance_tests test_rig_file.cpp test_cli_extract.cpp test_eval.cpp
+rfcam_add_test_suite(rfcam_appliance_tests IMAGE_CODECS test_rig_file.cpp test_cli_extract.cpp test_eval.cpp
   test_edge_score.cpp)
 target_link_libraries(rfcam_appliance_tests PRIVATE rfcam_appliance_common rfcam_appliance_eval)
 target_include_directories(rfcam_appliance_tests PRIVATE ${CMAKE_SOURCE_DIR}/tests)

@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: MIT
 # rfcamd: configuration, pairing, drivers, stream server, end to end on the virtual rig, systemd unit.
-rfcam_add_test_suite(rfcam-test-daemon
+rfcam_add_test_suite(rfcam-test-daemon IMAGE_CODECS
   test_config.cpp test_pairing.cpp test_drivers.cpp test_server.cpp test_e2e.cpp test_systemd.cpp test_console.cpp
   test_replay.cpp test_recovery.cpp test_fairness.cpp test_http.cpp test_picking.cpp)
 find_package(nlohmann_json 3.11 REQUIRED) # test_http.cpp parses STATUS and INFO

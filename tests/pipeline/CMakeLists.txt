@@ -13,6 +13,6 @@ rfcam_add_test_suite(rfcam_pipeline_tests
 target_link_libraries(rfcam_pipeline_tests PRIVATE rfcam_pipeline)
 if(NOT RFCAM_PIPELINE_ONLY)
   # Checks against OpenCV itself (host build only).
-  rfcam_add_test_suite(rfcam_pipeline_cv_tests test_hsv_opencv.cpp test_canny.cpp)
+  rfcam_add_test_suite(rfcam_pipeline_cv_tests IMAGE_CODECS test_hsv_opencv.cpp test_canny.cpp)
   target_link_libraries(rfcam_pipeline_cv_tests PRIVATE rfcam_pipeline_cv)
 endif()
