@@ -455,9 +455,10 @@ std::string rig_to_toml(const RigFile& r, bool with_params) {
         hyst(p.single_shot.hysteresis);
         os << "\n[extractor.two_shot]\nk = " << p.two_shot.k << "\nhue_tolerance_deg = " << p.two_shot.hue_tolerance_deg
            << "\nsignificance = " << p.two_shot.significance << "\nshrink = " << p.two_shot.shrink
-           << "\nline_pooling = " << (p.two_shot.line_pooling ? "true" : "false")
-           << (p.two_shot.ring_chroma != 1.0f ? "\nring_chroma = " + std::to_string(p.two_shot.ring_chroma) : std::string())
-           << "\nchain_min_pixels = " << p.two_shot.chains.min_pixels
+           << "\nline_pooling = " << (p.two_shot.line_pooling ? "true" : "false");
+        // Written only where it is not the ideal ring's, at the stream's precision (a float's 9 digits round trip).
+        if (p.two_shot.ring_chroma != 1.0f) os << "\nring_chroma = " << p.two_shot.ring_chroma;
+        os << "\nchain_min_pixels = " << p.two_shot.chains.min_pixels
            << "\nchain_elongation = " << p.two_shot.chains.elongation
            << "\nchain_fraction = " << p.two_shot.chains.fraction << "\nchain_reach = " << p.two_shot.chains.reach
            << "\nchain_drop = " << p.two_shot.chains.drop << "\nchain_bridge_px = " << p.two_shot.chains.bridge_px << "\n";

@@ -150,6 +150,11 @@ TEST_CASE("extractor parameters are read and round-trip through rig_to_toml") {
     REQUIRE(parse(kTwoLeds, plain).empty());
     CHECK_FALSE(plain.ring_chroma_given);
     CHECK(rig_to_toml(plain, true).find("ring_chroma") == std::string::npos); // 1 is not written: a calibration may set it
+    // A calibration's value (not a round number) comes back bit for bit.
+    plain.params.two_shot.ring_chroma = ring_chroma_from_saturation(0.8013);
+    RigFile round;
+    REQUIRE(parse(rig_to_toml(plain, true), round).empty());
+    CHECK(round.params.two_shot.ring_chroma == plain.params.two_shot.ring_chroma);
     CHECK(ExtractorParams{}.two_shot.chains.bridge_px == 2); // the default reaches across one-pixel gaps
     CHECK(again.params.canny.low == doctest::Approx(10));
     CHECK(again.params.two_shot_paper.hs_plane == HsPlane::Hexagon);

@@ -389,6 +389,9 @@ TEST_CASE("the ISP's colour processing: scene.toml round trip, --isp modes and b
     SensorModel bad;
     bad.ccm = {{{1, 1, 0}, {1, 1, 0}, {0, 0, 1}}};
     CHECK(bad.validate().find("ccm must be invertible") != std::string::npos);
+    // An old file's singular ccm: the error names that file.
+    CHECK(parse_config_toml("[sensor]\nccm = [[1, 1, 0], [1, 1, 0], [0, 0, 1]]\n", "old.toml", back) ==
+          "old.toml: [sensor] ccm must be invertible (|determinant| > 0.001)");
     bad = SensorModel{};
     bad.white_balance[2] = 0.0;
     CHECK(bad.validate().find("white_balance") != std::string::npos);

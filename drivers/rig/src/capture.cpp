@@ -427,7 +427,7 @@ std::string parse_config_toml(std::string_view text, const std::string& source_n
     if (!response_given && c.sensor.ccm != SensorModel{}.ccm) {
         double det = 0.0;
         c.sensor.colour_response = colour_matrix_inverse(c.sensor.ccm, det);
-        if (!(std::abs(det) > 1e-3)) return "scene.toml: [sensor] ccm must be invertible (|determinant| > 0.001)";
+        if (!(std::abs(det) > 1e-3)) return source_name + ": [sensor] ccm must be invertible (|determinant| > 0.001)";
     }
     // Files from before tone_curve existed: gamma alone says the curve (1: linear).
     if (gamma_given && !tone_given) c.sensor.tone = c.sensor.gamma == 1.0 ? ToneCurve::Linear : ToneCurve::Gamma;
