@@ -6,12 +6,15 @@
 add_library(rfcam_doctest_main OBJECT ${CMAKE_CURRENT_SOURCE_DIR}/doctest_main.cpp)
 target_link_libraries(rfcam_doctest_main PRIVATE doctest::doctest rfcam_warnings)
 
-# rfcam_add_test_suite(NAME [IMAGE_CODECS] SOURCES...): IMAGE_CODECS links
+# rfcam_add_test_suite(NAME [IMAGE_CODECS] [COST N] SOURCES...): IMAGE_CODECS links
 # JPEG and BMP reading through OpenCV imgcodecs (image_io_cv), as the rfcam tool
 # has it; without it a suite loads no OpenCV codec libraries (~150 shared
-# libraries: under qemu-aarch64 each test's start is then 0.2 s instead of 0.6 s).
+# libraries: under qemu-aarch64 each test's start is then 0.05 s instead of 0.6 s).
+# COST: CTest starts the suite's tests before those of lower cost (default 0),
+# for a suite that holds a long test, so that it does not run last on a fresh
+# tree (CTest has no timings of its own there).
 function(rfcam_add_test_suite name)
-  cmake_parse_arguments(PARSE_ARGV 1 arg "IMAGE_CODECS" "" "")
+  cmake_parse_arguments(PARSE_ARGV 1 arg "IMAGE_CODECS" "COST" "")
   set(srcs ${arg_UNPARSED_ARGUMENTS})
   # CTest takes a test's name as a list: a ';' in a TEST_CASE name splits it into names that
   # match no test case, so doctest runs none and CTest reports a pass. Refuse such names.
@@ -29,7 +32,11 @@ function(rfcam_add_test_suite name)
   if(arg_IMAGE_CODECS)
     target_link_libraries(${name} PRIVATE rfcam_drivers_io_cv)
   endif()
-  doctest_discover_tests(${name})
+  if(arg_COST)
+    doctest_discover_tests(${name} PROPERTIES COST ${arg_COST})
+  else()
+    doctest_discover_tests(${name})
+  endif()
 endfunction()
 
 # Tests that run the built tools as child processes run them through the

@@ -3,7 +3,8 @@
 if(NOT TARGET rfcam_appliance_calibration)
   return()
 endif()
-rfcam_add_test_suite(rfcam_calibration_tests
+# COST: "two-shot F1 after calibration ..." takes 70 s under qemu-aarch64; started first.
+rfcam_add_test_suite(rfcam_calibration_tests COST 10
   test_response_model.cpp
   test_calibration_routine.cpp
   test_calibration_file.cpp
