@@ -117,7 +117,6 @@ struct Daemon::Impl {
         std::unique_ptr<Extractor> ex, single; // guarded by mutex
         NoiseCurve curve;                      // guarded by mutex: empty when none was measured
         float ring_chroma = 1.0f;              // guarded by mutex
-        int origin = 0;                        // guarded by mutex: DaemonConfig::NoiseOrigin of `curve`
         std::atomic<bool> pending{false};
     } calibration_swap;
     std::string apply_calibration(const calib::CalibrationData& data);
@@ -1006,7 +1005,6 @@ std::string Daemon::Impl::apply_calibration(const calib::CalibrationData& data) 
         calibration_swap.single = std::move(single);
         calibration_swap.curve = measured ? n.noise : NoiseCurve{};
         calibration_swap.ring_chroma = n.ring_chroma;
-        calibration_swap.origin = static_cast<int>(n.origin);
         calibration_swap.pending.store(true, std::memory_order_release);
     }
     char b[48];
@@ -1027,7 +1025,6 @@ void Daemon::Impl::take_calibration() {
     std::unique_ptr<Extractor> ex, single;
     NoiseCurve curve;
     float chroma = 1.0f;
-    int origin = 0;
     {
         std::lock_guard lock(calibration_swap.mutex);
         if (!calibration_swap.pending.load(std::memory_order_relaxed)) return;
@@ -1036,7 +1033,6 @@ void Daemon::Impl::take_calibration() {
         single = std::move(calibration_swap.single);
         curve = std::move(calibration_swap.curve);
         chroma = calibration_swap.ring_chroma;
-        origin = calibration_swap.origin;
         extractor_params.two_shot.ring_chroma = chroma; // a later noise estimate's extractor keeps it
     }
     if (!ex) {
@@ -1051,7 +1047,7 @@ void Daemon::Impl::take_calibration() {
         frame_noise_pooling_independent = frame_noise.pooling.independent();
         noise_estimation.state = NoiseEstimation::State::Off;
         noise_estimation.estimated = false;
-        noise_origin_now = origin;
+        noise_origin_now = static_cast<int>(DaemonConfig::NoiseOrigin::Calibration); // made only for a measured curve
     }
     extractor = std::move(ex);
     single_extractor = std::move(single);

@@ -157,12 +157,15 @@ TEST_CASE("console: rfcamd's serial console on a pty, while a client keeps recei
     CHECK_MESSAGE(r.find("state: streaming") != std::string::npos, r);
     CHECK(r.find("led test: off") != std::string::npos);
 
-    std::string info_before; // what INFO says of the extractor before the calibration
-    {
-        proto::StreamClient c2;
-        REQUIRE(c2.connect("127.0.0.1", port, 3000) == "");
-        REQUIRE(c2.request_json(proto::GET_INFO, info_before, 3000) == "");
-    }
+    // INFO, from a client of its own (the subscriber's socket is the reader thread's).
+    proto::StreamClient info_client;
+    REQUIRE(info_client.connect("127.0.0.1", port, 3000) == "");
+    const auto get_info = [&] {
+        std::string text;
+        REQUIRE(info_client.request_json(proto::GET_INFO, text, 3000) == "");
+        return text;
+    };
+    const std::string info_before = get_info(); // what INFO says of the extractor before the calibration
     // Calibrate through the daemon's own stream: every capture lit by the
     // duties the routine asks for, on the virtual rig's camera (a small sweep:
     // 2 duty steps, no uncalibrated measurement, to keep the test short).
@@ -199,20 +202,15 @@ TEST_CASE("console: rfcamd's serial console on a pty, while a client keeps recei
                   progress);
     const float chroma = ring_chroma_from_saturation(cal.saturation);
     CHECK(chroma < 0.999f); // a calibrated ring is less saturated than the ideal one: the value changes
-    {
-        proto::StreamClient c2;
-        REQUIRE(c2.connect("127.0.0.1", port, 3000) == "");
-        std::string info; // the extraction thread takes it with the next pair
-        for (int i = 0; i < 100; ++i) {
-            REQUIRE(c2.request_json(proto::GET_INFO, info, 3000) == "");
-            if (info.find("\"noise_curve\": \"calibration\"") != std::string::npos) break;
-            std::this_thread::sleep_for(std::chrono::milliseconds(50));
-        }
-        CHECK_MESSAGE(info.find("\"noise_curve\": \"calibration\"") != std::string::npos, info);
-        CHECK_MESSAGE(std::abs(proto::json_number(info, "ring_chroma", -1.0) - chroma) < 1e-4, info);
-        CHECK(info_before.find("\"noise_curve\": \"calibration\"") == std::string::npos);
-        CHECK(std::abs(proto::json_number(info_before, "ring_chroma", -1.0) - 1.0) < 1e-6);
+    std::string info = get_info(); // the extraction thread takes it with the next pair
+    for (int i = 0; i < 100 && info.find("\"noise_curve\": \"calibration\"") == std::string::npos; ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        info = get_info();
     }
+    CHECK_MESSAGE(info.find("\"noise_curve\": \"calibration\"") != std::string::npos, info);
+    CHECK_MESSAGE(std::abs(proto::json_number(info, "ring_chroma", -1.0) - chroma) < 1e-4, info);
+    CHECK(info_before.find("\"noise_curve\": \"calibration\"") == std::string::npos);
+    CHECK(std::abs(proto::json_number(info_before, "ring_chroma", -1.0) - 1.0) < 1e-6);
     r = term.command("status");
     CHECK(r.find("calibration: " + cal.created_utc) != std::string::npos);
     r = term.command("health");
