@@ -127,7 +127,8 @@ std::string make_suite(const std::string& name, std::vector<sim::SimConfig>& out
 }
 
 std::string run(const std::vector<sim::SimConfig>& suite, const std::vector<MethodSpec>& methods,
-                const std::string& out_dir, Report& report, const Progress& progress, bool unmix_colour) {
+                const std::string& out_dir, Report& report, const Progress& progress, bool unmix_colour,
+                Implementation impl) {
     const auto t0 = std::chrono::steady_clock::now();
     std::error_code ec;
     std::filesystem::create_directories(out_dir, ec);
@@ -180,8 +181,9 @@ std::string run(const std::vector<sim::SimConfig>& suite, const std::vector<Meth
                     p.two_shot.noise = NoiseModel::fit(NoiseCurve::default_sensor());
                 }
                 std::string err;
-                auto ex = make_extractor(m.method, ring, p, err);
+                auto ex = make_extractor(m.method, ring, p, err, impl);
                 if (!ex) return id + ": " + m.name + ": " + err;
+                r.implementation = ex->implementation();
                 EdgeMap e;
                 const auto a = std::chrono::steady_clock::now();
                 if (auto xerr = ex->extract(frames, e); !xerr.empty()) return id + ": " + m.name + ": " + xerr;
@@ -232,6 +234,17 @@ std::string to_markdown(const Report& r) {
         }
         if (c.pairs > 1) v += "; M1 and M2 each the mean of " + std::to_string(c.pairs) + " frames";
         if (!v.empty()) os << "Camera: " << v.substr(2) << ".\n\n";
+    }
+    // Which implementation ran each method (the same on every scene: one machine, one choice).
+    {
+        std::map<std::string, std::string> impl;
+        for (const auto& s : r.scenes)
+            for (const auto& res : s.results)
+                if (res.ran && !res.implementation.empty()) impl.emplace(res.method, res.implementation);
+        std::string v;
+        for (const auto& m : r.methods)
+            if (const auto it = impl.find(m); it != impl.end()) v += ", " + m + " " + it->second;
+        if (!v.empty()) os << "Extractors: " << v.substr(2) << " (`fast-*`: the fast path, the reference's output bit for bit).\n\n";
     }
     os << "| scene |";
     for (const auto& m : r.methods) os << " " << m << " |";
@@ -315,6 +328,7 @@ std::string to_json(const Report& r) {
                                {"orientation_accuracy", e.labelled ? json(round_to(e.orientation_accuracy, 4)) : json(nullptr)},
                                {"orientation_within_one", e.labelled ? json(round_to(e.orientation_within_one, 4)) : json(nullptr)},
                                {"ms", round_to(res.ms, 2)},
+                               {"implementation", res.implementation},
                                {"recall_by_shadow_width", by_width(e)}});
         }
         const SensorRecord& c = s.sensor;

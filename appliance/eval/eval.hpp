@@ -4,6 +4,7 @@
 #pragma once
 
 #include "edge_score.hpp"
+#include "rfcam/pipeline/canny.hpp"
 #include "rfcam/pipeline/extractor.hpp"
 #include "rfcam/rig/capture.hpp"
 
@@ -43,6 +44,7 @@ struct Result {
     bool ran = false;   // false when the method does not apply to the scene's rig
     EdgeScore score;
     double ms = 0.0;    // extraction time
+    std::string implementation; // Extractor::implementation(): "fast-avx512", "reference", ...
 };
 
 /// The camera a scene was rendered through (report.json's "sensor"): the
@@ -76,9 +78,13 @@ using Progress = std::function<void(const std::string& line)>;
 /// Returns empty on success.
 /// With `unmix_colour`, a colour matrix other than the identity is taken out
 /// of every image before the methods (sim::CaptureOptions::unmix_colour, as
-/// rfcamd does with the matrix the camera reports).
+/// rfcamd does with the matrix the camera reports). The methods run as
+/// make_extractor() builds them with `impl`: by default the fast path where
+/// it implements the method (what rfcamd runs, the reference's output bit
+/// for bit), Implementation::Reference the scalar reference everywhere.
 std::string run(const std::vector<sim::SimConfig>& suite, const std::vector<MethodSpec>& methods,
-                const std::string& out_dir, Report& report, const Progress& progress, bool unmix_colour = true);
+                const std::string& out_dir, Report& report, const Progress& progress, bool unmix_colour = true,
+                Implementation impl = Implementation::Fast);
 
 /// report.md (a table method x scene of F1, with P/R and orientation below).
 std::string to_markdown(const Report& r);

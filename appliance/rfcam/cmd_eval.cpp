@@ -21,6 +21,7 @@ struct EvalOptions {
     std::string isp = "none"; // every scene through this ISP colour processing (sim::apply_isp_colour())
     bool keep_ccm = false;  // a colour matrix left in the frames (eval::run's unmix_colour off)
     int pairs = 1;          // M1 and M2 each the mean of this many frames of the still scene (SimConfig::pairs)
+    bool reference = false; // every method on the scalar reference extractors (eval::run's impl)
     bool picking = false; // rfcam eval --picking: bin picking (picking_eval.hpp)
     int seeds = 20, first_seed = 1;
     double min_score = pose::MatchParams{}.min_score;
@@ -52,7 +53,7 @@ int run_eval(const EvalOptions& o) {
     eval::Report report;
     const std::string err = eval::run(suite, methods, o.out, report, [](const std::string& line) {
         std::fprintf(stderr, "%s\n", line.c_str());
-    }, !o.keep_ccm);
+    }, !o.keep_ccm, o.reference ? Implementation::Reference : Implementation::Fast);
     if (!err.empty()) {
         std::fprintf(stderr, "rfcam eval: %s\n", err.c_str());
         return err.find("cannot create") != std::string::npos ? kBadInput : kFailure;
@@ -103,6 +104,9 @@ void register_eval(CLI::App& app, int& exit_code) {
                     "the conventional method keeps its one frame per LED")
         ->check(CLI::Range(1, PairAverage::kMaxPairs))
         ->capture_default_str();
+    cmd->add_flag("--reference", opts->reference,
+                  "Run every method on the scalar reference extractors (the specification); by default the fast path "
+                  "rfcamd runs, where it implements the method (the same edges bit for bit; report.json: implementation)");
     cmd->add_flag("--picking", opts->picking, "Bin picking instead: part poses on seeded bins (picking.md, picking.json)");
     cmd->add_option("--seeds", opts->seeds, "--picking: number of seeded bin scenes")->capture_default_str();
     cmd->add_option("--scene", opts->picking_scene, "--picking: bin or bin-mixed")->capture_default_str();

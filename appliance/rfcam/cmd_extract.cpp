@@ -23,6 +23,7 @@ struct ExtractOptions {
     std::string ccm, tone; // the camera's colour matrix (nine numbers) and its tone curve (srgb by default)
     double gamma = 2.2;
     std::vector<std::string> flashes;
+    bool reference = false; // the scalar reference extractor instead of the fast path
 };
 
 int fail(const std::string& message) {
@@ -149,7 +150,8 @@ int run_extract(const ExtractOptions& o) {
     }
 
     std::string error;
-    std::unique_ptr<Extractor> ex = make_extractor(method, rig.rig, rig.params, error);
+    std::unique_ptr<Extractor> ex = make_extractor(method, rig.rig, rig.params, error,
+                                                   o.reference ? Implementation::Reference : Implementation::Fast);
     if (!ex) return fail((o.rig.empty() ? std::string("rig") : o.rig) + ": " + error);
     EdgeMap edges;
     if (auto err = ex->extract(frames, edges); !err.empty()) return fail(err);
@@ -196,6 +198,9 @@ void register_extract(CLI::App& app, int& exit_code) {
     cmd->add_option("--tone", opts->tone, "With --ccm: the tone curve the frames were encoded with (srgb, the default; gamma; linear)");
     cmd->add_option("--gamma", opts->gamma, "With --ccm --tone gamma: its exponent")->check(CLI::Range(0.1, 10.0))->capture_default_str();
     cmd->add_option("--noise-out", opts->noise_out, "two-shot: also write the noise curve used, as a [noise] table");
+    cmd->add_flag("--reference", opts->reference,
+                  "Run the scalar reference extractor (the specification) instead of the fast path rfcamd runs "
+                  "(two-shot; two-shot-paper and single-shot with hs_plane = \"hexagon\"): the same edges, bit for bit, slower");
     cmd->callback([opts, &exit_code] { exit_code = run_extract(*opts); });
 }
 

@@ -2,6 +2,8 @@
 // Canny baseline on the gray M1, through OpenCV.
 #include "rfcam/pipeline/canny.hpp"
 
+#include "rfcam/pipeline/fast.hpp"
+
 #include <cstring>
 #include <opencv2/imgproc.hpp>
 
@@ -13,6 +15,7 @@ class CannyExtractor final : public Extractor {
 public:
     explicit CannyExtractor(const CannyParams& p) : p_(p) {}
     Method method() const override { return Method::Canny; }
+    std::string implementation() const override { return "opencv"; }
 
     std::string extract(const Frames& in, EdgeMap& out) override {
         if (in.m1.empty()) return "missing M1 image";
@@ -48,9 +51,15 @@ std::unique_ptr<Extractor> make_canny_extractor(const CannyParams& params) {
 }
 
 std::unique_ptr<Extractor> make_extractor(Method m, const Rig& rig, const ExtractorParams& params,
-                                          std::string& error) {
+                                          std::string& error, Implementation impl) {
     error.clear();
     if (m == Method::Canny) return make_canny_extractor(params.canny);
+    if (impl == Implementation::Fast && (is_two_shot(m) || m == Method::SingleShot)) {
+        // Where the fast path does not implement this configuration (another
+        // plane, a larger ring), the reference does; its refusal is not an error.
+        std::string why;
+        if (auto fast = make_fast_extractor(m, rig, params, FastOptions{}, why)) return fast;
+    }
     return make_reference_extractor(m, rig, params, error);
 }
 

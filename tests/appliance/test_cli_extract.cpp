@@ -167,6 +167,30 @@ int edge_pixels(const std::string& path) {
 
 } // namespace
 
+TEST_CASE("rfcam extract runs the fast path, --reference the reference: the same label map and confidence") {
+    TempDir d;
+    write_scene(d, Rig::regular(8));
+    for (const std::string method : {"two-shot", "two-shot-paper", "single-shot"}) {
+        CAPTURE(method);
+        const std::string m2 = method == "single-shot" ? "" : " --m2 " + (d / "m2.png");
+        std::string out[2];
+        for (int ref = 0; ref < 2; ++ref) {
+            const std::string tag = method + (ref ? "-ref" : "-fast");
+            auto r = run_tool("extract --rig " + kRig8 + " --method " + method + " --m1 " + (d / "m1.png") + m2 +
+                              " --out " + (d / (tag + ".png")) + " --confidence " +
+                              (d / (tag + "-conf.png")) + (ref ? " --reference" : ""));
+            REQUIRE_MESSAGE(r.exit_code == 0, r.output);
+            Plane<std::uint8_t> l, c;
+            REQUIRE(load_gray_image(d / (tag + ".png"), l).empty());
+            REQUIRE(load_gray_image(d / (tag + "-conf.png"), c).empty());
+            out[ref].assign(l.data(), l.data() + l.width() * l.height());
+            out[ref].append(c.data(), c.data() + c.width() * c.height());
+        }
+        CHECK(out[0] == out[1]);
+        if (method == "two-shot") CHECK(edge_pixels(d / "two-shot-fast.png") > 50);
+    }
+}
+
 TEST_CASE("--noise: a rig file without [noise] gets the frames' own estimate - --noise-out writes the curve used") {
     TempDir d;
     // A camera at analog gain 4 on a dark scene: the default sensor's curve (gain 1) is half its noise.

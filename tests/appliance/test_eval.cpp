@@ -48,6 +48,48 @@ TEST_CASE("eval scores every method on the quick suite") {
     CHECK(md.find("## Recall by shadow width") != std::string::npos);
 }
 
+TEST_CASE("eval runs two-shot on the fast path, the reference's scores exactly - --reference runs the reference") {
+    std::vector<sim::SimConfig> suite;
+    REQUIRE(eval::make_suite("quick", suite).empty());
+    std::vector<eval::MethodSpec> methods;
+    REQUIRE(eval::parse_methods("two-shot,two-shot-paper,conventional,canny", methods).empty());
+    eval::Report fast, reference;
+    test::TempDir d;
+    REQUIRE(eval::run(suite, methods, (d / "fast"), fast, {}).empty());
+    REQUIRE(eval::run(suite, methods, (d / "reference"), reference, {}, true, Implementation::Reference).empty());
+    REQUIRE(fast.scenes.size() == reference.scenes.size());
+    int fast_runs = 0;
+    for (std::size_t i = 0; i < fast.scenes.size(); ++i) {
+        const auto& f = fast.scenes[i].results;
+        const auto& r = reference.scenes[i].results;
+        REQUIRE(f.size() == r.size());
+        for (std::size_t k = 0; k < f.size(); ++k) {
+            CAPTURE(fast.scenes[i].scene);
+            CAPTURE(f[k].method);
+            if (!f[k].ran) continue;
+            // The noise-aware two-shot always has a fast path; the paper's on the HSV plane, conventional and Canny do not.
+            if (f[k].method == "two-shot") {
+                CHECK(f[k].implementation.rfind("fast-", 0) == 0);
+                ++fast_runs;
+            } else {
+                CHECK(f[k].implementation == (f[k].method == "canny" ? "opencv" : "reference"));
+            }
+            CHECK(r[k].implementation == (r[k].method == "canny" ? "opencv" : "reference"));
+            CHECK(f[k].score.detected == r[k].score.detected);
+            CHECK(f[k].score.matched == r[k].score.matched);
+            CHECK(f[k].score.labelled == r[k].score.labelled);
+            CHECK(f[k].score.f1 == r[k].score.f1);
+            CHECK(f[k].score.orientation_accuracy == r[k].score.orientation_accuracy);
+        }
+    }
+    CHECK(fast_runs == static_cast<int>(suite.size()));
+    const std::string md = eval::to_markdown(fast), json = eval::to_json(fast);
+    CHECK(md.find("Extractors: two-shot fast-") != std::string::npos);
+    CHECK(md.find("conventional reference") != std::string::npos);
+    CHECK(json.find("\"implementation\": \"fast-") != std::string::npos);
+    CHECK(eval::to_json(reference).find("\"implementation\": \"fast-") == std::string::npos);
+}
+
 TEST_CASE("rfcam eval: reports on disk, bad arguments exit 2") {
     test::TempDir d;
     auto r = test::run_tool("eval --suite quick --methods two-shot,canny --out " + (d / "out"));
