@@ -371,18 +371,23 @@ std::string DaemonConsoleBackend::calibration_path() { return hooks_.config->cal
 std::string DaemonConsoleBackend::upload_calibration(const calib::CalibrationData& data, std::string& info) {
     calib::McuDutyTable table{};
     if (auto e = calib::mcu_duty_table(data, table); !e.empty()) return e;
-    std::lock_guard lock(mutex_);
-    if (!hooks_.leds) return "no LED controller";
-    // Frames exposed while the slots change may hold the old H with the new
-    // H-bar: hold the stream across the upload.
-    hooks_.hold_stream();
-    const int r = hooks_.leds->upload_patterns(table[0], table[1]);
-    hooks_.resume_stream();
-    if (r < 0) return "SET_PATTERN failed (" + std::to_string(r) + ")";
-    ++uploads_;
-    calibration_in_use_ = data.created_utc + " (" + data.method + ", " + hooks_.config->calibration.file + ")";
-    info = "patterns H and H-bar (2 x 24 12-bit duties) to the MCU, slots 0 and 1";
-    RFCAM_LOG(Console, Info) << "calibration uploaded: " << calibration_in_use_;
+    {
+        std::lock_guard lock(mutex_);
+        if (!hooks_.leds) return "no LED controller";
+        // Frames exposed while the slots change may hold the old H with the new
+        // H-bar: hold the stream across the upload.
+        hooks_.hold_stream();
+        const int r = hooks_.leds->upload_patterns(table[0], table[1]);
+        hooks_.resume_stream();
+        if (r < 0) return "SET_PATTERN failed (" + std::to_string(r) + ")";
+        ++uploads_;
+        calibration_in_use_ = data.created_utc + " (" + data.method + ", " + hooks_.config->calibration.file + ")";
+        info = "patterns H and H-bar (2 x 24 12-bit duties) to the MCU, slots 0 and 1";
+        RFCAM_LOG(Console, Info) << "calibration uploaded: " << calibration_in_use_;
+    }
+    // Building the extractors for the new noise curve takes tens of ms at
+    // 1024x768: outside the console's lock, so what reads its state meanwhile
+    // (STATUS, INFO) does not wait for it.
     if (hooks_.apply_calibration) info += "; " + hooks_.apply_calibration(data);
     return {};
 }
