@@ -25,8 +25,9 @@ using namespace rfcam::test;
 
 namespace {
 
-/// Writes a square scene's images for `rig` into `dir` (m1, m2, flash_i, ambient, white).
-void write_scene(const TempDir& dir, const Rig& rig, int w = 160, int h = 120) {
+/// Writes a square scene's images for `rig` into `dir` (m1, m2, flash_i, ambient, white; with
+/// `pair_only`, m1 and m2 alone).
+void write_scene(const TempDir& dir, const Rig& rig, int w = 160, int h = 120, bool pair_only = false) {
     SceneSpec s;
     s.width = w;
     s.height = h;
@@ -34,6 +35,7 @@ void write_scene(const TempDir& dir, const Rig& rig, int w = 160, int h = 120) {
     s.ambient = 0.05;
     REQUIRE(save_color_png(dir / "m1.png", render(s, rig, 0.0)).empty());
     REQUIRE(save_color_png(dir / "m2.png", render(s, rig, 180.0)).empty());
+    if (pair_only) return;
     REQUIRE(save_color_png(dir / "white.png", render(s, rig, 0.0, -1, true)).empty());
     REQUIRE(save_color_png(dir / "ambient.png", render(s, rig, 0.0, -1, false, true)).empty());
     for (int i = 0; i < rig.size(); ++i)
@@ -124,7 +126,7 @@ TEST_CASE("the extractor accepts 450x375 up to 1280x960") {
     for (auto [w, h] : {std::pair{450, 375}, std::pair{1280, 960}}) {
         CAPTURE(w);
         TempDir d;
-        write_scene(d, Rig::regular(8), w, h);
+        write_scene(d, Rig::regular(8), w, h, true);
         auto r = run_tool("extract --rig " + kRig8 + " --method two-shot --m1 " + (d / "m1.png") + " --m2 " +
                           (d / "m2.png") + " --out " + (d / "l.png"));
         REQUIRE_MESSAGE(r.exit_code == 0, r.output);
@@ -169,7 +171,7 @@ int edge_pixels(const std::string& path) {
 
 TEST_CASE("rfcam extract runs the fast path, --reference the reference: the same label map and confidence") {
     TempDir d;
-    write_scene(d, Rig::regular(8));
+    write_scene(d, Rig::regular(8), 160, 120, true);
     for (const std::string method : {"two-shot", "two-shot-paper", "single-shot"}) {
         CAPTURE(method);
         const std::string m2 = method == "single-shot" ? "" : " --m2 " + (d / "m2.png");

@@ -49,8 +49,11 @@ TEST_CASE("eval scores every method on the quick suite") {
 }
 
 TEST_CASE("eval runs two-shot on the fast path, the reference's scores exactly - --reference runs the reference") {
+    // One scene of the quick suite: the pipeline's tests compare the two implementations scene by scene;
+    // this checks what eval runs and reports.
     std::vector<sim::SimConfig> suite;
     REQUIRE(eval::make_suite("quick", suite).empty());
+    suite.resize(1);
     std::vector<eval::MethodSpec> methods;
     REQUIRE(eval::parse_methods("two-shot,two-shot-paper,conventional,canny", methods).empty());
     eval::Report fast, reference;
