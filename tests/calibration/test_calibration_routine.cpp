@@ -5,6 +5,7 @@
 #include "virtual_calibration_rig.hpp"
 
 #include "rfcam/pipeline/extractor.hpp"
+#include "rfcam/pipeline/fast.hpp"
 #include "rfcam/rig/capture.hpp"
 #include "rfcam/rig/patterns.hpp"
 
@@ -70,8 +71,9 @@ double two_shot_f1(const sim::SimConfig& cfg, const sim::CaptureSet& cap, const 
     std::string err;
     ExtractorParams params;
     params.two_shot.noise = NoiseModel::fit(rig.noise_curve()); // the sensor's true noise at this setup
-    auto ex = make_reference_extractor(Method::TwoShot, cap.ring.rig, params, err);
-    REQUIRE(ex);
+    // The fast path: the reference's edges bit for bit (tests/pipeline), in a fraction of the time.
+    auto ex = make_fast_extractor(Method::TwoShot, cap.ring.rig, params, FastOptions{}, err);
+    REQUIRE_MESSAGE(ex, err);
     EdgeMap e;
     REQUIRE(ex->extract(frames, e).empty());
     return score_edges(e.labels.view(), cap.truth.edges.view(), cap.truth.labels.view(), cap.ring.rig.size(), 2.0).f1;
