@@ -54,9 +54,10 @@ std::unique_ptr<Extractor> make_extractor(Method m, const Rig& rig, const Extrac
                                           std::string& error, Implementation impl) {
     error.clear();
     if (m == Method::Canny) return make_canny_extractor(params.canny);
-    if (impl == Implementation::Fast && (is_two_shot(m) || m == Method::SingleShot)) {
-        // Where the fast path does not implement this configuration (another
-        // plane, a larger ring), the reference does; its refusal is not an error.
+    if (impl == Implementation::Fast) {
+        // Where the fast path does not implement this method or configuration
+        // (conventional, Feris, another plane, a larger ring), the reference
+        // does; its refusal is not an error.
         std::string why;
         if (auto fast = make_fast_extractor(m, rig, params, FastOptions{}, why)) return fast;
     }
